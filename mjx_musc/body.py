@@ -1,0 +1,289 @@
+"""A body = an MJCF model + a config naming its muscles and their unit parameters.
+
+Any tendon-driven MJCF works with a config and no code: the muscles are spatial tendons
+(default: all of them); actuators already on those tendons are replaced by one
+force actuator per muscle (``gain 1``, unlimited), through which
+:mod:`mjx_musc.simulate` applies ``−f`` every physics step (tension pulls).
+
+Joint ranges can be applied as smooth penalty torques in JAX instead of MuJoCo limit
+constraints (``soft_joint_limits``): MJX then builds no constraint rows, which is about
+2× faster (DESIGN §7) and keeps reverse-mode gradients available.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import pathlib
+from importlib import resources
+from typing import Any
+
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from mjx_musc.errors import ConfigError
+
+PACKAGED_MODELS = ("arm", "arm_box", "arm_whiteboard")
+
+# Postures (degrees) the default arm holds against gravity with every tension within
+# 20–300 N (checked by tests/test_arm_model.py); used for random reachable postures.
+ARM_POSTURE_RANGE = {
+    "shoulder_flex": [-20.0, 95.0], "shoulder_abd": [0.0, 60.0],
+    "shoulder_rot": [-35.0, 35.0], "elbow_flex": [10.0, 115.0],
+    "forearm_rot": [-45.0, 45.0]}
+
+
+@dataclasses.dataclass
+class MuscleUnitConfig:
+  """Muscle-unit constants (SI). Defaults give ≈100 N at 2.4 mm and ≈300 N at 5 mm.
+
+  See :class:`mjx_musc.muscle.MuscleUnitParams` for the meaning of each field.
+  """
+
+  grommet_k1: float = 1.5e4
+  grommet_k2: float = 2.0e7
+  dyneema_k: float = 2.0e5
+  damping: float = 50.0
+  motor_time_constant: float = 0.02
+  motor_speed_limit: float = 0.2
+  motor_tension_limit: float = 600.0
+
+
+@dataclasses.dataclass
+class BodyConfig:
+  """Which MJCF, which tendons are muscles, and their constants.
+
+  Attributes:
+    mjcf: a packaged model name (``arm``, ``arm_box``, ``arm_whiteboard``) or a path.
+    muscles: tendon names that are muscles; ``None`` takes every spatial tendon.
+    unit: muscle-unit constants shared by all muscles.
+    unit_overrides: per-muscle overrides, ``{muscle: {field: value}}``.
+    force_site: site where the simulated human applies force.
+    record_sites: sites whose positions rollouts record.
+    contact_geoms: geoms whose total contact normal force rollouts record.
+    soft_joint_limits: apply joint ranges as penalty torques in JAX (limited joints
+      become unlimited in MuJoCo); ``False`` keeps MuJoCo's limit constraints.
+    joint_limit_stiffness: penalty stiffness beyond the range, N·m/rad.
+    joint_limit_damping: penalty damping beyond the range, N·m·s/rad.
+    posture_range: ``{joint: [lo, hi]}`` in degrees for random reachable postures;
+      joints not named use their MJCF range shrunk by 10 % at each end. ``None``
+      takes :data:`ARM_POSTURE_RANGE` for the packaged arm models.
+  """
+
+  mjcf: str = "arm"
+  muscles: list[str] | None = None
+  unit: MuscleUnitConfig = dataclasses.field(default_factory=MuscleUnitConfig)
+  unit_overrides: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
+  force_site: str = "hand"
+  record_sites: list[str] = dataclasses.field(default_factory=lambda: ["hand"])
+  contact_geoms: list[str] = dataclasses.field(default_factory=list)
+  soft_joint_limits: bool = True
+  joint_limit_stiffness: float = 100.0
+  joint_limit_damping: float = 2.0
+  posture_range: dict[str, list[float]] | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class BodySpec:
+  """Static (hashable) indices and constants of a loaded body, used under ``jit``."""
+
+  muscle_names: tuple[str, ...]
+  tendon_ids: tuple[int, ...]
+  actuator_ids: tuple[int, ...]
+  joint_names: tuple[str, ...]
+  qpos_adr: tuple[int, ...]  # hinge/slide joints, in joint order
+  dof_adr: tuple[int, ...]
+  joint_range: tuple[tuple[float, float], ...]  # rad; (−inf, inf) where none
+  soft_joint_limits: bool
+  joint_limit_stiffness: float
+  joint_limit_damping: float
+  force_site_id: int
+  force_body_id: int
+  record_site_ids: tuple[int, ...]
+  contact_geom_ids: tuple[int, ...]
+  posture_low: tuple[float, ...]  # rad
+  posture_high: tuple[float, ...]
+
+  @property
+  def n_muscles(self) -> int:
+    return len(self.tendon_ids)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Body:
+  """A loaded body: the compiled C model, its MJX copy, and the static spec."""
+
+  config: BodyConfig
+  mj_model: mujoco.MjModel
+  mjx_model: mjx.Model
+  spec: BodySpec
+  unit: dict[str, np.ndarray]  # per-muscle MuscleUnitConfig fields, (n,) float64
+
+  @property
+  def n_muscles(self) -> int:
+    return self.spec.n_muscles
+
+
+def resolve_mjcf(mjcf: str) -> pathlib.Path:
+  """Path of a packaged model name or of a user file; a clear error if missing."""
+  if mjcf in PACKAGED_MODELS:
+    return pathlib.Path(str(resources.files("mjx_musc") / "assets" / f"{mjcf}.xml"))
+  path = pathlib.Path(mjcf).expanduser()
+  if not path.is_file():
+    raise ConfigError(f"body.mjcf: file not found: {path} (packaged models: "
+                      f"{', '.join(PACKAGED_MODELS)})")
+  return path
+
+
+def _suggest(name: str, options: list[str]) -> str:
+  close = difflib.get_close_matches(name, options, n=3)
+  return f" (did you mean {', '.join(close)}?)" if close else ""
+
+
+def _name_id(m: mujoco.MjModel, obj: mujoco.mjtObj, name: str, field: str, kind: str) -> int:
+  i = mujoco.mj_name2id(m, obj, name)
+  if i < 0:
+    n = {mujoco.mjtObj.mjOBJ_SITE: m.nsite, mujoco.mjtObj.mjOBJ_GEOM: m.ngeom,
+         mujoco.mjtObj.mjOBJ_TENDON: m.ntendon}[obj]
+    names = [mujoco.mj_id2name(m, obj, k) or "" for k in range(n)]
+    raise ConfigError(f"{field}: unknown {kind} {name!r}{_suggest(name, names)}")
+  return i
+
+
+def _unit_table(cfg: BodyConfig, muscles: list[str]) -> dict[str, np.ndarray]:
+  fields = [f.name for f in dataclasses.fields(MuscleUnitConfig)]
+  table = {f: np.full(len(muscles), float(getattr(cfg.unit, f))) for f in fields}
+  for muscle, over in (cfg.unit_overrides or {}).items():
+    if muscle not in muscles:
+      raise ConfigError(f"body.unit_overrides: {muscle!r} is not a muscle"
+                        f"{_suggest(muscle, muscles)}")
+    for key, value in over.items():
+      if key not in table:
+        raise ConfigError(f"body.unit_overrides.{muscle}: unknown field {key!r}"
+                          f"{_suggest(key, fields)}")
+      table[key][muscles.index(muscle)] = float(value)
+  for key, values in table.items():
+    if not np.all(np.isfinite(values)) or np.any(values <= 0):
+      bad = [muscles[i] for i in np.where(~(values > 0))[0]]
+      raise ConfigError(f"body.unit.{key} must be positive and finite (muscles: {bad})")
+  return table
+
+
+def load_body(cfg: BodyConfig | None = None) -> Body:
+  """Load an MJCF, install one force actuator per muscle, and build the MJX model.
+
+  Args:
+    cfg: the body config; ``None`` loads the default arm.
+
+  Returns:
+    A :class:`Body`.
+
+  Raises:
+    ConfigError: naming the field or file at fault (missing file, unknown or
+      non-spatial muscle, unknown site/geom, non-positive constants).
+  """
+  cfg = cfg or BodyConfig()
+  path = resolve_mjcf(cfg.mjcf)
+  try:
+    spec = mujoco.MjSpec.from_file(str(path))
+    m0 = spec.compile()
+  except Exception as e:  # mujoco raises ValueError with the parser's message
+    raise ConfigError(f"body.mjcf: cannot load {path}: {e}") from e
+
+  tendon_names = [mujoco.mj_id2name(m0, mujoco.mjtObj.mjOBJ_TENDON, i) or ""
+                  for i in range(m0.ntendon)]
+  spatial = [n for i, n in enumerate(tendon_names)
+             if m0.tendon_num[i] and int(m0.wrap_type[m0.tendon_adr[i]]) != int(mujoco.mjtWrap.mjWRAP_JOINT)]
+  muscles = list(cfg.muscles) if cfg.muscles is not None else spatial
+  if not muscles:
+    raise ConfigError(f"body.muscles: {path} has no spatial tendons to use as muscles")
+  if len(set(muscles)) != len(muscles):
+    raise ConfigError(f"body.muscles: repeated names in {muscles}")
+  for name in muscles:
+    if name not in tendon_names:
+      raise ConfigError(f"body.muscles: unknown tendon {name!r} in {path}"
+                        f"{_suggest(name, tendon_names)}")
+    if name not in spatial:
+      raise ConfigError(f"body.muscles: tendon {name!r} is not a spatial tendon "
+                        "(fixed tendons have no path length to elongate)")
+  unit = _unit_table(cfg, muscles)
+
+  # Replace actuators on muscle tendons by plain force actuators.
+  for act in list(spec.actuators):
+    if act.trntype == mujoco.mjtTrn.mjTRN_TENDON and act.target in muscles:
+      spec.delete(act)
+  for name in muscles:
+    spec.add_actuator(name=f"muscle:{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_TENDON,
+                      gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_NONE,
+                      gainprm=[1.0] + [0.0] * 9, ctrllimited=0, forcelimited=0)
+  if cfg.soft_joint_limits:
+    for j in spec.joints:
+      j.limited = 0
+  m = spec.compile()
+
+  scalar_joints = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+  hinge = [j for j in range(m.njnt) if int(m.jnt_type[j]) in scalar_joints]
+  if len(hinge) != m.njnt:
+    raise ConfigError(f"body.mjcf: {path} has ball or free joints; mjx_musc bodies use "
+                      "hinge and slide joints only")
+  joint_names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or "" for j in hinge)
+  ranges = []
+  for j in hinge:
+    lo, hi = m0.jnt_range[j]  # radians once compiled as limited
+    has = bool(m0.jnt_limited[j]) and hi > lo
+    ranges.append((float(lo), float(hi)) if has else (-np.inf, np.inf))
+  posture_range = cfg.posture_range
+  if posture_range is None:
+    posture_range = ARM_POSTURE_RANGE if cfg.mjcf in PACKAGED_MODELS else {}
+  for name in posture_range:
+    if name not in joint_names:
+      raise ConfigError(f"body.posture_range: unknown joint {name!r}"
+                        f"{_suggest(name, list(joint_names))}")
+  low, high = [], []
+  for name, (lo, hi) in zip(joint_names, ranges):
+    if name in posture_range:
+      plo, phi = np.deg2rad(np.asarray(posture_range[name], dtype=float))
+    elif np.isfinite(lo) and np.isfinite(hi):
+      plo, phi = lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)
+    else:
+      plo, phi = -np.pi / 4, np.pi / 4
+    low.append(float(plo))
+    high.append(float(phi))
+
+  force_site = _name_id(m, mujoco.mjtObj.mjOBJ_SITE, cfg.force_site, "body.force_site", "site")
+  rec_sites = tuple(_name_id(m, mujoco.mjtObj.mjOBJ_SITE, s, "body.record_sites", "site")
+                    for s in cfg.record_sites)
+  con_geoms = tuple(_name_id(m, mujoco.mjtObj.mjOBJ_GEOM, g, "body.contact_geoms", "geom")
+                    for g in cfg.contact_geoms)
+  if cfg.joint_limit_stiffness < 0 or cfg.joint_limit_damping < 0:
+    raise ConfigError("body.joint_limit_stiffness/joint_limit_damping must be >= 0")
+
+  body_spec = BodySpec(
+      muscle_names=tuple(muscles),
+      tendon_ids=tuple(tendon_names.index(n) for n in muscles),
+      actuator_ids=tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"muscle:{n}")
+                         for n in muscles),
+      joint_names=joint_names,
+      qpos_adr=tuple(int(m.jnt_qposadr[j]) for j in hinge),
+      dof_adr=tuple(int(m.jnt_dofadr[j]) for j in hinge),
+      joint_range=tuple(ranges),
+      soft_joint_limits=bool(cfg.soft_joint_limits),
+      joint_limit_stiffness=float(cfg.joint_limit_stiffness),
+      joint_limit_damping=float(cfg.joint_limit_damping),
+      force_site_id=force_site,
+      force_body_id=int(m.site_bodyid[force_site]),
+      record_site_ids=rec_sites,
+      contact_geom_ids=con_geoms,
+      posture_low=tuple(low),
+      posture_high=tuple(high),
+  )
+  return Body(config=cfg, mj_model=m, mjx_model=mjx.put_model(m), spec=body_spec, unit=unit)
+
+
+def as_config(obj: Any) -> BodyConfig:
+  """A :class:`BodyConfig` from a dataclass, dict or OmegaConf node."""
+  if isinstance(obj, BodyConfig):
+    return obj
+  from mjx_musc.config import to_dataclass  # local: avoids an import cycle
+  return to_dataclass(BodyConfig, obj, "body")

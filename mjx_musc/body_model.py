@@ -1,0 +1,118 @@
+"""The exact (analytic) body model and the tension solve of CTRL.
+
+The nominal body gives ``h_l(θ, f) = L(θ) − g⁻¹(f)`` exactly (DESIGN §4: ``h_1(θ) = L(θ)``
+and the hardware elongation ``h_2(θ, f) = −g⁻¹(f) ≤ 0``), the muscle Jacobian
+``G = ∂h_l/∂θ = ∂L/∂θ`` and the gravity-compensation torque ``τ(θ)`` by MJX inverse
+dynamics at rest. The learned MAE (a later issue) provides the same ``h_l`` signature, so
+:func:`tension_solve` and :func:`ctrl` work with either.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from mujoco import mjx
+
+from mjx_musc import control, muscle
+from mjx_musc.body import Body
+from mjx_musc.params import SimParams
+
+Array = jax.Array
+HL = Callable[[Array, Array], Array]  # h_l(θ, f) -> l
+
+
+def _with_joints(body: Body, d: mjx.Data, theta: Array) -> mjx.Data:
+  return d.replace(qpos=d.qpos.at[np.asarray(body.spec.qpos_adr)].set(theta))
+
+
+def tendon_lengths(body: Body, theta: Array) -> Array:
+  """Muscle path lengths ``L(θ)``, m, ``(n,)`` for joint angles ``θ`` ``(n_joints,)``."""
+  d = _with_joints(body, mjx.make_data(body.mjx_model), theta)
+  d = mjx.kinematics(body.mjx_model, d)
+  d = mjx.tendon(body.mjx_model, d)
+  return d.ten_length[np.asarray(body.spec.tendon_ids)]
+
+
+def gravity_torque(body: Body, theta: Array) -> Array:
+  """Gravity-compensation torque ``τ(θ)`` by MJX inverse dynamics at rest, N·m.
+
+  ``τ`` is the joint torque that holds the posture (``q̇ = q̈ = 0``); muscles supply
+  ``−Gᵀf``, so a balanced posture has ``τ + Gᵀf = 0``.
+  """
+  m = body.mjx_model
+  d = _with_joints(body, mjx.make_data(m), theta)
+  d = mjx.inverse(m, d)
+  return d.qfrc_inverse[np.asarray(body.spec.dof_adr)]
+
+
+def analytic_h_l(body: Body, params: SimParams) -> HL:
+  """The exact ``h_l(θ, f) = L(θ) − g⁻¹(f)`` of the nominal body."""
+  def h_l(theta: Array, f: Array) -> Array:
+    return tendon_lengths(body, theta) - muscle.elongation_at_tension(f, params.muscle)
+  return h_l
+
+
+def muscle_jacobian(h_l: HL, theta: Array, f: Array) -> Array:
+  """Muscle Jacobian ``G = ∂h_l/∂θ`` by forward-mode autodiff, ``(n, n_joints)``."""
+  return jax.jacfwd(h_l, argnums=0)(theta, f)
+
+
+def tension_solve(G: Array, tau: Array, *, f_min: float | Array = 20.0, reg: float = 1e-4,
+                  iterations: int = 300, f_init: Array | None = None) -> Array:
+  """Projected accelerated gradient (FISTA) for the muscle tensions of a posture.
+
+  Minimises ``‖τ + Gᵀf‖² + λ‖f‖²`` over ``f ≥ f_min`` with a fixed iteration count
+  (jit- and vmap-friendly). The step is ``1/Lip`` with ``Lip = 2(‖G‖_F² + λ)``, a bound
+  on the Hessian's largest eigenvalue.
+
+  Args:
+    G: ``(n, n_joints)`` muscle Jacobian (``−Gᵀ`` maps tensions to joint torques).
+    tau: ``(n_joints,)`` torque the muscles must supply, N·m.
+    f_min: lower bound on every tension, N.
+    reg: ``λ``, (N·m)²/N², prefers low co-contraction.
+    iterations: fixed number of projected steps.
+    f_init: starting tensions, default ``f_min`` + 10 N.
+
+  Returns:
+    ``(n,)`` tensions, N.
+  """
+  n = G.shape[0]
+  lip = 2.0 * (jnp.sum(G * G) + reg)
+  f0 = jnp.full((n,), f_min + 10.0) if f_init is None else f_init
+
+  def grad(f):
+    return 2.0 * (G @ (tau + G.T @ f)) + 2.0 * reg * f
+
+  def body_fn(k, state):
+    f, y, t = state
+    f_next = jnp.maximum(y - grad(y) / lip, f_min)
+    t_next = 0.5 * (1.0 + jnp.sqrt(1.0 + 4.0 * t * t))
+    y_next = f_next + ((t - 1.0) / t_next) * (f_next - f)
+    return f_next, y_next, t_next
+
+  f, _, _ = jax.lax.fori_loop(0, iterations, body_fn, (f0, f0, jnp.asarray(1.0)))
+  return f
+
+
+def ctrl(body: Body, params: SimParams, h_l: HL, theta: Array, *, f_min: float = 20.0,
+         reg: float = 1e-4, iterations: int = 300) -> tuple[Array, Array]:
+  """CTRL: ``θ_ref → (l_ref, f_ref)`` with ``l_ref = h_l(θ_ref, f_ref) + l_comp(f_ref)``.
+
+  Args:
+    body: the nominal body (for the gravity torque).
+    params: gives the stiffness-control constants ``K``, ``f_bias``.
+    h_l: the body model's ``h_l`` (exact here; the MAE's later).
+    theta: ``(n_joints,)`` target joint angles, rad.
+
+  Returns:
+    ``(l_ref, f_ref)``, each ``(n,)``.
+  """
+  tau = gravity_torque(body, theta)
+  f_guess = jnp.full((body.n_muscles,), f_min + 10.0)
+  G = muscle_jacobian(h_l, theta, f_guess)
+  f_ref = tension_solve(G, tau, f_min=f_min, reg=reg, iterations=iterations)
+  l_ref = h_l(theta, f_ref) + control.stiffness_compensation(f_ref, params.stiffness)
+  return l_ref, f_ref

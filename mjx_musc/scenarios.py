@@ -1,0 +1,81 @@
+"""Builders of batched :class:`~mjx_musc.simulate.Scenario` inputs."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjx_musc import body_model, human
+from mjx_musc.body import Body
+from mjx_musc.params import SimParams
+from mjx_musc.simulate import Scenario
+
+Array = jax.Array
+
+
+def random_postures(key: Array, body: Body, batch: int) -> Array:
+  """``(batch, n_joints)`` postures uniform in the body's reachable posture range, rad."""
+  lo = jnp.asarray(body.spec.posture_low)
+  hi = jnp.asarray(body.spec.posture_high)
+  return lo + (hi - lo) * jax.random.uniform(key, (batch, lo.shape[0]))
+
+
+def full_qpos(body: Body, theta: Array) -> Array:
+  """``(nq,)`` qpos from joint angles (other coordinates at the model's qpos0)."""
+  q0 = jnp.asarray(body.mj_model.qpos0, dtype=jnp.float32)
+  return q0.at[np.asarray(body.spec.qpos_adr)].set(theta)
+
+
+def posture_commands(body: Body, params: SimParams, theta: Array, *, f_min: float = 20.0
+                     ) -> tuple[Array, Array, Array]:
+  """Exact-model CTRL for one posture: ``(l_cmd, l0, f_ref)``.
+
+  ``l_cmd = h_l(θ, f_ref) + l_comp(f_ref)`` and the motor starts where stiffness control
+  puts it at ``f = f_ref``: ``l0 = h_l(θ, f_ref)``.
+  """
+  h_l = body_model.analytic_h_l(body, params)
+  l_cmd, f_ref = body_model.ctrl(body, params, h_l, theta, f_min=f_min)
+  return l_cmd, h_l(theta, f_ref), f_ref
+
+
+def hold_scenarios(
+    body: Body, params: SimParams, thetas: Array, n_keyframes: int, *,
+    pushes: human.PushProfile | None = None, seed: int = 0, f_min: float = 20.0,
+) -> Scenario:
+  """Batched scenarios holding each posture of ``thetas`` ``(B, n_joints)``.
+
+  The commands are constant (exact-model CTRL of the posture), the arm starts at rest
+  there, and ``pushes`` (batched, or ``None`` for no external force) act at the force
+  site. ``params`` is unbatched (its stiffness-control constants make the commands).
+  """
+  batch = thetas.shape[0]
+  l_cmd, l0, _ = jax.jit(jax.vmap(lambda th: posture_commands(body, params, th, f_min=f_min))
+                         )(thetas)
+  if pushes is None:
+    pushes = jax.vmap(lambda _: human.no_push())(jnp.arange(batch))
+  return Scenario(
+      qpos0=jax.vmap(lambda th: full_qpos(body, th))(thetas),
+      l0=l0,
+      commands=jnp.repeat(l_cmd[:, None, :], n_keyframes, axis=1),
+      push=pushes,
+      hand=jax.vmap(lambda _: human.no_hand(n_keyframes))(jnp.arange(batch)),
+      key=jax.random.split(jax.random.PRNGKey(seed), batch),
+      delta_l_e0=jnp.zeros_like(l0),
+  )
+
+
+def random_push_scenarios(
+    key: Array, body: Body, params: SimParams, batch: int, n_keyframes: int, *,
+    max_force: float = 50.0, n_pushes: int = 2, duration: tuple[float, float] = (0.5, 2.0),
+    bandwidth: float = 1.0, f_min: float = 20.0,
+) -> Scenario:
+  """Random reachable postures held while random smooth pushes act on the force site."""
+  k_post, k_push, k_noise = jax.random.split(key, 3)
+  thetas = random_postures(k_post, body, batch)
+  horizon = n_keyframes * 0.2
+  pushes = jax.vmap(lambda k: human.sample_push_profile(
+      k, horizon=horizon, max_force=max_force, n_pushes=n_pushes, duration=duration,
+      bandwidth=bandwidth))(jax.random.split(k_push, batch))
+  scen = hold_scenarios(body, params, thetas, n_keyframes, pushes=pushes, f_min=f_min)
+  return scen.replace(key=jax.random.split(k_noise, batch))

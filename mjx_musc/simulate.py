@@ -1,0 +1,327 @@
+"""Batched closed-loop rollouts of a musculoskeletal body in MJX.
+
+One rollout runs ``T`` keyframes × ``ticks_per_keyframe`` control periods × ``substeps``
+physics steps in nested ``lax.scan``; :func:`batch_rollout` vmaps it over scenarios and
+parameters and is jitted once per :class:`RolloutSpec`. Only keyframe-rate signals are
+returned (:class:`Recording`), never the whole ``mjx.Data`` per step.
+
+A physics step mirrors C MuJoCo's ``mj_step1``/control/``mj_step2``: position and velocity
+stages first, then the muscle units compute their tension from the *current* tendon
+lengths ``L(θ)`` and the force goes in through the muscle actuators, then actuation,
+acceleration, constraints (if the model has any) and the Euler integrator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+from mujoco import mjx
+from mujoco.mjx._src import support as mjx_support
+
+from mjx_musc import control, human, muscle, realism
+from mjx_musc.body import Body, BodySpec
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.params import ControllerConfig, SimParams
+
+Array = jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class RolloutSpec:
+  """Static settings of a rollout (hashed by ``jit``; changing one recompiles).
+
+  Attributes:
+    body: static indices of the body.
+    n_keyframes: ``T``, keyframes per rollout.
+    ticks_per_keyframe: control periods per keyframe (0.2 s / 8 ms = 25).
+    substeps: physics steps per control period (8 ms / 2 ms = 4).
+    dt: physics time step, s.
+  """
+
+  body: BodySpec
+  n_keyframes: int
+  ticks_per_keyframe: int = 25
+  substeps: int = 4
+  dt: float = 0.002
+
+  @property
+  def control_period(self) -> float:
+    return self.dt * self.substeps
+
+  @property
+  def keyframe_period(self) -> float:
+    return self.control_period * self.ticks_per_keyframe
+
+  @property
+  def duration(self) -> float:
+    return self.keyframe_period * self.n_keyframes
+
+  @property
+  def physics_steps(self) -> int:
+    return self.n_keyframes * self.ticks_per_keyframe * self.substeps
+
+
+def rollout_spec(body: Body, n_keyframes: int, controller: ControllerConfig | None = None
+                 ) -> RolloutSpec:
+  """The :class:`RolloutSpec` for ``body`` with the controller's periods.
+
+  Raises:
+    ConfigError: if the periods are not integer multiples of the physics step.
+  """
+  c = controller or ControllerConfig()
+  dt = float(body.mj_model.opt.timestep)
+  if n_keyframes <= 0:
+    raise ConfigError(f"n_keyframes must be > 0, got {n_keyframes}")
+  sub = c.control_period / dt
+  tpk = c.keyframe_period / c.control_period
+  if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
+    raise ConfigError(f"controller.control_period ({c.control_period}) must be a multiple "
+                      f"of the MJCF timestep ({dt})")
+  if abs(tpk - round(tpk)) > 1e-6 or round(tpk) < 1:
+    raise ConfigError(f"controller.keyframe_period ({c.keyframe_period}) must be a "
+                      f"multiple of controller.control_period ({c.control_period})")
+  return RolloutSpec(body=body.spec, n_keyframes=int(n_keyframes),
+                     ticks_per_keyframe=int(round(tpk)), substeps=int(round(sub)), dt=dt)
+
+
+@struct.dataclass
+class Scenario:
+  """One scenario's inputs (batch them with a leading axis for :func:`batch_rollout`).
+
+  Attributes:
+    qpos0: ``(nq,)`` initial joint positions (at rest).
+    l0: ``(n,)`` initial motor-side muscle lengths, m.
+    commands: ``(T, n)`` keyframed muscle-length commands ``l_cmd``, m.
+    push: smooth random pushes at the force site.
+    hand: impedance hand at the force site.
+    key: PRNG key for the load-cell noise.
+    delta_l_e0: ``(n,)`` initial tension-limiter state, m.
+  """
+
+  qpos0: Array
+  l0: Array
+  commands: Array
+  push: human.PushProfile
+  hand: human.ImpedanceHand
+  key: Array
+  delta_l_e0: Array
+
+
+@struct.dataclass
+class Recording:
+  """Signals sampled at the end of every keyframe; leading axis ``T`` (then batch).
+
+  Attributes:
+    l: ``(T, n)`` encoder muscle lengths (motor side), m.
+    f: ``(T, n)`` load-cell tensions (with noise/bias), N — what the controller sees.
+    tension: ``(T, n)`` true tensions, N (hidden).
+    delta_l_e: ``(T, n)`` tension-limiter state ``Δl_e``, m.
+    theta: ``(T, n_joints)`` joint angles, rad (hidden ground truth).
+    qvel: ``(T, n_joints)`` joint velocities, rad/s (hidden).
+    tendon_length: ``(T, n)`` path lengths ``L(θ)``, m (hidden).
+    site_pos: ``(T, n_sites, 3)`` positions of the recorded sites, m.
+    contact_force: ``(T, n_contact_geoms)`` total contact normal force on each
+      recorded geom, N.
+    external_force: ``(T, 3)`` the simulated human's force at the force site, N.
+  """
+
+  l: Array
+  f: Array
+  tension: Array
+  delta_l_e: Array
+  theta: Array
+  qvel: Array
+  tendon_length: Array
+  site_pos: Array
+  contact_force: Array
+  external_force: Array
+
+
+def soft_limit_torque(spec: BodySpec, q: Array, qd: Array) -> Array:
+  """Penalty torque outside the joint ranges: ``−k·(q − hi)₊ + k·(lo − q)₊ − c·q̇``."""
+  lo = jnp.asarray([r[0] for r in spec.joint_range])
+  hi = jnp.asarray([r[1] for r in spec.joint_range])
+  over, under = q > hi, q < lo
+  k, c = spec.joint_limit_stiffness, spec.joint_limit_damping
+  tau = jnp.where(over, -k * (q - hi), 0.0) + jnp.where(under, k * (lo - q), 0.0)
+  return tau - jnp.where(over | under, c * qd, 0.0)
+
+
+def contact_normal_forces(model: mjx.Model, d: mjx.Data, geom_ids: tuple[int, ...]) -> Array:
+  """Total contact normal force on each geom of ``geom_ids``, N, ``(len(geom_ids),)``."""
+  ncon = d._impl.contact.geom.shape[0]
+  if not geom_ids:
+    return jnp.zeros((0,))
+  if ncon == 0 or d._impl.efc_J.size == 0:
+    return jnp.zeros((len(geom_ids),))
+  normal = jnp.stack([mjx_support.contact_force(model, d, i)[0] for i in range(ncon)])
+  geoms = d._impl.contact.geom  # (ncon, 2)
+  ids = jnp.asarray(geom_ids)
+  touch = (geoms[:, None, 0] == ids[None]) | (geoms[:, None, 1] == ids[None])
+  return jnp.sum(jnp.where(touch, normal[:, None], 0.0), axis=0)
+
+
+def _site_velocity(model: mjx.Model, d: mjx.Data, site: int, body: int) -> Array:
+  jacp, _ = mjx.jac(model, d, d.site_xpos[site], body)
+  return d.qvel @ jacp
+
+
+def physics_step(
+    model: mjx.Model, spec: RolloutSpec, params: SimParams, scenario: Scenario,
+    d: mjx.Data, l: Array, target: Array,
+) -> tuple[mjx.Data, Array, dict[str, Array]]:
+  """One physics step with the muscle units in the loop.
+
+  Returns the new data, the new motor-side lengths and the signals observed at the
+  start of the step (the instant whose tension was applied).
+  """
+  b = spec.body
+  tid, aid, qadr, vadr = (np.asarray(x) for x in (b.tendon_ids, b.actuator_ids,
+                                                   b.qpos_adr, b.dof_adr))
+  d = mjx.fwd_position(model, d)
+  d = mjx.fwd_velocity(model, d)
+  length = d.ten_length[tid]
+  length_rate = d._impl.ten_velocity[tid]
+  l_new = muscle.motor_step(l, target, length, params.muscle, spec.dt)
+  l_rate = (l_new - l) / spec.dt
+  f = muscle.muscle_tension(length - l_new, length_rate - l_rate, params.muscle)
+  rp = params.realism
+  path_friction = realism.smooth_coulomb(rp.tendon_friction, length_rate,
+                                         rp.tendon_friction_velocity)
+  ctrl = d.ctrl.at[aid].set(-(f + path_friction))
+
+  q, qd = d.qpos[qadr], d.qvel[vadr]
+  qfrc = -realism.smooth_coulomb(rp.joint_friction[vadr], qd, rp.joint_friction_velocity[vadr])
+  if b.soft_joint_limits:
+    qfrc = qfrc + soft_limit_torque(b, q, qd)
+  qfrc_applied = jnp.zeros_like(d.qvel).at[vadr].set(qfrc)
+
+  site_pos = d.site_xpos[b.force_site_id]
+  site_vel = _site_velocity(model, d, b.force_site_id, b.force_body_id)
+  ext = params.force_scale * (
+      human.push_force(scenario.push, d.time)
+      + human.hand_force(scenario.hand, d.time, site_pos, site_vel, spec.keyframe_period))
+  torque = jnp.cross(site_pos - d.xipos[b.force_body_id], ext)
+  xfrc = jnp.zeros_like(d.xfrc_applied).at[b.force_body_id].set(jnp.concatenate([ext, torque]))
+
+  d = d.replace(ctrl=ctrl, qfrc_applied=qfrc_applied, xfrc_applied=xfrc)
+  d = mjx.fwd_actuation(model, d)
+  d = mjx.fwd_acceleration(model, d)
+  if d._impl.efc_J.size == 0:
+    d = d.replace(qacc=d.qacc_smooth)
+  else:
+    d = mjx.solve(model, d)
+  obs = dict(
+      tension=f, theta=q, qvel=qd, tendon_length=length, l=l_new,
+      site_pos=d.site_xpos[np.asarray(b.record_site_ids, dtype=int)].reshape(-1, 3),
+      contact_force=contact_normal_forces(model, d, b.contact_geom_ids),
+      external_force=ext)
+  d = mjx.euler(model, d)
+  return d, l_new, obs
+
+
+def initial_data(body: Body) -> mjx.Data:
+  """A template ``mjx.Data`` for rollouts of ``body`` (shared by all scenarios)."""
+  return mjx.make_data(body.mj_model)
+
+
+def rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario: Scenario,
+            spec: RolloutSpec) -> Recording:
+  """Run one scenario and record keyframe-rate signals (pure; vmap/jit it)."""
+  n = spec.body.n_muscles
+  tpk, sub = spec.ticks_per_keyframe, spec.substeps
+  d = data0.replace(qpos=scenario.qpos0.astype(data0.qpos.dtype),
+                    qvel=jnp.zeros_like(data0.qvel))
+
+  def reading(tension: Array, tick: Array) -> Array:
+    return realism.load_cell(tension, jax.random.fold_in(scenario.key, tick), params.realism)
+
+  def tick_fn(carry, tick):
+    d, l, dle, tension, _ = carry
+    f_meas = reading(tension, tick)
+    l_cmd = control.interpolate_keyframes(scenario.commands, tick, tpk)
+    dle = control.tension_limiter(dle, f_meas, params.limiter)
+    target = control.motor_target(l_cmd, dle, f_meas, params.stiffness)
+
+    def sub_fn(c, _):
+      d, l, _ = c
+      d, l, obs = physics_step(model, spec, params, scenario, d, l, target)
+      return (d, l, obs), None
+
+    (d, l, obs), _ = jax.lax.scan(sub_fn, (d, l, _empty_obs(spec, model)), None, length=sub)
+    return (d, l, dle, obs["tension"], obs), None
+
+  def keyframe_fn(carry, k):
+    ticks = k * tpk + jnp.arange(tpk)
+    carry, _ = jax.lax.scan(tick_fn, carry, ticks)
+    d, l, dle, tension, obs = carry
+    # The load-cell reading the controller takes at the next tick (same noise draw).
+    f_rec = reading(tension, (k + 1) * tpk)
+    rec = Recording(l=obs["l"], f=f_rec, tension=tension, delta_l_e=dle, theta=obs["theta"],
+                    qvel=obs["qvel"], tendon_length=obs["tendon_length"],
+                    site_pos=obs["site_pos"], contact_force=obs["contact_force"],
+                    external_force=obs["external_force"])
+    return carry, rec
+
+  tension0 = jnp.zeros((n,), dtype=jnp.float32)
+  carry = (d, scenario.l0.astype(jnp.float32), scenario.delta_l_e0.astype(jnp.float32),
+           tension0, _empty_obs(spec, model))
+  _, recording = jax.lax.scan(keyframe_fn, carry, jnp.arange(spec.n_keyframes))
+  return recording
+
+
+def _empty_obs(spec: RolloutSpec, model: mjx.Model) -> dict[str, Array]:
+  b = spec.body
+  n, nj = b.n_muscles, len(b.qpos_adr)
+  z = lambda *s: jnp.zeros(s, dtype=jnp.float32)
+  return dict(tension=z(n), theta=z(nj), qvel=z(nj), tendon_length=z(n), l=z(n),
+              site_pos=z(len(b.record_site_ids), 3), contact_force=z(len(b.contact_geom_ids)),
+              external_force=z(3))
+
+
+@functools.partial(jax.jit, static_argnames=("spec",))
+def batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenarios: Scenario,
+                  spec: RolloutSpec) -> Recording:
+  """Run ``B`` scenarios in one compiled program: ``vmap`` over ``lax.scan``.
+
+  Args:
+    model: the body's ``mjx.Model`` (shared by all scenarios).
+    data0: template data from :func:`initial_data`.
+    params: :class:`SimParams` with a leading batch axis ``B`` on every leaf
+      (:func:`mjx_musc.params.broadcast_params` makes one from shared values). Values
+      are traced: changing them does not recompile.
+    scenarios: :class:`Scenario` with a leading batch axis ``B``.
+    spec: static settings.
+
+  Returns:
+    :class:`Recording` with leading axes ``(B, T)``.
+  """
+  fn = lambda p, s: rollout(model, data0, p, s, spec)
+  return jax.vmap(fn)(params, scenarios)
+
+
+def find_nonfinite(rec: Recording) -> tuple[np.ndarray, list[str]]:
+  """Scenario indices (leading axis) whose recording holds NaN/inf, and which signals."""
+  bad = None
+  signals: list[str] = []
+  for name in Recording.__dataclass_fields__:
+    x = np.asarray(getattr(rec, name))
+    if x.size == 0:
+      continue
+    row = ~np.isfinite(x.reshape(x.shape[0], -1)).all(axis=1)
+    if row.any():
+      signals.append(name)
+    bad = row if bad is None else bad | row
+  return (np.where(bad)[0] if bad is not None else np.zeros(0, int)), signals
+
+
+def check_finite(rec: Recording, context: str = "") -> None:
+  """Raise :class:`NonFiniteRolloutError` naming the scenarios with NaN/inf."""
+  idx, signals = find_nonfinite(rec)
+  if idx.size:
+    raise NonFiniteRolloutError(idx, signals, context)
