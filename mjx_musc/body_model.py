@@ -60,8 +60,8 @@ def muscle_jacobian(h_l: HL, theta: Array, f: Array) -> Array:
   return jax.jacfwd(h_l, argnums=0)(theta, f)
 
 
-def tension_solve(G: Array, tau: Array, *, f_min: float | Array = 20.0, reg: float = 1e-4,
-                  iterations: int = 300, f_init: Array | None = None) -> Array:
+def tension_solve(G: Array, tau: Array, *, f_min: float | Array = 20.0, reg: float = 1e-6,
+                  iterations: int = 400, f_init: Array | None = None) -> Array:
   """Projected accelerated gradient (FISTA) for the muscle tensions of a posture.
 
   Minimises ``‖τ + Gᵀf‖² + λ‖f‖²`` over ``f ≥ f_min`` with a fixed iteration count
@@ -98,7 +98,7 @@ def tension_solve(G: Array, tau: Array, *, f_min: float | Array = 20.0, reg: flo
 
 
 def ctrl(body: Body, params: SimParams, h_l: HL, theta: Array, *, f_min: float = 20.0,
-         reg: float = 1e-4, iterations: int = 300) -> tuple[Array, Array]:
+         reg: float = 1e-6, iterations: int = 400) -> tuple[Array, Array]:
   """CTRL: ``θ_ref → (l_ref, f_ref)`` with ``l_ref = h_l(θ_ref, f_ref) + l_comp(f_ref)``.
 
   Args:

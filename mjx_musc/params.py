@@ -176,22 +176,24 @@ def broadcast_params(params: SimParams, batch: int) -> SimParams:
   return jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), params)
 
 
-def validate_params(params: SimParams, body: Body, batch: int | None = None) -> None:
-  """Check every leaf's shape against ``body``; raise naming the bad field.
+def validate_params(params: SimParams, n_muscles: int, nv: int, batch: int | None = None
+                    ) -> None:
+  """Check every leaf's shape; raise :class:`ConfigError` naming the bad field.
 
-  Args:
-    params: a parameter tree, unbatched or with a leading batch axis of ``batch``.
-    body: the body the parameters are for.
-    batch: expected leading axis, or ``None`` for unbatched parameters.
+  Per-muscle leaves are ``(n_muscles,)``, the joint friction leaves ``(nv,)`` and
+  ``force_scale`` a scalar, each after a leading ``batch`` axis when ``batch`` is given.
   """
-  ref = sim_params(body)
+  if not isinstance(params, SimParams):
+    raise ConfigError(f"params: expected SimParams, got {type(params).__name__}")
   lead = () if batch is None else (batch,)
-  ref_leaves = jax.tree_util.tree_leaves_with_path(ref)
-  got = jax.tree_util.tree_leaves_with_path(params)
-  if len(ref_leaves) != len(got):
-    raise ConfigError("params: not a SimParams tree")
-  for (path, r), (_, g) in zip(ref_leaves, got):
-    want = lead + tuple(jnp.shape(r))
-    if tuple(jnp.shape(g)) != want:
-      name = "params" + jax.tree_util.keystr(path)
-      raise ConfigError(f"{name}: shape {tuple(jnp.shape(g))}, expected {want}")
+  for path, leaf in jax.tree_util.tree_leaves_with_path(params):
+    name = "params" + jax.tree_util.keystr(path)
+    if name.endswith(".force_scale"):
+      per: tuple[int, ...] = ()
+    elif name.startswith("params.realism.joint_friction"):
+      per = (nv,)
+    else:
+      per = (n_muscles,)
+    if tuple(jnp.shape(leaf)) != lead + per:
+      hint = " (batched parameters: see mjx_musc.broadcast_params)" if batch else ""
+      raise ConfigError(f"{name}: shape {tuple(jnp.shape(leaf))}, expected {lead + per}{hint}")

@@ -26,7 +26,7 @@ from mujoco.mjx._src import support as mjx_support
 from mjx_musc import control, human, muscle, realism
 from mjx_musc.body import Body, BodySpec
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.params import ControllerConfig, SimParams
+from mjx_musc.params import ControllerConfig, SimParams, validate_params
 
 Array = jax.Array
 
@@ -285,6 +285,41 @@ def _empty_obs(spec: RolloutSpec, model: mjx.Model) -> dict[str, Array]:
 
 
 @functools.partial(jax.jit, static_argnames=("spec",))
+def batch_rollout_jit(model: mjx.Model, data0: mjx.Data, params: SimParams,
+                      scenarios: Scenario, spec: RolloutSpec) -> Recording:
+  """The compiled program behind :func:`batch_rollout` (no input checks)."""
+  fn = lambda p, s: rollout(model, data0, p, s, spec)
+  return jax.vmap(fn)(params, scenarios)
+
+
+def validate_scenarios(scenarios: Scenario, spec: RolloutSpec, nq: int) -> int:
+  """Check a batched :class:`Scenario` against ``spec``; return the batch size.
+
+  Raises:
+    ConfigError: naming the field whose shape is wrong.
+  """
+  n, T = spec.body.n_muscles, spec.n_keyframes
+  qpos = jnp.shape(scenarios.qpos0)
+  if len(qpos) != 2:
+    raise ConfigError(f"scenarios.qpos0: shape {qpos}, expected (B, {nq})")
+  B = qpos[0]
+  want = dict(qpos0=(B, nq), l0=(B, n), commands=(B, T, n), delta_l_e0=(B, n), key=(B, 2))
+  for name, shape in want.items():
+    got = tuple(jnp.shape(getattr(scenarios, name)))
+    if got != shape:
+      raise ConfigError(f"scenarios.{name}: shape {got}, expected {shape}"
+                        + (" (T = spec.n_keyframes)" if name == "commands" else ""))
+  for group in ("push", "hand"):
+    for path, leaf in jax.tree_util.tree_leaves_with_path(getattr(scenarios, group)):
+      if jnp.ndim(leaf) == 0 or jnp.shape(leaf)[0] != B:
+        raise ConfigError(f"scenarios.{group}{jax.tree_util.keystr(path)}: shape "
+                          f"{jnp.shape(leaf)}, expected a leading batch axis of {B}")
+  if jnp.shape(scenarios.hand.target)[1:] != (T, 3):
+    raise ConfigError(f"scenarios.hand.target: shape {jnp.shape(scenarios.hand.target)}, "
+                      f"expected ({B}, {T}, 3)")
+  return B
+
+
 def batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenarios: Scenario,
                   spec: RolloutSpec) -> Recording:
   """Run ``B`` scenarios in one compiled program: ``vmap`` over ``lax.scan``.
@@ -300,9 +335,26 @@ def batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario
 
   Returns:
     :class:`Recording` with leading axes ``(B, T)``.
+
+  Raises:
+    ConfigError: when a scenario or parameter field has the wrong shape.
   """
-  fn = lambda p, s: rollout(model, data0, p, s, spec)
-  return jax.vmap(fn)(params, scenarios)
+  batch = validate_scenarios(scenarios, spec, int(data0.qpos.shape[0]))
+  validate_params(params, spec.body.n_muscles, int(data0.qvel.shape[0]), batch)
+  return batch_rollout_jit(model, data0, canonical_floats(params), canonical_floats(scenarios),
+                           spec)
+
+
+def canonical_floats(tree):
+  """Cast floating leaves to strongly typed float32.
+
+  ``jit`` keys its cache on dtypes and weak types: a Python scalar turned into an array
+  (weakly typed) would otherwise recompile the rollout for the same shapes.
+  """
+  def cast(x):
+    x = jnp.asarray(x)
+    return x.astype(jnp.float32) if jnp.issubdtype(x.dtype, jnp.floating) else x
+  return jax.tree.map(cast, tree)
 
 
 def find_nonfinite(rec: Recording) -> tuple[np.ndarray, list[str]]:

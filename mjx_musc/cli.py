@@ -1,0 +1,54 @@
+"""``mjx-musc``: the command line (Hydra) entry point.
+
+``mjx-musc`` runs the default experiment (the simulation demo, :func:`mjx_musc.demo.run_demo`)
+with ``configs/config.yaml``; Hydra overrides change any key or config group::
+
+  mjx-musc experiment.n_scenarios=4 experiment.n_keyframes=10 realism=off body=arm_box
+  mjx-musc run.dir=runs/try1            # a chosen run directory (never a completed one)
+  mjx-musc --cfg job                    # print the composed config and exit
+  mjx-musc -m experiment.seed=0,1,2     # Hydra multirun: one run directory per job
+  mjx-musc --config-dir my_configs body=my_robot   # your own group options
+
+Bad configs end with a one-paragraph message naming the key and exit status 2 (Hydra's
+own composition errors, e.g. an unknown key, exit with 1); a non-finite rollout exits
+with 3. Hydra writes nothing into the working directory: outputs go to the run directory.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import hydra
+from omegaconf import DictConfig
+
+from mjx_musc.config import CONFIG_DIR
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+
+
+def _report(kind: str, e: BaseException, status: int) -> None:
+  notes = "".join(f"\n  {n}" for n in getattr(e, "__notes__", []))
+  print(f"mjx-musc: {kind}: {e}{notes}", file=sys.stderr, flush=True)
+  raise SystemExit(status)
+
+
+@hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="config")
+def _app(cfg: DictConfig) -> None:
+  from hydra.core.hydra_config import HydraConfig
+
+  from mjx_musc.demo import run_demo
+
+  try:
+    run_demo(cfg, overrides=list(HydraConfig.get().overrides.task))
+  except ConfigError as e:
+    _report("config error", e, 2)
+  except NonFiniteRolloutError as e:
+    _report("simulation failed", e, 3)
+
+
+def main() -> None:
+  """Console script ``mjx-musc``: Hydra composes ``configs/`` and runs the demo."""
+  _app()
+
+
+if __name__ == "__main__":
+  main()

@@ -1,0 +1,326 @@
+"""The simulation demo: random reachable postures held under random smooth pushes.
+
+:func:`run_demo` is what ``mjx-musc`` (and ``experiments/demo.py``) runs; it is a plain
+library function, callable from a notebook with a :class:`~mjx_musc.config.DemoConfig`::
+
+  from mjx_musc.config import load_config
+  from mjx_musc.demo import run_demo
+  run_dir = run_demo(load_config(["experiment.n_scenarios=4"]))
+
+Stages (each printed with its wall time): load the body and build the parameters, build
+``B`` random-push scenarios (:func:`mjx_musc.scenarios.random_push_scenarios`), compile
+and run one batched rollout, save (recording, scenarios, metrics, summary) and plot.
+A NaN/inf in the recording fails the run with the scenario indices named; the run
+directory then holds ``FAILED`` (and the recording, for inspection), never ``COMPLETE``.
+
+Metrics are sampled at the keyframes (every ``controller.keyframe_period``), so maxima
+are maxima over keyframe samples, not over every physics step.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import pathlib
+import sys
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any
+
+import jax
+import mujoco
+import numpy as np
+
+from mjx_musc import plotting, scenarios, simulate
+from mjx_musc.body import Body, load_body
+from mjx_musc.config import DemoConfig, DemoExperimentConfig, parse_config, to_yaml, validate_demo
+from mjx_musc.params import SimParams, broadcast_params, sim_params
+from mjx_musc.runs import RunDir
+from mjx_musc.simulate import Recording, RolloutSpec, Scenario
+
+N_STAGES = 5
+
+
+@dataclasses.dataclass
+class _Stage:
+  note: str = ""
+  seconds: float = 0.0
+
+
+class Progress:
+  """Prints ``[i/n] title ... 1.2 s (note)`` per stage and keeps the timings."""
+
+  def __init__(self, total: int, verbose: bool = True, stream: Any = None):
+    self.total, self.verbose, self.index = total, verbose, 0
+    self.stream = stream
+    self.seconds: dict[str, float] = {}
+
+  def say(self, text: str) -> None:
+    if self.verbose:
+      print(text, file=self.stream or sys.stdout, flush=True)
+
+  @contextlib.contextmanager
+  def stage(self, key: str, title: str) -> Iterator[_Stage]:
+    self.index += 1
+    out = self.stream or sys.stdout
+    if self.verbose:
+      print(f"[{self.index}/{self.total}] {title} ...", end="", file=out, flush=True)
+    st = _Stage()
+    t0 = time.perf_counter()
+    try:
+      yield st
+    except BaseException:
+      if self.verbose:
+        print(" failed", file=out, flush=True)
+      raise
+    st.seconds = time.perf_counter() - t0
+    self.seconds[key] = st.seconds
+    if self.verbose:
+      print(f" {st.seconds:.1f} s" + (f"  ({st.note})" if st.note else ""), file=out,
+            flush=True)
+
+
+def enable_compilation_cache(path: str | pathlib.Path) -> None:
+  """Turn on JAX's persistent compilation cache at ``path`` unless one is already set."""
+  if jax.config.jax_compilation_cache_dir:
+    return
+  path = pathlib.Path(path).expanduser()
+  path.mkdir(parents=True, exist_ok=True)
+  jax.config.update("jax_compilation_cache_dir", str(path))
+  jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+def build_scenarios(body: Body, params: SimParams, spec: RolloutSpec,
+                    exp: DemoExperimentConfig) -> Scenario:
+  """``exp.n_scenarios`` random reachable postures held under random pushes."""
+  return scenarios.random_push_scenarios(
+      jax.random.PRNGKey(exp.seed), body, params, exp.n_scenarios, spec.n_keyframes,
+      max_force=exp.max_force, n_pushes=exp.n_pushes, duration=tuple(exp.push_duration),
+      bandwidth=exp.push_bandwidth, f_min=exp.f_min)
+
+
+_batch_rollout = jax.jit(simulate.batch_rollout, static_argnames=("spec",))
+
+
+def simulate_batch(body: Body, params: SimParams, scen: Scenario, spec: RolloutSpec
+                   ) -> tuple[Recording, dict[str, float]]:
+  """Compile (ahead of time, timed apart) and run the batched rollout.
+
+  Returns:
+    The recording (on the host, NumPy leaves) and ``{"compile_s", "run_s"}``.
+  """
+  batch = int(np.shape(scen.qpos0)[0])
+  data0 = simulate.initial_data(body)
+  pb = broadcast_params(params, batch)
+  t0 = time.perf_counter()
+  compiled = _batch_rollout.lower(body.mjx_model, data0, pb, scen, spec).compile()
+  t1 = time.perf_counter()
+  rec = jax.block_until_ready(compiled(body.mjx_model, data0, pb, scen))
+  t2 = time.perf_counter()
+  return jax.device_get(rec), {"compile_s": t1 - t0, "run_s": t2 - t1}
+
+
+def flat_arrays(tree: Any) -> dict[str, np.ndarray]:
+  """NumPy arrays of a pytree's leaves, named by their dotted paths (``push.start``)."""
+  out = {}
+  for path, leaf in jax.tree_util.tree_leaves_with_path(tree):
+    out[jax.tree_util.keystr(path).lstrip(".")] = np.asarray(leaf)
+  return out
+
+
+def site_rest_positions(body: Body, qpos0: np.ndarray, site_ids: Sequence[int]) -> np.ndarray:
+  """``(B, n_sites, 3)`` site positions at the postures ``qpos0`` ``(B, nq)`` (C MuJoCo)."""
+  m = body.mj_model
+  d = mujoco.MjData(m)
+  out = np.zeros((qpos0.shape[0], len(site_ids), 3))
+  for b in range(qpos0.shape[0]):
+    d.qpos[:] = qpos0[b]
+    mujoco.mj_kinematics(m, d)
+    out[b] = d.site_xpos[list(site_ids)]
+  return out
+
+
+def _hand_index(body: Body) -> int | None:
+  ids = list(body.spec.record_site_ids)
+  if not ids:
+    return None
+  return ids.index(body.spec.force_site_id) if body.spec.force_site_id in ids else 0
+
+
+def scenario_metrics(body: Body, rec: Recording, theta_ref: np.ndarray,
+                     hand_rest: np.ndarray | None) -> list[dict[str, Any]]:
+  """One row of metrics per scenario (keyframe samples; SI converted to N, mm, deg)."""
+  names = body.spec.muscle_names
+  tension = np.asarray(rec.tension)
+  theta, qvel = np.asarray(rec.theta), np.asarray(rec.qvel)
+  push = np.linalg.norm(np.asarray(rec.external_force), axis=-1)
+  theta_err = np.rad2deg(np.abs(theta - theta_ref[:, None, :]))
+  h = _hand_index(body)
+  rows = []
+  for b in range(tension.shape[0]):
+    j = int(np.argmax(tension[b].max(axis=0)))
+    row: dict[str, Any] = {
+        "scenario": b,
+        "max_push_n": float(push[b].max()),
+        "max_tension_n": float(tension[b].max()),
+        "max_tension_muscle": names[j],
+        "min_tension_n": float(tension[b].min()),
+        "max_delta_l_e_mm": float(1e3 * np.abs(np.asarray(rec.delta_l_e)[b]).max()),
+        "max_theta_err_deg": float(theta_err[b].max()),
+        "final_theta_err_deg": float(theta_err[b, -1].max()),
+        "final_joint_speed_dps": float(np.rad2deg(np.abs(qvel[b, -1])).max()),
+    }
+    if h is not None and hand_rest is not None:
+      disp = 1e3 * np.linalg.norm(np.asarray(rec.site_pos)[b, :, h] - hand_rest[b], axis=-1)
+      row["hand_disp_max_mm"] = float(disp.max())
+      row["hand_disp_final_mm"] = float(disp[-1])
+    if np.asarray(rec.contact_force).shape[-1]:
+      row["max_contact_n"] = float(np.asarray(rec.contact_force)[b].max())
+    rows.append(row)
+  return rows
+
+
+def _aggregate(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, float]]:
+  out = {}
+  for key, value in rows[0].items():
+    if key == "scenario" or not isinstance(value, float):
+      continue
+    v = np.asarray([r[key] for r in rows], dtype=float)
+    out[key] = {"mean": float(v.mean()), "min": float(v.min()), "max": float(v.max())}
+  return out
+
+
+def format_table(rows: Sequence[Mapping[str, Any]], max_rows: int = 20) -> str:
+  """A short fixed-width table of the per-scenario metrics."""
+  cols = [("scenario", "scen", "{:d}"), ("max_push_n", "push N", "{:.1f}"),
+          ("max_tension_n", "max f N", "{:.0f}"), ("max_tension_muscle", "(muscle)", "{}"),
+          ("min_tension_n", "min f N", "{:.0f}"), ("max_delta_l_e_mm", "Δl_e mm", "{:.2f}"),
+          ("max_theta_err_deg", "θerr° max", "{:.1f}"),
+          ("final_theta_err_deg", "θerr° end", "{:.1f}"),
+          ("hand_disp_max_mm", "hand mm max", "{:.1f}"),
+          ("hand_disp_final_mm", "hand mm end", "{:.1f}"),
+          ("final_joint_speed_dps", "speed°/s end", "{:.2f}")]
+  cols = [c for c in cols if c[0] in rows[0]]
+  cells = [[fmt.format(r[k]) for k, _, fmt in cols] for r in rows[:max_rows]]
+  widths = [max(len(h), *(len(c[i]) for c in cells)) for i, (_, h, _) in enumerate(cols)]
+  line = lambda items: "  ".join(s.rjust(w) if i != 3 else s.ljust(w)
+                                 for i, (s, w) in enumerate(zip(items, widths)))
+  out = [line([h for _, h, _ in cols])] + [line(c) for c in cells]
+  if len(rows) > max_rows:
+    out.append(f"... {len(rows) - max_rows} more rows in summary.csv")
+  return "\n".join(out)
+
+
+def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[str] | None = None,
+             verbose: bool = True) -> pathlib.Path:
+  """Run the simulation demo and write a complete run directory.
+
+  Args:
+    cfg: a :class:`DemoConfig`, or a dict / composed Hydra config converted with
+      :func:`mjx_musc.config.parse_config`.
+    overrides: the command-line overrides, recorded in ``overrides.yaml``.
+    verbose: print progress, timings and the summary table.
+
+  Returns:
+    The run directory (holding ``COMPLETE``).
+
+  Raises:
+    ConfigError: bad config (before any directory is made) or unusable ``run.dir``.
+    NonFiniteRolloutError: NaN/inf in the rollout, naming the scenarios; the run
+      directory is marked ``FAILED``.
+  """
+  t_start = time.perf_counter()
+  cfg = validate_demo(cfg) if isinstance(cfg, DemoConfig) else parse_config(cfg)
+  exp = cfg.experiment
+  if cfg.run.jax_cache_dir:
+    enable_compilation_cache(cfg.run.jax_cache_dir)
+  progress = Progress(N_STAGES, verbose)
+  progress.say(f"mjx-musc {exp.name}: {exp.n_scenarios} scenarios × "
+               f"{exp.n_keyframes * cfg.controller.keyframe_period:g} s on "
+               f"{jax.default_backend()} ({jax.devices()[0].device_kind})")
+
+  with progress.stage("load", "loading body and parameters") as st:
+    body = load_body(cfg.body)
+    params = sim_params(body, cfg.controller, cfg.realism, force_scale=exp.force_scale)
+    spec = simulate.rollout_spec(body, exp.n_keyframes, cfg.controller)
+    st.note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
+               f"joints, {spec.physics_steps} physics steps of {spec.dt * 1e3:g} ms each")
+
+  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name)
+  progress.say(f"      run directory: {run.path}")
+  try:
+    with run:
+      run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+      with progress.stage("scenarios", f"building {exp.n_scenarios} random-push scenarios"):
+        scen = build_scenarios(body, params, spec, exp)
+        scen = jax.block_until_ready(scen)
+
+      with progress.stage("rollout", "compiling and running the batched rollout") as st:
+        rec, timing = simulate_batch(body, params, scen, spec)
+        steps = exp.n_scenarios * spec.physics_steps
+        rate = steps / timing["run_s"] if timing["run_s"] > 0 else math.inf
+        st.note = (f"compile {timing['compile_s']:.1f} s, run {timing['run_s']:.2f} s: "
+                   f"{steps:,} physics steps, {rate:,.0f} steps/s")
+
+      with progress.stage("save", "saving recording and metrics") as st:
+        run.save_npz("recording.npz", flat_arrays(rec))
+        scen_np = flat_arrays(scen)
+        theta_ref = scen_np["qpos0"][:, np.asarray(body.spec.qpos_adr)]
+        run.save_npz("scenarios.npz", {**scen_np, "theta_ref": theta_ref})
+        simulate.check_finite(rec, context=f"the {exp.name} rollout")
+        h = _hand_index(body)
+        rest = (site_rest_positions(body, scen_np["qpos0"], body.spec.record_site_ids)
+                if h is not None else None)
+        hand_rest = rest[:, h] if rest is not None else None
+        rows = scenario_metrics(body, rec, theta_ref, hand_rest)
+        metrics = {
+            "experiment": exp.name,
+            "n_scenarios": exp.n_scenarios,
+            "n_keyframes": exp.n_keyframes,
+            "duration_s": spec.duration,
+            "keyframe_period_s": spec.keyframe_period,
+            "control_period_s": spec.control_period,
+            "physics_dt_s": spec.dt,
+            "physics_steps_per_scenario": spec.physics_steps,
+            "physics_steps_total": steps,
+            "compile_s": timing["compile_s"],
+            "run_s": timing["run_s"],
+            "physics_steps_per_s": rate,
+            "stage_s": dict(progress.seconds),
+            "muscle_names": list(body.spec.muscle_names),
+            "joint_names": list(body.spec.joint_names),
+            "aggregate": _aggregate(rows),
+            "scenarios": rows,
+        }
+        run.write_json("metrics.json", metrics)
+        run.write_csv("summary.csv", rows)
+        st.note = "recording.npz, scenarios.npz, metrics.json, summary.csv"
+
+      n_plot = min(exp.n_plot, exp.n_scenarios)
+      with progress.stage("plot", f"plotting {n_plot} scenario(s)") as st:
+        if n_plot:
+          time_axis = spec.keyframe_period * (np.arange(spec.n_keyframes) + 1)
+          figs = plotting.demo_figures(
+              time_axis, rec, joint_names=body.spec.joint_names,
+              muscle_names=body.spec.muscle_names, theta_ref=theta_ref,
+              hand_rest=hand_rest, hand_index=h or 0,
+              hand_name=cfg.body.record_sites[h or 0] if h is not None else "",
+              f_max=cfg.controller.limiter.f_max,
+              limiter_enabled=cfg.controller.limiter.enabled, which=range(n_plot))
+          if h is None:
+            figs.pop("hand_path")
+          for name, fig in figs.items():
+            plotting.save_figure(fig, run.file(f"{name}.png"))
+          st.note = ", ".join(f"{n}.png" for n in figs)
+  except BaseException as e:
+    if hasattr(e, "add_note"):
+      e.add_note(f"run directory: {run.path} (marked FAILED; files kept for inspection)")
+    raise
+
+  if verbose:
+    print()
+    print(format_table(rows))
+    print()
+    print(f"done in {time.perf_counter() - t_start:.1f} s: {run.path}")
+  return run.path

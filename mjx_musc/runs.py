@@ -1,0 +1,370 @@
+"""Run directories: one directory per run, written atomically, marked complete last.
+
+Layout of a run directory (the demo's; other experiments add their own files)::
+
+  config.yaml     resolved config (every field)          overrides.yaml  CLI overrides
+  versions.json   python, jax, mujoco, ... , device      seed            the PRNG seed
+  recording.npz   keyframe-rate signals (no pickle)      scenarios.npz   scenario inputs
+  metrics.json    per-run and per-scenario metrics       summary.csv     one row per scenario
+  *.png           figures
+  COMPLETE        written last: the run finished and every file above is whole
+  FAILED          written instead when the run failed: the error message
+
+Every file is written to a temporary name in the same directory and renamed into place,
+so a reader never sees a half-written file. A directory without ``COMPLETE`` is not a
+finished run. A directory holding ``COMPLETE`` is never written into again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import datetime
+import io
+import json
+import math
+import os
+import pathlib
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import traceback
+from collections.abc import Iterator, Mapping, Sequence
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+
+from mjx_musc.errors import ConfigError
+
+COMPLETE = "COMPLETE"
+FAILED = "FAILED"
+CONFIG = "config.yaml"
+VERSION_PACKAGES = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "flax", "optax", "numpy",
+                    "hydra-core", "omegaconf", "matplotlib", "mjx_musc")
+
+
+class RunDirError(ConfigError):
+  """The run directory cannot be used (holds a completed run, is not a run, ...)."""
+
+
+# ---------------------------------------------------------------------------- atomic IO
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> pathlib.Path:
+  """Write ``data`` to ``path`` through a temporary file in the same directory + rename."""
+  path = pathlib.Path(path)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+  try:
+    with os.fdopen(fd, "wb") as f:
+      f.write(data)
+      f.flush()
+      os.fsync(f.fileno())
+    os.replace(tmp, path)
+  except BaseException:
+    with contextlib.suppress(OSError):
+      os.unlink(tmp)
+    raise
+  return path
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> pathlib.Path:
+  """Write UTF-8 ``text`` atomically."""
+  return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _jsonable(obj: Any) -> Any:
+  """Plain JSON values: numpy scalars/arrays → Python, NaN/inf → ``None``."""
+  if isinstance(obj, Mapping):
+    return {str(k): _jsonable(v) for k, v in obj.items()}
+  if isinstance(obj, (list, tuple)):
+    return [_jsonable(v) for v in obj]
+  if isinstance(obj, np.ndarray):
+    return _jsonable(obj.tolist())
+  if isinstance(obj, (np.bool_, bool)):
+    return bool(obj)
+  if isinstance(obj, (np.integer, int)):
+    return int(obj)
+  if isinstance(obj, (np.floating, float)):
+    return float(obj) if math.isfinite(float(obj)) else None
+  if isinstance(obj, pathlib.PurePath):
+    return str(obj)
+  return obj
+
+
+def write_json(path: str | os.PathLike, obj: Any) -> pathlib.Path:
+  """Write ``obj`` as indented JSON atomically (NaN/inf become ``null``)."""
+  text = json.dumps(_jsonable(obj), indent=2, allow_nan=False, ensure_ascii=False)
+  return atomic_write_text(path, text + "\n")
+
+
+def write_csv(path: str | os.PathLike, rows: Sequence[Mapping[str, Any]]) -> pathlib.Path:
+  """Write rows of equal keys as CSV with a header, atomically."""
+  buf = io.StringIO()
+  if rows:
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+      writer.writerow({k: _csv_value(v) for k, v in row.items()})
+  return atomic_write_text(path, buf.getvalue())
+
+
+def _csv_value(v: Any) -> Any:
+  v = _jsonable(v)
+  if isinstance(v, float):
+    return f"{v:.6g}"
+  return "" if v is None else v
+
+
+def save_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> pathlib.Path:
+  """Save plain numeric/string arrays as a compressed NPZ, atomically (never pickled).
+
+  Raises:
+    ValueError: if an array has ``object`` dtype (it would need pickle).
+  """
+  plain = {}
+  for name, value in arrays.items():
+    a = np.asarray(value)
+    if a.dtype == object:
+      raise ValueError(f"{path}: array {name!r} has object dtype (NPZ files here hold plain "
+                       "arrays only)")
+    plain[name] = a
+  buf = io.BytesIO()
+  np.savez_compressed(buf, **plain)
+  return atomic_write_bytes(path, buf.getvalue())
+
+
+def load_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
+  """Load every array of an NPZ file (``allow_pickle=False``)."""
+  with np.load(pathlib.Path(path), allow_pickle=False) as f:
+    return {k: f[k] for k in f.files}
+
+
+# ----------------------------------------------------------------------------- versions
+
+
+def _git_commit() -> str | None:
+  root = pathlib.Path(__file__).resolve().parents[1]
+  if not (root / ".git").exists():
+    return None
+  try:
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                          text=True, timeout=5, check=True).stdout.strip()
+    dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                            "--untracked-files=no"], capture_output=True, text=True,
+                           timeout=5, check=True).stdout.strip()
+  except (OSError, subprocess.SubprocessError):
+    return None
+  return head + ("+dirty" if dirty else "")
+
+
+def versions() -> dict[str, Any]:
+  """Versions of Python and the numerical stack, the JAX devices and the source commit."""
+  out: dict[str, Any] = {"python": platform.python_version(),
+                         "platform": platform.platform()}
+  for name in VERSION_PACKAGES:
+    try:
+      out[name] = metadata.version(name)
+    except metadata.PackageNotFoundError:
+      out[name] = None
+  try:
+    import jax
+    devices = jax.devices()
+    out["backend"] = jax.default_backend()
+    out["device"] = devices[0].device_kind if devices else None
+    out["devices"] = [str(d) for d in devices]
+  except Exception as e:  # noqa: BLE001  (a broken backend must not hide the versions)
+    out["device"] = f"unavailable: {e}"
+  out["git_commit"] = _git_commit()
+  return out
+
+
+# ------------------------------------------------------------------------ run directory
+
+
+def timestamp() -> str:
+  """Local time as ``YYYYmmdd-HHMMSS`` (the default run directory name)."""
+  return datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+
+
+def is_complete(path: str | os.PathLike) -> bool:
+  """Whether ``path`` holds a finished run (its ``COMPLETE`` marker exists)."""
+  return (pathlib.Path(path) / COMPLETE).is_file()
+
+
+def new_run_dir(parent: str | os.PathLike) -> pathlib.Path:
+  """Create and return a fresh ``<parent>/<timestamp>`` (``-2``, ``-3`` … if taken)."""
+  parent = pathlib.Path(parent)
+  parent.mkdir(parents=True, exist_ok=True)
+  stamp = timestamp()
+  for k in range(1, 10_000):
+    path = parent / (stamp if k == 1 else f"{stamp}-{k}")
+    try:
+      path.mkdir()
+      return path
+    except FileExistsError:
+      continue
+  raise RunDirError(f"run.root: cannot make a fresh run directory in {parent}")
+
+
+def prepare_run_dir(run_dir: str | os.PathLike | None, *, root: str | os.PathLike,
+                    experiment: str) -> pathlib.Path:
+  """The directory a new run writes to, created if needed.
+
+  Args:
+    run_dir: a given directory, or ``None`` for a fresh ``<root>/<experiment>/<timestamp>``.
+    root: parent of default run directories.
+    experiment: experiment name (sub-directory of ``root``).
+
+  Returns:
+    The run directory (exists, empty).
+
+  Raises:
+    RunDirError: if ``run_dir`` holds a completed run (never overwritten), holds an
+      unfinished run that did not record a failure (it may still be running), or is a
+      non-empty directory that is not a run. A directory of a *failed* run (``FAILED``
+      marker, no ``COMPLETE``) is emptied and reused.
+  """
+  if run_dir is None:
+    return new_run_dir(pathlib.Path(root).expanduser() / experiment)
+  path = pathlib.Path(run_dir).expanduser()
+  if path.exists() and not path.is_dir():
+    raise RunDirError(f"run.dir: {path} exists and is not a directory")
+  if is_complete(path):
+    raise RunDirError(f"run.dir: {path} holds a completed run (its {COMPLETE} marker "
+                      "exists) and is never overwritten; choose a fresh run.dir, or leave "
+                      f"run.dir unset for a new {root}/{experiment}/<timestamp>")
+  if path.is_dir() and any(path.iterdir()):
+    if not (path / FAILED).is_file():
+      what = ("holds an unfinished run (still running, or killed)" if (path / CONFIG).exists()
+              else "is not empty and is not an mjx_musc run directory")
+      raise RunDirError(f"run.dir: {path} {what}; choose another run.dir or remove it")
+    for entry in path.iterdir():  # a failed run of ours: start it afresh
+      if entry.is_dir() and not entry.is_symlink():
+        shutil.rmtree(entry)
+      else:
+        entry.unlink()
+  path.mkdir(parents=True, exist_ok=True)
+  return path
+
+
+class RunDir:
+  """An open run directory; use as a context manager around the run.
+
+  On a normal exit it writes ``COMPLETE`` (last); on an exception (or Ctrl-C) it writes
+  ``FAILED`` with the error and re-raises, so a failed run never looks complete::
+
+    with RunDir.create(None, root="runs", experiment="demo") as run:
+      run.write_text("config.yaml", text)
+      run.save_npz("recording.npz", arrays)
+  """
+
+  def __init__(self, path: str | os.PathLike):
+    self.path = pathlib.Path(path)
+    self._done = False
+
+  @classmethod
+  def create(cls, run_dir: str | os.PathLike | None, *, root: str | os.PathLike,
+             experiment: str) -> RunDir:
+    """Open a new run directory (see :func:`prepare_run_dir`)."""
+    return cls(prepare_run_dir(run_dir, root=root, experiment=experiment))
+
+  def __enter__(self) -> RunDir:
+    return self
+
+  def __exit__(self, exc_type, exc, tb) -> bool:
+    if exc is None:
+      self.complete()
+    else:
+      self.fail(exc)
+    return False
+
+  def file(self, name: str) -> pathlib.Path:
+    """Path of a file of this run."""
+    return self.path / name
+
+  def _check_open(self) -> None:
+    if self._done or is_complete(self.path):
+      raise RunDirError(f"{self.path}: the run is finished; its files are not rewritten")
+
+  def write_text(self, name: str, text: str) -> pathlib.Path:
+    self._check_open()
+    return atomic_write_text(self.file(name), text)
+
+  def write_bytes(self, name: str, data: bytes) -> pathlib.Path:
+    self._check_open()
+    return atomic_write_bytes(self.file(name), data)
+
+  def write_json(self, name: str, obj: Any) -> pathlib.Path:
+    self._check_open()
+    return write_json(self.file(name), obj)
+
+  def write_csv(self, name: str, rows: Sequence[Mapping[str, Any]]) -> pathlib.Path:
+    self._check_open()
+    return write_csv(self.file(name), rows)
+
+  def save_npz(self, name: str, arrays: Mapping[str, Any]) -> pathlib.Path:
+    self._check_open()
+    return save_npz(self.file(name), arrays)
+
+  def write_metadata(self, config_yaml: str, seed: int,
+                     overrides: Sequence[str] | None = None) -> None:
+    """Write ``config.yaml``, ``versions.json``, ``seed`` (and ``overrides.yaml``)."""
+    self.write_text(CONFIG, config_yaml)
+    self.write_json("versions.json", versions())
+    self.write_text("seed", f"{int(seed)}\n")
+    if overrides:
+      from omegaconf import OmegaConf
+      self.write_text("overrides.yaml", OmegaConf.to_yaml(OmegaConf.create(list(overrides))))
+
+  def complete(self) -> None:
+    """Write the ``COMPLETE`` marker (the last file of a run)."""
+    self._check_open()
+    with contextlib.suppress(FileNotFoundError):
+      (self.path / FAILED).unlink()
+    atomic_write_text(self.file(COMPLETE), datetime.datetime.now().isoformat() + "\n")
+    self._done = True
+
+  def fail(self, exc: BaseException) -> None:
+    """Write the ``FAILED`` marker with the error (never ``COMPLETE``)."""
+    if self._done:
+      return
+    text = "".join(traceback.format_exception_only(type(exc), exc))
+    if isinstance(exc, KeyboardInterrupt):
+      text = "interrupted (KeyboardInterrupt)\n"
+    try:
+      atomic_write_text(self.file(FAILED), text)
+    except OSError as e:  # the original error matters more
+      print(f"warning: could not write {self.file(FAILED)}: {e}", file=sys.stderr)
+    self._done = True
+
+
+def iter_runs(root: str | os.PathLike, experiment: str | None = None,
+              complete_only: bool = True) -> Iterator[pathlib.Path]:
+  """Run directories under ``root`` (optionally of one experiment), oldest first."""
+  base = pathlib.Path(root) / experiment if experiment else pathlib.Path(root)
+  pattern = "*" if experiment else "*/*"
+  for path in sorted(base.glob(pattern)):
+    if path.is_dir() and (is_complete(path) or not complete_only):
+      yield path
+
+
+def load_recording(path: str | os.PathLike):
+  """A :class:`~mjx_musc.simulate.Recording` of NumPy arrays from a ``recording.npz``.
+
+  ``path`` may be the file or its run directory.
+  """
+  from mjx_musc.simulate import Recording
+
+  path = pathlib.Path(path)
+  if path.is_dir():
+    path = path / "recording.npz"
+  arrays = load_npz(path)
+  names = list(Recording.__dataclass_fields__)
+  missing = [n for n in names if n not in arrays]
+  if missing:
+    raise ValueError(f"{path}: not a recording (missing {missing})")
+  return Recording(**{n: arrays[n] for n in names})

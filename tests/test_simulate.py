@@ -1,0 +1,164 @@
+"""Closed-loop rollouts of the default arm: settling, holding, pushes, NaN reports,
+batching, determinism and recompilation."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import mjx_musc as mm
+from mjx_musc import human, scenarios
+
+HOLD_POSTURES_DEG = [[0, 0, 0, 0, 0], [60, 0, 0, 60, 0], [30, 30, 10, 90, 20],
+                     [80, 40, -20, 100, -30]]
+T_SETTLE = 15  # 3 s
+
+
+@pytest.fixture(scope="module")
+def hold(body, exact_params, default_params, data0):
+  """The hold postures for 3 s, realism off (rows 0–3) and at the defaults (rows 4–7)."""
+  th = jnp.deg2rad(jnp.asarray(HOLD_POSTURES_DEG, dtype=jnp.float32))
+  sc = scenarios.hold_scenarios(body, exact_params, th, T_SETTLE)
+  sc = jax.tree.map(lambda x: jnp.concatenate([x, x]), sc)
+  params = jax.tree.map(lambda a, b: jnp.concatenate([a, b]),
+                        mm.broadcast_params(exact_params, 4), mm.broadcast_params(default_params, 4))
+  spec = mm.rollout_spec(body, T_SETTLE)
+  rec = mm.batch_rollout(body.mjx_model, data0, params, sc, spec)
+  return th, jax.tree.map(np.asarray, rec)
+
+
+def test_settles_and_holds_postures(hold):
+  th, rec = hold
+  mm.check_finite(rec)
+  speed_end = np.abs(rec.qvel[:, -1]).max(axis=1)
+  # Exact body: fully settled (deterministic) within 3 s.
+  assert (speed_end[:4] < 0.01).all(), speed_end
+  # Realism on: the load-cell noise (1 N) keeps a small jitter; its RMS over the
+  # last second stays below the settling threshold.
+  rms = np.sqrt((rec.qvel[4:, -5:] ** 2).mean(axis=(1, 2)))
+  assert (rms < 0.01).all(), rms
+  # Holds the commanded posture against gravity with every muscle taut.
+  err = np.rad2deg(np.abs(rec.theta[:, -1] - np.concatenate([th, th])))
+  assert (err[:4] < 1.0).all(), err  # exact model, no friction: within 1°
+  assert (err[4:] < 5.0).all(), err  # friction and noise move the equilibrium a little
+  assert (rec.tension[:, -5:] > 0).all()
+
+
+PEAK = 5  # keyframe at t = 1.2 s: the push (0.2–2.2 s, sin² envelope) peaks, df/dt = 0
+
+
+def _push_run(body, params, data0, force, *, f_max=None, T=T_SETTLE):
+  theta = jnp.deg2rad(jnp.asarray([[45.0, 10.0, 0.0, 60.0, 0.0]] * 2))
+  push = jax.tree.map(lambda a, b: jnp.stack([a, b]),
+                      human.no_push(), human.constant_push(jnp.asarray(force), 0.2, 2.0))
+  sc = scenarios.hold_scenarios(body, params, theta, T, pushes=push)
+  if f_max is not None:
+    params = params.replace(limiter=mm.paper_limiter_params(body.n_muscles, f_max=f_max))
+  rec = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(params, 2), sc,
+                         mm.rollout_spec(body, T))
+  return jax.tree.map(np.asarray, rec), np.asarray(sc.commands[0, 0])
+
+
+def test_push_loads_the_resisting_muscles(body, exact_params, data0):
+  """A 30 N downward push at the hand of a forward-raised arm stretches and loads the
+  shoulder and elbow flexors; the motor-side length moves only by stiffness control."""
+  rec, l_cmd = _push_run(body, exact_params, data0, [0.0, 0.0, -30.0])
+  names = body.spec.muscle_names
+  k = PEAK
+  for m in ("deltoid_ant", "biceps", "brachialis"):
+    i = names.index(m)
+    assert rec.tension[1, k, i] > rec.tension[0, k, i] + 5.0, m
+    e_push = rec.tendon_length[1, k, i] - rec.l[1, k, i]
+    e_free = rec.tendon_length[0, k, i] - rec.l[0, k, i]
+    assert e_push > e_free, m
+  assert (rec.delta_l_e == 0).all()  # limiter off
+  # l = l_cmd − l_comp(f) = l_cmd + (f − f_bias)/K: exactly where the force is steady
+  # (its peak), and within the motor's lag (τ = 20 ms) while it changes.
+  K, fb = float(exact_params.stiffness.stiffness[0]), float(exact_params.stiffness.f_bias[0])
+  pred = l_cmd[None] + (rec.f[1] - fb) / K
+  np.testing.assert_allclose(rec.l[1, PEAK], pred[PEAK], atol=1e-5)
+  np.testing.assert_allclose(rec.l[1], pred, atol=2e-4)
+  moved = np.abs(rec.l[1, PEAK] - rec.l[0, PEAK]).max()
+  assert moved > 5e-4  # the push moved some motor by > 0.5 mm, all of it stiffness control
+  # After the push the arm returns (within 0.5°) to where it was held.
+  np.testing.assert_allclose(rec.theta[1, -1], rec.theta[0, -1], atol=np.deg2rad(0.5))
+
+
+def test_push_with_limiter_relaxes_overloaded_muscles(body, exact_params, data0):
+  """With the limiter at 150 N a 50 N push overloads the flexors, which relax by Δl_e
+  (many mm), and l follows l_cmd + Δl_e − l_comp(f) up to the push's peak within the
+  motor's lag (τ·dΔl_e/dt < 1 mm). After the push the arm's fast return can exceed
+  the motor current limit, which back-drives the motor: a third, physical path."""
+  rec, l_cmd = _push_run(body, exact_params, data0, [0.0, 0.0, -50.0], f_max=150.0)
+  names = body.spec.muscle_names
+  for m in ("deltoid_ant", "biceps"):
+    i = names.index(m)
+    assert rec.delta_l_e[1, :, i].max() > 5e-3, m  # > 5 mm of relaxation
+    assert rec.delta_l_e[0, :, i].max() == 0.0, m  # not overloaded without the push
+  K, fb = float(exact_params.stiffness.stiffness[0]), float(exact_params.stiffness.f_bias[0])
+  pred = l_cmd[None] + rec.delta_l_e[1] + (rec.f[1] - fb) / K
+  np.testing.assert_allclose(rec.l[1, :PEAK + 1], pred[:PEAK + 1], atol=1e-3)
+
+
+def test_batched_equals_unbatched_and_seed_reproducible(body, default_params, data0):
+  key = jax.random.PRNGKey(3)
+  sc = scenarios.random_push_scenarios(key, body, default_params, 3, 2, max_force=40.0)
+  spec = mm.rollout_spec(body, 2)
+  rec = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(default_params, 3), sc, spec)
+  again = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(default_params, 3), sc, spec)
+  for a, b in zip(jax.tree.leaves(rec), jax.tree.leaves(again)):
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+  one = jax.jit(mm.rollout, static_argnames="spec")(
+      body.mjx_model, data0, default_params, jax.tree.map(lambda x: x[1], sc), spec=spec)
+  for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(rec)):
+    np.testing.assert_allclose(np.asarray(a), np.asarray(b)[1], rtol=1e-4, atol=1e-5)
+  # The same seed gives the same scenarios (and so the same numbers).
+  sc2 = scenarios.random_push_scenarios(key, body, default_params, 3, 2, max_force=40.0)
+  for a, b in zip(jax.tree.leaves(sc), jax.tree.leaves(sc2)):
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_changing_traced_parameters_does_not_recompile(body, default_params, data0):
+  sc = scenarios.random_push_scenarios(jax.random.PRNGKey(0), body, default_params, 3, 2)
+  spec = mm.rollout_spec(body, 2)
+  run = lambda p: mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(p, 3), sc, spec)
+  jax.block_until_ready(run(default_params))
+  n0 = mm.batch_rollout_jit._cache_size()
+  p = default_params
+  changed = p.replace(
+      muscle=p.muscle.replace(grommet_k1=p.muscle.grommet_k1 * 1.3,
+                              stiffness_scale=p.muscle.stiffness_scale * 0.9),
+      stiffness=p.stiffness.replace(stiffness=p.stiffness.stiffness * 2,
+                                    f_bias=p.stiffness.f_bias + 5),
+      limiter=mm.paper_limiter_params(body.n_muscles, f_max=80.0, enabled=True),
+      realism=p.realism.replace(joint_friction=p.realism.joint_friction * 3),
+      force_scale=jnp.asarray(2.0))
+  rec = jax.block_until_ready(run(changed))
+  assert mm.batch_rollout_jit._cache_size() == n0
+  assert not np.allclose(np.asarray(rec.tension), np.asarray(run(default_params).tension))
+
+
+def test_nan_is_reported_with_its_scenario(body, default_params, data0):
+  sc = scenarios.random_push_scenarios(jax.random.PRNGKey(0), body, default_params, 3, 2)
+  sc = sc.replace(l0=sc.l0.at[1, 4].set(jnp.nan))
+  rec = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(default_params, 3), sc,
+                         mm.rollout_spec(body, 2))
+  with pytest.raises(mm.NonFiniteRolloutError) as err:
+    mm.check_finite(rec, "test batch")
+  assert err.value.scenarios == [1]
+  assert "1" in str(err.value) and "test batch" in str(err.value)
+
+
+@pytest.mark.slow
+def test_thousand_random_rollouts_have_no_nan(body, default_params, data0):
+  """1 000 rollouts × 10 s, random reachable postures, random pushes up to 50 N."""
+  B, T = 1000, 50
+  sc = scenarios.random_push_scenarios(jax.random.PRNGKey(42), body, default_params, B, T,
+                                       max_force=50.0, n_pushes=3)
+  rec = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(default_params, B), sc,
+                         mm.rollout_spec(body, T))
+  mm.check_finite(rec, "1000 random rollouts")  # raises naming the scenarios
+  peak = np.linalg.norm(np.asarray(rec.external_force), axis=-1).max()
+  assert 20.0 < peak <= 50.0 + 1e-3  # the pushes really happened, within the limit
