@@ -29,9 +29,9 @@ PACKAGED_MODELS = ("arm", "arm_box", "arm_whiteboard")
 # Postures (degrees) the default arm holds against gravity with every tension within
 # 20–300 N (checked by tests/test_arm_model.py); used for random reachable postures.
 ARM_POSTURE_RANGE = {
-    "shoulder_flex": [-20.0, 95.0], "shoulder_abd": [0.0, 60.0],
+    "shoulder_flex": [-10.0, 80.0], "shoulder_abd": [0.0, 45.0],
     "shoulder_rot": [-35.0, 35.0], "elbow_flex": [10.0, 115.0],
-    "forearm_rot": [-45.0, 45.0]}
+    "forearm_rot": [-40.0, 30.0]}
 
 
 @dataclasses.dataclass

@@ -1,6 +1,6 @@
 <!--
   Default musculoskeletal arm of mjx_musc: a right human-sized arm (upper arm 0.28 m,
-  forearm + hand 0.30 m, 3.0 kg) with 3 shoulder hinges, 2 elbow hinges and 14
+  forearm + hand 0.30 m, 3.0 kg) with 3 shoulder hinges, 2 elbow hinges and 15
   spatial-tendon muscles (antagonistic, redundant, 2 biarticular), routed over a
   wrapping sphere at the shoulder and a wrapping cylinder at the elbow.
 
@@ -85,6 +85,7 @@
           <geom name="ulna" type="capsule" fromto="0 0 -0.02 0 0 -0.22" size="0.022"/>
           <site name="i_brachialis" pos="0.022 0 -0.04"/>
           <site name="i_triceps" pos="-0.022 0 0.015"/>
+          <site name="o_pronator_quadratus" pos="0.0 -0.045 -0.21"/>
 
           <body name="radius_hand">
             <inertial pos="0 0 -0.2" mass="0.8" diaginertia="0.004 0.004 0.0006"/>
@@ -98,6 +99,9 @@
             <site name="i_biceps" pos="0.022 -0.008 -0.05"/>
             <site name="i_pronator" pos="0.016 -0.022 -0.14"/>
             <site name="i_supinator" pos="0.016 0.022 -0.07"/>
+            <geom name="wrist_wrap" class="wrap" type="cylinder" fromto="0 0 -0.19 0 0 -0.24" size="0.016"/>
+            <site name="side_wrist_back" class="side" pos="-0.03 -0.01 -0.21"/>
+            <site name="i_pronator_quadratus" pos="-0.016 0.0 -0.21"/>
           </body>
         </body>
       </body>
@@ -147,6 +151,9 @@
     </spatial>
     <spatial name="supinator">
       <site site="o_supinator"/><site site="i_supinator"/>
+    </spatial>
+    <spatial name="pronator_quadratus">
+      <site site="o_pronator_quadratus"/><geom geom="wrist_wrap" sidesite="side_wrist_back"/><site site="i_pronator_quadratus"/>
     </spatial>
   </tendon>
 </mujoco>

@@ -1,0 +1,202 @@
+"""The default arm model, scene variants, bring-your-own MJCF, and bad-input errors."""
+
+from __future__ import annotations
+
+import textwrap
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+import mjx_musc as mm
+from mjx_musc import body_model, scenarios
+
+
+def _moment_arms(body, q):
+  m = body.mj_model
+  d = mujoco.MjData(m)
+  d.qpos[:] = q
+  mujoco.mj_forward(m, d)
+  J = np.zeros((m.ntendon, m.nv))
+  mujoco.mju_sparse2dense(J, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
+  return -J[list(body.spec.tendon_ids)]  # joint torque per newton of tension
+
+
+def test_default_arm_structure(body):
+  m = body.mj_model
+  assert body.spec.joint_names == ("shoulder_flex", "shoulder_abd", "shoulder_rot",
+                                   "elbow_flex", "forearm_rot")
+  assert body.n_muscles >= 10 and m.nu == body.n_muscles
+  arm_mass = m.body_mass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "upper_arm"):].sum()
+  assert arm_mass == pytest.approx(3.0, abs=0.1)
+  # Wrapping over a sphere at the shoulder and a cylinder at the elbow.
+  wrapped = {int(m.geom_type[g]) for g in m.wrap_objid[m.wrap_type == mujoco.mjtWrap.mjWRAP_SPHERE]}
+  assert wrapped == {int(mujoco.mjtGeom.mjGEOM_SPHERE)}
+  assert (m.wrap_type == mujoco.mjtWrap.mjWRAP_CYLINDER).any()
+  assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "hand") >= 0
+  assert (m.dof_damping > 0).all()
+  # Human-sized: hand ≈ 0.58 m below the shoulder with the arm hanging.
+  d = mujoco.MjData(m)
+  mujoco.mj_forward(m, d)
+  hand = d.site_xpos[body.spec.force_site_id]
+  assert np.linalg.norm(hand - d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "upper_arm")]) \
+      == pytest.approx(0.58, abs=0.02)
+  # No constraint rows: limits are soft (JAX penalties) and nothing collides.
+  assert not m.jnt_limited.any()
+  assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "hand") >= 0
+
+
+def test_muscles_antagonistic_redundant_and_biarticular(body):
+  rng = np.random.default_rng(0)
+  lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
+  biarticular = set()
+  for q in rng.uniform(lo, hi, size=(20, 5)):
+    R = _moment_arms(body, q)
+    # Every DoF has muscles pulling both ways (antagonism), and several per direction.
+    assert ((R > 2e-3).sum(axis=0) >= 2).all() and ((R < -2e-3).sum(axis=0) >= 1).all()
+    shoulder = np.abs(R[:, :3]).max(axis=1) > 5e-3
+    elbow = np.abs(R[:, 3]) > 5e-3
+    biarticular |= {body.spec.muscle_names[i] for i in np.where(shoulder & elbow)[0]}
+  assert {"biceps", "triceps_long"} <= biarticular
+
+
+def test_reachable_postures_are_holdable(body, exact_params):
+  """Random postures of the sampling range can be held with 20 N ≤ f ≤ 400 N: the exact
+  tension solve balances gravity to within 2 % of |τ| (or 0.05 N·m)."""
+  h_l = body_model.analytic_h_l(body, exact_params)
+
+  def solve(th):
+    tau = body_model.gravity_torque(body, th)
+    G = body_model.muscle_jacobian(h_l, th, jnp.full((body.n_muscles,), 30.0))
+    f = body_model.tension_solve(G, tau)
+    return tau, tau + G.T @ f, f
+
+  th = scenarios.random_postures(jax.random.PRNGKey(1), body, 32)
+  tau, res, f = (np.asarray(x) for x in jax.jit(jax.vmap(solve))(th))
+  res_n, tau_n = np.linalg.norm(res, axis=1), np.linalg.norm(tau, axis=1)
+  assert (res_n <= np.maximum(0.02 * tau_n, 0.05)).all(), (res_n, tau_n)
+  assert f.min() >= 20.0 - 1e-4 and f.max() < 400.0
+
+
+def test_tension_solve_on_linear_body():
+  """A hand-built linear body (1 joint, 3 muscles): the known answer of the QP."""
+  G = jnp.array([[0.02], [-0.03], [0.01]])
+  tau = jnp.array([1.0])
+  # Minimise (1 + 0.02 f1 − 0.03 f2 + 0.01 f3)² over f ≥ 10: with f1 = f3 = 10 the
+  # residual is 1.3 − 0.03 f2, zero at f2 = 43.33 N (the regulariser moves it < 0.01 N).
+  f = np.asarray(body_model.tension_solve(G, tau, f_min=10.0, reg=1e-8, iterations=2000))
+  np.testing.assert_allclose(f, [10.0, 1.3 / 0.03, 10.0], atol=0.05)
+
+
+def test_scene_variants_contact_only_with_hand_or_pen():
+  for scene, obj, tool in (("arm_box", "box", "hand"), ("arm_whiteboard", "whiteboard", "pen")):
+    b = mm.load_body(mm.BodyConfig(mjcf=scene, contact_geoms=[tool]))
+    m = b.mj_model
+    gid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n)
+    can = lambda a, c: bool((m.geom_contype[a] & m.geom_conaffinity[c])
+                            or (m.geom_contype[c] & m.geom_conaffinity[a]))
+    pairs = {(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, a),
+              mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, c))
+             for a in range(m.ngeom) for c in range(a + 1, m.ngeom) if can(a, c)}
+    assert pairs == {tuple(sorted((tool, obj), key=gid))}, pairs
+    assert b.spec.contact_geom_ids == (gid(tool),)
+
+
+BYO_MJCF = textwrap.dedent("""
+  <mujoco model="two_link">
+    <option timestep="0.002"/>
+    <worldbody>
+      <site name="o1" pos="0.03 0 0.05"/><site name="o2" pos="-0.03 0 0.05"/>
+      <body name="link">
+        <joint name="hinge" type="hinge" axis="0 1 0" range="-90 90" limited="true" damping="0.2"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.02" mass="0.5"/>
+        <site name="i1" pos="0.02 0 -0.1"/><site name="i2" pos="-0.02 0 -0.1"/>
+        <site name="i3" pos="0.03 0 -0.05"/><site name="tip" pos="0 0 -0.3"/>
+      </body>
+    </worldbody>
+    <tendon>
+      <spatial name="front"><site site="o1"/><site site="i1"/></spatial>
+      <spatial name="back"><site site="o2"/><site site="i2"/></spatial>
+      <spatial name="front2"><site site="o1"/><site site="i3"/></spatial>
+      <fixed name="coupling"><joint joint="hinge" coef="1"/></fixed>
+    </tendon>
+    <actuator><motor name="old" tendon="front" gear="1"/></actuator>
+  </mujoco>""")
+
+
+@pytest.fixture(scope="module")
+def byo_path(tmp_path_factory):
+  p = tmp_path_factory.mktemp("byo") / "two_link.xml"
+  p.write_text(BYO_MJCF)
+  return str(p)
+
+
+def test_bring_your_own_mjcf(byo_path):
+  cfg = mm.BodyConfig(mjcf=byo_path, force_site="tip", record_sites=["tip"],
+                      unit_overrides={"back": {"grommet_k1": 2.0e4}})
+  b = mm.load_body(cfg)
+  assert b.spec.muscle_names == ("front", "back", "front2")  # spatial tendons only
+  m = b.mj_model
+  assert m.nu == 3 and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "old") < 0
+  assert b.unit["grommet_k1"].tolist() == [1.5e4, 2.0e4, 1.5e4]
+  # It simulates: hold the link at 30° for 1 s.
+  p = mm.sim_params(b, realism=mm.RealismConfig(enabled=False))
+  sc = scenarios.hold_scenarios(b, p, jnp.deg2rad(jnp.array([[30.0]])), 5)
+  rec = mm.batch_rollout(b.mjx_model, mm.initial_data(b), mm.broadcast_params(p, 1), sc,
+                         mm.rollout_spec(b, 5))
+  mm.check_finite(rec)
+  assert abs(float(rec.theta[0, -1, 0]) - np.deg2rad(30.0)) < np.deg2rad(2.0)
+  assert rec.site_pos.shape == (1, 5, 1, 3)
+
+
+@pytest.mark.parametrize("cfg, match", [
+    (dict(muscles=["biceps", "bicep"]), r"body.muscles: unknown tendon 'bicep'.*biceps"),
+    (dict(mjcf="/no/such/arm.xml"), r"body.mjcf: file not found: /no/such/arm.xml"),
+    (dict(unit=mm.MuscleUnitConfig(grommet_k1=-1.0)), r"body.unit.grommet_k1 must be positive"),
+    (dict(unit_overrides={"biceps": {"dyneema_k": 0.0}}), r"body.unit.dyneema_k.*biceps"),
+    (dict(unit_overrides={"biceps": {"stiffnes": 1.0}}), r"unit_overrides.biceps: unknown field"),
+    (dict(force_site="hnd"), r"body.force_site: unknown site 'hnd'.*hand"),
+    (dict(contact_geoms=["pen2"]), r"body.contact_geoms: unknown geom"),
+    (dict(posture_range={"elbow": [0, 90]}), r"body.posture_range: unknown joint 'elbow'"),
+])
+def test_bad_body_config(cfg, match):
+  with pytest.raises(mm.ConfigError, match=match):
+    mm.load_body(mm.BodyConfig(**cfg))
+
+
+def test_non_spatial_muscle_is_rejected(byo_path):
+  with pytest.raises(mm.ConfigError, match=r"body.muscles: tendon 'coupling' is not a spatial"):
+    mm.load_body(mm.BodyConfig(mjcf=byo_path, force_site="tip", record_sites=[],
+                               muscles=["front", "coupling"]))
+
+
+def test_broken_mjcf_names_the_file(tmp_path):
+  p = tmp_path / "broken.xml"
+  p.write_text("<mujoco><worldbody><body></mujoco>")
+  with pytest.raises(mm.ConfigError, match=r"body.mjcf: cannot load .*broken.xml"):
+    mm.load_body(mm.BodyConfig(mjcf=str(p)))
+
+
+def test_bad_params_and_shapes(body, exact_params, data0):
+  with pytest.raises(mm.ConfigError, match=r"controller.stiffness must be > 0"):
+    mm.sim_params(body, mm.ControllerConfig(stiffness=-5.0))
+  with pytest.raises(mm.ConfigError, match=r"realism.sensor_noise_std must be >= 0"):
+    mm.sim_params(body, realism=mm.RealismConfig(sensor_noise_std=-1.0))
+  with pytest.raises(mm.ConfigError, match=r"controller.control_period"):
+    mm.rollout_spec(body, 2, mm.ControllerConfig(control_period=0.005))
+  sc = scenarios.hold_scenarios(body, exact_params, jnp.zeros((2, 5)), 2)
+  spec = mm.rollout_spec(body, 2)
+  run = lambda p, s: mm.batch_rollout(body.mjx_model, data0, p, s, spec)
+  with pytest.raises(mm.ConfigError, match=r"params.stiffness.stiffness: shape \(14,\)"):
+    run(exact_params, sc)  # unbatched params
+  bad_p = mm.broadcast_params(exact_params, 2)
+  bad_p = bad_p.replace(muscle=bad_p.muscle.replace(grommet_k1=jnp.ones((2, 13))))
+  with pytest.raises(mm.ConfigError, match=r"params.muscle.grommet_k1: shape \(2, 13\)"):
+    run(bad_p, sc)
+  with pytest.raises(mm.ConfigError, match=r"scenarios.commands: shape \(2, 3, 14\)"):
+    run(mm.broadcast_params(exact_params, 2),
+        sc.replace(commands=jnp.zeros((2, 3, 14))))
+  with pytest.raises(mm.ConfigError, match=r"scenarios.l0: shape \(2, 12\)"):
+    run(mm.broadcast_params(exact_params, 2), sc.replace(l0=jnp.zeros((2, 12))))
