@@ -189,14 +189,14 @@ def test_bad_params_and_shapes(body, exact_params, data0):
   sc = scenarios.hold_scenarios(body, exact_params, jnp.zeros((2, 5)), 2)
   spec = mm.rollout_spec(body, 2)
   run = lambda p, s: mm.batch_rollout(body.mjx_model, data0, p, s, spec)
-  with pytest.raises(mm.ConfigError, match=r"params.stiffness.stiffness: shape \(14,\)"):
+  with pytest.raises(mm.ConfigError, match=r"params.muscle.grommet_k1: shape \(15,\), expected \(2, 15\)"):
     run(exact_params, sc)  # unbatched params
   bad_p = mm.broadcast_params(exact_params, 2)
   bad_p = bad_p.replace(muscle=bad_p.muscle.replace(grommet_k1=jnp.ones((2, 13))))
   with pytest.raises(mm.ConfigError, match=r"params.muscle.grommet_k1: shape \(2, 13\)"):
     run(bad_p, sc)
-  with pytest.raises(mm.ConfigError, match=r"scenarios.commands: shape \(2, 3, 14\)"):
+  with pytest.raises(mm.ConfigError, match=r"scenarios.commands: shape \(2, 3, 15\)"):
     run(mm.broadcast_params(exact_params, 2),
-        sc.replace(commands=jnp.zeros((2, 3, 14))))
+        sc.replace(commands=jnp.zeros((2, 3, 15))))
   with pytest.raises(mm.ConfigError, match=r"scenarios.l0: shape \(2, 12\)"):
     run(mm.broadcast_params(exact_params, 2), sc.replace(l0=jnp.zeros((2, 12))))
