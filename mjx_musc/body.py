@@ -36,7 +36,7 @@ ARM_POSTURE_RANGE = {
 
 @dataclasses.dataclass
 class MuscleUnitConfig:
-  """Muscle-unit constants (SI). Defaults give ≈100 N at 2.4 mm and ≈300 N at 5 mm.
+  """Muscle-unit constants (SI). Defaults give 100 N at 2.4 mm and 300 N at 5.0 mm.
 
   See :class:`mjx_musc.muscle.MuscleUnitParams` for the meaning of each field.
   """
