@@ -10,8 +10,10 @@ with ``configs/config.yaml``; Hydra overrides change any key or config group::
   mjx-musc --config-dir my_configs body=my_robot   # your own group options
 
 Bad configs end with a one-paragraph message naming the key and exit status 2 (Hydra's
-own composition errors, e.g. an unknown key, exit with 1); a non-finite rollout exits
-with 3. Hydra writes nothing into the working directory: outputs go to the run directory.
+own composition errors, e.g. an unknown config-group option, exit with 1); a non-finite
+rollout exits with 3 (such a job also ends a local ``-m`` sweep). Hydra writes nothing
+into the working directory: outputs go to the run directory (a sweep's ``multirun.yaml``
+to ``<run.root>/multirun/<timestamp>``).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from mjx_musc.config import CONFIG_DIR
+from mjx_musc.config import CONFIG_DIR, check_override_keys
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 
 
@@ -47,6 +49,10 @@ def _app(cfg: DictConfig) -> None:
 
 def main() -> None:
   """Console script ``mjx-musc``: Hydra composes ``configs/`` and runs the demo."""
+  try:
+    check_override_keys(sys.argv[1:])  # unknown keys, with a suggestion, before Hydra
+  except ConfigError as e:
+    _report("config error", e, 2)
   _app()
 
 

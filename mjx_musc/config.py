@@ -39,8 +39,14 @@ from mjx_musc.params import ControllerConfig, RealismConfig
 
 T = TypeVar("T")
 
-#: Hydra config directory of a repository checkout / editable install.
-CONFIG_DIR = pathlib.Path(__file__).resolve().parents[1] / "configs"
+def _config_dir() -> pathlib.Path:
+  checkout = pathlib.Path(__file__).resolve().parents[1] / "configs"
+  packaged = pathlib.Path(__file__).resolve().parent / "conf"  # a wheel, if it ships them
+  return checkout if checkout.is_dir() or not packaged.is_dir() else packaged
+
+
+#: Hydra config directory: ``configs/`` of the repository checkout (editable install).
+CONFIG_DIR = _config_dir()
 
 
 @dataclasses.dataclass
@@ -160,6 +166,8 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
       raise errors[0]
     raise ConfigError(f"{where}: expected {_type_name(tp)}, got "
                       f"{type(value).__name__} {value!r}")
+  if value is None:
+    raise ConfigError(f"{where}: must not be null (expected {_type_name(tp)})")
   if dataclasses.is_dataclass(tp):
     return to_dataclass(tp, value, where)
   origin, args = typing.get_origin(tp), typing.get_args(tp)
@@ -248,6 +256,49 @@ def to_dataclass(cls: type[T], node: Any, prefix: str = "") -> T:
                         f" (valid keys of {prefix or 'the config'}: {', '.join(fields)})")
   kwargs = {name: _convert(hints[name], node[name], _join(prefix, name)) for name in node}
   return cls(**kwargs)
+
+
+_OVERRIDE_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
+  """Check the keys of plain ``key=value`` command-line overrides against the schema.
+
+  Hydra rejects an unknown key too, but without a suggestion; this names the full key
+  and the closest valid one. Arguments that are options (``-m``, ``--cfg``), appends
+  (``+key=``), deletions (``~key``), ``hydra.*`` keys, config-group choices
+  (``body=arm_box``, ``body/...``) and keys inside free-form mappings
+  (``body.unit_overrides.*``) are left to Hydra.
+
+  Raises:
+    ConfigError: for the first unknown key.
+  """
+  cls = cls or DemoConfig
+  groups = {f.name for f in dataclasses.fields(cls) if dataclasses.is_dataclass(f.type)
+            or dataclasses.is_dataclass(typing.get_type_hints(cls).get(f.name))}
+  for arg in args:
+    if arg.startswith(("-", "+", "~")) or "=" not in arg:
+      continue
+    key = arg.split("=", 1)[0]
+    if not _OVERRIDE_KEY.fullmatch(key) or key.startswith("hydra.") or key == "hydra":
+      continue
+    parts = key.split(".")
+    if len(parts) == 1 and parts[0] in groups:
+      continue  # a config-group choice
+    tp: Any = cls
+    for i, part in enumerate(parts):
+      while _is_union(tp):
+        tp = next(a for a in typing.get_args(tp) if a is not type(None))
+      if not dataclasses.is_dataclass(tp):
+        break  # inside a free-form mapping or a scalar: Hydra decides
+      hints = typing.get_type_hints(tp)
+      names = [f.name for f in dataclasses.fields(tp)]
+      if part not in names:
+        where = ".".join(parts[: i + 1])
+        parent = ".".join(parts[:i]) or "the config"
+        raise ConfigError(f"{where}: unknown key{_suggest(part, names)} (valid keys of "
+                          f"{parent}: {', '.join(names)})")
+      tp = hints[part]
 
 
 def _positive(where: str, value: float) -> None:

@@ -200,7 +200,8 @@ def format_table(rows: Sequence[Mapping[str, Any]], max_rows: int = 20) -> str:
           ("final_theta_err_deg", "θerr° end", "{:.1f}"),
           ("hand_disp_max_mm", "hand mm max", "{:.1f}"),
           ("hand_disp_final_mm", "hand mm end", "{:.1f}"),
-          ("final_joint_speed_dps", "speed°/s end", "{:.2f}")]
+          ("final_joint_speed_dps", "speed°/s end", "{:.2f}"),
+          ("max_contact_n", "contact N", "{:.1f}")]
   cols = [c for c in cols if c[0] in rows[0]]
   cells = [[fmt.format(r[k]) for k, _, fmt in cols] for r in rows[:max_rows]]
   widths = [max(len(h), *(len(c[i]) for c in cells)) for i, (_, h, _) in enumerate(cols)]

@@ -63,7 +63,7 @@ def _lines(time: np.ndarray, values: np.ndarray, which: Sequence[int] | None, na
 def plot_joint_angles(time: np.ndarray, theta: np.ndarray, joint_names: Sequence[str], *,
                       theta_ref: np.ndarray | None = None,
                       which: Sequence[int] | None = None) -> Figure:
-  """Joint angles ``(B, T, n_joints)`` rad, drawn in degrees; dashed: ``theta_ref (B, n_joints)``."""
+  """Joint angles ``(B, T, n_joints)`` rad, in degrees; dashed: ``theta_ref`` ``(B, n_joints)``."""
   ref = None if theta_ref is None else np.rad2deg(theta_ref)
   return _lines(time, np.rad2deg(theta), which, joint_names,
                 "Joint angles (dashed: commanded posture)" if ref is not None else "Joint angles",

@@ -1,0 +1,45 @@
+# Root config of `mjx-musc` (schema: mjx_musc.config.DemoConfig).
+# Compose with groups, override any key on the command line:
+#   mjx-musc body=arm_box realism=off experiment.n_scenarios=4 run.dir=runs/try1
+defaults:
+  - body: arm
+  - controller: default
+  - realism: default
+  - experiment: demo
+  - _self_
+  # Hydra logs to the terminal only: no <job>.log file in the working directory.
+  - override hydra/job_logging: quiet
+
+run:
+  # null: a fresh runs/<experiment.name>/<timestamp>; a given directory must not hold a
+  # completed run (its COMPLETE marker), else the run stops before writing anything.
+  dir: null
+  root: runs
+  # JAX persistent compilation cache (reruns of the same shapes compile much faster);
+  # null turns it off.
+  jax_cache_dir: ${oc.env:MJX_MUSC_JAX_CACHE,'~/.cache/mjx_musc/jax'}
+
+hydra:
+  # The run directory is made by mjx_musc.runs, not by Hydra: Hydra writes nothing to
+  # the working directory (no outputs/, no .hydra/, no log file).
+  run:
+    dir: .
+  output_subdir: null
+  job:
+    name: mjx-musc
+    chdir: false
+  help:
+    app_name: mjx-musc
+    header: |
+      mjx-musc: the simulation demo of a tendon-driven musculoskeletal arm in MuJoCo MJX
+      (random postures held under random pushes). Outputs go to run.dir, or to a fresh
+      <run.root>/<experiment.name>/<timestamp>; Hydra writes nothing else.
+    footer: |
+      Examples:
+        mjx-musc experiment.n_scenarios=4 experiment.n_keyframes=25 realism=off
+        mjx-musc body=arm_box controller=limiter run.dir=runs/box1
+        mjx-musc -m experiment.seed=0,1,2
+      Use --hydra-help for Hydra's own options.
+  sweep:
+    dir: ${run.root}/multirun/${now:%Y%m%d-%H%M%S}
+    subdir: ${hydra.job.num}
