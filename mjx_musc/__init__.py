@@ -1,5 +1,16 @@
 """mjx_musc: differentiable simulation of tendon-driven musculoskeletal arms in MJX."""
 
+import contextlib as _contextlib
+import io as _io
+
+# mujoco.mjx prints "Failed to import warp" on import when the optional MJX-Warp backend
+# is absent; the project targets the JAX implementation, so that line is only noise.
+with _contextlib.redirect_stdout(_io.StringIO()) as _out:
+  from mujoco import mjx as _mjx  # noqa: F401
+for _line in _out.getvalue().splitlines():
+  if "import warp" not in _line and "import mujoco_warp" not in _line:
+    print(_line)
+
 from mjx_musc.body import Body, BodyConfig, BodySpec, MuscleUnitConfig, load_body
 from mjx_musc.control import (LimiterParams, StiffnessControlParams, interpolate_keyframes,
                               motor_target, paper_limiter_params, stiffness_compensation,
@@ -13,7 +24,8 @@ from mjx_musc.params import (ControllerConfig, LimiterConfig, RealismConfig, Sim
                              broadcast_params, sim_params, validate_params)
 from mjx_musc.realism import RealismParams, load_cell
 from mjx_musc.simulate import (Recording, RolloutSpec, Scenario, batch_rollout,
-                               batch_rollout_jit, check_finite, validate_scenarios, find_nonfinite, initial_data, rollout,
+                               batch_rollout_jit, check_finite, compile_batch_rollout,
+                               validate_scenarios, find_nonfinite, initial_data, rollout,
                                rollout_spec)
 
 __version__ = "0.1.0"
@@ -42,6 +54,7 @@ __all__ = [
     "batch_rollout_jit",
     "broadcast_params",
     "check_finite",
+    "compile_batch_rollout",
     "constant_push",
     "elastic_tension",
     "elongation_at_tension",

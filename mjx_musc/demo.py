@@ -97,10 +97,7 @@ def build_scenarios(body: Body, params: SimParams, spec: RolloutSpec,
   return scenarios.random_push_scenarios(
       jax.random.PRNGKey(exp.seed), body, params, exp.n_scenarios, spec.n_keyframes,
       max_force=exp.max_force, n_pushes=exp.n_pushes, duration=tuple(exp.push_duration),
-      bandwidth=exp.push_bandwidth, f_min=exp.f_min)
-
-
-_batch_rollout = jax.jit(simulate.batch_rollout, static_argnames=("spec",))
+      bandwidth=exp.push_bandwidth, f_min=exp.f_min, keyframe_period=spec.keyframe_period)
 
 
 def simulate_batch(body: Body, params: SimParams, scen: Scenario, spec: RolloutSpec
@@ -114,9 +111,9 @@ def simulate_batch(body: Body, params: SimParams, scen: Scenario, spec: RolloutS
   data0 = simulate.initial_data(body)
   pb = broadcast_params(params, batch)
   t0 = time.perf_counter()
-  compiled = _batch_rollout.lower(body.mjx_model, data0, pb, scen, spec).compile()
+  run = simulate.compile_batch_rollout(body.mjx_model, data0, pb, scen, spec)
   t1 = time.perf_counter()
-  rec = jax.block_until_ready(compiled(body.mjx_model, data0, pb, scen))
+  rec = jax.block_until_ready(run(pb, scen))
   t2 = time.perf_counter()
   return jax.device_get(rec), {"compile_s": t1 - t0, "run_s": t2 - t1}
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -39,6 +41,13 @@ def posture_commands(body: Body, params: SimParams, theta: Array, *, f_min: floa
   return l_cmd, h_l(theta, f_ref), f_ref
 
 
+@functools.partial(jax.jit, static_argnames=("body", "f_min"))
+def batch_posture_commands(body: Body, params: SimParams, thetas: Array, f_min: float = 20.0
+                           ) -> tuple[Array, Array, Array]:
+  """:func:`posture_commands` for a batch ``(B, n_joints)`` (jitted once per body)."""
+  return jax.vmap(lambda th: posture_commands(body, params, th, f_min=f_min))(thetas)
+
+
 def hold_scenarios(
     body: Body, params: SimParams, thetas: Array, n_keyframes: int, *,
     pushes: human.PushProfile | None = None, seed: int = 0, f_min: float = 20.0,
@@ -50,8 +59,7 @@ def hold_scenarios(
   site. ``params`` is unbatched (its stiffness-control constants make the commands).
   """
   batch = thetas.shape[0]
-  l_cmd, l0, _ = jax.jit(jax.vmap(lambda th: posture_commands(body, params, th, f_min=f_min))
-                         )(thetas)
+  l_cmd, l0, _ = batch_posture_commands(body, params, thetas, f_min)
   if pushes is None:
     pushes = jax.vmap(lambda _: human.no_push())(jnp.arange(batch))
   return Scenario(
@@ -68,14 +76,20 @@ def hold_scenarios(
 def random_push_scenarios(
     key: Array, body: Body, params: SimParams, batch: int, n_keyframes: int, *,
     max_force: float = 50.0, n_pushes: int = 2, duration: tuple[float, float] = (0.5, 2.0),
-    bandwidth: float = 1.0, f_min: float = 20.0,
+    bandwidth: float = 1.0, f_min: float = 20.0, keyframe_period: float = 0.2,
 ) -> Scenario:
   """Random reachable postures held while random smooth pushes act on the force site."""
   k_post, k_push, k_noise = jax.random.split(key, 3)
   thetas = random_postures(k_post, body, batch)
-  horizon = n_keyframes * 0.2
-  pushes = jax.vmap(lambda k: human.sample_push_profile(
-      k, horizon=horizon, max_force=max_force, n_pushes=n_pushes, duration=duration,
-      bandwidth=bandwidth))(jax.random.split(k_push, batch))
+  pushes = _sample_pushes(jax.random.split(k_push, batch), n_keyframes * keyframe_period,
+                          float(max_force), n_pushes, tuple(duration), float(bandwidth))
   scen = hold_scenarios(body, params, thetas, n_keyframes, pushes=pushes, f_min=f_min)
   return scen.replace(key=jax.random.split(k_noise, batch))
+
+
+@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5))
+def _sample_pushes(keys: Array, horizon: Array, max_force: float, n_pushes: int,
+                   duration: tuple[float, float], bandwidth: float) -> human.PushProfile:
+  return jax.vmap(lambda k: human.sample_push_profile(
+      k, horizon=horizon, max_force=max_force, n_pushes=n_pushes, duration=duration,
+      bandwidth=bandwidth))(keys)

@@ -233,7 +233,6 @@ def initial_data(body: Body) -> mjx.Data:
 def rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario: Scenario,
             spec: RolloutSpec) -> Recording:
   """Run one scenario and record keyframe-rate signals (pure; vmap/jit it)."""
-  n = spec.body.n_muscles
   tpk, sub = spec.ticks_per_keyframe, spec.substeps
   d = data0.replace(qpos=scenario.qpos0.astype(data0.qpos.dtype),
                     qvel=jnp.zeros_like(data0.qvel))
@@ -268,9 +267,12 @@ def rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario: Scen
                     external_force=obs["external_force"])
     return carry, rec
 
-  tension0 = jnp.zeros((n,), dtype=jnp.float32)
-  carry = (d, scenario.l0.astype(jnp.float32), scenario.delta_l_e0.astype(jnp.float32),
-           tension0, _empty_obs(spec, model))
+  # The load cell reads the tension of the initial state from the first tick on.
+  l0 = scenario.l0.astype(jnp.float32)
+  d_pos = mjx.tendon(model, mjx.kinematics(model, d))
+  tension0 = muscle.elastic_tension(d_pos.ten_length[np.asarray(spec.body.tendon_ids)] - l0,
+                                    params.muscle)
+  carry = (d, l0, scenario.delta_l_e0.astype(jnp.float32), tension0, _empty_obs(spec, model))
   _, recording = jax.lax.scan(keyframe_fn, carry, jnp.arange(spec.n_keyframes))
   return recording
 
@@ -343,6 +345,23 @@ def batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario
   validate_params(params, spec.body.n_muscles, int(data0.qvel.shape[0]), batch)
   return batch_rollout_jit(model, data0, canonical_floats(params), canonical_floats(scenarios),
                            spec)
+
+
+def compile_batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams,
+                          scenarios: Scenario, spec: RolloutSpec):
+  """Ahead-of-time compile :func:`batch_rollout` for these shapes (to time compiles apart).
+
+  Returns:
+    ``run(params, scenarios) -> Recording`` for inputs of the same shapes.
+  """
+  batch = validate_scenarios(scenarios, spec, int(data0.qpos.shape[0]))
+  validate_params(params, spec.body.n_muscles, int(data0.qvel.shape[0]), batch)
+  compiled = batch_rollout_jit.lower(model, data0, canonical_floats(params),
+                                     canonical_floats(scenarios), spec=spec).compile()
+
+  def run(params: SimParams, scenarios: Scenario) -> Recording:
+    return compiled(model, data0, canonical_floats(params), canonical_floats(scenarios))
+  return run
 
 
 def canonical_floats(tree):

@@ -99,9 +99,9 @@
             <site name="i_biceps" pos="0.022 -0.008 -0.05"/>
             <site name="i_pronator" pos="0.016 -0.022 -0.14"/>
             <site name="i_supinator" pos="0.016 0.022 -0.07"/>
-            <geom name="wrist_wrap" class="wrap" type="cylinder" fromto="0 0 -0.19 0 0 -0.24" size="0.016"/>
+            <geom name="wrist_wrap" class="wrap" type="cylinder" fromto="0 0 -0.19 0 0 -0.24" size="0.012"/>
             <site name="side_wrist_back" class="side" pos="-0.03 -0.01 -0.21"/>
-            <site name="i_pronator_quadratus" pos="-0.016 0.0 -0.21"/>
+            <site name="i_pronator_quadratus" pos="-0.02 0.004 -0.21"/>
           </body>
         </body>
       </body>
