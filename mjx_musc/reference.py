@@ -290,6 +290,10 @@ class _Loop:
     self.has_hand = bool(np.any(np.isfinite(scen.hand.start) & (scen.hand.start
                                                                 < scen.hand.stop)))
 
+  def start(self, ten_length: np.ndarray) -> None:
+    """The load cell reads the initial state's static tension ``g(L(θ₀) − l₀)`` at tick 0."""
+    self.tension = self.law.elastic_tension(ten_length[:, self.tid] - self.l)
+
   def reading(self, tick: int) -> np.ndarray:
     """Load-cell reading of the current tension at control tick ``tick``."""
     return self.tension + self.law.sensor_bias + self.law.sensor_noise_std * self.noise(tick)
@@ -301,7 +305,7 @@ class _Loop:
     self.delta_l_e = self.law.tension_limiter(self.delta_l_e, f_meas)
     self.target = self.law.motor_target(l_cmd, self.delta_l_e, f_meas)
 
-  def hand_active(self, t: np.ndarray) -> bool:
+  def any_hand_holds(self, t: np.ndarray) -> bool:
     return self.has_hand and bool(np.any(hand_active(self.scen.hand, t)))
 
   def physics_inputs(
@@ -403,7 +407,8 @@ def _batched_scenarios(scenarios: Scenario, batch: int | None) -> Any:
 
 
 def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: RolloutSpec,
-                      *, noise: str = "jax", seed: int = 0) -> Recording:
+                      *, noise: str = "jax", seed: int = 0, force_perturbation: float = 0.0
+                      ) -> Recording:
   """One scenario stepped in C MuJoCo (``mj_step1``/muscle law/``mj_step2``), float64.
 
   The C counterpart of :func:`mjx_musc.simulate.rollout`.
@@ -415,7 +420,12 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
     spec: the rollout's static settings (from :func:`mjx_musc.simulate.rollout_spec`).
     noise: ``"jax"`` draws the MJX rollout's load-cell noise exactly, ``"numpy"`` draws
       it from ``np.random.default_rng(seed)``.
-    seed: seed of the NumPy noise.
+    seed: seed of the NumPy noise and of the force perturbation.
+    force_perturbation: relative random perturbation ``ε`` of the muscle actuator forces
+      (each is multiplied by ``1 + ε·N(0, 1)`` every step); 0 for none. A conditioning
+      check: with ``ε = 1e-9`` a well-posed scenario moves by ~1e-9, one whose dynamics
+      are discontinuous (e.g. a tendon path that jumps between wrapping and not)
+      by far more, and then no float32 simulation can match float64 closely.
 
   Returns:
     :class:`~mjx_musc.simulate.Recording` of float64 NumPy arrays with leading axis ``T``.
@@ -429,11 +439,14 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
   d = mujoco.MjData(m)
   d.qpos[:] = scen.qpos0[0]
   d.qvel[:] = 0.0
+  mujoco.mj_fwdPosition(m, d)
+  loop.start(d.ten_length[None])
   aid = np.asarray(body.spec.actuator_ids, dtype=int)
   out = _RecordingBuffer(1, spec)
   tpk, sub = spec.ticks_per_keyframe, spec.substeps
   site_vel = np.zeros(6)
   contact = np.zeros(len(body.spec.contact_geom_ids))
+  perturb = np.random.default_rng(seed + 1)
   for k in range(spec.n_keyframes):
     for j in range(tpk):
       loop.control_tick(k * tpk + j)
@@ -441,12 +454,14 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
         mujoco.mj_step1(m, d)
         t = np.asarray([d.time])
         vel = None
-        if loop.hand_active(t):
+        if loop.any_hand_holds(t):
           mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, loop.fsite, site_vel, 0)
           vel = site_vel[3:][None].copy()
         ctrl, qfrc, wrench, obs = loop.physics_inputs(
             t, d.ten_length[None], d.ten_velocity[None], d.qpos[None], d.qvel[None],
             d.site_xpos[None], d.xipos[None], vel)
+        if force_perturbation:
+          ctrl = ctrl * (1.0 + force_perturbation * perturb.standard_normal(ctrl.shape))
         d.ctrl[:] = 0.0
         d.ctrl[aid] = ctrl[0]
         d.qfrc_applied[:] = 0.0
@@ -537,11 +552,13 @@ class BatchReference:
     for name in ("ctrl", "qfrc_applied", "xfrc_applied"):
       st[name][:] = 0.0
     bt.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+    loop.start(o["ten_length"])
     aid = np.asarray(body.spec.actuator_ids, dtype=int)
     geoms = body.spec.contact_geom_ids
     out = _RecordingBuffer(self.nsim, spec)
     tpk, sub = spec.ticks_per_keyframe, spec.substeps
     contact = np.zeros((self.nsim, len(geoms)))
+    d = mujoco.MjData(body.mj_model) if geoms else None  # to read contacts into
     ctrl_view, qfrc_view = st["ctrl"], st["qfrc_applied"]
     xfrc_body = st["xfrc_applied"][:, loop.fbody]
     for k in range(spec.n_keyframes):
@@ -549,7 +566,7 @@ class BatchReference:
         loop.control_tick(k * tpk + j)
         for s in range(sub):
           t = st["time"].copy()
-          vel = self._site_velocity(loop) if loop.hand_active(t) else None
+          vel = self._site_velocity(loop) if loop.any_hand_holds(t) else None
           ctrl, qfrc, wrench, obs = loop.physics_inputs(
               t, o["ten_length"], o["ten_velocity"], st["qpos"], st["qvel"],
               o["site_xpos"], o["xipos"], vel)
@@ -558,7 +575,6 @@ class BatchReference:
           xfrc_body[:] = wrench
           if geoms and j == tpk - 1 and s == sub - 1:
             bt.step(stage=mujoco.mjtStage.mjSTAGE_NONE)
-            d = mujoco.MjData(body.mj_model)
             for i in range(self.nsim):
               bt.get_data(i, d)
               contact[i] = _contact_forces(body.mj_model, d, geoms)
