@@ -450,9 +450,9 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
   for k in range(spec.n_keyframes):
     for j in range(tpk):
       loop.control_tick(k * tpk + j)
-      for _ in range(sub):
+      for i in range(sub):
         mujoco.mj_step1(m, d)
-        t = np.asarray([d.time])
+        t = np.asarray([((k * tpk + j) * sub + i) * spec.dt])  # as simulate.rollout
         vel = None
         if loop.any_hand_holds(t):
           mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, loop.fsite, site_vel, 0)
@@ -565,7 +565,7 @@ class BatchReference:
       for j in range(tpk):
         loop.control_tick(k * tpk + j)
         for s in range(sub):
-          t = st["time"].copy()
+          t = np.full(self.nsim, ((k * tpk + j) * sub + s) * spec.dt)  # as simulate.rollout
           vel = self._site_velocity(loop) if loop.any_hand_holds(t) else None
           ctrl, qfrc, wrench, obs = loop.physics_inputs(
               t, o["ten_length"], o["ten_velocity"], st["qpos"], st["qvel"],

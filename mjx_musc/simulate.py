@@ -173,9 +173,12 @@ def _site_velocity(model: mjx.Model, d: mjx.Data, site: int, body: int) -> Array
 
 def physics_step(
     model: mjx.Model, spec: RolloutSpec, params: SimParams, scenario: Scenario,
-    d: mjx.Data, l: Array, target: Array,
+    d: mjx.Data, l: Array, target: Array, t: Array,
 ) -> tuple[mjx.Data, Array, dict[str, Array]]:
-  """One physics step with the muscle units in the loop.
+  """One physics step with the muscle units in the loop, starting at time ``t``.
+
+  ``t`` is ``step index × dt`` rather than the float32 sum ``d.time``, so that force
+  windows open on the same step on every device and in the C reference.
 
   Returns the new data, the new motor-side lengths and the signals observed at the
   start of the step (the instant whose tension was applied).
@@ -204,8 +207,8 @@ def physics_step(
   site_pos = d.site_xpos[b.force_site_id]
   site_vel = _site_velocity(model, d, b.force_site_id, b.force_body_id)
   ext = params.force_scale * (
-      human.push_force(scenario.push, d.time)
-      + human.hand_force(scenario.hand, d.time, site_pos, site_vel, spec.keyframe_period))
+      human.push_force(scenario.push, t)
+      + human.hand_force(scenario.hand, t, site_pos, site_vel, spec.keyframe_period))
   torque = jnp.cross(site_pos - d.xipos[b.force_body_id], ext)
   xfrc = jnp.zeros_like(d.xfrc_applied).at[b.force_body_id].set(jnp.concatenate([ext, torque]))
 
@@ -247,12 +250,13 @@ def rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario: Scen
     dle = control.tension_limiter(dle, f_meas, params.limiter)
     target = control.motor_target(l_cmd, dle, f_meas, params.stiffness)
 
-    def sub_fn(c, _):
+    def sub_fn(c, j):
       d, l, _ = c
-      d, l, obs = physics_step(model, spec, params, scenario, d, l, target)
+      t = (tick * sub + j).astype(jnp.float32) * spec.dt
+      d, l, obs = physics_step(model, spec, params, scenario, d, l, target, t)
       return (d, l, obs), None
 
-    (d, l, obs), _ = jax.lax.scan(sub_fn, (d, l, _empty_obs(spec, model)), None, length=sub)
+    (d, l, obs), _ = jax.lax.scan(sub_fn, (d, l, _empty_obs(spec, model)), jnp.arange(sub))
     return (d, l, dle, obs["tension"], obs), None
 
   def keyframe_fn(carry, k):

@@ -33,10 +33,9 @@ of the muscle forces moves the C trajectory by < 1e-5 rad (observed ~5e-11). It
 failed, e.g., on the arm of commit 3a75e04, whose ``pronator_quadratus`` insertion lay
 on the ``wrist_wrap`` cylinder: its path length jumped between wrapping and not from
 step to step (θ moved by ~3e-3 rad under the perturbation, and MJX and C by up to
-0.3 rad). Left out of the MJX comparison on purpose: (1) a hand whose start/stop times
-fall on the physics-step grid (t = 0.1 s is step 50 ± rounding, so the hand lets go
-one step earlier or later; the test's hand uses 0.101–0.701 s); (2) an engaged tension
-limiter: paper eq. 3 jumps from ``Δl_e`` to ``C_gain·d`` when ``f`` crosses ``f_max``
+0.3 rad). Both implementations take the time of step ``i`` as ``i·dt`` (not a float32
+running sum), so force windows open on the same step. Left out of the MJX comparison on
+purpose: an engaged tension limiter: paper eq. 3 jumps from ``Δl_e`` to ``C_gain·d`` when ``f`` crosses ``f_max``
 upward, so 0.02 N in a reading near ``f_max`` changes ``Δl_e`` by millimetres (the
 C-only batch-vs-single test includes it).
 """
