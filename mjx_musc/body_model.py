@@ -3,17 +3,19 @@
 The nominal body gives ``h_l(θ, f) = L(θ) − g⁻¹(f)`` exactly (DESIGN §4: ``h_1(θ) = L(θ)``
 and the hardware elongation ``h_2(θ, f) = −g⁻¹(f) ≤ 0``), the muscle Jacobian
 ``G = ∂h_l/∂θ = ∂L/∂θ`` and the gravity-compensation torque ``τ(θ)`` by MJX inverse
-dynamics at rest. The learned MAE (a later issue) provides the same ``h_l`` signature, so
-:func:`tension_solve` and :func:`ctrl` work with either.
+dynamics at rest. The learned MAE (:mod:`mjx_musc.mae`) provides the same ``h_l``
+signature, so :func:`tension_solve` and :func:`ctrl_solution` work with either.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from flax import struct
 from mujoco import mjx
 
 from mjx_musc import control, muscle
@@ -28,12 +30,43 @@ def _with_joints(body: Body, d: mjx.Data, theta: Array) -> mjx.Data:
   return d.replace(qpos=d.qpos.at[np.asarray(body.spec.qpos_adr)].set(theta))
 
 
+def tendon_lengths_and_moments(body: Body, theta: Array) -> tuple[Array, Array]:
+  """Muscle path lengths ``L(θ)`` and MJX's analytic moment arms ``∂L/∂θ``.
+
+  Args:
+    body: the body (1-dof joints: the columns are the joints' dofs).
+    theta: ``(n_joints,)`` joint angles, rad.
+
+  Returns:
+    ``(L (n,) m, ∂L/∂θ (n, n_joints) m/rad)``.
+  """
+  m = body.mjx_model
+  d = _with_joints(body, mjx.make_data(m), theta)
+  d = mjx.kinematics(m, d)
+  d = mjx.com_pos(m, d)  # the moment arms need the dof axes (cdof)
+  d = mjx.tendon(m, d)
+  ids = np.asarray(body.spec.tendon_ids)
+  return d.ten_length[ids], d._impl.ten_J[ids][:, np.asarray(body.spec.dof_adr)]
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
 def tendon_lengths(body: Body, theta: Array) -> Array:
-  """Muscle path lengths ``L(θ)``, m, ``(n,)`` for joint angles ``θ`` ``(n_joints,)``."""
-  d = _with_joints(body, mjx.make_data(body.mjx_model), theta)
-  d = mjx.kinematics(body.mjx_model, d)
-  d = mjx.tendon(body.mjx_model, d)
-  return d.ten_length[np.asarray(body.spec.tendon_ids)]
+  """Muscle path lengths ``L(θ)``, m, ``(n,)`` for joint angles ``θ`` ``(n_joints,)``.
+
+  Its derivative is MJX's analytic moment-arm matrix (``ten_J``), not autodiff through
+  the wrapping geometry: differentiating MJX's sphere/cylinder wrap gives NaN or wrong
+  moment arms at ≈ 0.5 % of random postures of the default arm (where a path switches
+  between wrapping and not), while ``ten_J`` matches central differences there.
+  """
+  return tendon_lengths_and_moments(body, theta)[0]
+
+
+@tendon_lengths.defjvp
+def _tendon_lengths_jvp(body: Body, primals: tuple[Array], tangents: tuple[Array]
+                        ) -> tuple[Array, Array]:
+  (theta,), (dtheta,) = primals, tangents
+  L, J = tendon_lengths_and_moments(body, theta)
+  return L, J @ dtheta
 
 
 def gravity_torque(body: Body, theta: Array) -> Array:
@@ -97,22 +130,53 @@ def tension_solve(G: Array, tau: Array, *, f_min: float | Array = 20.0, reg: flo
   return f
 
 
-def ctrl(body: Body, params: SimParams, h_l: HL, theta: Array, *, f_min: float = 20.0,
-         reg: float = 1e-6, iterations: int = 400) -> tuple[Array, Array]:
+@struct.dataclass
+class CtrlSolution:
+  """CTRL's output for one target (add a leading axis when vmapped).
+
+  Attributes:
+    l_ref: ``(n,)`` muscle-length commands ``h_l(θ_ref, f_ref) + l_comp(f_ref)``, m.
+    f_ref: ``(n,)`` tensions of the solve, N (``≥ f_min``).
+    tau: ``(n_joints,)`` gravity-compensation torque ``τ(θ_ref)`` of the nominal body, N·m.
+    G: ``(n, n_joints)`` the body model's muscle Jacobian ``∂h_l/∂θ`` used by the solve.
+    residual: ``(n_joints,)`` ``τ + Gᵀ f_ref``, N·m (0 when the muscles balance ``τ``).
+  """
+
+  l_ref: Array
+  f_ref: Array
+  tau: Array
+  G: Array
+  residual: Array
+
+
+def ctrl_solution(body: Body, params: SimParams, h_l: HL, theta: Array, *, f_min: float = 20.0,
+                  reg: float = 1e-6, iterations: int = 400) -> CtrlSolution:
   """CTRL: ``θ_ref → (l_ref, f_ref)`` with ``l_ref = h_l(θ_ref, f_ref) + l_comp(f_ref)``.
+
+  ``τ(θ_ref)`` from the nominal body (:func:`gravity_torque`), ``G = ∂h_l/∂θ`` at
+  ``f = f_min + 10 N``, then :func:`tension_solve`.
 
   Args:
     body: the nominal body (for the gravity torque).
     params: gives the stiffness-control constants ``K``, ``f_bias``.
-    h_l: the body model's ``h_l`` (exact here; the MAE's later).
+    h_l: the body model's ``h_l`` (exact: :func:`analytic_h_l`; learned:
+      :func:`mjx_musc.mae.h_l`).
     theta: ``(n_joints,)`` target joint angles, rad.
+    f_min, reg, iterations: of :func:`tension_solve`.
 
   Returns:
-    ``(l_ref, f_ref)``, each ``(n,)``.
+    The :class:`CtrlSolution`.
   """
   tau = gravity_torque(body, theta)
   f_guess = jnp.full((body.n_muscles,), f_min + 10.0)
   G = muscle_jacobian(h_l, theta, f_guess)
   f_ref = tension_solve(G, tau, f_min=f_min, reg=reg, iterations=iterations)
   l_ref = h_l(theta, f_ref) + control.stiffness_compensation(f_ref, params.stiffness)
-  return l_ref, f_ref
+  return CtrlSolution(l_ref=l_ref, f_ref=f_ref, tau=tau, G=G, residual=tau + G.T @ f_ref)
+
+
+def ctrl(body: Body, params: SimParams, h_l: HL, theta: Array, *, f_min: float = 20.0,
+         reg: float = 1e-6, iterations: int = 400) -> tuple[Array, Array]:
+  """``(l_ref, f_ref)`` of :func:`ctrl_solution` (same arguments)."""
+  sol = ctrl_solution(body, params, h_l, theta, f_min=f_min, reg=reg, iterations=iterations)
+  return sol.l_ref, sol.f_ref

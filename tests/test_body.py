@@ -80,6 +80,30 @@ def test_reachable_postures_are_holdable(body, exact_params):
   assert f.min() >= 20.0 - 1e-4 and f.max() < 400.0
 
 
+def test_moment_arms_match_central_differences(body, exact_params):
+  """``G = ∂h_l/∂θ`` of the exact body is finite at 2048 random postures and equals
+  central differences of ``L(θ)`` (float32, ε = 1e-3 rad: within 2e-4 m/rad) at
+  postures where autodiff through MJX's wrapping gave NaN or wrong moment arms."""
+  h_l = body_model.analytic_h_l(body, exact_params)
+  f = jnp.full((body.n_muscles,), 30.0)
+  jac = jax.jit(jax.vmap(lambda th: body_model.muscle_jacobian(h_l, th, f)))
+  th = scenarios.random_postures(jax.random.PRNGKey(0), body, 2048)
+  assert np.isfinite(np.asarray(jac(th))).all()
+  # Postures (deg) where jacfwd through the wrap was NaN/inf or off by > 1 cm/rad.
+  hard = np.deg2rad(np.array([[0.13, 30.46, 30.65, 109.13, 6.98],
+                              [20.67, 15.48, 0.44, 112.3, -28.5],
+                              [20.78, 4.03, 25.07, 80.8, -27.19]], np.float32))
+  lengths = jax.jit(jax.vmap(lambda th: body_model.tendon_lengths(body, th)))
+  eps = 1e-3
+  eye = np.eye(len(body.spec.qpos_adr), dtype=np.float32)
+  for th0 in hard:
+    G = np.asarray(jac(jnp.asarray(th0[None])))[0]
+    L_plus = np.asarray(lengths(jnp.asarray(th0 + eps * eye)))
+    L_minus = np.asarray(lengths(jnp.asarray(th0 - eps * eye)))
+    fd = ((L_plus - L_minus) / (2 * eps)).T
+    np.testing.assert_allclose(G, fd, atol=2e-4)
+
+
 def test_tension_solve_on_linear_body():
   """A hand-built linear body (1 joint, 3 muscles): the known answer of the QP."""
   G = jnp.array([[0.02], [-0.03], [0.01]])
