@@ -1,4 +1,4 @@
-# Root config of `mjx-musc` (schema: mjx_musc.config.DemoConfig).
+# Root config of `mjx-musc` (schema: mjx_musc.config.SCHEMAS[experiment.kind]).
 # Compose with groups, override any key on the command line:
 #   mjx-musc body=arm_box realism=off experiment.n_scenarios=4 run.dir=runs/try1
 defaults:
@@ -31,14 +31,17 @@ hydra:
   help:
     app_name: mjx-musc
     header: |
-      mjx-musc: the simulation demo of a tendon-driven musculoskeletal arm in MuJoCo MJX
-      (random postures held under random pushes). Outputs go to run.dir, or to a fresh
-      <run.root>/<experiment.name>/<timestamp>; Hydra writes nothing else.
+      mjx-musc: experiments with a tendon-driven musculoskeletal arm in MuJoCo MJX.
+      experiment=demo (default): random postures held under random pushes;
+      experiment=mae: collect data, train the Musculoskeletal AutoEncoder, EST/CTRL.
+      Outputs go to run.dir, or to a fresh <run.root>/<experiment.name>/<timestamp>;
+      Hydra writes nothing else.
     footer: |
       Examples:
         mjx-musc experiment.n_scenarios=4 experiment.n_keyframes=25 realism=off
         mjx-musc body=arm_box controller=limiter run.dir=runs/box1
         mjx-musc -m experiment.seed=0,1,2
+        mjx-musc experiment=mae experiment.network.epochs=100
       Use --hydra-help for Hydra's own options.
   sweep:
     dir: ${run.root}/multirun/${now:%Y%m%d-%H%M%S}

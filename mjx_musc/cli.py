@@ -1,9 +1,12 @@
 """``mjx-musc``: the command line (Hydra) entry point.
 
 ``mjx-musc`` runs the default experiment (the simulation demo, :func:`mjx_musc.demo.run_demo`)
-with ``configs/config.yaml``; Hydra overrides change any key or config group::
+with ``configs/config.yaml``; ``experiment=<option>`` picks another experiment (its
+``kind`` selects the schema and the run function, :data:`mjx_musc.config.RUNNERS`), and
+Hydra overrides change any key or config group::
 
   mjx-musc experiment.n_scenarios=4 experiment.n_keyframes=10 realism=off body=arm_box
+  mjx-musc experiment=mae               # collect data, train the MAE, EST/CTRL metrics
   mjx-musc run.dir=runs/try1            # a chosen run directory (never a completed one)
   mjx-musc --cfg job                    # print the composed config and exit
   mjx-musc -m experiment.seed=0,1,2     # Hydra multirun: one run directory per job
@@ -35,12 +38,16 @@ def _report(kind: str, e: BaseException, status: int) -> None:
 
 @hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="config")
 def _app(cfg: DictConfig) -> None:
+  import importlib
+
   from hydra.core.hydra_config import HydraConfig
 
-  from mjx_musc.demo import run_demo
+  from mjx_musc.config import RUNNERS, experiment_kind
 
   try:
-    run_demo(cfg, overrides=list(HydraConfig.get().overrides.task))
+    module, func = RUNNERS[experiment_kind(cfg)].split(":")
+    run = getattr(importlib.import_module(module), func)
+    run(cfg, overrides=list(HydraConfig.get().overrides.task))
   except ConfigError as e:
     _report("config error", e, 2)
   except NonFiniteRolloutError as e:
@@ -48,7 +55,7 @@ def _app(cfg: DictConfig) -> None:
 
 
 def main() -> None:
-  """Console script ``mjx-musc``: Hydra composes ``configs/`` and runs the demo."""
+  """Console script ``mjx-musc``: Hydra composes ``configs/`` and runs the experiment."""
   try:
     check_override_keys(sys.argv[1:])  # unknown keys, with a suggestion, before Hydra
   except ConfigError as e:

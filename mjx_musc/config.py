@@ -28,13 +28,14 @@ import re
 import types
 import typing
 from collections.abc import Mapping, Sequence
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from mjx_musc.body import BodyConfig
 from mjx_musc.errors import ConfigError
+from mjx_musc.mae import MAEConfig
 from mjx_musc.params import ControllerConfig, RealismConfig
 
 T = TypeVar("T")
@@ -54,6 +55,7 @@ class DemoExperimentConfig:
   """The simulation demo: random reachable postures held under random smooth pushes.
 
   Attributes:
+    kind: which experiment runs (``demo``); picks the schema and the run function.
     name: experiment name; default run directories are ``<run.root>/<name>/<timestamp>``.
     n_scenarios: scenarios ``B`` simulated in one batch.
     n_keyframes: keyframes ``T`` per scenario (duration ``T × controller.keyframe_period``).
@@ -67,6 +69,7 @@ class DemoExperimentConfig:
     n_plot: scenarios drawn in the figures (the first ``n_plot``).
   """
 
+  kind: Literal["demo"] = "demo"
   name: str = "demo"
   n_scenarios: int = 8
   n_keyframes: int = 50
@@ -108,7 +111,127 @@ class DemoConfig:
   run: RunDirConfig = dataclasses.field(default_factory=RunDirConfig)
 
 
-RunConfig = DemoConfig  # the only run kind so far
+@dataclasses.dataclass
+class MAEDataConfig:
+  """Training data of the MAE (:func:`mjx_musc.datasets.collect`).
+
+  Attributes:
+    n_scenarios: rollouts of random keyframed motions with pushes and rest phases.
+    n_keyframes: keyframes per rollout (one ``(θ, f, l)`` sample each).
+    batch_size: rollouts per compiled batch.
+    keyframes_per_target: keyframes per random target posture.
+    move_keyframes: keyframes the command takes to reach a new target.
+    f_min_range: ``[lo, hi]`` range of the per-target co-contraction level, N.
+    max_force: largest push norm, N.
+    no_force_fraction: share of rollouts without pushes.
+    n_pushes: pushes per rollout.
+    split: ``[train, val, test]`` fractions, split by rollout (scenario).
+    analytic_samples: samples of the nominal geometric model ``l = L(θ) − g⁻¹(f)``
+      added to the training set (the paper's initial MAE comes from the geometric
+      model); 0 trains on the rollouts alone.
+  """
+
+  n_scenarios: int = 384
+  n_keyframes: int = 50
+  batch_size: int = 128
+  keyframes_per_target: int = 5
+  move_keyframes: int = 2
+  f_min_range: list[float] = dataclasses.field(default_factory=lambda: [15.0, 60.0])
+  max_force: float = 50.0
+  no_force_fraction: float = 0.25
+  n_pushes: int = 3
+  split: list[float] = dataclasses.field(default_factory=lambda: [0.8, 0.1, 0.1])
+  analytic_samples: int = 20000
+
+
+@dataclasses.dataclass
+class MAECtrlConfig:
+  """Closed-loop check of CTRL (:func:`mjx_musc.body_model.ctrl` through the MAE).
+
+  Attributes:
+    n_postures: random reachable targets ``θ_ref``.
+    f_min: lower tension bound of the tension solve, N.
+    iterations: projected-gradient iterations of the solve.
+    reg: ``λ`` of the solve's ``‖f‖²`` term.
+    move_keyframes: keyframes the command takes from the start posture to ``l_ref``.
+    settle_keyframes: keyframes held at ``l_ref`` before ``θ`` is measured.
+  """
+
+  n_postures: int = 100
+  f_min: float = 20.0
+  iterations: int = 400
+  reg: float = 1e-6
+  move_keyframes: int = 2
+  settle_keyframes: int = 15
+
+
+@dataclasses.dataclass
+class MAEOnlineConfig:
+  """Online update after the elastic elements degrade (:func:`mjx_musc.mae.online_update`).
+
+  Attributes:
+    enabled: run this stage.
+    elastic_degradation: stiffness loss of the simulated elements (the realism knob).
+    n_scenarios: rollouts gathered on the degraded arm (half for the update, half for
+      the before/after test).
+    n_keyframes: keyframes per rollout.
+    steps: gradient steps of the update.
+    replay_fraction: share of each minibatch replayed from the original training data.
+    learning_rate: constant learning rate of the update.
+  """
+
+  enabled: bool = True
+  elastic_degradation: float = 0.2
+  n_scenarios: int = 96
+  n_keyframes: int = 50
+  steps: int = 1500
+  replay_fraction: float = 0.5
+  learning_rate: float = 3e-4
+
+
+@dataclasses.dataclass
+class MAEExperimentConfig:
+  """Collect data, train the Musculoskeletal AutoEncoder, check EST and CTRL.
+
+  Attributes:
+    kind: ``mae``.
+    name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
+    seed: PRNG seed of data, splits and the closed-loop targets.
+    data: training data.
+    network: MAE size and training hyperparameters.
+    ctrl: closed-loop CTRL check.
+    online: online update after elastic degradation.
+    n_plot: closed-loop scenarios drawn in the figures.
+  """
+
+  kind: Literal["mae"] = "mae"
+  name: str = "mae"
+  seed: int = 0
+  data: MAEDataConfig = dataclasses.field(default_factory=MAEDataConfig)
+  network: MAEConfig = dataclasses.field(default_factory=MAEConfig)
+  ctrl: MAECtrlConfig = dataclasses.field(default_factory=MAECtrlConfig)
+  online: MAEOnlineConfig = dataclasses.field(default_factory=MAEOnlineConfig)
+  n_plot: int = 4
+
+
+@dataclasses.dataclass
+class MAERunConfig:
+  """Top-level config of the MAE run (``mjx-musc experiment=mae``)."""
+
+  body: BodyConfig = dataclasses.field(default_factory=BodyConfig)
+  controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
+  realism: RealismConfig = dataclasses.field(default_factory=RealismConfig)
+  experiment: MAEExperimentConfig = dataclasses.field(default_factory=MAEExperimentConfig)
+  run: RunDirConfig = dataclasses.field(default_factory=RunDirConfig)
+
+
+RunConfig = DemoConfig | MAERunConfig
+
+#: ``experiment.kind`` → top-level schema. The run functions are in :data:`RUNNERS`.
+SCHEMAS: dict[str, type] = {"demo": DemoConfig, "mae": MAERunConfig}
+#: ``experiment.kind`` → ``module:function`` that runs it (imported when used).
+RUNNERS: dict[str, str] = {"demo": "mjx_musc.demo:run_demo",
+                           "mae": "mjx_musc.mae_experiment:run_mae"}
 
 
 def _join(prefix: str, key: Any) -> str:
@@ -255,7 +378,10 @@ def to_dataclass(cls: type[T], node: Any, prefix: str = "") -> T:
       raise ConfigError(f"{_join(prefix, key)}: unknown key{_suggest(str(key), list(fields))}"
                         f" (valid keys of {prefix or 'the config'}: {', '.join(fields)})")
   kwargs = {name: _convert(hints[name], node[name], _join(prefix, name)) for name in node}
-  return cls(**kwargs)
+  try:
+    return cls(**kwargs)
+  except ConfigError as e:  # a dataclass that validates itself (e.g. MAEConfig)
+    raise ConfigError(f"{prefix}: {e}" if prefix else str(e)) from None
 
 
 _OVERRIDE_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
@@ -270,10 +396,18 @@ def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
   (``body=arm_box``, ``body/...``) and keys inside free-form mappings
   (``body.unit_overrides.*``) are left to Hydra.
 
+  Without ``cls`` the schema is the one of the chosen experiment (an
+  ``experiment=<option>`` argument, read from ``configs/experiment/<option>.yaml``);
+  an option that is not there (e.g. from ``--config-dir``) leaves its keys to Hydra.
+
   Raises:
     ConfigError: for the first unknown key.
   """
-  cls = cls or DemoConfig
+  if cls is None:
+    kind = _chosen_kind(args)
+    if kind is None:
+      args = [a for a in args if not a.split("=", 1)[0].startswith("experiment.")]
+    cls = SCHEMAS.get(kind or "demo", DemoConfig)
   groups = {f.name for f in dataclasses.fields(cls) if dataclasses.is_dataclass(f.type)
             or dataclasses.is_dataclass(typing.get_type_hints(cls).get(f.name))}
   for arg in args:
@@ -301,6 +435,24 @@ def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
       tp = hints[part]
 
 
+def _chosen_kind(args: Sequence[str]) -> str | None:
+  """``experiment.kind`` of the ``experiment=<option>`` override (default option:
+  ``demo``); ``None`` if the option's YAML is not in :data:`CONFIG_DIR` or names no
+  known kind."""
+  option = "demo"
+  for arg in args:
+    if arg.startswith("experiment="):
+      option = arg.split("=", 1)[1]
+  path = CONFIG_DIR / "experiment" / f"{option}.yaml"
+  if not path.is_file():
+    return None
+  try:
+    kind = OmegaConf.load(path).get("kind", "demo")
+  except (OSError, OmegaConfBaseException):
+    return None
+  return kind if kind in SCHEMAS else None
+
+
 def _positive(where: str, value: float) -> None:
   if not value > 0:
     raise ConfigError(f"{where} must be > 0, got {value}")
@@ -317,10 +469,8 @@ def validate_demo(cfg: DemoConfig) -> DemoConfig:
   Raises:
     ConfigError: naming the field.
   """
+  _check_common(cfg)
   e = cfg.experiment
-  if not re.fullmatch(r"[A-Za-z0-9_.\-]+", e.name) or e.name in (".", ".."):
-    raise ConfigError(f"experiment.name must be a plain directory name "
-                      f"(letters, digits, '_', '-', '.'), got {e.name!r}")
   for key in ("n_scenarios", "n_keyframes", "n_pushes"):
     _positive(f"experiment.{key}", getattr(e, key))
   for key in ("max_force", "push_bandwidth", "force_scale", "f_min", "n_plot"):
@@ -332,6 +482,14 @@ def validate_demo(cfg: DemoConfig) -> DemoConfig:
   if not 0 < lo <= hi:
     raise ConfigError(f"experiment.push_duration must satisfy 0 < shortest <= longest, "
                       f"got {e.push_duration}")
+  return cfg
+
+
+def _check_common(cfg: DemoConfig | MAERunConfig) -> None:
+  e = cfg.experiment
+  if not re.fullmatch(r"[A-Za-z0-9_.\-]+", e.name) or e.name in (".", ".."):
+    raise ConfigError(f"experiment.name must be a plain directory name "
+                      f"(letters, digits, '_', '-', '.'), got {e.name!r}")
   if not 0 <= e.seed < 2**32:
     raise ConfigError(f"experiment.seed must be in [0, 2**32), got {e.seed}")
   _positive("controller.control_period", cfg.controller.control_period)
@@ -340,12 +498,90 @@ def validate_demo(cfg: DemoConfig) -> DemoConfig:
     raise ConfigError("run.root must not be empty")
   if cfg.run.dir is not None and not cfg.run.dir:
     raise ConfigError("run.dir must be null or a path, got ''")
+
+
+def _range_pair(where: str, pair: Sequence[float], *, strict_low: bool) -> None:
+  if len(pair) != 2:
+    raise ConfigError(f"{where} must be [low, high], got {list(pair)}")
+  lo, hi = pair
+  if not ((0 < lo) if strict_low else (0 <= lo)) or not lo <= hi:
+    raise ConfigError(f"{where} must satisfy {'0 <' if strict_low else '0 <='} low <= high, "
+                      f"got {list(pair)}")
+
+
+def validate_mae(cfg: MAERunConfig) -> MAERunConfig:
+  """Range checks of the MAE run config that need no model; returns ``cfg``.
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  _check_common(cfg)
+  e = cfg.experiment
+  d, c, o = e.data, e.ctrl, e.online
+  for key in ("n_scenarios", "n_keyframes", "batch_size", "keyframes_per_target", "n_pushes"):
+    _positive(f"experiment.data.{key}", getattr(d, key))
+  for key in ("move_keyframes", "max_force", "analytic_samples"):
+    _nonneg(f"experiment.data.{key}", getattr(d, key))
+  if d.move_keyframes > d.keyframes_per_target:
+    raise ConfigError(f"experiment.data.move_keyframes must be <= keyframes_per_target "
+                      f"({d.keyframes_per_target}), got {d.move_keyframes}")
+  if not 0 <= d.no_force_fraction <= 1:
+    raise ConfigError(f"experiment.data.no_force_fraction must be in [0, 1], got "
+                      f"{d.no_force_fraction}")
+  _range_pair("experiment.data.f_min_range", d.f_min_range, strict_low=False)
+  if (len(d.split) != 3 or any(v < 0 for v in d.split) or abs(sum(d.split) - 1) > 1e-6
+          or d.split[0] <= 0 or d.split[2] <= 0):
+    raise ConfigError(f"experiment.data.split must be [train, val, test] fractions >= 0 "
+                      f"summing to 1 with train, test > 0, got {d.split}")
+  for key in ("n_postures", "iterations", "settle_keyframes"):
+    _positive(f"experiment.ctrl.{key}", getattr(c, key))
+  for key in ("f_min", "reg", "move_keyframes"):
+    _nonneg(f"experiment.ctrl.{key}", getattr(c, key))
+  if o.enabled:
+    if not 0 < o.elastic_degradation < 1:
+      raise ConfigError(f"experiment.online.elastic_degradation must be in (0, 1), got "
+                        f"{o.elastic_degradation}")
+    for key in ("n_scenarios", "n_keyframes", "steps", "learning_rate"):
+      _positive(f"experiment.online.{key}", getattr(o, key))
+    if o.n_scenarios < 2:
+      raise ConfigError(f"experiment.online.n_scenarios must be >= 2 (update and test "
+                        f"halves), got {o.n_scenarios}")
+    if not 0 <= o.replay_fraction < 1:
+      raise ConfigError(f"experiment.online.replay_fraction must be in [0, 1), got "
+                        f"{o.replay_fraction}")
+  _nonneg("experiment.n_plot", e.n_plot)
   return cfg
 
 
-def parse_config(node: Any) -> DemoConfig:
-  """A validated :class:`DemoConfig` from a composed Hydra config, dict or dataclass."""
-  return validate_demo(to_dataclass(DemoConfig, node, ""))
+#: ``experiment.kind`` → its range checks.
+VALIDATORS: dict[str, Any] = {"demo": validate_demo, "mae": validate_mae}
+
+
+def experiment_kind(node: Any) -> str:
+  """``experiment.kind`` of a config node (dict, OmegaConf or dataclass; default demo).
+
+  Raises:
+    ConfigError: for an unknown kind.
+  """
+  if dataclasses.is_dataclass(node) and not isinstance(node, type):
+    return node.experiment.kind
+  node = _plain(node, "") if node is not None else {}
+  exp = node.get("experiment", {}) if isinstance(node, Mapping) else {}
+  kind = exp.get("kind", "demo") if isinstance(exp, Mapping) else "demo"
+  if kind not in SCHEMAS:
+    raise ConfigError(f"experiment.kind: must be one of {list(SCHEMAS)}, got {kind!r}"
+                      f"{_suggest(str(kind), list(SCHEMAS))}")
+  return kind
+
+
+def parse_config(node: Any) -> DemoConfig | MAERunConfig:
+  """A validated run config from a composed Hydra config, dict or dataclass.
+
+  The schema is chosen by ``experiment.kind`` (:data:`SCHEMAS`; default ``demo``).
+  """
+  kind = experiment_kind(node)
+  cfg = to_dataclass(SCHEMAS[kind], node, "")
+  return VALIDATORS[kind](cfg)
 
 
 def to_yaml(cfg: Any) -> str:
@@ -377,13 +613,14 @@ def compose(overrides: Sequence[str] = (), *, config_name: str = "config",
 
 
 def load_config(overrides: Sequence[str] = (), *, config_dir: str | pathlib.Path | None = None
-                ) -> DemoConfig:
-  """Compose ``configs/`` with Hydra overrides and validate it into a :class:`DemoConfig`."""
+                ) -> DemoConfig | MAERunConfig:
+  """Compose ``configs/`` with Hydra overrides and validate it (``experiment=mae`` gives
+  an :class:`MAERunConfig`, the default a :class:`DemoConfig`)."""
   return parse_config(compose(overrides, config_dir=config_dir))
 
 
-def load_run_config(run_dir: str | pathlib.Path) -> DemoConfig:
-  """The :class:`DemoConfig` a run directory was made with (its ``config.yaml``)."""
+def load_run_config(run_dir: str | pathlib.Path) -> DemoConfig | MAERunConfig:
+  """The config a run directory was made with (its ``config.yaml``)."""
   path = pathlib.Path(run_dir) / "config.yaml"
   if not path.is_file():
     raise ConfigError(f"{path}: not found")

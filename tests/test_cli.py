@@ -21,23 +21,11 @@ from mjx_musc import cli, demo, human, runs
 from mjx_musc.config import load_config, load_run_config
 from mjx_musc.errors import NonFiniteRolloutError
 from mjx_musc.simulate import Recording, Scenario
+from cli_helpers import command as _command, env as _env  # tests/ is on sys.path
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SMALL = ["experiment.n_scenarios=2", "experiment.n_keyframes=2", "experiment.n_plot=2"]
 FIGURES = ["joint_angles", "tensions", "delta_l_e", "external_force", "hand_path"]
-
-
-def _env() -> dict[str, str]:
-  env = dict(os.environ)
-  env.update(MJX_MUSC_JAX_CACHE=str(ROOT / ".jax_cache"), MPLBACKEND="Agg",
-             JAX_PLATFORMS="cpu", HYDRA_FULL_ERROR="0")
-  env.pop("HYDRA_FULL_ERROR")
-  return env
-
-
-def _command() -> list[str]:
-  script = pathlib.Path(sys.executable).parent / "mjx-musc"
-  return [str(script)] if script.is_file() else [sys.executable, "-m", "mjx_musc.cli"]
 
 
 def _completes(path: pathlib.Path) -> list[pathlib.Path]:

@@ -12,9 +12,11 @@ from mjx_musc.body import BodyConfig
 from mjx_musc.config import (
   CONFIG_DIR,
   DemoConfig,
+  SCHEMAS,
   DemoExperimentConfig,
   check_override_keys,
   compose,
+  experiment_kind,
   load_config,
   parse_config,
   to_dataclass,
@@ -125,11 +127,12 @@ def _raw_keys(node: typing.Any, schema: dict[str, typing.Any]) -> dict[str, typi
 
 
 @pytest.mark.parametrize("overrides", [
-    [], ["body=arm_box"], ["body=arm_whiteboard"], ["realism=off"], ["controller=limiter"]])
+    [], ["body=arm_box"], ["body=arm_whiteboard"], ["realism=off"], ["controller=limiter"],
+    ["experiment=mae"]])
 def test_every_yaml_lists_every_schema_key(overrides):
   """Plain ``key=value`` overrides need the key in the YAML (Hydra's struct mode)."""
   raw = compose(overrides)
-  schema = _keys(DemoConfig)
+  schema = _keys(SCHEMAS[experiment_kind(raw)])
   assert _raw_keys(raw, schema) == schema
   parse_config(raw)
 
@@ -157,7 +160,7 @@ def test_config_dir_is_in_the_checkout():
   assert (CONFIG_DIR / "config.yaml").is_file()
   for group, option in [("body", "arm"), ("body", "arm_box"), ("body", "arm_whiteboard"),
                         ("controller", "default"), ("realism", "default"), ("realism", "off"),
-                        ("experiment", "demo")]:
+                        ("experiment", "demo"), ("experiment", "mae")]:
     assert (CONFIG_DIR / group / f"{option}.yaml").is_file()
 
 

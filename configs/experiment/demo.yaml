@@ -1,6 +1,7 @@
 # Simulation demo: random reachable postures held while random smooth pushes act on the
 # hand; schema mjx_musc.config.DemoExperimentConfig. Defaults run in about a minute on a
 # 2-core CPU (most of it JAX compilation).
+kind: demo             # which experiment runs (schema and run function)
 name: demo             # runs go to <run.root>/<name>/<timestamp>
 n_scenarios: 8         # B, simulated as one batch
 n_keyframes: 50        # T; 50 x 0.2 s = 10 s per scenario

@@ -1,0 +1,52 @@
+# Musculoskeletal AutoEncoder: collect (θ, f, l) from batched rollouts, train the MAE,
+# measure EST / h_l on held-out rollouts, close the loop with CTRL, and update the MAE
+# online after the elastic elements degrade. Schema mjx_musc.config.MAEExperimentConfig.
+#   mjx-musc experiment=mae
+#   mjx-musc experiment=mae experiment.network.epochs=100 experiment.data.n_scenarios=1024
+kind: mae
+name: mae              # runs go to <run.root>/<name>/<timestamp>
+seed: 0
+data:
+  n_scenarios: 384     # rollouts of random keyframed motions, pushes and rest phases
+  n_keyframes: 50      # 50 x 0.2 s = 10 s per rollout, one (θ, f, l) sample per keyframe
+  batch_size: 128      # rollouts per compiled batch
+  keyframes_per_target: 5   # a new random target posture every second
+  move_keyframes: 2    # keyframes to move the command to the new target
+  f_min_range: [15.0, 60.0] # N, per-target co-contraction level
+  max_force: 50.0      # N, largest push
+  no_force_fraction: 0.25   # share of rollouts without pushes
+  n_pushes: 3          # pushes per rollout
+  split: [0.8, 0.1, 0.1]    # train / val / test, by rollout
+  analytic_samples: 20000   # nominal geometric-model samples added to training (0: none)
+network:               # mjx_musc.mae.MAEConfig
+  hidden_sizes: [256, 256, 256]
+  activation: swish
+  residual: true
+  learning_rate: 0.003
+  final_learning_rate_fraction: 0.01
+  warmup_steps: 200
+  batch_size: 256
+  epochs: 60
+  weight_decay: 0.0
+  grad_clip: 1.0
+  masks: [[1, 1, 0], [0, 1, 1], [1, 0, 1], [1, 1, 1]]   # (θ, f, l) given: h_l, EST, h_f, all
+  mask_probs: [0.25, 0.25, 0.25, 0.25]
+  given_weight: 0.1
+  online_learning_rate: 0.0003
+  seed: 0
+ctrl:
+  n_postures: 100      # random reachable targets θ_ref
+  f_min: 20.0          # N, lower bound of the tension solve
+  iterations: 400      # projected-gradient iterations
+  reg: 1.0e-06         # λ of ‖f‖²
+  move_keyframes: 2    # from a random start posture to l_ref
+  settle_keyframes: 15 # 3 s of settling before θ is measured
+online:
+  enabled: true
+  elastic_degradation: 0.2  # elements lose 20 % of their stiffness
+  n_scenarios: 96      # rollouts of the degraded arm: half update, half test
+  n_keyframes: 50
+  steps: 1500
+  replay_fraction: 0.5 # share of each minibatch replayed from the original training data
+  learning_rate: 0.0003
+n_plot: 4              # closed-loop targets drawn in ctrl_joint_angles.png

@@ -1,0 +1,844 @@
+"""Musculoskeletal AutoEncoder (MAE, paper §II-B; DESIGN §4) in Flax.
+
+One network relates joint angles ``θ``, muscle tensions ``f`` and muscle lengths ``l``.
+Each modality is normalised per feature, ``z = (x − μ)/σ`` (:class:`Normalizer`, fitted
+on the training data and stored with the parameters); a mask ``m = (m_θ, m_f, m_l)``
+says which modalities are given. The input is
+
+    x = [m_θ·z_θ, m_f·z_f, m_l·z_l, m]        (masked parts are exactly 0)
+
+and the output is all three, ``(ẑ_θ, ẑ_f, ẑ_l) = m ⊙ z + MLP(x)`` (the residual
+``m ⊙ z`` makes reproducing a given modality trivial, so the layers spend themselves on
+the masked ones; ``MAEConfig.residual``). The derived functions of the paper are
+
+    h_l(θ, f) = MAE(θ, f, ·; m = (1, 1, 0))_l         (CTRL's body model)
+    h_θ(f, l) = MAE(·, f, l; m = (0, 1, 1))_θ         (EST: θ_est = h_θ(f, l))
+    h_f(θ, l) = MAE(θ, ·, l; m = (1, 0, 1))_f
+
+They are pure JAX functions (jit/vmap/grad), so ``G = ∂h_l/∂θ`` is
+``body_model.muscle_jacobian(h_l(model), θ, f)``. A masked input is replaced by 0 with
+``jnp.where`` before the network sees it: the prediction never reads it (not even a
+NaN there).
+
+Training (:func:`train`) draws a mask per sample from ``MAEConfig.masks`` (default the
+paper's three relations plus full autoencoding) and minimises, per sample,
+
+    loss = Σ_{k ∈ {θ, f, l}} w_k · mean_features (ẑ_k − z_k)²,
+    w_k = 1 if modality k is masked (predicted), given_weight if it is given,
+
+i.e. every output is trained (an autoencoder), the predicted ones weighted fully; each
+modality's error is a mean over its features, so the 5 joint angles weigh as much as
+the 15 lengths. Adam(W) with warm-up + cosine decay; one jitted ``lax.scan`` per epoch.
+:func:`online_update` continues training on new samples mixed with replayed old ones.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import os
+import pathlib
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax import struct
+
+from mjx_musc import body_model, runs
+from mjx_musc.body import Body
+from mjx_musc.datasets import Dataset
+from mjx_musc.errors import ConfigError
+
+Array = jax.Array
+FORMAT = "mjx_musc.mae/1"
+CONFIG_FILE = "mae.json"
+STATE_DIR = "state"
+
+# Masks (θ, f, l): 1 = given. The paper's relations and full autoencoding.
+MASK_L_FROM_THETA_F = (1, 1, 0)   # h_l: (θ, f) → l
+MASK_THETA_FROM_F_L = (0, 1, 1)   # h_θ: (f, l) → θ   (EST)
+MASK_F_FROM_L_THETA = (1, 0, 1)   # h_f: (l, θ) → f
+MASK_ALL = (1, 1, 1)              # autoencoding
+PAPER_MASKS = (MASK_L_FROM_THETA_F, MASK_THETA_FROM_F_L, MASK_F_FROM_L_THETA, MASK_ALL)
+MASK_NAMES = {MASK_L_FROM_THETA_F: "l_from_theta_f", MASK_THETA_FROM_F_L: "theta_from_f_l",
+              MASK_F_FROM_L_THETA: "f_from_theta_l", MASK_ALL: "autoencode"}
+
+ACTIVATIONS: dict[str, Callable[[Array], Array]] = {
+    "swish": jax.nn.swish, "tanh": jnp.tanh, "gelu": jax.nn.gelu,
+    "softplus": jax.nn.softplus, "elu": jax.nn.elu, "relu": jax.nn.relu}
+ARCHITECTURE_FIELDS = ("hidden_sizes", "activation", "residual")
+
+
+def mask_name(mask: Sequence[int]) -> str:
+  """``l_from_theta_f`` etc. for the paper's masks, ``mask_101`` style otherwise."""
+  m = tuple(int(v) for v in mask)
+  return MASK_NAMES.get(m, "mask_" + "".join(map(str, m)))
+
+
+# ------------------------------------------------------------------------------ config
+
+
+@dataclasses.dataclass(frozen=True)
+class MAEConfig:
+  """Network size and training hyperparameters (hashable: a static ``jit`` argument).
+
+  Attributes:
+    hidden_sizes: widths of the hidden layers.
+    activation: hidden activation (a smooth one keeps ``G = ∂h_l/∂θ`` smooth; ``relu``
+      makes it piecewise constant). One of :data:`ACTIVATIONS`.
+    residual: output ``m ⊙ z + MLP(x)`` instead of ``MLP(x)``.
+    learning_rate: peak learning rate.
+    final_learning_rate_fraction: cosine decay ends at this fraction of the peak.
+    warmup_steps: linear warm-up steps.
+    batch_size: minibatch size (clamped to the training set size).
+    epochs: passes over the training data.
+    weight_decay: AdamW decoupled weight decay (0: Adam).
+    grad_clip: global gradient-norm clip (0: none).
+    masks: masks ``(m_θ, m_f, m_l)`` drawn in training (1 = given).
+    mask_probs: their probabilities (normalised).
+    given_weight: loss weight of outputs whose input was given (masked outputs: 1).
+    online_learning_rate: constant learning rate of :func:`online_update`.
+    seed: initialisation and shuffling seed.
+  """
+
+  hidden_sizes: tuple[int, ...] = (256, 256, 256)
+  activation: str = "swish"
+  residual: bool = True
+  learning_rate: float = 3e-3
+  final_learning_rate_fraction: float = 0.01
+  warmup_steps: int = 200
+  batch_size: int = 256
+  epochs: int = 60
+  weight_decay: float = 0.0
+  grad_clip: float = 1.0
+  masks: tuple[tuple[int, int, int], ...] = PAPER_MASKS
+  mask_probs: tuple[float, ...] = (0.25, 0.25, 0.25, 0.25)
+  given_weight: float = 0.1
+  online_learning_rate: float = 3e-4
+  seed: int = 0
+
+  def __post_init__(self):
+    object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
+    object.__setattr__(self, "masks", tuple(tuple(int(v) for v in m) for m in self.masks))
+    object.__setattr__(self, "mask_probs", tuple(float(p) for p in self.mask_probs))
+    self.validate()
+
+  def validate(self) -> None:
+    """Raise :class:`ConfigError` naming the first bad field."""
+    if not self.hidden_sizes or any(h <= 0 for h in self.hidden_sizes):
+      raise ConfigError(f"mae.hidden_sizes must be positive widths, got {self.hidden_sizes}")
+    if self.activation not in ACTIVATIONS:
+      raise ConfigError(f"mae.activation must be one of {sorted(ACTIVATIONS)}, got "
+                        f"{self.activation!r}")
+    for name in ("learning_rate", "online_learning_rate"):
+      if not getattr(self, name) > 0:
+        raise ConfigError(f"mae.{name} must be > 0, got {getattr(self, name)}")
+    for name in ("batch_size", "epochs"):
+      if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) <= 0:
+        raise ConfigError(f"mae.{name} must be a positive integer, got {getattr(self, name)}")
+    for name in ("warmup_steps", "weight_decay", "grad_clip", "given_weight",
+                 "final_learning_rate_fraction"):
+      if not getattr(self, name) >= 0:
+        raise ConfigError(f"mae.{name} must be >= 0, got {getattr(self, name)}")
+    if not self.masks:
+      raise ConfigError("mae.masks must list at least one mask")
+    for m in self.masks:
+      if len(m) != 3 or any(v not in (0, 1) for v in m):
+        raise ConfigError(f"mae.masks: each mask is three 0/1 values (θ, f, l), got {m}")
+    if len(self.mask_probs) != len(self.masks):
+      raise ConfigError(f"mae.mask_probs: {len(self.mask_probs)} values for "
+                        f"{len(self.masks)} masks")
+    if any(p < 0 for p in self.mask_probs) or sum(self.mask_probs) <= 0:
+      raise ConfigError(f"mae.mask_probs must be >= 0 with a positive sum, got "
+                        f"{self.mask_probs}")
+
+  def to_dict(self) -> dict[str, Any]:
+    d = dataclasses.asdict(self)
+    d["hidden_sizes"] = list(self.hidden_sizes)
+    d["masks"] = [list(m) for m in self.masks]
+    d["mask_probs"] = list(self.mask_probs)
+    return d
+
+  @classmethod
+  def from_dict(cls, d: Mapping[str, Any], where: str = "mae") -> MAEConfig:
+    """Build from a mapping (e.g. JSON or a Hydra node); unknown keys are errors."""
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(d) - known)
+    if unknown:
+      raise ConfigError(f"{where}: unknown MAE config field(s) {unknown}")
+    kw = dict(d)
+    if "masks" in kw:
+      kw["masks"] = tuple(tuple(m) for m in kw["masks"])
+    for k in ("hidden_sizes", "mask_probs"):
+      if k in kw:
+        kw[k] = tuple(kw[k])
+    try:
+      return cls(**kw)
+    except (TypeError, ValueError) as e:
+      if isinstance(e, ConfigError):
+        raise ConfigError(f"{where}: {e}") from e
+      raise ConfigError(f"{where}: bad MAE config: {e}") from e
+
+
+# -------------------------------------------------------------------------- normaliser
+
+
+@struct.dataclass
+class Normalizer:
+  """Per-feature ``z = (x − μ)/σ`` of each modality (fitted on training data)."""
+
+  theta_mean: Array
+  theta_std: Array
+  f_mean: Array
+  f_std: Array
+  l_mean: Array
+  l_std: Array
+
+  def normalize(self, theta: Array, f: Array, l: Array) -> tuple[Array, Array, Array]:
+    return ((theta - self.theta_mean) / self.theta_std, (f - self.f_mean) / self.f_std,
+            (l - self.l_mean) / self.l_std)
+
+  def denormalize(self, zt: Array, zf: Array, zl: Array) -> tuple[Array, Array, Array]:
+    return (zt * self.theta_std + self.theta_mean, zf * self.f_std + self.f_mean,
+            zl * self.l_std + self.l_mean)
+
+
+def fit_normalizer(ds: Dataset) -> Normalizer:
+  """Mean and standard deviation per feature; ``σ`` floored at 1e-3 of the modality's
+  mean ``σ`` (and 1e-9) so a constant feature cannot divide by zero."""
+  if len(ds) == 0:
+    raise ConfigError("fit_normalizer: empty data set")
+
+  def stats(x):
+    x = np.asarray(x, dtype=np.float64)
+    mu, sd = x.mean(axis=0), x.std(axis=0)
+    sd = np.maximum(sd, max(1e-3 * float(sd.mean()), 1e-9))
+    return jnp.asarray(mu, jnp.float32), jnp.asarray(sd, jnp.float32)
+
+  (tm, ts), (fm, fs), (lm, ls) = stats(ds.theta), stats(ds.f), stats(ds.l)
+  return Normalizer(theta_mean=tm, theta_std=ts, f_mean=fm, f_std=fs, l_mean=lm, l_std=ls)
+
+
+# ------------------------------------------------------------------------------- model
+
+
+class MAENet(nn.Module):
+  """The MLP of the MAE: ``x ↦ W_out σ(… σ(W_1 x + b_1) …) + b_out``."""
+
+  hidden_sizes: tuple[int, ...]
+  activation: str
+  out_dim: int
+
+  @nn.compact
+  def __call__(self, x: Array) -> Array:
+    act = ACTIVATIONS[self.activation]
+    for i, h in enumerate(self.hidden_sizes):
+      x = act(nn.Dense(h, name=f"hidden_{i}")(x))
+    return nn.Dense(self.out_dim, name="out")(x)
+
+
+@struct.dataclass
+class MAEModel:
+  """A trained MAE: parameters + normaliser + the config that made them (a pytree).
+
+  Attributes:
+    params: Flax parameters of :class:`MAENet`.
+    normalizer: the fitted :class:`Normalizer`.
+    config: :class:`MAEConfig` (static).
+    n_joints: ``θ`` size (static).
+    n_muscles: ``f`` and ``l`` size (static).
+    joint_names: joint names of the body it was trained on (static).
+    muscle_names: muscle names (static).
+  """
+
+  params: Any
+  normalizer: Normalizer
+  config: MAEConfig = struct.field(pytree_node=False)
+  n_joints: int = struct.field(pytree_node=False)
+  n_muscles: int = struct.field(pytree_node=False)
+  joint_names: tuple[str, ...] = struct.field(pytree_node=False, default=())
+  muscle_names: tuple[str, ...] = struct.field(pytree_node=False, default=())
+
+
+def _net(cfg: MAEConfig, n_joints: int, n_muscles: int) -> MAENet:
+  return MAENet(hidden_sizes=cfg.hidden_sizes, activation=cfg.activation,
+                out_dim=n_joints + 2 * n_muscles)
+
+
+def init_model(cfg: MAEConfig, normalizer: Normalizer, *, n_joints: int, n_muscles: int,
+               joint_names: Sequence[str] = (), muscle_names: Sequence[str] = ()
+               ) -> MAEModel:
+  """A freshly initialised :class:`MAEModel` (``cfg.seed``)."""
+  x = jnp.zeros((1, n_joints + 2 * n_muscles + 3), jnp.float32)
+  params = _net(cfg, n_joints, n_muscles).init(jax.random.PRNGKey(cfg.seed), x)["params"]
+  return MAEModel(params=params, normalizer=normalizer, config=cfg, n_joints=n_joints,
+                  n_muscles=n_muscles, joint_names=tuple(joint_names),
+                  muscle_names=tuple(muscle_names))
+
+
+def _forward_z(params: Any, cfg: MAEConfig, n_joints: int, n_muscles: int, zt: Array,
+               zf: Array, zl: Array, mask: Array) -> tuple[Array, Array, Array]:
+  """Normalised forward pass. ``mask`` broadcasts to ``(..., 3)``; masked inputs are
+  replaced by 0 (``jnp.where``: never read)."""
+  batch = jnp.broadcast_shapes(zt.shape[:-1], zf.shape[:-1], zl.shape[:-1], mask.shape[:-1])
+  mask = jnp.broadcast_to(mask.astype(jnp.float32), batch + (3,))
+  given = mask > 0.5
+  parts = [jnp.where(given[..., k:k + 1], jnp.broadcast_to(z, batch + z.shape[-1:]), 0.0)
+           for k, z in enumerate((zt, zf, zl))]
+  x = jnp.concatenate(parts + [mask], axis=-1)
+  y = _net(cfg, n_joints, n_muscles).apply({"params": params}, x)
+  if cfg.residual:
+    y = y + jnp.concatenate(parts, axis=-1)
+  return y[..., :n_joints], y[..., n_joints:n_joints + n_muscles], y[..., n_joints + n_muscles:]
+
+
+def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Sequence[int]
+            ) -> tuple[Array, Array, Array]:
+  """All three modalities from the given ones, in physical units.
+
+  Args:
+    model: the MAE.
+    theta: ``(..., n_joints)`` joint angles, rad (ignored where masked).
+    f: ``(..., n)`` tensions, N (ignored where masked).
+    l: ``(..., n)`` muscle lengths, m (ignored where masked).
+    mask: ``(3,)`` or ``(..., 3)``, 1 = given, order ``(θ, f, l)``.
+
+  Returns:
+    ``(θ̂, f̂, l̂)``.
+  """
+  nz = model.normalizer
+  zt, zf, zl = nz.normalize(jnp.asarray(theta, jnp.float32), jnp.asarray(f, jnp.float32),
+                            jnp.asarray(l, jnp.float32))
+  y = _forward_z(model.params, model.config, model.n_joints, model.n_muscles, zt, zf, zl,
+                 jnp.asarray(mask))
+  return nz.denormalize(*y)
+
+
+def h_l(model: MAEModel) -> Callable[[Array, Array], Array]:
+  """``h_l(θ, f) → l`` (mask (1, 1, 0)); the signature of :mod:`mjx_musc.body_model`."""
+  def fn(theta: Array, f: Array) -> Array:
+    l = jnp.zeros(jnp.shape(f)[:-1] + (model.n_muscles,), jnp.float32)
+    return predict(model, theta, f, l, jnp.asarray(MASK_L_FROM_THETA_F))[2]
+  return fn
+
+
+def h_theta(model: MAEModel) -> Callable[[Array, Array], Array]:
+  """EST: ``h_θ(f, l) → θ_est`` (mask (0, 1, 1))."""
+  def fn(f: Array, l: Array) -> Array:
+    theta = jnp.zeros(jnp.shape(f)[:-1] + (model.n_joints,), jnp.float32)
+    return predict(model, theta, f, l, jnp.asarray(MASK_THETA_FROM_F_L))[0]
+  return fn
+
+
+def h_f(model: MAEModel) -> Callable[[Array, Array], Array]:
+  """``h_f(θ, l) → f`` (mask (1, 0, 1))."""
+  def fn(theta: Array, l: Array) -> Array:
+    f = jnp.zeros(jnp.shape(l)[:-1] + (model.n_muscles,), jnp.float32)
+    return predict(model, theta, f, l, jnp.asarray(MASK_F_FROM_L_THETA))[1]
+  return fn
+
+
+def est(model: MAEModel, f: Array, l: Array) -> Array:
+  """``θ_est = h_θ(f, l)`` (the paper's EST)."""
+  return h_theta(model)(f, l)
+
+
+@functools.partial(jax.jit, static_argnames=("body", "f_min", "reg", "iterations"))
+def batch_ctrl(model: MAEModel, body: Body, params: Any, thetas: Array, *, f_min: float = 20.0,
+               reg: float = 1e-6, iterations: int = 400) -> body_model.CtrlSolution:
+  """CTRL through the MAE (paper §II-B) for a batch of targets ``θ_ref``.
+
+  :func:`mjx_musc.body_model.ctrl_solution` with the MAE's ``h_l``, vmapped: per target
+  ``τ(θ_ref)`` by MJX inverse dynamics of the nominal body at rest, ``G = ∂h_l/∂θ``
+  through the MAE, the projected-gradient tension solve (``min ‖τ + Gᵀf‖² + λ‖f‖²``,
+  ``f ≥ f_min``, fixed ``iterations``) and ``l_ref = h_l(θ_ref, f_ref) + l_comp(f_ref)``.
+  One compile per (body, batch size, constants); the MAE's weights and ``params`` are
+  traced.
+
+  Args:
+    model: the MAE.
+    body: the nominal body (static).
+    params: unbatched :class:`~mjx_musc.params.SimParams` (stiffness-control constants).
+    thetas: ``(B, n_joints)`` targets, rad.
+    f_min: lower tension bound, N.
+    reg: ``λ``.
+    iterations: solver iterations.
+
+  Returns:
+    The :class:`~mjx_musc.body_model.CtrlSolution` (leading axis ``B``).
+  """
+  h = h_l(model)
+  return jax.vmap(lambda th: body_model.ctrl_solution(body, params, h, th, f_min=f_min, reg=reg,
+                                                      iterations=iterations))(thetas)
+
+
+# ---------------------------------------------------------------------------- training
+
+
+def _normalized_arrays(model_or_nz: MAEModel | Normalizer, ds: Dataset) -> Array:
+  nz = model_or_nz.normalizer if isinstance(model_or_nz, MAEModel) else model_or_nz
+  zt, zf, zl = nz.normalize(jnp.asarray(ds.theta), jnp.asarray(ds.f), jnp.asarray(ds.l))
+  return jnp.concatenate([zt, zf, zl], axis=-1).astype(jnp.float32)
+
+
+def _loss_terms(params: Any, cfg: MAEConfig, nj: int, n: int, z: Array, mask: Array
+                ) -> Array:
+  """Per-sample, per-modality mean squared errors ``(B, 3)`` in normalised units."""
+  zt, zf, zl = z[:, :nj], z[:, nj:nj + n], z[:, nj + n:]
+  yt, yf, yl = _forward_z(params, cfg, nj, n, zt, zf, zl, mask)
+  return jnp.stack([jnp.mean((yt - zt) ** 2, -1), jnp.mean((yf - zf) ** 2, -1),
+                    jnp.mean((yl - zl) ** 2, -1)], axis=-1)
+
+
+def _weighted_loss(params, cfg, nj, n, z, mask) -> Array:
+  """``mean_batch Σ_k w_k mse_k`` with ``w_k = 1`` (masked) or ``given_weight`` (given)."""
+  terms = _loss_terms(params, cfg, nj, n, z, mask)
+  w = jnp.where(mask > 0.5, cfg.given_weight, 1.0)
+  return jnp.mean(jnp.sum(w * terms, axis=-1))
+
+
+def _sample_masks(key: Array, cfg: MAEConfig, batch: int) -> Array:
+  masks = jnp.asarray(cfg.masks, jnp.float32)
+  p = jnp.asarray(cfg.mask_probs) / sum(cfg.mask_probs)
+  return masks[jax.random.choice(key, len(cfg.masks), (batch,), p=p)]
+
+
+def _optimizer(cfg: MAEConfig, total_steps: int) -> optax.GradientTransformation:
+  warm = min(cfg.warmup_steps, max(total_steps // 2, 0))
+  schedule = optax.warmup_cosine_decay_schedule(
+      init_value=0.0 if warm else cfg.learning_rate, peak_value=cfg.learning_rate,
+      warmup_steps=warm, decay_steps=max(total_steps, warm + 1),
+      end_value=cfg.learning_rate * cfg.final_learning_rate_fraction)
+  return _with_clip(cfg, optax.adamw(schedule, weight_decay=cfg.weight_decay))
+
+
+def _with_clip(cfg: MAEConfig, opt: optax.GradientTransformation) -> optax.GradientTransformation:
+  return optax.chain(optax.clip_by_global_norm(cfg.grad_clip), opt) if cfg.grad_clip else opt
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "nj", "n", "n_batches", "batch_size",
+                                             "total_steps"))
+def _train_epoch(params, opt_state, z: Array, key: Array, *, cfg: MAEConfig, nj: int, n: int,
+                 n_batches: int, batch_size: int, total_steps: int):
+  """One epoch: shuffle, then ``lax.scan`` over ``n_batches`` minibatches."""
+  opt = _optimizer(cfg, total_steps)
+  k_perm, k_mask = jax.random.split(key)
+  order = jax.random.permutation(k_perm, z.shape[0])[:n_batches * batch_size]
+  order = order.reshape(n_batches, batch_size)
+  mask_keys = jax.random.split(k_mask, n_batches)
+
+  def step(carry, xs):
+    params, opt_state = carry
+    idx, mk = xs
+    loss, grads = jax.value_and_grad(_weighted_loss)(params, cfg, nj, n, z[idx],
+                                                     _sample_masks(mk, cfg, batch_size))
+    updates, opt_state = opt.update(grads, opt_state, params)
+    return (optax.apply_updates(params, updates), opt_state), loss
+
+  (params, opt_state), losses = jax.lax.scan(step, (params, opt_state), (order, mask_keys))
+  return params, opt_state, jnp.mean(losses)
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "nj", "n"))
+def _eval_masks(params, z: Array, *, cfg: MAEConfig, nj: int, n: int) -> tuple[Array, Array]:
+  """For every mask of ``cfg``: the weighted loss and the per-modality MSEs ``(M, 3)``."""
+  losses, terms = [], []
+  for m in cfg.masks:
+    mask = jnp.broadcast_to(jnp.asarray(m, jnp.float32), (z.shape[0], 3))
+    t = _loss_terms(params, cfg, nj, n, z, mask)
+    w = jnp.where(mask > 0.5, cfg.given_weight, 1.0)
+    losses.append(jnp.mean(jnp.sum(w * t, -1)))
+    terms.append(jnp.mean(t, 0))
+  return jnp.stack(losses), jnp.stack(terms)
+
+
+def _check_compatible(ds: Dataset, nj: int, n: int, what: str) -> None:
+  if ds.n_joints != nj or ds.n_muscles != n:
+    raise ConfigError(f"{what}: data set has {ds.n_joints} joints and {ds.n_muscles} muscles, "
+                      f"the model {nj} and {n}")
+
+
+def validation_row(model: MAEModel, ds: Dataset, prefix: str = "val") -> dict[str, float]:
+  """Validation losses of ``model`` on ``ds``: ``<prefix>_loss`` (mask-probability-weighted
+  training loss), ``<prefix>_loss_<mask>`` per mask, and EST/``h_l``/``h_f`` errors in
+  physical units (``_est_deg``, ``_h_l_mm``, ``_h_f_N``, mean absolute)."""
+  cfg = model.config
+  z = _normalized_arrays(model, ds)
+  losses, _ = _eval_masks(model.params, z, cfg=cfg, nj=model.n_joints, n=model.n_muscles)
+  losses = np.asarray(losses)
+  p = np.asarray(cfg.mask_probs) / sum(cfg.mask_probs)
+  row = {f"{prefix}_loss": float(np.sum(p * losses))}
+  for m, v in zip(cfg.masks, losses):
+    row[f"{prefix}_loss_{mask_name(m)}"] = float(v)
+  err = _abs_errors(model, ds)
+  row[f"{prefix}_est_deg"] = float(np.mean(err["theta"]) * 180.0 / np.pi)
+  row[f"{prefix}_h_l_mm"] = float(np.mean(err["l"]) * 1e3)
+  row[f"{prefix}_h_f_N"] = float(np.mean(err["f"]))
+  return row
+
+
+def train(train_ds: Dataset, val_ds: Dataset | None, cfg: MAEConfig | None = None, *,
+          callback: Callable[[dict[str, float]], bool | None] | None = None,
+          verbose: bool = False) -> tuple[MAEModel, list[dict[str, float]]]:
+  """Fit the normaliser on ``train_ds`` and train the MAE (module docstring).
+
+  Each epoch is one jitted ``lax.scan`` over ``⌊N/batch⌋`` shuffled minibatches, each
+  sample with a random mask from ``cfg.masks``; the learning rate warms up linearly and
+  decays by a cosine over all steps.
+
+  Args:
+    train_ds: training samples.
+    val_ds: validation samples (or ``None``).
+    cfg: hyperparameters (default :class:`MAEConfig`).
+    callback: called with every epoch's history row; returning ``True`` stops training.
+    verbose: print one line per epoch.
+
+  Returns:
+    ``(model, history)``; ``history`` has one row per epoch: ``epoch``, ``step``,
+    ``lr``, ``train_loss`` (mean minibatch loss of the epoch), ``time_s`` and, with
+    ``val_ds``, the :func:`validation_row` fields.
+  """
+  cfg = cfg or MAEConfig()
+  if len(train_ds) == 0:
+    raise ConfigError("train: empty training set")
+  nj, n = train_ds.n_joints, train_ds.n_muscles
+  if val_ds is not None:
+    _check_compatible(val_ds, nj, n, "train: val_ds")
+  meta = train_ds.metadata
+  model = init_model(cfg, fit_normalizer(train_ds), n_joints=nj, n_muscles=n,
+                     joint_names=meta.get("joint_names", ()),
+                     muscle_names=meta.get("muscle_names", ()))
+  z = _normalized_arrays(model, train_ds)
+  batch = min(cfg.batch_size, len(train_ds))
+  n_batches = len(train_ds) // batch
+  total = n_batches * cfg.epochs
+  opt = _optimizer(cfg, total)
+  params, opt_state = model.params, opt.init(model.params)
+  schedule_lr = lambda s: float(optax.warmup_cosine_decay_schedule(
+      0.0, cfg.learning_rate, min(cfg.warmup_steps, total // 2), max(total, 1),
+      cfg.learning_rate * cfg.final_learning_rate_fraction)(s))
+  key = jax.random.PRNGKey(cfg.seed + 1)
+  history: list[dict[str, float]] = []
+  t0 = time.perf_counter()
+  for epoch in range(cfg.epochs):
+    key, k = jax.random.split(key)
+    params, opt_state, loss = _train_epoch(params, opt_state, z, k, cfg=cfg, nj=nj, n=n,
+                                           n_batches=n_batches, batch_size=batch,
+                                           total_steps=total)
+    model = model.replace(params=params)
+    row = {"epoch": epoch + 1, "step": (epoch + 1) * n_batches,
+           "lr": schedule_lr((epoch + 1) * n_batches), "train_loss": float(loss)}
+    if val_ds is not None:
+      row.update(validation_row(model, val_ds))
+    row["time_s"] = time.perf_counter() - t0
+    history.append(row)
+    if verbose:
+      print("train: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                  for k, v in row.items()), flush=True)
+    if callback is not None and callback(row):
+      break
+  return model, history
+
+
+# ----------------------------------------------------------------------- online update
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "nj", "n", "steps", "n_new", "n_replay",
+                                             "learning_rate"))
+def _online_steps(params, opt_state, z_new: Array, z_replay: Array, key: Array, *,
+                  cfg: MAEConfig, nj: int, n: int, steps: int, n_new: int, n_replay: int,
+                  learning_rate: float):
+  opt = _with_clip(cfg, optax.adam(learning_rate))
+
+  def step(carry, k):
+    params, opt_state = carry
+    k1, k2, k3 = jax.random.split(k, 3)
+    parts = [z_new[jax.random.randint(k1, (n_new,), 0, z_new.shape[0])]]
+    if n_replay:
+      parts.append(z_replay[jax.random.randint(k2, (n_replay,), 0, z_replay.shape[0])])
+    zb = jnp.concatenate(parts)
+    loss, grads = jax.value_and_grad(_weighted_loss)(params, cfg, nj, n, zb,
+                                                     _sample_masks(k3, cfg, n_new + n_replay))
+    updates, opt_state = opt.update(grads, opt_state, params)
+    return (optax.apply_updates(params, updates), opt_state), loss
+
+  (params, opt_state), losses = jax.lax.scan(step, (params, opt_state),
+                                             jax.random.split(key, steps))
+  return params, opt_state, losses
+
+
+def online_update(
+    model: MAEModel, new_data: Dataset, replay_data: Dataset | None = None, *,
+    steps: int = 500, replay_fraction: float = 0.5, learning_rate: float | None = None,
+    batch_size: int | None = None, seed: int = 0, log_every: int = 100,
+) -> tuple[MAEModel, list[dict[str, float]]]:
+  """Continue training on newly gathered samples, mixing in replayed old ones.
+
+  Every step draws (with replacement) ``round((1 − replay_fraction)·B)`` samples of
+  ``new_data`` and the rest of ``replay_data``, each with a random training mask, and
+  takes an Adam step at the constant ``learning_rate`` on the same loss as
+  :func:`train`. The normaliser stays fixed (the parameters' meaning depends on it);
+  the optimiser state starts fresh. Compiled once per (data sizes, steps, batch).
+
+  Args:
+    model: the MAE to update.
+    new_data: the new samples (e.g. gathered with a degraded elastic element).
+    replay_data: old samples replayed against forgetting (``None``: none).
+    steps: gradient steps, run as ``lax.scan`` chunks of ``log_every``.
+    replay_fraction: share of each minibatch from ``replay_data``.
+    learning_rate: default ``model.config.online_learning_rate``.
+    batch_size: default ``model.config.batch_size``.
+    seed: PRNG seed of the sampling.
+    log_every: steps per history row (and per compiled chunk).
+
+  Returns:
+    ``(updated model, history)``; rows have ``step`` and ``loss`` (mean over the chunk).
+  """
+  cfg = model.config
+  nj, n = model.n_joints, model.n_muscles
+  _check_compatible(new_data, nj, n, "online_update: new_data")
+  if len(new_data) == 0:
+    raise ConfigError("online_update: new_data is empty")
+  if not 0.0 <= replay_fraction <= 1.0:
+    raise ConfigError(f"online_update: replay_fraction must be in [0, 1], got {replay_fraction}")
+  if steps <= 0 or log_every <= 0:
+    raise ConfigError(f"online_update: steps and log_every must be > 0, got {steps}, "
+                      f"{log_every}")
+  batch = int(batch_size or cfg.batch_size)
+  use_replay = replay_data is not None and len(replay_data) > 0 and replay_fraction > 0
+  if use_replay:
+    _check_compatible(replay_data, nj, n, "online_update: replay_data")
+  n_replay = int(round(replay_fraction * batch)) if use_replay else 0
+  n_new = batch - n_replay
+  if n_new == 0:  # all replay: still at least one new sample
+    n_new, n_replay = 1, batch - 1
+  lr = float(learning_rate or cfg.online_learning_rate)
+  z_new = _normalized_arrays(model, new_data)
+  z_replay = _normalized_arrays(model, replay_data) if use_replay else z_new[:1]
+  opt = _with_clip(cfg, optax.adam(lr))
+  params, opt_state = model.params, opt.init(model.params)
+  key = jax.random.PRNGKey(seed)
+  history: list[dict[str, float]] = []
+  done = 0
+  t0 = time.perf_counter()
+  while done < steps:
+    chunk = min(log_every, steps - done)
+    key, k = jax.random.split(key)
+    params, opt_state, losses = _online_steps(
+        params, opt_state, z_new, z_replay, k, cfg=cfg, nj=nj, n=n, steps=chunk, n_new=n_new,
+        n_replay=n_replay, learning_rate=lr)
+    done += chunk
+    history.append({"step": done, "loss": float(jnp.mean(losses)),
+                    "time_s": time.perf_counter() - t0})
+  return model.replace(params=params), history
+
+
+# ----------------------------------------------------------------------------- metrics
+
+
+@jax.jit
+def _predict_tasks(model: MAEModel, theta: Array, f: Array, l: Array):
+  return (h_theta(model)(f, l), h_l(model)(theta, f), h_f(model)(theta, l))
+
+
+def _abs_errors(model: MAEModel, ds: Dataset) -> dict[str, np.ndarray]:
+  _check_compatible(ds, model.n_joints, model.n_muscles, "evaluate")
+  th, ll, ff = jax.device_get(_predict_tasks(model, jnp.asarray(ds.theta), jnp.asarray(ds.f),
+                                             jnp.asarray(ds.l)))
+  return {"theta": np.abs(th - ds.theta), "l": np.abs(ll - ds.l), "f": np.abs(ff - ds.f)}
+
+
+def evaluate(model: MAEModel, test_ds: Dataset) -> dict[str, Any]:
+  """Errors of the derived functions on held-out data.
+
+  * EST, ``|h_θ(f, l) − θ|`` in degrees over every (sample, joint): ``est_mean_deg``,
+    ``est_median_deg``, ``est_p95_deg``, ``est_max_deg``; per joint ``est_per_joint``
+    ``{name: {mean_deg, p95_deg}}``; and ``est_norm_mean_deg``, the mean over samples of
+    the Euclidean norm over joints.
+  * ``h_l``: ``|h_l(θ, f) − l|`` in mm: ``h_l_mean_mm``, ``h_l_p95_mm``, per muscle mean.
+  * ``h_f``: ``|h_f(θ, l) − f|`` in N: ``h_f_mean_N``, ``h_f_p95_N``, per muscle mean.
+  """
+  if len(test_ds) == 0:
+    raise ConfigError("evaluate: empty test set")
+  err = _abs_errors(model, test_ds)
+  deg = np.rad2deg(err["theta"])
+  mm_ = err["l"] * 1e3
+  jn = model.joint_names or tuple(f"joint_{j}" for j in range(model.n_joints))
+  mn = model.muscle_names or tuple(f"muscle_{i}" for i in range(model.n_muscles))
+  return {
+      "n_samples": len(test_ds),
+      "n_scenarios": int(test_ds.scenarios.size),
+      "est_mean_deg": float(deg.mean()),
+      "est_median_deg": float(np.median(deg)),
+      "est_p95_deg": float(np.percentile(deg, 95)),
+      "est_max_deg": float(deg.max()),
+      "est_norm_mean_deg": float(np.linalg.norm(deg, axis=1).mean()),
+      "est_per_joint": {j: {"mean_deg": float(deg[:, i].mean()),
+                            "p95_deg": float(np.percentile(deg[:, i], 95))}
+                        for i, j in enumerate(jn)},
+      "h_l_mean_mm": float(mm_.mean()),
+      "h_l_p95_mm": float(np.percentile(mm_, 95)),
+      "h_l_per_muscle_mm": {m: float(mm_[:, i].mean()) for i, m in enumerate(mn)},
+      "h_f_mean_N": float(err["f"].mean()),
+      "h_f_p95_N": float(np.percentile(err["f"], 95)),
+      "h_f_per_muscle_N": {m: float(err["f"][:, i].mean()) for i, m in enumerate(mn)},
+  }
+
+
+# ------------------------------------------------------------------------- checkpoints
+
+
+def _state_tree(model: MAEModel) -> dict[str, Any]:
+  nz = model.normalizer
+  return {"params": model.params,
+          "normalizer": {f.name: getattr(nz, f.name) for f in dataclasses.fields(nz)}}
+
+
+def _header(model: MAEModel) -> dict[str, Any]:
+  return {"format": FORMAT, "config": model.config.to_dict(), "n_joints": model.n_joints,
+          "n_muscles": model.n_muscles, "joint_names": list(model.joint_names),
+          "muscle_names": list(model.muscle_names)}
+
+
+def save_mae(path: str | os.PathLike, model: MAEModel, *, overwrite: bool = False
+             ) -> pathlib.Path:
+  """Write an orbax checkpoint of ``model`` to the directory ``path``.
+
+  Layout: ``path/state/`` (orbax PyTree checkpoint of the parameters and the
+  normaliser) and ``path/mae.json`` (format, :class:`MAEConfig`, sizes, names). The
+  whole directory is built under a temporary name beside ``path`` and renamed into
+  place, so a reader never sees half a checkpoint.
+
+  Raises:
+    ConfigError: if ``path`` exists and ``overwrite`` is false.
+  """
+  import orbax.checkpoint as ocp
+
+  path = pathlib.Path(path).expanduser().resolve()
+  if path.exists() and not overwrite:
+    raise ConfigError(f"MAE checkpoint {path} exists (pass overwrite=True to replace it)")
+  path.parent.mkdir(parents=True, exist_ok=True)
+  tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+  try:
+    ckptr = ocp.PyTreeCheckpointer()
+    ckptr.save(tmp / STATE_DIR, jax.device_get(_state_tree(model)))
+    runs.write_json(tmp / CONFIG_FILE, _header(model))
+    if path.exists():
+      old = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old",
+                                          dir=path.parent))
+      os.replace(path, old / "x")
+      os.replace(tmp, path)
+      shutil.rmtree(old, ignore_errors=True)
+    else:
+      os.replace(tmp, path)
+  except BaseException:
+    shutil.rmtree(tmp, ignore_errors=True)
+    raise
+  return path
+
+
+def load_mae(path: str | os.PathLike, *, n_joints: int | None = None,
+             n_muscles: int | None = None, muscle_names: Sequence[str] | None = None,
+             joint_names: Sequence[str] | None = None, config: MAEConfig | None = None,
+             body: Any = None) -> MAEModel:
+  """Read a checkpoint written by :func:`save_mae`, checking it against expectations.
+
+  Args:
+    path: the checkpoint directory.
+    n_joints, n_muscles, muscle_names, joint_names: expected sizes/names (``None``: any).
+    config: expected architecture (``hidden_sizes``, ``activation``, ``residual``).
+    body: a :class:`mjx_musc.body.Body` whose joints and muscles the model must match.
+
+  Raises:
+    ConfigError: naming ``path`` and what is missing or mismatched.
+  """
+  import orbax.checkpoint as ocp
+
+  path = pathlib.Path(path).expanduser().resolve()
+  if not path.exists():
+    raise ConfigError(f"MAE checkpoint {path} does not exist")
+  header_file = path / CONFIG_FILE
+  if not path.is_dir() or not header_file.is_file() or not (path / STATE_DIR).is_dir():
+    raise ConfigError(f"{path} is not an MAE checkpoint (expected {CONFIG_FILE} and "
+                      f"{STATE_DIR}/ written by mjx_musc.mae.save_mae)")
+  try:
+    header = json.loads(header_file.read_text())
+  except (OSError, json.JSONDecodeError) as e:
+    raise ConfigError(f"MAE checkpoint {path}: unreadable {CONFIG_FILE}: {e}") from e
+  if not isinstance(header, dict) or header.get("format") != FORMAT:
+    raise ConfigError(f"MAE checkpoint {path}: {CONFIG_FILE} format "
+                      f"{header.get('format') if isinstance(header, dict) else None!r}, "
+                      f"expected {FORMAT!r}")
+  cfg = MAEConfig.from_dict(header.get("config", {}), where=f"MAE checkpoint {path}")
+  nj, n = int(header["n_joints"]), int(header["n_muscles"])
+  names_j, names_m = tuple(header.get("joint_names", ())), tuple(header.get("muscle_names", ()))
+  if body is not None:
+    joint_names = joint_names or body.spec.joint_names
+    muscle_names = muscle_names or body.spec.muscle_names
+  problems = []
+  if joint_names is not None:
+    n_joints = len(joint_names) if n_joints is None else n_joints
+  if muscle_names is not None:
+    n_muscles = len(muscle_names) if n_muscles is None else n_muscles
+  if n_muscles is not None and n != n_muscles:
+    problems.append(f"{n} muscles, expected {n_muscles}")
+  if n_joints is not None and nj != n_joints:
+    problems.append(f"{nj} joints, expected {n_joints}")
+  if muscle_names is not None and names_m and tuple(muscle_names) != names_m and not problems:
+    problems.append(f"muscles {list(names_m)}, expected {list(muscle_names)}")
+  if joint_names is not None and names_j and tuple(joint_names) != names_j and not problems:
+    problems.append(f"joints {list(names_j)}, expected {list(joint_names)}")
+  if config is not None:
+    for f in ARCHITECTURE_FIELDS:
+      if getattr(cfg, f) != getattr(config, f):
+        problems.append(f"{f} {getattr(cfg, f)!r}, expected {getattr(config, f)!r}")
+  if problems:
+    raise ConfigError(f"MAE checkpoint {path} is incompatible: " + "; ".join(problems))
+
+  zeros = lambda k: jnp.zeros((k,), jnp.float32)
+  template = init_model(cfg, Normalizer(zeros(nj), zeros(nj), zeros(n), zeros(n), zeros(n),
+                                        zeros(n)), n_joints=nj, n_muscles=n,
+                        joint_names=names_j, muscle_names=names_m)
+  want = _state_tree(template)
+  try:
+    state = ocp.PyTreeCheckpointer().restore(path / STATE_DIR)
+  except Exception as e:  # noqa: BLE001  (orbax raises many types for a bad directory)
+    raise ConfigError(f"MAE checkpoint {path}: cannot restore {STATE_DIR}/: {e}") from e
+  got_leaves = dict(_flat(state))
+  for key, leaf in _flat(want):
+    if key not in got_leaves:
+      raise ConfigError(f"MAE checkpoint {path} is incompatible: {key} missing (the "
+                        f"checkpoint does not match its {CONFIG_FILE})")
+    if tuple(np.shape(got_leaves[key])) != tuple(np.shape(leaf)):
+      raise ConfigError(f"MAE checkpoint {path} is incompatible: {key} has shape "
+                        f"{tuple(np.shape(got_leaves[key]))}, {CONFIG_FILE} implies "
+                        f"{tuple(np.shape(leaf))}")
+  extra = sorted(set(got_leaves) - {k for k, _ in _flat(want)})
+  if extra:
+    raise ConfigError(f"MAE checkpoint {path} is incompatible: unexpected leaves {extra}")
+  restored = jax.tree_util.tree_unflatten(
+      jax.tree_util.tree_structure(want),
+      [jnp.asarray(got_leaves[k], jnp.float32) for k, _ in _flat(want)])
+  nz = Normalizer(**restored["normalizer"])
+  return template.replace(params=restored["params"], normalizer=nz)
+
+
+def _flat(tree: Any) -> list[tuple[str, Any]]:
+  return [(jax.tree_util.keystr(p), v) for p, v in jax.tree_util.tree_leaves_with_path(tree)]
+
+
+def history_columns(history: Sequence[Mapping[str, float]]) -> list[str]:
+  """Every key of the history rows, first-seen order (a CSV header)."""
+  cols: list[str] = []
+  for row in history:
+    cols += [k for k in row if k not in cols]
+  return cols
+

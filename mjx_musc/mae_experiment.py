@@ -1,0 +1,434 @@
+"""The MAE experiment: collect data, train the Musculoskeletal AutoEncoder, check EST and CTRL.
+
+:func:`run_mae` is what ``mjx-musc experiment=mae`` runs (a plain library function;
+from a notebook: ``run_mae(load_config(["experiment=mae"]))``). Stages, each printed
+with its wall time:
+
+1. load the body and the parameters of the simulated hardware (realism knobs as
+   configured — the documented defaults unless overridden);
+2. collect ``(θ, f, l)`` from batched rollouts of random keyframed motions with pushes
+   and rest phases (:func:`mjx_musc.datasets.collect`), split by rollout into
+   train/val/test, saved as ``data_{train,val,test}.npz``;
+3. train the MAE (:func:`mjx_musc.mae.train`) on the training rollouts plus
+   ``data.analytic_samples`` samples of the nominal geometric model (the paper's
+   initial MAE); loss curves ``loss_curves.{csv,png}``, checkpoint ``checkpoint/``;
+4. EST/``h_l``/``h_f`` errors on the held-out test rollouts (``metrics.json`` ``test``);
+5. CTRL in closed loop: for ``ctrl.n_postures`` random reachable ``θ_ref`` the MAE's
+   commands ``l_ref`` (:func:`mjx_musc.mae.batch_ctrl`) are sent to the simulated arm,
+   which starts at rest at another random posture, moves over ``ctrl.move_keyframes``
+   and settles for ``ctrl.settle_keyframes``; ``|θ − θ_ref|`` at the end, the tensions,
+   and the solve's torque residual ``|τ + Gᵀf_ref| / |τ|`` (``ctrl.csv``, ``ctrl.png``);
+6. online update (``online.enabled``): the elastic elements lose
+   ``online.elastic_degradation`` of their stiffness; rollouts of the degraded arm are
+   split in two, one half updates the MAE (:func:`mjx_musc.mae.online_update`, replaying
+   the original training data), the other measures EST/``h_l`` and the closed-loop CTRL
+   error before and after (``checkpoint_online/``, ``online_curve.{csv,png}``).
+
+Every number in ``metrics.json`` is measured in this run; nothing is asserted. A NaN
+in any rollout stops the run naming the scenarios (the run directory is marked
+``FAILED``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from matplotlib.figure import Figure
+
+from mjx_musc import datasets, human, mae, plotting, scenarios, simulate
+from mjx_musc.body import Body, load_body
+from mjx_musc.config import MAECtrlConfig, MAERunConfig, parse_config, to_yaml, validate_mae
+from mjx_musc.demo import Progress, enable_compilation_cache, simulate_batch
+from mjx_musc.params import RealismConfig, SimParams, sim_params
+from mjx_musc.runs import RunDir
+
+N_STAGES = 6
+
+
+# --------------------------------------------------------------------- closed-loop CTRL
+
+
+def closed_loop_scenarios(body: Body, params: SimParams, l_ref: np.ndarray,
+                          theta_start: np.ndarray, *, move_keyframes: int,
+                          settle_keyframes: int, f_min: float, seed: int) -> simulate.Scenario:
+  """Scenarios that start at rest at ``theta_start`` and are commanded to ``l_ref``.
+
+  The arm starts balanced at ``theta_start`` ``(B, n_joints)`` with the exact-model
+  commands of that posture (as after an earlier motion); the keyframed command then
+  moves linearly to ``l_ref`` ``(B, n)`` over ``move_keyframes`` keyframes and holds it
+  for ``settle_keyframes``. No external force.
+  """
+  batch = l_ref.shape[0]
+  l_start, l0, _ = jax.device_get(
+      scenarios.batch_posture_commands(body, params, jnp.asarray(theta_start), f_min))
+  n_kf = move_keyframes + settle_keyframes
+  w = np.minimum(1.0, (np.arange(n_kf) + 1) / max(move_keyframes, 1))[None, :, None]
+  commands = (l_start[:, None, :] + w * (l_ref[:, None, :] - l_start[:, None, :])).astype(
+      np.float32)
+  return simulate.Scenario(
+      qpos0=jax.vmap(lambda th: scenarios.full_qpos(body, th))(jnp.asarray(theta_start)),
+      l0=jnp.asarray(l0), commands=jnp.asarray(commands),
+      push=jax.vmap(lambda _: human.no_push())(jnp.arange(batch)),
+      hand=jax.vmap(lambda _: human.no_hand(n_kf))(jnp.arange(batch)),
+      key=jax.random.split(jax.random.PRNGKey(seed), batch),
+      delta_l_e0=jnp.zeros_like(jnp.asarray(l0)))
+
+
+def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
+                     nominal: SimParams, ctrl_cfg: MAECtrlConfig, *, seed: int
+                     ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, np.ndarray]]:
+  """Send CTRL's ``l_ref`` for random ``θ_ref`` to the simulated arm and let it settle.
+
+  Args:
+    model: the MAE whose ``h_l`` CTRL uses.
+    body: the body.
+    params: the simulated hardware (realism knobs, possibly degraded elements).
+    nominal: nominal parameters (stiffness-control constants of CTRL and the
+      exact-model commands of the start postures).
+    ctrl_cfg: targets, solve constants, move and settle keyframes.
+    seed: targets and start postures.
+
+  Returns:
+    ``(summary, rows, arrays)``: the summary statistics (degrees, N, fractions), one
+    row per target, and the arrays behind them (``theta_ref``, ``theta_start``,
+    ``theta``, ``tension``, ``l_ref``, ``f_ref``, ``residual``, ``tau``).
+
+  Raises:
+    NonFiniteRolloutError: naming the scenarios whose rollout holds NaN/inf.
+  """
+  c = ctrl_cfg
+  k_ref, k_start, k_noise = jax.random.split(jax.random.PRNGKey(seed), 3)
+  theta_ref = scenarios.random_postures(k_ref, body, c.n_postures)
+  theta_start = np.asarray(scenarios.random_postures(k_start, body, c.n_postures))
+  sol = jax.device_get(mae.batch_ctrl(model, body, nominal, theta_ref, f_min=c.f_min,
+                                      reg=c.reg, iterations=c.iterations))
+  scen = closed_loop_scenarios(body, nominal, np.asarray(sol.l_ref), theta_start,
+                               move_keyframes=c.move_keyframes,
+                               settle_keyframes=c.settle_keyframes, f_min=c.f_min,
+                               seed=int(jax.random.randint(k_noise, (), 0, 2**31 - 1)))
+  spec = simulate.rollout_spec(body, c.move_keyframes + c.settle_keyframes)
+  rec, timing = simulate_batch(body, params, scen, spec)
+  simulate.check_finite(rec, context="the closed-loop CTRL rollout")
+  theta_ref = np.asarray(theta_ref)
+  theta = np.asarray(rec.theta)[:, -1]
+  tension = np.asarray(rec.tension)[:, -1]
+  err = np.rad2deg(np.abs(theta - theta_ref))  # (B, n_joints)
+  err_mean = err.mean(axis=1)
+  tau_n = np.linalg.norm(sol.tau, axis=1)
+  res_rel = np.linalg.norm(sol.residual, axis=1) / np.maximum(tau_n, 1e-9)
+  speed = np.rad2deg(np.abs(np.asarray(rec.qvel)[:, -1])).max(axis=1)
+  pct = lambda x, q: float(np.percentile(x, q))
+  summary = {
+      "n_postures": int(c.n_postures),
+      "theta_err_mean_deg": float(err_mean.mean()),
+      "theta_err_median_deg": pct(err_mean, 50),
+      "theta_err_p90_deg": pct(err_mean, 90),
+      "theta_err_max_deg": float(err_mean.max()),
+      "theta_err_worst_joint_mean_deg": float(err.max(axis=1).mean()),
+      "theta_err_per_joint_mean_deg": {j: float(err[:, i].mean())
+                                       for i, j in enumerate(body.spec.joint_names)},
+      "theta_err_hist_deg": np.histogram(err_mean, bins=[0, 0.5, 1, 2, 3, 5, 10, 1e9])[0]
+      .tolist(),
+      "theta_err_hist_edges_deg": [0, 0.5, 1, 2, 3, 5, 10, "inf"],
+      "f_ref_min_n": float(np.min(sol.f_ref)),
+      "f_ref_all_ge_f_min": bool(np.all(sol.f_ref >= c.f_min - 1e-3)),
+      "settled_tension_min_n": float(tension.min()),
+      "settled_tension_ge_f_min_fraction": float(np.mean(tension.min(axis=1) >= c.f_min)),
+      # Model error shows first as slack muscles: share of (target, muscle) below 1 N.
+      "settled_slack_fraction": float(np.mean(tension < 1.0)),
+      "torque_residual_mean_rel": float(res_rel.mean()),
+      "torque_residual_p90_rel": pct(res_rel, 90),
+      "final_joint_speed_max_dps": float(speed.max()),
+      "rollout_compile_s": timing["compile_s"],
+      "rollout_run_s": timing["run_s"],
+  }
+  rows = [{"target": b, "theta_err_mean_deg": float(err_mean[b]),
+           "theta_err_max_deg": float(err[b].max()),
+           "torque_residual_rel": float(res_rel[b]), "tau_norm_nm": float(tau_n[b]),
+           "f_ref_min_n": float(sol.f_ref[b].min()), "f_ref_max_n": float(sol.f_ref[b].max()),
+           "settled_tension_min_n": float(tension[b].min()),
+           "final_joint_speed_dps": float(speed[b])}
+          for b in range(c.n_postures)]
+  arrays = {"theta_ref": theta_ref, "theta_start": theta_start, "theta": theta,
+            "tension": tension, "l_ref": np.asarray(sol.l_ref),
+            "f_ref": np.asarray(sol.f_ref), "residual": np.asarray(sol.residual),
+            "tau": np.asarray(sol.tau), "theta_trajectory": np.asarray(rec.theta)}
+  return summary, rows, arrays
+
+
+# ------------------------------------------------------------------------------ figures
+
+
+def loss_curve_figure(history: Sequence[Mapping[str, float]], *, title: str = "MAE training"
+                      ) -> Figure:
+  """Training/validation loss (log scale) and validation EST / ``h_l`` errors per epoch."""
+  fig = Figure(figsize=(10, 3.6), layout="constrained")
+  ax_loss, ax_err = fig.subplots(1, 2)
+  epoch = [r["epoch"] for r in history]
+  ax_loss.semilogy(epoch, [r["train_loss"] for r in history], label="train")
+  if "val_loss" in history[0]:
+    ax_loss.semilogy(epoch, [r["val_loss"] for r in history], label="validation")
+    for key in [k for k in history[0] if k.startswith("val_loss_")]:
+      ax_loss.semilogy(epoch, [r[key] for r in history], lw=0.8, ls="--",
+                       label=key.removeprefix("val_loss_"))
+  ax_loss.set_xlabel("epoch")
+  ax_loss.set_ylabel("loss (normalised MSE)")
+  ax_loss.legend(fontsize="small")
+  ax_loss.grid(alpha=0.3)
+  if "val_est_deg" in history[0]:
+    ax_err.plot(epoch, [r["val_est_deg"] for r in history], color="C0", label="EST (deg)")
+    ax_err.set_ylabel("validation EST |θ_est − θ| (deg)", color="C0")
+    ax_mm = ax_err.twinx()
+    ax_mm.plot(epoch, [r["val_h_l_mm"] for r in history], color="C3", label="h_l (mm)")
+    ax_mm.set_ylabel("validation |h_l − l| (mm)", color="C3")
+    ax_err.set_yscale("log")
+    ax_mm.set_yscale("log")
+  ax_err.set_xlabel("epoch")
+  ax_err.grid(alpha=0.3)
+  fig.suptitle(title)
+  return fig
+
+
+def ctrl_figure(err_mean_deg: np.ndarray, residual_rel: np.ndarray, *, limit_deg: float = 3.0,
+                title: str = "CTRL closed loop") -> Figure:
+  """Histograms of the settled joint error per target and of the solve's residual."""
+  fig = Figure(figsize=(10, 3.4), layout="constrained")
+  ax_err, ax_res = fig.subplots(1, 2)
+  ax_err.hist(err_mean_deg, bins=30, color="C0")
+  ax_err.axvline(float(np.mean(err_mean_deg)), color="k", lw=1,
+                 label=f"mean {np.mean(err_mean_deg):.2f}°")
+  ax_err.axvline(limit_deg, color="C3", ls="--", lw=1, label=f"{limit_deg:g}°")
+  ax_err.set_xlabel("mean |θ − θ_ref| over joints after settling (deg)")
+  ax_err.set_ylabel("targets")
+  ax_err.legend(fontsize="small")
+  ax_res.hist(100 * residual_rel, bins=30, color="C2")
+  ax_res.set_xlabel("torque residual |τ + Gᵀf| / |τ| (%)")
+  ax_res.set_ylabel("targets")
+  fig.suptitle(title)
+  return fig
+
+
+def online_figure(history: Sequence[Mapping[str, float]]) -> Figure:
+  fig = Figure(figsize=(5, 3.2), layout="constrained")
+  ax = fig.subplots()
+  ax.semilogy([r["step"] for r in history], [r["loss"] for r in history], marker="o")
+  ax.set_xlabel("online-update step")
+  ax.set_ylabel("minibatch loss (new + replay)")
+  ax.grid(alpha=0.3)
+  fig.suptitle("online update after elastic degradation")
+  return fig
+
+
+# ----------------------------------------------------------------------------- the run
+
+
+def _analytic_training_samples(body: Body, n: int, seed: int) -> datasets.Dataset | None:
+  """Samples of the nominal geometric model (no noise, no friction): the paper's initial
+  MAE. Their scenario indices are offset past every rollout's."""
+  if n <= 0:
+    return None
+  nominal = sim_params(body, realism=RealismConfig(enabled=False))
+  ds = datasets.analytic_samples(body, nominal, n_samples=n, seed=seed)
+  return dataclasses.replace(ds, scenario=ds.scenario + 2**30)
+
+
+def _short(ev: Mapping[str, Any]) -> str:
+  return (f"EST {ev['est_mean_deg']:.2f}° mean ({ev['est_p95_deg']:.2f}° p95), "
+          f"h_l {ev['h_l_mean_mm']:.3f} mm, h_f {ev['h_f_mean_N']:.2f} N")
+
+
+def _collect(body: Body, params: SimParams, cfg: MAERunConfig, *, n_scenarios: int,
+             n_keyframes: int, seed: int, progress: Progress) -> datasets.Dataset:
+  d = cfg.experiment.data
+  return datasets.collect(
+      body, params, n_scenarios=n_scenarios, n_keyframes=n_keyframes, seed=seed,
+      batch_size=d.batch_size, keyframes_per_target=d.keyframes_per_target,
+      move_keyframes=d.move_keyframes, f_min_range=tuple(d.f_min_range),
+      max_force=d.max_force, no_force_fraction=d.no_force_fraction, n_pushes=d.n_pushes,
+      controller=cfg.controller, verbose=False,
+      callback=lambda info: progress.say(
+          f"      chunk {info['chunk']}/{info['n_chunks']}: {info['scenarios_done']} "
+          f"rollouts, {info['samples']} samples, {info['elapsed_s']:.1f} s"))
+
+
+def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
+            overrides: Sequence[str] | None = None, verbose: bool = True) -> pathlib.Path:
+  """Run the MAE experiment (module docstring) and write a complete run directory.
+
+  Args:
+    cfg: an :class:`~mjx_musc.config.MAERunConfig`, or a dict / composed Hydra config.
+    overrides: the command-line overrides, recorded in ``overrides.yaml``.
+    verbose: print progress and the headline metrics.
+
+  Returns:
+    The run directory (holding ``COMPLETE``).
+
+  Raises:
+    ConfigError: bad config (before any directory is made) or unusable ``run.dir``.
+    NonFiniteRolloutError: NaN/inf in a rollout; the run directory is marked ``FAILED``.
+  """
+  t_start = time.perf_counter()
+  cfg = validate_mae(cfg) if isinstance(cfg, MAERunConfig) else parse_config(cfg)
+  if not isinstance(cfg, MAERunConfig):
+    raise TypeError(f"run_mae needs experiment.kind=mae, got {cfg.experiment.kind!r}")
+  exp = cfg.experiment
+  if cfg.run.jax_cache_dir:
+    enable_compilation_cache(cfg.run.jax_cache_dir)
+  n_stages = N_STAGES - (0 if exp.online.enabled else 1)
+  progress = Progress(n_stages, verbose)
+  progress.say(f"mjx-musc {exp.name}: MAE from {exp.data.n_scenarios} rollouts × "
+               f"{exp.data.n_keyframes * cfg.controller.keyframe_period:g} s on "
+               f"{jax.default_backend()} ({jax.devices()[0].device_kind})")
+  with progress.stage("load", "loading body and parameters") as st:
+    body = load_body(cfg.body)
+    params = sim_params(body, cfg.controller, cfg.realism)
+    st.note = f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} joints"
+
+  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name)
+  progress.say(f"      run directory: {run.path}")
+  metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
+                             "device": jax.devices()[0].device_kind}
+  try:
+    with run:
+      run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+
+      with progress.stage("collect", f"collecting {exp.data.n_scenarios} rollouts") as st:
+        ds = _collect(body, params, cfg, n_scenarios=exp.data.n_scenarios,
+                      n_keyframes=exp.data.n_keyframes, seed=exp.seed, progress=progress)
+        train_ds, val_ds, test_ds = datasets.split(ds, tuple(exp.data.split), seed=exp.seed)
+        for name, part in (("train", train_ds), ("val", val_ds), ("test", test_ds)):
+          datasets.save_dataset(run.file(f"data_{name}.npz"), part)
+        metrics["data"] = {
+            "n_samples": len(ds), "rejected_scenarios": ds.metadata["rejected_scenarios"],
+            "collect_s": ds.metadata["collect_s"],
+            "split_samples": {"train": len(train_ds), "val": len(val_ds), "test": len(test_ds)},
+            "split_scenarios": {"train": int(train_ds.scenarios.size),
+                                "val": int(val_ds.scenarios.size),
+                                "test": int(test_ds.scenarios.size)},
+            "realism": ds.metadata["realism"]}
+        st.note = (f"{len(ds)} samples; train/val/test {len(train_ds)}/{len(val_ds)}/"
+                   f"{len(test_ds)}; data_*.npz")
+
+      analytic = _analytic_training_samples(body, exp.data.analytic_samples, exp.seed + 1)
+      fit_ds = train_ds if analytic is None else datasets.concatenate([train_ds, analytic])
+      with progress.stage("train", f"training the MAE on {len(fit_ds)} samples "
+                          f"({exp.network.epochs} epochs)") as st:
+        t0 = time.perf_counter()
+        model, history = mae.train(fit_ds, val_ds if len(val_ds) else None, exp.network)
+        train_s = time.perf_counter() - t0
+        mae.save_mae(run.file("checkpoint"), model)
+        run.write_csv("loss_curves.csv", history)
+        plotting.save_figure(loss_curve_figure(history), run.file("loss_curves.png"))
+        metrics["training"] = {"train_s": train_s, "epochs": len(history),
+                               "n_samples": len(fit_ds),
+                               "n_analytic_samples": 0 if analytic is None else len(analytic),
+                               "final": history[-1]}
+        st.note = f"{train_s:.1f} s; checkpoint/, loss_curves.csv, loss_curves.png"
+
+      with progress.stage("evaluate", f"EST and h_l on {len(test_ds)} test samples") as st:
+        metrics["test"] = mae.evaluate(model, test_ds)
+        st.note = _short(metrics["test"])
+
+      nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
+      with progress.stage("ctrl", f"CTRL closed loop on {exp.ctrl.n_postures} targets") as st:
+        summary, rows, arrays = closed_loop_ctrl(model, body, params, nominal, exp.ctrl,
+                                                 seed=exp.seed + 2)
+        metrics["ctrl"] = summary
+        run.write_csv("ctrl.csv", rows)
+        run.save_npz("ctrl.npz", arrays)
+        err = np.asarray([r["theta_err_mean_deg"] for r in rows])
+        res = np.asarray([r["torque_residual_rel"] for r in rows])
+        plotting.save_figure(ctrl_figure(err, res), run.file("ctrl.png"))
+        n_plot = min(exp.n_plot, exp.ctrl.n_postures)
+        if n_plot:
+          t_axis = cfg.controller.keyframe_period * (1 + np.arange(
+              arrays["theta_trajectory"].shape[1]))
+          plotting.save_figure(plotting.plot_joint_angles(
+              t_axis, arrays["theta_trajectory"], body.spec.joint_names,
+              theta_ref=arrays["theta_ref"], which=range(n_plot)),
+              run.file("ctrl_joint_angles.png"))
+        st.note = (f"|θ − θ_ref| {summary['theta_err_mean_deg']:.2f}° mean "
+                   f"({summary['theta_err_p90_deg']:.2f}° p90), residual "
+                   f"{100 * summary['torque_residual_mean_rel']:.2f} % of |τ|")
+
+      if exp.online.enabled:
+        o = exp.online
+        with progress.stage("online", f"online update after {o.elastic_degradation:.0%} "
+                            "elastic degradation") as st:
+          metrics["online"] = _online_stage(run, body, cfg, model, train_ds, test_ds,
+                                             metrics["test"], nominal, progress)
+          b, a = metrics["online"]["before"], metrics["online"]["after"]
+          st.note = (f"EST {b['est_mean_deg']:.2f}° → {a['est_mean_deg']:.2f}°, h_l "
+                     f"{b['h_l_mean_mm']:.3f} → {a['h_l_mean_mm']:.3f} mm, CTRL "
+                     f"{metrics['online']['ctrl_before']['theta_err_mean_deg']:.2f}° → "
+                     f"{metrics['online']['ctrl_after']['theta_err_mean_deg']:.2f}°")
+
+      metrics["stage_s"] = dict(progress.seconds)
+      metrics["total_s"] = time.perf_counter() - t_start
+      run.write_json("metrics.json", metrics)
+  except BaseException as e:
+    if hasattr(e, "add_note"):
+      e.add_note(f"run directory: {run.path} (marked FAILED; files kept for inspection)")
+    raise
+
+  if verbose:
+    t, c = metrics["test"], metrics["ctrl"]
+    print()
+    print(f"EST on {t['n_samples']} test samples ({t['n_scenarios']} rollouts): "
+          f"{t['est_mean_deg']:.2f}° mean, {t['est_p95_deg']:.2f}° p95")
+    print(f"h_l: {t['h_l_mean_mm']:.3f} mm mean, {t['h_l_p95_mm']:.3f} mm p95; "
+          f"h_f: {t['h_f_mean_N']:.2f} N mean")
+    print(f"CTRL closed loop ({c['n_postures']} targets): |θ − θ_ref| "
+          f"{c['theta_err_mean_deg']:.2f}° mean, {c['theta_err_median_deg']:.2f}° median, "
+          f"{c['theta_err_max_deg']:.2f}° max; f_ref ≥ f_min: {c['f_ref_all_ge_f_min']}; "
+          f"torque residual {100 * c['torque_residual_mean_rel']:.2f} % of |τ|")
+    print(f"training {metrics['training']['train_s']:.1f} s; done in "
+          f"{metrics['total_s']:.1f} s: {run.path}")
+  return run.path
+
+
+def _online_stage(run: RunDir, body: Body, cfg: MAERunConfig, model: mae.MAEModel,
+                  replay: datasets.Dataset, nominal_test: datasets.Dataset,
+                  nominal_before: Mapping[str, Any], nominal: SimParams, progress: Progress
+                  ) -> dict[str, Any]:
+  """Degrade the elastic elements, gather rollouts, update the MAE; before/after numbers."""
+  exp, o = cfg.experiment, cfg.experiment.online
+  realism = dataclasses.replace(cfg.realism, elastic_degradation=o.elastic_degradation)
+  degraded = sim_params(body, cfg.controller, realism)
+  new = _collect(body, degraded, cfg, n_scenarios=o.n_scenarios, n_keyframes=o.n_keyframes,
+                 seed=exp.seed + 3, progress=progress)
+  update_ds, test_ds = datasets.split(new, (0.5, 0.5), seed=exp.seed + 3)
+  datasets.save_dataset(run.file("data_online_update.npz"), update_ds)
+  datasets.save_dataset(run.file("data_online_test.npz"), test_ds)
+  before = mae.evaluate(model, test_ds)
+  ctrl_before, _, _ = closed_loop_ctrl(model, body, degraded, nominal, exp.ctrl, seed=exp.seed + 4)
+  t0 = time.perf_counter()
+  updated, history = mae.online_update(
+      model, update_ds, replay, steps=o.steps, replay_fraction=o.replay_fraction,
+      learning_rate=o.learning_rate, seed=exp.seed + 5,
+      log_every=max(1, min(100, o.steps)))
+  update_s = time.perf_counter() - t0
+  after = mae.evaluate(updated, test_ds)
+  ctrl_after, _, _ = closed_loop_ctrl(updated, body, degraded, nominal, exp.ctrl, seed=exp.seed + 4)
+  mae.save_mae(run.file("checkpoint_online"), updated)
+  run.write_csv("online_curve.csv", history)
+  plotting.save_figure(online_figure(history), run.file("online_curve.png"))
+  pick = ("est_mean_deg", "est_p95_deg", "h_l_mean_mm", "h_l_p95_mm", "h_f_mean_N")
+  keep_ctrl = ("theta_err_mean_deg", "theta_err_median_deg", "theta_err_max_deg",
+               "torque_residual_mean_rel", "settled_tension_min_n", "settled_slack_fraction")
+  return {"elastic_degradation": o.elastic_degradation, "n_update_samples": len(update_ds),
+          "n_test_samples": len(test_ds), "steps": o.steps, "update_s": update_s,
+          "before": {k: before[k] for k in pick}, "after": {k: after[k] for k in pick},
+          "ctrl_before": {k: ctrl_before[k] for k in keep_ctrl},
+          "ctrl_after": {k: ctrl_after[k] for k in keep_ctrl},
+          # Forgetting: the updated MAE on the nominal arm's test rollouts.
+          "nominal_test_before": {k: nominal_before[k] for k in pick},
+          "nominal_test_after": {k: v for k, v in mae.evaluate(updated, nominal_test).items()
+                                 if k in pick}}

@@ -1,0 +1,228 @@
+"""Musculoskeletal AutoEncoder: masking, shapes, training, online update, the derived
+body-model functions through ``body_model``, metrics and orbax checkpoints."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import mjx_musc as mm
+from mjx_musc import body_model, datasets, mae
+
+# As tests/test_datasets.py's SMALL: the same compiled rollout serves both.
+ROLLOUTS = dict(n_scenarios=12, n_keyframes=2, batch_size=3, keyframes_per_target=1,
+                move_keyframes=1, n_pushes=2, verbose=False)
+SMALL_NET = mae.MAEConfig(hidden_sizes=(64, 64), epochs=40, batch_size=128, warmup_steps=20,
+                          learning_rate=3e-3, seed=0)
+
+
+@pytest.fixture(scope="module")
+def static_data(body, default_params):
+  """Exact static relation (no simulation): nominal train/test and a degraded element."""
+  nominal = datasets.analytic_samples(body, default_params, n_samples=2048, seed=0)
+  degraded = datasets.analytic_samples(
+      body, mm.sim_params(body, realism=mm.RealismConfig(elastic_degradation=0.2)),
+      n_samples=1024, seed=1)
+  train, test = datasets.split(nominal, (0.75, 0.25), seed=0)
+  d_train, d_test = datasets.split(degraded, (0.5, 0.5), seed=0)
+  return dict(train=train, test=test, d_train=d_train, d_test=d_test)
+
+
+@pytest.fixture(scope="module")
+def trained(static_data):
+  return mae.train(static_data["train"], static_data["test"], SMALL_NET)
+
+
+def test_training_lowers_the_loss(trained):
+  model, history = trained
+  assert len(history) == SMALL_NET.epochs
+  first, last = history[0], history[-1]
+  assert last["train_loss"] < 0.2 * first["train_loss"]
+  assert last["val_loss"] < 0.2 * first["val_loss"]
+  assert last["val_est_deg"] < first["val_est_deg"]
+  for key in ("epoch", "step", "lr", "time_s", "val_loss_theta_from_f_l", "val_loss_l_from_theta_f",
+              "val_loss_f_from_theta_l", "val_loss_autoencode", "val_h_l_mm", "val_h_f_N"):
+    assert key in last
+  assert [r["epoch"] for r in history] == list(range(1, SMALL_NET.epochs + 1))
+
+
+def test_normalizer_fits_training_data(trained, static_data):
+  model, _ = trained
+  nz = model.normalizer
+  tr = static_data["train"]
+  np.testing.assert_allclose(nz.l_mean, tr.l.mean(0), rtol=1e-5)
+  np.testing.assert_allclose(nz.f_std, tr.f.std(0), rtol=1e-4)
+  zt, zf, zl = nz.normalize(tr.theta, tr.f, tr.l)
+  np.testing.assert_allclose(np.asarray(nz.denormalize(zt, zf, zl)[2]), tr.l, atol=1e-6)
+
+
+@pytest.mark.parametrize("mask", [(1, 1, 0), (0, 1, 1), (1, 0, 1), (0, 0, 1), (1, 0, 0)])
+def test_masked_input_is_not_read(trained, static_data, mask):
+  model, _ = trained
+  te = static_data["test"]
+  x = [jnp.asarray(te.theta[:32]), jnp.asarray(te.f[:32]), jnp.asarray(te.l[:32])]
+  ref = jax.jit(mae.predict)(model, *x, jnp.asarray(mask))
+  rng = np.random.default_rng(0)
+  for k in range(3):
+    if mask[k]:
+      continue
+    for junk in (rng.normal(size=x[k].shape) * 1e3, np.full(x[k].shape, np.nan)):
+      y = list(x)
+      y[k] = jnp.asarray(junk, jnp.float32)
+      out = jax.jit(mae.predict)(model, *y, jnp.asarray(mask))
+      for a, b in zip(ref, out):
+        assert np.array_equal(np.asarray(a), np.asarray(b))  # bitwise
+  # And the given inputs do matter.
+  k = mask.index(1)
+  y = list(x)
+  y[k] = y[k] + 0.1
+  assert not np.array_equal(np.asarray(mae.predict(model, *y, jnp.asarray(mask))[0]),
+                            np.asarray(ref[0]))
+
+
+def test_derived_function_shapes(trained, body):
+  model, _ = trained
+  n, nj = body.n_muscles, len(body.spec.joint_names)
+  th, f, l = jnp.zeros(nj), jnp.full((n,), 50.0), jnp.full((n,), 0.15)
+  assert mae.h_l(model)(th, f).shape == (n,)
+  assert mae.h_theta(model)(f, l).shape == (nj,)
+  assert mae.h_f(model)(th, l).shape == (n,)
+  assert mae.est(model, f, l).shape == (nj,)
+  B = 7
+  thb, fb, lb = jnp.zeros((B, nj)), jnp.full((B, n), 50.0), jnp.full((B, n), 0.15)
+  assert jax.jit(mae.h_l(model))(thb, fb).shape == (B, n)
+  assert jax.vmap(mae.h_theta(model))(fb, lb).shape == (B, nj)
+  np.testing.assert_allclose(jax.vmap(mae.h_theta(model))(fb, lb), mae.h_theta(model)(fb, lb),
+                             rtol=1e-5, atol=1e-6)
+  out = mae.predict(model, thb, fb, lb, jnp.ones((B, 3)))
+  assert [o.shape for o in out] == [(B, nj), (B, n), (B, n)]
+  assert model.muscle_names == body.spec.muscle_names
+
+
+def test_mae_plugs_into_the_body_model(trained, body, default_params):
+  model, _ = trained
+  h = mae.h_l(model)
+  theta = jnp.deg2rad(jnp.array([30.0, 15.0, 0.0, 60.0, 0.0]))
+  G = body_model.muscle_jacobian(h, theta, jnp.full((body.n_muscles,), 30.0))
+  assert G.shape == (body.n_muscles, len(body.spec.joint_names))
+  assert np.isfinite(np.asarray(G)).all()
+  # Reverse mode agrees with forward mode.
+  G_rev = jax.jacrev(h, argnums=0)(theta, jnp.full((body.n_muscles,), 30.0))
+  np.testing.assert_allclose(G, G_rev, rtol=1e-4, atol=1e-6)
+  # The learned Jacobian resembles the exact one (moment arms, m/rad).
+  G_exact = body_model.muscle_jacobian(body_model.analytic_h_l(body, default_params), theta,
+                                       jnp.full((body.n_muscles,), 30.0))
+  assert np.abs(np.asarray(G - G_exact)).mean() < 0.5 * np.abs(np.asarray(G_exact)).mean()
+  l_ref, f_ref = jax.jit(lambda th: body_model.ctrl(body, default_params, h, th))(theta)
+  assert l_ref.shape == f_ref.shape == (body.n_muscles,)
+  assert np.isfinite(np.asarray(l_ref)).all() and (np.asarray(f_ref) >= 20.0 - 1e-3).all()
+
+
+def test_evaluate_metrics(trained, static_data, body):
+  model, _ = trained
+  ev = mae.evaluate(model, static_data["test"])
+  json.dumps(ev)
+  assert ev["n_samples"] == len(static_data["test"])
+  assert 0 < ev["est_median_deg"] <= ev["est_p95_deg"] <= ev["est_max_deg"]
+  assert ev["est_mean_deg"] < 5.0  # a small net after a few seconds of training
+  assert set(ev["est_per_joint"]) == set(body.spec.joint_names)
+  assert np.mean([v["mean_deg"] for v in ev["est_per_joint"].values()]) == pytest.approx(
+      ev["est_mean_deg"], rel=1e-5)
+  assert ev["h_l_mean_mm"] > 0 and ev["h_f_mean_N"] > 0
+  assert set(ev["h_l_per_muscle_mm"]) == set(body.spec.muscle_names)
+
+
+def test_online_update_adapts_to_a_degraded_element(trained, static_data):
+  model, _ = trained
+  before = mae.evaluate(model, static_data["d_test"])
+  nominal_before = mae.evaluate(model, static_data["test"])
+  updated, hist = mae.online_update(model, static_data["d_train"], static_data["train"],
+                                    steps=300, replay_fraction=0.3, log_every=100,
+                                    learning_rate=1e-3)
+  after = mae.evaluate(updated, static_data["d_test"])
+  assert [r["step"] for r in hist] == [100, 200, 300]
+  assert after["h_l_mean_mm"] < 0.8 * before["h_l_mean_mm"], (before["h_l_mean_mm"],
+                                                              after["h_l_mean_mm"])
+  assert after["est_mean_deg"] < before["est_mean_deg"]
+  # The replayed nominal data keep the model from forgetting the normaliser's world.
+  assert mae.evaluate(updated, static_data["test"])["est_mean_deg"] < 3 * nominal_before[
+      "est_mean_deg"]
+  # The input model is unchanged (pure function).
+  assert mae.evaluate(model, static_data["d_test"])["h_l_mean_mm"] == before["h_l_mean_mm"]
+
+
+def test_training_on_collected_rollouts(body, default_params):
+  ds = datasets.collect(body, default_params, seed=5, **ROLLOUTS)
+  train, val, _ = datasets.split(ds, seed=0)
+  cfg = dataclasses.replace(SMALL_NET, epochs=20, batch_size=8)
+  model, history = mae.train(train, val, cfg)
+  assert history[-1]["train_loss"] < 0.5 * history[0]["train_loss"]
+
+
+def test_checkpoint_round_trip(trained, static_data, tmp_path, body):
+  model, _ = trained
+  path = mae.save_mae(tmp_path / "mae", model)
+  assert (path / mae.CONFIG_FILE).is_file() and (path / mae.STATE_DIR).is_dir()
+  loaded = mae.load_mae(path, body=body, config=SMALL_NET)
+  assert loaded.config == model.config and loaded.muscle_names == model.muscle_names
+  te = static_data["test"]
+  for fn in (mae.h_theta, mae.h_l, mae.h_f):
+    a = fn(model)(jnp.asarray(te.f if fn is mae.h_theta else te.theta),
+                  jnp.asarray(te.l if fn is not mae.h_l else te.f))
+    b = fn(loaded)(jnp.asarray(te.f if fn is mae.h_theta else te.theta),
+                   jnp.asarray(te.l if fn is not mae.h_l else te.f))
+    assert np.array_equal(np.asarray(a), np.asarray(b))
+  for x, y in zip(jax.tree.leaves(model), jax.tree.leaves(loaded)):
+    assert np.array_equal(np.asarray(x), np.asarray(y))
+  with pytest.raises(mm.ConfigError, match="exists"):
+    mae.save_mae(path, model)
+  mae.save_mae(path, model, overwrite=True)
+  assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no leftovers
+
+
+def test_checkpoint_errors(trained, tmp_path):
+  model, _ = trained
+  with pytest.raises(mm.ConfigError, match=r"nothing_here.*does not exist"):
+    mae.load_mae(tmp_path / "nothing_here")
+  (tmp_path / "empty").mkdir()
+  with pytest.raises(mm.ConfigError, match=r"empty is not an MAE checkpoint"):
+    mae.load_mae(tmp_path / "empty")
+  path = mae.save_mae(tmp_path / "ck", model)
+  with pytest.raises(mm.ConfigError, match=r"ck is incompatible: 15 muscles, expected 12"):
+    mae.load_mae(path, n_muscles=12)
+  with pytest.raises(mm.ConfigError, match=r"hidden_sizes \(64, 64\), expected \(32, 32\)"):
+    mae.load_mae(path, config=dataclasses.replace(SMALL_NET, hidden_sizes=(32, 32)))
+  with pytest.raises(mm.ConfigError, match="joints"):
+    mae.load_mae(path, joint_names=["a", "b", "c", "d", "e"])
+  # A header that does not match the stored arrays (e.g. edited by hand).
+  header = json.loads((path / mae.CONFIG_FILE).read_text())
+  header["config"]["hidden_sizes"] = [64, 32]
+  (path / mae.CONFIG_FILE).write_text(json.dumps(header))
+  with pytest.raises(mm.ConfigError, match=r"ck is incompatible: .*shape"):
+    mae.load_mae(path)
+  header["format"] = "something else"
+  (path / mae.CONFIG_FILE).write_text(json.dumps(header))
+  with pytest.raises(mm.ConfigError, match="format"):
+    mae.load_mae(path)
+  (path / mae.CONFIG_FILE).write_text("{not json")
+  with pytest.raises(mm.ConfigError, match="unreadable"):
+    mae.load_mae(path)
+
+
+def test_config_validation():
+  with pytest.raises(mm.ConfigError, match="activation"):
+    mae.MAEConfig(activation="sigmoidish")
+  with pytest.raises(mm.ConfigError, match="mask_probs"):
+    mae.MAEConfig(mask_probs=(1.0,))
+  with pytest.raises(mm.ConfigError, match="masks"):
+    mae.MAEConfig(masks=((1, 2, 0),), mask_probs=(1.0,))
+  with pytest.raises(mm.ConfigError, match="unknown"):
+    mae.MAEConfig.from_dict({"hidden": [3]})
+  cfg = mae.MAEConfig.from_dict(json.loads(json.dumps(SMALL_NET.to_dict())))
+  assert cfg == SMALL_NET and hash(cfg) == hash(SMALL_NET)
+  assert mae.mask_name((0, 1, 1)) == "theta_from_f_l" and mae.mask_name((0, 0, 1)) == "mask_001"
