@@ -54,9 +54,11 @@ def tendon_lengths(body: Body, theta: Array) -> Array:
   """Muscle path lengths ``L(θ)``, m, ``(n,)`` for joint angles ``θ`` ``(n_joints,)``.
 
   Its derivative is MJX's analytic moment-arm matrix (``ten_J``), not autodiff through
-  the wrapping geometry: differentiating MJX's sphere/cylinder wrap gives NaN or wrong
-  moment arms at ≈ 0.5 % of random postures of the default arm (where a path switches
-  between wrapping and not), while ``ten_J`` matches central differences there.
+  the wrapping geometry: at ≈ 0.5 % of random postures of the default arm a wrapped
+  path sits at a wrap/no-wrap switch, where ``L`` has a cusp or a jump and autodiff
+  through MJX's sphere/cylinder wrap returns NaN/inf (which poisoned the tension solve
+  of those postures); ``ten_J`` is finite there and equals central differences wherever
+  ``L`` is smooth.
   """
   return tendon_lengths_and_moments(body, theta)[0]
 

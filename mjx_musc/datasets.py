@@ -51,7 +51,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_musc import body_model, human, muscle, runs, scenarios, simulate
+from mjx_musc import batching, body_model, human, muscle, runs, scenarios, simulate
 from mjx_musc.body import Body
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.params import ControllerConfig, SimParams, broadcast_params, validate_params
@@ -134,33 +134,6 @@ def concatenate(datasets: Sequence[Dataset], **metadata: Any) -> Dataset:
 
 
 # ------------------------------------------------------------------------------ collect
-
-
-@functools.partial(jax.jit, static_argnames=("body",))
-def target_commands(body: Body, params: SimParams, thetas: Array, f_mins: Array
-                    ) -> tuple[Array, Array, Array]:
-  """Exact-model CTRL of many postures with a traced co-contraction level each.
-
-  Like :func:`mjx_musc.scenarios.batch_posture_commands`, but ``f_min`` is a traced
-  ``(B,)`` array (one compile for every level):
-  ``l_cmd = h_l(θ, f_ref) + l_comp(f_ref)``, ``l0 = h_l(θ, f_ref)``.
-
-  Args:
-    body: the body (static).
-    params: unbatched parameters (stiffness-control and elastic constants).
-    thetas: ``(B, n_joints)`` postures, rad.
-    f_mins: ``(B,)`` lower tension bounds of the tension solve, N.
-
-  Returns:
-    ``(l_cmd, l0, f_ref)``, each ``(B, n)``.
-  """
-  h_l = body_model.analytic_h_l(body, params)
-
-  def one(theta, f_min):
-    l_cmd, f_ref = body_model.ctrl(body, params, h_l, theta, f_min=f_min)
-    return l_cmd, h_l(theta, f_ref), f_ref
-
-  return jax.vmap(one)(thetas, f_mins)
 
 
 @functools.partial(jax.jit, static_argnames=("n_pushes", "duration", "bandwidth"))
@@ -295,8 +268,8 @@ def collect(
     thetas = jax.vmap(lambda k: scenarios.random_postures(k, body, n_draw))(ks[:, 0])
     f_mins = jax.vmap(lambda k: jax.random.uniform(
         k, (n_draw,), minval=f_min_range[0], maxval=f_min_range[1]))(ks[:, 1])
-    l_cmd, l0, _ = jax.device_get(target_commands(body, params, thetas.reshape(-1, nj),
-                                                  f_mins.reshape(-1)))
+    l_cmd, l0, _ = jax.device_get(scenarios.batch_posture_commands(
+        body, params, thetas.reshape(-1, nj), f_mins.reshape(-1)))
     l_cmd, l0 = l_cmd.reshape(batch, n_draw, -1), l0.reshape(batch, n_draw, -1)
     thetas = np.asarray(thetas)
     # A target whose exact-model command is non-finite (see module docstring) is
@@ -441,7 +414,7 @@ def analytic_samples(body: Body, params: SimParams, *, n_samples: int, seed: int
   thetas = scenarios.random_postures(k_th, body, n_samples)
   f_true = jax.random.uniform(k_f, (n_samples, body.n_muscles), minval=f_range[0],
                               maxval=f_range[1])
-  l = _static_lengths(body, params, thetas, f_true)
+  l = batching.map_chunks(lambda th, f: _static_lengths(body, params, th, f), thetas, f_true)
   r = params.realism
   f_meas = f_true + r.sensor_bias + r.sensor_noise_std * jax.random.normal(k_noise, f_true.shape)
   idx = np.arange(n_samples, dtype=np.int32)

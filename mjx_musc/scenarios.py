@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_musc import body_model, human
+from mjx_musc import batching, body_model, human
 from mjx_musc.body import Body
 from mjx_musc.params import SimParams
 from mjx_musc.simulate import Scenario
@@ -29,8 +29,8 @@ def full_qpos(body: Body, theta: Array) -> Array:
   return q0.at[np.asarray(body.spec.qpos_adr)].set(theta)
 
 
-def posture_commands(body: Body, params: SimParams, theta: Array, *, f_min: float = 20.0
-                     ) -> tuple[Array, Array, Array]:
+def posture_commands(body: Body, params: SimParams, theta: Array, *,
+                     f_min: float | Array = 20.0) -> tuple[Array, Array, Array]:
   """Exact-model CTRL for one posture: ``(l_cmd, l0, f_ref)``.
 
   ``l_cmd = h_l(θ, f_ref) + l_comp(f_ref)`` and the motor starts where stiffness control
@@ -41,11 +41,24 @@ def posture_commands(body: Body, params: SimParams, theta: Array, *, f_min: floa
   return l_cmd, h_l(theta, f_ref), f_ref
 
 
-@functools.partial(jax.jit, static_argnames=("body", "f_min"))
-def batch_posture_commands(body: Body, params: SimParams, thetas: Array, f_min: float = 20.0
-                           ) -> tuple[Array, Array, Array]:
-  """:func:`posture_commands` for a batch ``(B, n_joints)`` (jitted once per body)."""
-  return jax.vmap(lambda th: posture_commands(body, params, th, f_min=f_min))(thetas)
+@functools.partial(jax.jit, static_argnames=("body",))
+def _posture_commands_chunk(body: Body, params: SimParams, thetas: Array, f_mins: Array
+                            ) -> tuple[Array, Array, Array]:
+  return jax.vmap(lambda th, fm: posture_commands(body, params, th, f_min=fm))(thetas, f_mins)
+
+
+def batch_posture_commands(body: Body, params: SimParams, thetas: Array,
+                           f_min: float | Array = 20.0) -> tuple[Array, Array, Array]:
+  """:func:`posture_commands` for a batch ``(B, n_joints)``: ``(l_cmd, l0, f_ref)``.
+
+  ``f_min`` is a scalar or a ``(B,)`` array (a co-contraction level per posture); it is
+  traced. One compiled program per body, run in chunks of
+  :data:`mjx_musc.batching.CHUNK` postures, serves every batch size and level.
+  """
+  thetas = jnp.asarray(thetas, jnp.float32)
+  f_mins = jnp.broadcast_to(jnp.asarray(f_min, jnp.float32), thetas.shape[:1])
+  return batching.map_chunks(lambda th, fm: _posture_commands_chunk(body, params, th, fm),
+                             thetas, f_mins)
 
 
 def hold_scenarios(

@@ -56,3 +56,24 @@ def test_tiniest_run_writes_json(bench, tmp_path, capsys):
 def test_bad_arguments_exit(bench):
   with pytest.raises(SystemExit):
     bench.parse_args(["--batches", "0"])
+
+
+SOLVE_SCRIPT = SCRIPT.parent / "tension_solve.py"
+
+
+def test_tension_solve_tiniest_run(tmp_path, capsys):
+  spec = importlib.util.spec_from_file_location("bench_tension_solve", SOLVE_SCRIPT)
+  module = importlib.util.module_from_spec(spec)
+  spec.loader.exec_module(module)
+  path = tmp_path / "solve.json"
+  out = module.main(["--hidden", "16", "--iterations", "20", "--calls", "3", "--batches", "2",
+                     "--repeats", "1", "--json", str(path)])
+  printed = capsys.readouterr().out
+  assert "CPU single MAE solve" in printed and "solves/s" in printed
+  saved = json.loads(path.read_text())
+  assert [(r["model"], r["calls"]) for r in saved["single"]] == [("mae", 3), ("exact", 3)]
+  assert all(r["median_ms"] > 0 for r in saved["single"])
+  assert saved["batched"][0]["batch"] == 2 and saved["batched"][0]["solves_per_s"] > 0
+  assert saved["cpu_single_median_ms"] == pytest.approx(out["cpu_single_median_ms"])
+  with pytest.raises(SystemExit):
+    module.parse_args(["--calls", "0"])

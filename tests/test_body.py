@@ -80,28 +80,36 @@ def test_reachable_postures_are_holdable(body, exact_params):
   assert f.min() >= 20.0 - 1e-4 and f.max() < 400.0
 
 
-def test_moment_arms_match_central_differences(body, exact_params):
-  """``G = ∂h_l/∂θ`` of the exact body is finite at 2048 random postures and equals
-  central differences of ``L(θ)`` (float32, ε = 1e-3 rad: within 2e-4 m/rad) at
-  postures where autodiff through MJX's wrapping gave NaN or wrong moment arms."""
+def test_moment_arms_match_finite_differences(body, exact_params):
+  """``G = ∂h_l/∂θ`` of the exact body is finite everywhere — also at postures where a
+  wrapped path is non-smooth (at a wrap/no-wrap switch ``L`` has a cusp or a jump) and
+  autodiff through MJX's wrap gave NaN/inf — and equals central differences of ``L(θ)``
+  (float32: within 6e-4 m/rad, moment arms are 1–8 cm/rad) wherever ``L`` is smooth."""
   h_l = body_model.analytic_h_l(body, exact_params)
   f = jnp.full((body.n_muscles,), 30.0)
-  jac = jax.jit(jax.vmap(lambda th: body_model.muscle_jacobian(h_l, th, f)))
-  th = scenarios.random_postures(jax.random.PRNGKey(0), body, 2048)
-  assert np.isfinite(np.asarray(jac(th))).all()
-  # Postures (deg) where jacfwd through the wrap was NaN/inf or off by > 1 cm/rad.
+  both = jax.jit(jax.vmap(lambda th: (body_model.tendon_lengths(body, th),
+                                      body_model.muscle_jacobian(h_l, th, f))))
+  # Postures (deg) where jacfwd through the wrap gave NaN/inf.
   hard = np.deg2rad(np.array([[0.13, 30.46, 30.65, 109.13, 6.98],
                               [20.67, 15.48, 0.44, 112.3, -28.5],
                               [20.78, 4.03, 25.07, 80.8, -27.19]], np.float32))
-  lengths = jax.jit(jax.vmap(lambda th: body_model.tendon_lengths(body, th)))
-  eps = 1e-3
-  eye = np.eye(len(body.spec.qpos_adr), dtype=np.float32)
-  for th0 in hard:
-    G = np.asarray(jac(jnp.asarray(th0[None])))[0]
-    L_plus = np.asarray(lengths(jnp.asarray(th0 + eps * eye)))
-    L_minus = np.asarray(lengths(jnp.asarray(th0 - eps * eye)))
-    fd = ((L_plus - L_minus) / (2 * eps)).T
-    np.testing.assert_allclose(G, fd, atol=2e-4)
+  base = np.concatenate([hard, np.asarray(scenarios.random_postures(jax.random.PRNGKey(0),
+                                                                    body, 397))])
+  nb, nj = base.shape
+  eye = np.eye(nj, dtype=np.float32)
+  steps = [1e-3, -1e-3, 5e-4, -5e-4]
+  probes = np.concatenate([base] + [(base[:, None] + h * eye).reshape(-1, nj) for h in steps])
+  L, G = (np.asarray(x) for x in both(jnp.asarray(probes)))
+  assert np.isfinite(G).all()
+  G0 = G[:nb]
+  Ls = [L[nb * (1 + k * nj):nb * (1 + (k + 1) * nj)].reshape(nb, nj, -1) for k in range(4)]
+  central = lambda a, b, h: np.swapaxes((a - b) / (2 * h), 1, 2)   # (nb, n, nj)
+  coarse, fine = central(Ls[0], Ls[1], 1e-3), central(Ls[2], Ls[3], 5e-4)
+  # Smooth near the posture: both step sizes agree (a kink or jump nearby breaks that);
+  # float32 differences of L ≈ 0.2 m are good to ≈ 2e-4 m/rad.
+  smooth = np.abs(coarse - fine).max(axis=(1, 2)) < 4e-4
+  assert smooth.sum() > 300
+  assert np.abs(G0 - fine)[smooth].max() < 6e-4
 
 
 def test_tension_solve_on_linear_body():

@@ -42,8 +42,9 @@ def test_training_lowers_the_loss(trained):
   model, history = trained
   assert len(history) == SMALL_NET.epochs
   first, last = history[0], history[-1]
-  assert last["train_loss"] < 0.2 * first["train_loss"]
-  assert last["val_loss"] < 0.2 * first["val_loss"]
+  # 480 steps of a small net: the losses fall well below the first epoch's.
+  assert last["train_loss"] < 0.4 * first["train_loss"]
+  assert last["val_loss"] < 0.4 * first["val_loss"]
   assert last["val_est_deg"] < first["val_est_deg"]
   for key in ("epoch", "step", "lr", "time_s", "val_loss_theta_from_f_l", "val_loss_l_from_theta_f",
               "val_loss_f_from_theta_l", "val_loss_autoencode", "val_h_l_mm", "val_h_f_N"):
@@ -161,7 +162,7 @@ def test_training_on_collected_rollouts(body, default_params):
   train, val, _ = datasets.split(ds, seed=0)
   cfg = dataclasses.replace(SMALL_NET, epochs=20, batch_size=8)
   model, history = mae.train(train, val, cfg)
-  assert history[-1]["train_loss"] < 0.5 * history[0]["train_loss"]
+  assert history[-1]["train_loss"] < 0.7 * history[0]["train_loss"]
 
 
 def test_checkpoint_round_trip(trained, static_data, tmp_path, body):

@@ -1,0 +1,48 @@
+"""Evaluating a batched jitted function in fixed-size chunks.
+
+Per-posture work (commands, lengths) runs through one compiled program of a fixed batch
+size, whatever the caller's batch: no recompilation when the number of postures changes
+(a test with 3, a sweep with 65 536), bounded memory, and a single entry in the
+persistent compilation cache.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+#: Rows per call of the chunked per-posture programs.
+CHUNK = 256
+
+
+def map_chunks(fn: Callable[..., Any], *batched: Any, chunk: int = CHUNK) -> Any:
+  """``fn(*batched)`` computed ``chunk`` rows at a time (leading axis of every leaf).
+
+  The last chunk is padded by repeating its final row (valid input, so no NaN) and the
+  padding is dropped from the result.
+
+  Args:
+    fn: a (jitted) function of batched pytrees returning a batched pytree.
+    *batched: pytrees whose leaves share the leading axis ``B``.
+    chunk: rows per call.
+
+  Returns:
+    ``fn``'s output for all ``B`` rows (JAX arrays).
+  """
+  leaves = jax.tree.leaves(batched)
+  if not leaves:
+    raise ValueError("map_chunks: no batched inputs")
+  n = int(np.shape(leaves[0])[0])
+  if n == 0:
+    raise ValueError("map_chunks: empty batch")
+  n_pad = -(-n // chunk) * chunk
+  idx = np.minimum(np.arange(n_pad), n - 1)
+  outs = []
+  for start in range(0, n_pad, chunk):
+    rows = idx[start:start + chunk]
+    outs.append(fn(*jax.tree.map(lambda x: jnp.asarray(x)[rows], batched)))
+  return jax.tree.map(lambda *xs: jnp.concatenate(xs)[:n], *outs)
