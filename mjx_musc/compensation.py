@@ -1,0 +1,179 @@
+"""Muscle-based compensation of a taught motion (paper §III-C, DESIGN §5).
+
+After a teaching (the original commands replayed while a human pushes), the robot
+reproduces the modified motion by sending ``l_ref_t + Δl_t`` with ``Δl_t`` built from
+three terms computed from muscle lengths and tensions only:
+
+* ``Δl_e`` — the muscle tension limiter's relaxation recorded during teaching (eq. 3);
+* ``Δl_h = −(h_l(θ_est, f_data) − h_l(θ_est, f_ref))`` with ``θ_est = h_θ(f_data, l_data)``
+  — the hardware elongation: how much the muscle as hardware stretches when its tension
+  changes from ``f_ref`` to ``f_data`` at the same joint angles (:func:`hardware_compensation`);
+* ``Δl_s = −(l_comp(f_data) − l_comp(f_ref))`` — what muscle stiffness control added
+  (:func:`software_compensation`).
+
+The methods compared by the paper are sums of these terms (:data:`METHODS`, one entry
+each); ``THETA`` is joint-based instead: ``CTRL(EST(teaching data))``, i.e. the commands
+of the estimated joint angles, and is built by the caller with CTRL.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from mjx_musc.control import StiffnessControlParams, stiffness_compensation
+from mjx_musc.errors import ConfigError
+
+Array = jax.Array
+TERMS = ("e", "h", "s")
+
+
+@dataclasses.dataclass(frozen=True)
+class Method:
+  """A compensation method.
+
+  Attributes:
+    name: the paper's name (``ALL``, ``W-HS`` …).
+    terms: which of ``Δl_e`` (``"e"``), ``Δl_h`` (``"h"``), ``Δl_s`` (``"s"``) it adds.
+    joint_based: ``THETA``: the reproduction commands are CTRL of ``θ_est`` instead of
+      ``l_ref + Δl`` (``terms`` is then empty).
+  """
+
+  name: str
+  terms: frozenset[str]
+  joint_based: bool = False
+
+
+def _method(name: str, terms: str = "", joint_based: bool = False) -> Method:
+  return Method(name=name, terms=frozenset(terms), joint_based=joint_based)
+
+
+#: The paper's nine methods (§IV-B), in its order. Adding a method is one entry.
+METHODS: dict[str, Method] = {m.name: m for m in (
+    _method("ALL", "ehs"), _method("W-HS", "hs"), _method("W-ES", "es"),
+    _method("W-HE", "he"), _method("W-H", "h"), _method("W-E", "e"), _method("W-S", "s"),
+    _method("NONE"), _method("THETA", joint_based=True))}
+
+
+def get_methods(names: Sequence[str] | None = None) -> tuple[Method, ...]:
+  """The methods named (default: all of :data:`METHODS`, in order).
+
+  Raises:
+    ConfigError: for an unknown name, listing the known ones.
+  """
+  if names is None:
+    return tuple(METHODS.values())
+  unknown = [n for n in names if n not in METHODS]
+  if unknown:
+    raise ConfigError(f"unknown compensation method(s) {unknown}; known: {list(METHODS)}")
+  if len(set(names)) != len(names):
+    raise ConfigError(f"compensation methods listed twice: {list(names)}")
+  return tuple(METHODS[n] for n in names)
+
+
+@struct.dataclass
+class CompensationTerms:
+  """The three terms for every keyframe of a teaching (leading axes ``(..., T)``).
+
+  Attributes:
+    delta_l_e: ``(..., T, n)`` limiter relaxation ``Δl_e``, m.
+    delta_l_h: ``(..., T, n)`` hardware-elongation compensation ``Δl_h``, m.
+    delta_l_s: ``(..., T, n)`` stiffness-control compensation ``Δl_s``, m.
+    theta_est: ``(..., T, n_joints)`` ``θ_est = h_θ(f_data, l_data)``, rad.
+  """
+
+  delta_l_e: Array
+  delta_l_h: Array
+  delta_l_s: Array
+  theta_est: Array
+
+  def term(self, name: str) -> Array:
+    return {"e": self.delta_l_e, "h": self.delta_l_h, "s": self.delta_l_s}[name]
+
+
+def hardware_compensation(h_l: Callable[[Array, Array], Array], theta_est: Array, f_data: Array,
+                          f_ref: Array) -> Array:
+  """``Δl_h = −(h_l(θ_est, f_data) − h_l(θ_est, f_ref))`` (paper §III-C), m.
+
+  Args:
+    h_l: the body model's ``h_l(θ, f)`` (batched over leading axes).
+    theta_est: ``(..., n_joints)`` estimated joint angles.
+    f_data: ``(..., n)`` tensions measured during teaching, N.
+    f_ref: ``(..., n)`` tensions of the original motion, N.
+  """
+  return -(h_l(theta_est, f_data) - h_l(theta_est, f_ref))
+
+
+def software_compensation(f_data: Array, f_ref: Array, stiffness: StiffnessControlParams
+                          ) -> Array:
+  """``Δl_s = −(l_comp(f_data) − l_comp(f_ref))`` (paper §III-C), m."""
+  return -(stiffness_compensation(f_data, stiffness) - stiffness_compensation(f_ref, stiffness))
+
+
+def compensation_terms(h_l: Callable[[Array, Array], Array],
+                       h_theta: Callable[[Array, Array], Array],
+                       stiffness: StiffnessControlParams, *, l_data: Array, f_data: Array,
+                       f_ref: Array, delta_l_e: Array) -> CompensationTerms:
+  """All three terms of a teaching from its muscle data.
+
+  Args:
+    h_l, h_theta: the body model (MAE or exact); ``h_theta(f, l) → θ``.
+    stiffness: stiffness-control constants ``K``, ``f_bias``.
+    l_data: ``(..., T, n)`` encoder lengths recorded in teaching, m.
+    f_data: ``(..., T, n)`` load-cell tensions recorded in teaching, N.
+    f_ref: ``(..., T, n)`` (or broadcastable) tensions of the original motion, N.
+    delta_l_e: ``(..., T, n)`` limiter states recorded in teaching, m.
+  """
+  theta_est = h_theta(f_data, l_data)
+  f_ref = jnp.broadcast_to(f_ref, f_data.shape)
+  return CompensationTerms(
+      delta_l_e=jnp.asarray(delta_l_e),
+      delta_l_h=hardware_compensation(h_l, theta_est, f_data, f_ref),
+      delta_l_s=software_compensation(f_data, f_ref, stiffness),
+      theta_est=theta_est)
+
+
+def method_delta_l(method: Method, terms: CompensationTerms,
+                   muscle_mask: Array | None = None) -> Array:
+  """``Δl`` of a muscle-based method: the sum of its terms, ``(..., T, n)``.
+
+  Args:
+    method: a method with ``joint_based`` false.
+    terms: the teaching's terms.
+    muscle_mask: ``(n,)`` 1 for muscles that are compensated, 0 for those left out
+      (the paper's drawing task leaves two elbow muscles out); default all.
+
+  Raises:
+    ConfigError: for a joint-based method (THETA has no ``Δl``).
+  """
+  if method.joint_based:
+    raise ConfigError(f"method {method.name} is joint-based: its commands come from CTRL of "
+                      "θ_est, not from l_ref + Δl")
+  total = jnp.zeros_like(terms.delta_l_e)
+  for t in TERMS:
+    if t in method.terms:
+      total = total + terms.term(t)
+  if muscle_mask is not None:
+    total = total * jnp.asarray(muscle_mask, total.dtype)
+  return total
+
+
+def method_matrix(methods: Sequence[Method]) -> np.ndarray:
+  """``(M, 3)`` 0/1 weights of ``(Δl_e, Δl_h, Δl_s)`` per method (THETA: zeros): the
+  muscle-based methods as one ``einsum`` over a stacked term array (vmap-friendly)."""
+  return np.asarray([[float(t in m.terms) for t in TERMS] for m in methods], np.float32)
+
+
+def all_delta_l(methods: Sequence[Method], terms: CompensationTerms,
+                muscle_mask: Array | None = None) -> Array:
+  """``Δl`` of every method at once, ``(M, ..., T, n)`` (zeros for joint-based ones)."""
+  stacked = jnp.stack([terms.delta_l_e, terms.delta_l_h, terms.delta_l_s])  # (3, ..., T, n)
+  out = jnp.tensordot(jnp.asarray(method_matrix(methods)), stacked, axes=1)
+  if muscle_mask is not None:
+    out = out * jnp.asarray(muscle_mask, out.dtype)
+  return out
