@@ -90,6 +90,60 @@ def analytic_h_l(body: Body, params: SimParams) -> HL:
   return h_l
 
 
+def analytic_h_theta(body: Body, params: SimParams, *, iterations: int = 10,
+                     starts: int = 5, damping: float = 1e-8) -> Callable[[Array, Array], Array]:
+  """EST of the exact body: ``h_θ(f, l)``, the posture whose lengths match ``l`` at ``f``.
+
+  Solves ``min_θ ‖L(θ) − g⁻¹(f) − l‖²`` by damped Gauss–Newton with the analytic moment
+  arms, ``θ ← θ − (JᵀJ + μI)⁻¹ Jᵀ r``, a fixed number of iterations from ``starts``
+  fixed postures (the centre of the posture range and Halton points in it; the wrapping
+  makes the problem non-convex, one start can stall at a path's wrap switch), keeping the
+  smallest residual. jit/vmap-friendly; leading axes of ``f``, ``l`` are batched. The
+  counterpart of :func:`mjx_musc.mae.h_theta` for the nominal model.
+
+  Args:
+    body: the body.
+    params: its elastic constants (``g⁻¹``).
+    iterations: Gauss–Newton steps per start.
+    starts: starting postures (≥ 1).
+    damping: ``μ``, m²/rad².
+  """
+  lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
+  primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37][: lo.shape[0]]
+
+  def halton(i: int, b: int) -> float:
+    x, frac = 0.0, 1.0 / b
+    while i:
+      x, i, frac = x + frac * (i % b), i // b, frac / b
+    return x
+
+  unit = np.array([[0.5] * lo.shape[0]] + [[halton(k, b) for b in primes]
+                                           for k in range(1, starts)], np.float32)
+  theta0 = jnp.asarray(lo + (hi - lo) * unit, jnp.float32)  # (starts, n_joints)
+
+  def solve(target: Array, theta: Array) -> tuple[Array, Array]:
+    def step(theta, _):
+      L, J = tendon_lengths_and_moments(body, theta)
+      H = J.T @ J + damping * jnp.eye(theta.shape[0])
+      return theta - jnp.linalg.solve(H, J.T @ (L - target)), None
+
+    theta, _ = jax.lax.scan(step, theta, None, length=iterations)
+    return theta, jnp.sum((tendon_lengths(body, theta) - target) ** 2)
+
+  def one(f: Array, l: Array) -> Array:
+    target = l + muscle.elongation_at_tension(f, params.muscle)
+    thetas, cost = jax.vmap(lambda t0: solve(target, t0))(theta0)
+    return thetas[jnp.argmin(cost)]
+
+  def h_theta(f: Array, l: Array) -> Array:
+    f, l = jnp.asarray(f, jnp.float32), jnp.asarray(l, jnp.float32)
+    lead = f.shape[:-1]
+    out = jax.vmap(one)(f.reshape(-1, f.shape[-1]), l.reshape(-1, l.shape[-1]))
+    return out.reshape(lead + (lo.shape[0],))
+
+  return h_theta
+
+
 def muscle_jacobian(h_l: HL, theta: Array, f: Array) -> Array:
   """Muscle Jacobian ``G = ∂h_l/∂θ`` by forward-mode autodiff, ``(n, n_joints)``."""
   return jax.jacfwd(h_l, argnums=0)(theta, f)

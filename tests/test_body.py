@@ -112,6 +112,17 @@ def test_moment_arms_match_finite_differences(body, exact_params):
   assert np.abs(G0 - fine)[smooth].max() < 6e-4
 
 
+def test_exact_est_inverts_the_static_relation(body, exact_params):
+  """``analytic_h_theta`` recovers random postures from ``l = L(θ) − g⁻¹(f)`` at random
+  tensions (within 0.01°), batched over leading axes."""
+  th = scenarios.random_postures(jax.random.PRNGKey(3), body, 64)
+  f = jax.random.uniform(jax.random.PRNGKey(4), (64, body.n_muscles), minval=20, maxval=200)
+  l = jax.vmap(body_model.analytic_h_l(body, exact_params))(th, f)
+  est = jax.jit(body_model.analytic_h_theta(body, exact_params))
+  got = np.asarray(est(f.reshape(8, 8, -1), l.reshape(8, 8, -1))).reshape(64, -1)
+  assert np.rad2deg(np.abs(got - np.asarray(th))).max() < 0.01
+
+
 def test_tension_solve_on_linear_body():
   """A hand-built linear body (1 joint, 3 muscles): the known answer of the QP."""
   G = jnp.array([[0.02], [-0.03], [0.01]])
