@@ -84,7 +84,9 @@ def gravity_torque(body: Body, theta: Array) -> Array:
 
 
 def analytic_h_l(body: Body, params: SimParams) -> HL:
-  """The exact ``h_l(θ, f) = L(θ) − g⁻¹(f)`` of the nominal body."""
+  """The exact ``h_l(θ, f) = L(θ) − g⁻¹(f)`` of the nominal body (leading axes batched,
+  like :func:`mjx_musc.mae.h_l`)."""
+  @functools.partial(jnp.vectorize, signature="(j),(n)->(n)")
   def h_l(theta: Array, f: Array) -> Array:
     return tendon_lengths(body, theta) - muscle.elongation_at_tension(f, params.muscle)
   return h_l
@@ -109,7 +111,8 @@ def analytic_h_theta(body: Body, params: SimParams, *, iterations: int = 10,
     damping: ``μ``, m²/rad².
   """
   lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
-  primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37][: lo.shape[0]]
+  primes = [p for p in range(2, 1000) if all(p % q for q in range(2, int(p ** 0.5) + 1))]
+  primes = primes[: lo.shape[0]]
 
   def halton(i: int, b: int) -> float:
     x, frac = 0.0, 1.0 / b
@@ -133,6 +136,7 @@ def analytic_h_theta(body: Body, params: SimParams, *, iterations: int = 10,
   def one(f: Array, l: Array) -> Array:
     target = l + muscle.elongation_at_tension(f, params.muscle)
     thetas, cost = jax.vmap(lambda t0: solve(target, t0))(theta0)
+    cost = jnp.where(jnp.isfinite(cost), cost, jnp.inf)  # argmin would pick a NaN
     return thetas[jnp.argmin(cost)]
 
   def h_theta(f: Array, l: Array) -> Array:

@@ -176,8 +176,8 @@ class MAEOnlineConfig:
       the before/after test).
     n_keyframes: keyframes per rollout.
     steps: gradient steps of the update.
-    replay_fraction: share of each minibatch replayed from the original training data.
-    learning_rate: constant learning rate of the update.
+    replay_fraction: share of each minibatch replayed from the original training
+      rollouts. The learning rate is ``network.online_learning_rate``.
   """
 
   enabled: bool = True
@@ -186,7 +186,6 @@ class MAEOnlineConfig:
   n_keyframes: int = 50
   steps: int = 1500
   replay_fraction: float = 0.5
-  learning_rate: float = 3e-4
 
 
 @dataclasses.dataclass
@@ -541,7 +540,7 @@ def validate_mae(cfg: MAERunConfig) -> MAERunConfig:
     if not 0 < o.elastic_degradation < 1:
       raise ConfigError(f"experiment.online.elastic_degradation must be in (0, 1), got "
                         f"{o.elastic_degradation}")
-    for key in ("n_scenarios", "n_keyframes", "steps", "learning_rate"):
+    for key in ("n_scenarios", "n_keyframes", "steps"):
       _positive(f"experiment.online.{key}", getattr(o, key))
     if o.n_scenarios < 2:
       raise ConfigError(f"experiment.online.n_scenarios must be >= 2 (update and test "

@@ -129,6 +129,10 @@ class MAEConfig:
     object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
     object.__setattr__(self, "masks", tuple(tuple(int(v) for v in m) for m in self.masks))
     object.__setattr__(self, "mask_probs", tuple(float(p) for p in self.mask_probs))
+    for name in ("batch_size", "epochs", "warmup_steps", "seed"):
+      v = getattr(self, name)
+      if isinstance(v, float) and v.is_integer():  # 256.0 from code: an int
+        object.__setattr__(self, name, int(v))
     self.validate()
 
   def validate(self) -> None:
@@ -735,7 +739,12 @@ def save_mae(path: str | os.PathLike, model: MAEModel, *, overwrite: bool = Fals
       old = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old",
                                           dir=path.parent))
       os.replace(path, old / "x")
-      os.replace(tmp, path)
+      try:
+        os.replace(tmp, path)
+      except BaseException:
+        os.replace(old / "x", path)  # put the old checkpoint back
+        shutil.rmtree(old, ignore_errors=True)
+        raise
       shutil.rmtree(old, ignore_errors=True)
     else:
       os.replace(tmp, path)

@@ -46,7 +46,7 @@ from mjx_musc import datasets, human, mae, plotting, scenarios, simulate
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import MAECtrlConfig, MAERunConfig, parse_config, to_yaml, validate_mae
 from mjx_musc.demo import Progress, enable_compilation_cache, simulate_batch
-from mjx_musc.params import RealismConfig, SimParams, sim_params
+from mjx_musc.params import ControllerConfig, RealismConfig, SimParams, sim_params
 from mjx_musc.runs import RunDir
 
 N_STAGES = 6
@@ -82,7 +82,8 @@ def closed_loop_scenarios(body: Body, params: SimParams, l_ref: np.ndarray,
 
 
 def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
-                     nominal: SimParams, ctrl_cfg: MAECtrlConfig, *, seed: int
+                     nominal: SimParams, ctrl_cfg: MAECtrlConfig, *, seed: int,
+                     controller: ControllerConfig | None = None
                      ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, np.ndarray]]:
   """Send CTRL's ``l_ref`` for random ``θ_ref`` to the simulated arm and let it settle.
 
@@ -94,6 +95,7 @@ def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
       exact-model commands of the start postures).
     ctrl_cfg: targets, solve constants, move and settle keyframes.
     seed: targets and start postures.
+    controller: control and keyframe periods (default :class:`ControllerConfig`).
 
   Returns:
     ``(summary, rows, arrays)``: the summary statistics (degrees, N, fractions), one
@@ -113,7 +115,7 @@ def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
                                move_keyframes=c.move_keyframes,
                                settle_keyframes=c.settle_keyframes, f_min=c.f_min,
                                seed=int(jax.random.randint(k_noise, (), 0, 2**31 - 1)))
-  spec = simulate.rollout_spec(body, c.move_keyframes + c.settle_keyframes)
+  spec = simulate.rollout_spec(body, c.move_keyframes + c.settle_keyframes, controller)
   rec, timing = simulate_batch(body, params, scen, spec)
   simulate.check_finite(rec, context="the closed-loop CTRL rollout")
   theta_ref = np.asarray(theta_ref)
@@ -339,7 +341,7 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
       nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
       with progress.stage("ctrl", f"CTRL closed loop on {exp.ctrl.n_postures} targets") as st:
         summary, rows, arrays = closed_loop_ctrl(model, body, params, nominal, exp.ctrl,
-                                                 seed=exp.seed + 2)
+                                                 seed=exp.seed + 2, controller=cfg.controller)
         metrics["ctrl"] = summary
         run.write_csv("ctrl.csv", rows)
         run.save_npz("ctrl.npz", arrays)
@@ -400,23 +402,29 @@ def _online_stage(run: RunDir, body: Body, cfg: MAERunConfig, model: mae.MAEMode
                   ) -> dict[str, Any]:
   """Degrade the elastic elements, gather rollouts, update the MAE; before/after numbers."""
   exp, o = cfg.experiment, cfg.experiment.online
-  realism = dataclasses.replace(cfg.realism, elastic_degradation=o.elastic_degradation)
-  degraded = sim_params(body, cfg.controller, realism)
+  # The elements degrade whatever the realism switch says (with realism off the knob
+  # would be ignored and the "degraded" arm would be the nominal one).
+  params = sim_params(body, cfg.controller, cfg.realism)
+  degraded = params.replace(muscle=params.muscle.replace(
+      stiffness_scale=jnp.full_like(params.muscle.stiffness_scale,
+                                    1.0 - o.elastic_degradation)))
   new = _collect(body, degraded, cfg, n_scenarios=o.n_scenarios, n_keyframes=o.n_keyframes,
                  seed=exp.seed + 3, progress=progress)
   update_ds, test_ds = datasets.split(new, (0.5, 0.5), seed=exp.seed + 3)
   datasets.save_dataset(run.file("data_online_update.npz"), update_ds)
   datasets.save_dataset(run.file("data_online_test.npz"), test_ds)
   before = mae.evaluate(model, test_ds)
-  ctrl_before, _, _ = closed_loop_ctrl(model, body, degraded, nominal, exp.ctrl, seed=exp.seed + 4)
+  ctrl_before, _, _ = closed_loop_ctrl(model, body, degraded, nominal, exp.ctrl,
+                                       seed=exp.seed + 4, controller=cfg.controller)
   t0 = time.perf_counter()
   updated, history = mae.online_update(
       model, update_ds, replay, steps=o.steps, replay_fraction=o.replay_fraction,
-      learning_rate=o.learning_rate, seed=exp.seed + 5,
+      learning_rate=None, seed=exp.seed + 5,  # experiment.network.online_learning_rate
       log_every=max(1, min(100, o.steps)))
   update_s = time.perf_counter() - t0
   after = mae.evaluate(updated, test_ds)
-  ctrl_after, _, _ = closed_loop_ctrl(updated, body, degraded, nominal, exp.ctrl, seed=exp.seed + 4)
+  ctrl_after, _, _ = closed_loop_ctrl(updated, body, degraded, nominal, exp.ctrl,
+                                      seed=exp.seed + 4, controller=cfg.controller)
   mae.save_mae(run.file("checkpoint_online"), updated)
   run.write_csv("online_curve.csv", history)
   plotting.save_figure(online_figure(history), run.file("online_curve.png"))

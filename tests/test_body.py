@@ -117,7 +117,9 @@ def test_exact_est_inverts_the_static_relation(body, exact_params):
   tensions (within 0.01°), batched over leading axes."""
   th = scenarios.random_postures(jax.random.PRNGKey(3), body, 64)
   f = jax.random.uniform(jax.random.PRNGKey(4), (64, body.n_muscles), minval=20, maxval=200)
-  l = jax.vmap(body_model.analytic_h_l(body, exact_params))(th, f)
+  h_l = body_model.analytic_h_l(body, exact_params)
+  l = jax.jit(h_l)(th, f)  # leading axes are batched, as with the MAE's h_l
+  np.testing.assert_allclose(np.asarray(l[5]), np.asarray(jax.jit(h_l)(th[5], f[5])), atol=1e-6)
   est = jax.jit(body_model.analytic_h_theta(body, exact_params))
   got = np.asarray(est(f.reshape(8, 8, -1), l.reshape(8, 8, -1))).reshape(64, -1)
   assert np.rad2deg(np.abs(got - np.asarray(th))).max() < 0.01

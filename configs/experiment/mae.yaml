@@ -32,7 +32,7 @@ network:               # mjx_musc.mae.MAEConfig
   masks: [[1, 1, 0], [0, 1, 1], [1, 0, 1], [1, 1, 1]]   # (θ, f, l) given: h_l, EST, h_f, all
   mask_probs: [0.25, 0.25, 0.25, 0.25]
   given_weight: 0.1
-  online_learning_rate: 0.0003
+  online_learning_rate: 0.0003  # constant rate of the online update
   seed: 0
 ctrl:
   n_postures: 100      # random reachable targets θ_ref
@@ -47,6 +47,6 @@ online:
   n_scenarios: 96      # rollouts of the degraded arm: half update, half test
   n_keyframes: 50
   steps: 1500
-  replay_fraction: 0.5 # share of each minibatch replayed from the original training data
-  learning_rate: 0.0003
+  replay_fraction: 0.5 # share of each minibatch replayed from the original training rollouts
+  # (learning rate: network.online_learning_rate)
 n_plot: 4              # closed-loop targets drawn in ctrl_joint_angles.png
