@@ -177,3 +177,32 @@ def all_delta_l(methods: Sequence[Method], terms: CompensationTerms,
   if muscle_mask is not None:
     out = out * jnp.asarray(muscle_mask, out.dtype)
   return out
+
+
+@struct.dataclass
+class ReproductionError:
+  """How far a reproduction is from its teaching (paper §IV's ``E``), in degrees.
+
+  Attributes:
+    E: ``(...)`` mean over keyframes of the Euclidean norm over joints of
+      ``θ_data_t − θ_rep_t``.
+    per_joint: ``(..., n_joints)`` mean over keyframes of ``|θ_data_t − θ_rep_t|``.
+    series: ``(..., T)`` the norm over joints at each keyframe.
+  """
+
+  E: Array
+  per_joint: Array
+  series: Array
+
+
+def reproduction_error(theta_data: Array, theta_rep: Array) -> ReproductionError:
+  """``E = mean_t ‖θ_data_t − θ_rep_t‖₂`` (degrees; norm over joints), per joint and per
+  keyframe.
+
+  Args:
+    theta_data: ``(..., T, n_joints)`` joint angles of the teaching (hidden truth), rad.
+    theta_rep: ``(..., T, n_joints)`` joint angles of the reproduction, rad.
+  """
+  diff = jnp.rad2deg(jnp.asarray(theta_data) - jnp.asarray(theta_rep))
+  series = jnp.linalg.norm(diff, axis=-1)
+  return ReproductionError(E=series.mean(-1), per_joint=jnp.abs(diff).mean(-2), series=series)

@@ -84,3 +84,15 @@ def test_unknown_method_names_it():
   with pytest.raises(ConfigError, match="twice"):
     comp.get_methods(["ALL", "ALL"])
   assert [m.name for m in comp.get_methods(["NONE", "ALL"])] == ["NONE", "ALL"]
+
+
+def test_reproduction_error_hand_computed():
+  data = np.zeros((2, 3, 2), np.float32)          # (teachings, T, joints)
+  rep = np.zeros_like(data)
+  rep[0, :, 0] = np.deg2rad([3.0, 0.0, 0.0])
+  rep[0, :, 1] = np.deg2rad([4.0, 0.0, 6.0])      # norms 5, 0, 6 → E = 11/3
+  err = comp.reproduction_error(jnp.asarray(data), jnp.asarray(rep))
+  np.testing.assert_allclose(err.series[0], [5.0, 0.0, 6.0], rtol=1e-5)
+  np.testing.assert_allclose(err.E, [11.0 / 3.0, 0.0], rtol=1e-5)
+  np.testing.assert_allclose(err.per_joint[0], [1.0, 10.0 / 3.0], rtol=1e-5)
+  assert err.E.shape == (2,) and err.per_joint.shape == (2, 2) and err.series.shape == (2, 3)
