@@ -42,7 +42,6 @@ C-only batch-vs-single test includes it).
 
 from __future__ import annotations
 
-import time
 
 import jax
 import jax.numpy as jnp
@@ -102,12 +101,9 @@ def cases(body):
   sc = sc.replace(hand=jax.tree.map(lambda a, b: a.at[3].set(b), sc.hand, hand))
   params = jax.tree.map(lambda *x: jnp.stack(x), *plist)
   spec = mm.rollout_spec(body, T)
-  t0 = time.perf_counter()
   refs = [reference.reference_rollout(body, plist[i], jax.tree.map(lambda x: x[i], sc), spec)
           for i in range(len(plist))]
-  seconds = (time.perf_counter() - t0) / len(plist)
-  return dict(scenarios=sc, params=params, plist=plist, spec=spec, refs=refs,
-              ref_seconds=seconds)
+  return dict(scenarios=sc, params=params, plist=plist, spec=spec, refs=refs)
 
 
 @pytest.fixture(scope="module")
@@ -118,8 +114,9 @@ def mjx_rec(body, data0, cases):
   return jax.tree.map(np.asarray, rec)
 
 
-def test_reference_rollout_shapes_and_speed(cases, body):
-  """Same field names and shapes as one scenario of the MJX Recording; fast."""
+def test_reference_rollout_shapes(cases, body):
+  """Same field names and shapes as one scenario of the MJX Recording (its speed is
+  measured by benchmarks/rollout.py, not here)."""
   rec = cases["refs"][0]
   n, nj = body.n_muscles, len(body.spec.qpos_adr)
   assert rec.theta.shape == (T, nj) and rec.qvel.shape == (T, nj)
@@ -128,7 +125,6 @@ def test_reference_rollout_shapes_and_speed(cases, body):
   assert rec.site_pos.shape == (T, len(body.spec.record_site_ids), 3)
   assert rec.contact_force.shape == (T, 0) and rec.external_force.shape == (T, 3)
   mm.check_finite(jax.tree.map(lambda x: x[None], rec))
-  assert cases["ref_seconds"] < 3.0  # 500 steps; ~0.05 s observed
   # The scenarios do what they say: a ~30 N push acts, tensions are realistic.
   assert 25.0 < np.abs(rec.external_force).max() <= 30.01
   assert 50.0 < rec.tension.max() < 400.0
