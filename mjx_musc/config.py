@@ -101,14 +101,20 @@ class RunDirConfig:
 
 
 @dataclasses.dataclass
-class DemoConfig:
-  """Top-level config of the demo run (``mjx-musc``)."""
+class _RunConfigBase:
+  """The groups every run config has; each kind adds its ``experiment``."""
 
   body: BodyConfig = dataclasses.field(default_factory=BodyConfig)
   controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
   realism: RealismConfig = dataclasses.field(default_factory=RealismConfig)
-  experiment: DemoExperimentConfig = dataclasses.field(default_factory=DemoExperimentConfig)
   run: RunDirConfig = dataclasses.field(default_factory=RunDirConfig)
+
+
+@dataclasses.dataclass
+class DemoConfig(_RunConfigBase):
+  """Top-level config of the demo run (``mjx-musc``)."""
+
+  experiment: DemoExperimentConfig = dataclasses.field(default_factory=DemoExperimentConfig)
 
 
 @dataclasses.dataclass
@@ -214,14 +220,10 @@ class MAEExperimentConfig:
 
 
 @dataclasses.dataclass
-class MAERunConfig:
+class MAERunConfig(_RunConfigBase):
   """Top-level config of the MAE run (``mjx-musc experiment=mae``)."""
 
-  body: BodyConfig = dataclasses.field(default_factory=BodyConfig)
-  controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
-  realism: RealismConfig = dataclasses.field(default_factory=RealismConfig)
   experiment: MAEExperimentConfig = dataclasses.field(default_factory=MAEExperimentConfig)
-  run: RunDirConfig = dataclasses.field(default_factory=RunDirConfig)
 
 
 RunConfig = DemoConfig | MAERunConfig
@@ -484,7 +486,7 @@ def validate_demo(cfg: DemoConfig) -> DemoConfig:
   return cfg
 
 
-def _check_common(cfg: DemoConfig | MAERunConfig) -> None:
+def _check_common(cfg: _RunConfigBase) -> None:
   e = cfg.experiment
   if not re.fullmatch(r"[A-Za-z0-9_.\-]+", e.name) or e.name in (".", ".."):
     raise ConfigError(f"experiment.name must be a plain directory name "
