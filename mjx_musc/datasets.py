@@ -136,14 +136,6 @@ def concatenate(datasets: Sequence[Dataset], **metadata: Any) -> Dataset:
 # ------------------------------------------------------------------------------ collect
 
 
-@functools.partial(jax.jit, static_argnames=("n_pushes", "duration", "bandwidth"))
-def _sample_pushes(keys: Array, horizon: Array, max_force: Array, *, n_pushes: int,
-                   duration: tuple[float, float], bandwidth: float) -> human.PushProfile:
-  return jax.vmap(lambda k, m: human.sample_push_profile(
-      k, horizon=horizon, max_force=m, n_pushes=n_pushes, duration=duration,
-      bandwidth=bandwidth))(keys, max_force)
-
-
 def segment_schedule(n_keyframes: int, keyframes_per_target: int, move_keyframes: int
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
   """Which target each keyframe heads for and how far along the move it is.
@@ -283,9 +275,10 @@ def collect(
     commands = prev + weight[None, :, None] * (l_cmd[:, seg] - prev)
     scale = jax.vmap(lambda k: jax.random.uniform(k))(ks[:, 2]) * max_force
     free = jax.vmap(lambda k: jax.random.uniform(k))(ks[:, 3]) < no_force_fraction
-    pushes = _sample_pushes(ks[:, 4], horizon, jnp.where(free, 0.0, scale),
-                            n_pushes=n_pushes, duration=tuple(map(float, push_duration)),
-                            bandwidth=float(push_bandwidth))
+    pushes = scenarios.sample_pushes(ks[:, 4], horizon, jnp.where(free, 0.0, scale),
+                                     n_pushes=n_pushes,
+                                     duration=tuple(map(float, push_duration)),
+                                     bandwidth=float(push_bandwidth))
     scen = simulate.Scenario(
         qpos0=jax.vmap(lambda th: scenarios.full_qpos(body, th))(thetas[:, 0]),
         l0=l0[:, 0], commands=commands, push=pushes,

@@ -94,15 +94,23 @@ def random_push_scenarios(
   """Random reachable postures held while random smooth pushes act on the force site."""
   k_post, k_push, k_noise = jax.random.split(key, 3)
   thetas = random_postures(k_post, body, batch)
-  pushes = _sample_pushes(jax.random.split(k_push, batch), n_keyframes * keyframe_period,
-                          float(max_force), n_pushes, tuple(duration), float(bandwidth))
+  pushes = sample_pushes(jax.random.split(k_push, batch), n_keyframes * keyframe_period,
+                         max_force, n_pushes=n_pushes, duration=tuple(map(float, duration)),
+                         bandwidth=float(bandwidth))
   scen = hold_scenarios(body, params, thetas, n_keyframes, pushes=pushes, f_min=f_min)
   return scen.replace(key=jax.random.split(k_noise, batch))
 
 
-@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5))
-def _sample_pushes(keys: Array, horizon: Array, max_force: float, n_pushes: int,
-                   duration: tuple[float, float], bandwidth: float) -> human.PushProfile:
-  return jax.vmap(lambda k: human.sample_push_profile(
-      k, horizon=horizon, max_force=max_force, n_pushes=n_pushes, duration=duration,
-      bandwidth=bandwidth))(keys)
+@functools.partial(jax.jit, static_argnames=("n_pushes", "duration", "bandwidth"))
+def sample_pushes(keys: Array, horizon: float | Array, max_force: float | Array, *,
+                  n_pushes: int, duration: tuple[float, float], bandwidth: float
+                  ) -> human.PushProfile:
+  """Batched :func:`mjx_musc.human.sample_push_profile`, one per key ``(B, 2)``.
+
+  ``horizon`` (s) and ``max_force`` (N; a scalar or ``(B,)``, one per scenario) are
+  traced: a force sweep does not recompile.
+  """
+  max_force = jnp.broadcast_to(jnp.asarray(max_force, jnp.float32), keys.shape[:1])
+  return jax.vmap(lambda k, m: human.sample_push_profile(
+      k, horizon=horizon, max_force=m, n_pushes=n_pushes, duration=duration,
+      bandwidth=bandwidth))(keys, max_force)
