@@ -1,11 +1,11 @@
 # Root config of `mjx-musc` (schema: mjx_musc.config.SCHEMAS[experiment.kind]).
 # Compose with groups, override any key on the command line:
-#   mjx-musc body=arm_box realism=off experiment.n_scenarios=4 run.dir=runs/try1
+#   mjx-musc experiment.n_teachings=64 realism=off run.dir=runs/try1
 defaults:
   - body: arm
   - controller: default
   - realism: default
-  - experiment: demo
+  - experiment: comparison
   - _self_
   # Hydra logs to the terminal only: no <job>.log file in the working directory.
   - override hydra/job_logging: quiet
@@ -32,16 +32,20 @@ hydra:
     app_name: mjx-musc
     header: |
       mjx-musc: experiments with a tendon-driven musculoskeletal arm in MuJoCo MJX.
-      experiment=demo (default): random postures held under random pushes;
-      experiment=mae: collect data, train the Musculoskeletal AutoEncoder, EST/CTRL.
+      experiment=comparison (default): the paper's comparison of the nine
+        compensation methods over many simulated teachings (trains the MAE first);
+      experiment=mae: collect data, train the Musculoskeletal AutoEncoder, EST/CTRL;
+      experiment=demo: random postures held under random pushes.
       Outputs go to run.dir, or to a fresh <run.root>/<experiment.name>/<timestamp>;
       Hydra writes nothing else.
     footer: |
       Examples:
-        mjx-musc experiment.n_scenarios=4 experiment.n_keyframes=25 realism=off
-        mjx-musc body=arm_box controller=limiter run.dir=runs/box1
+        mjx-musc experiment.n_teachings=4096 experiment.batch_size=16384
+        mjx-musc experiment.mae.checkpoint=runs/mae/<timestamp>/checkpoint
+        mjx-musc experiment.body_model=exact realism=off
         mjx-musc -m experiment.seed=0,1,2
         mjx-musc experiment=mae experiment.network.epochs=100
+        mjx-musc experiment=demo experiment.n_scenarios=4 body=arm_box
       Use --hydra-help for Hydra's own options.
   sweep:
     dir: ${run.root}/multirun/${now:%Y%m%d-%H%M%S}

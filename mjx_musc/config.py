@@ -226,13 +226,137 @@ class MAERunConfig(_RunConfigBase):
   experiment: MAEExperimentConfig = dataclasses.field(default_factory=MAEExperimentConfig)
 
 
-RunConfig = DemoConfig | MAERunConfig
+@dataclasses.dataclass
+class MotionConfig:
+  """The original motion: waypoints joined by minimum-jerk segments
+  (:func:`mjx_musc.teaching.scripted_motion`).
+
+  Attributes:
+    duration: length of the motion, s (``duration / controller.keyframe_period``
+      keyframes).
+    waypoints: postures as fractions of each joint's posture range (0 = ``posture_low``,
+      1 = ``posture_high``), one value per joint of the body.
+    times: time of each waypoint, s (increasing).
+  """
+
+  duration: float = 14.0
+  waypoints: list[list[float]] = dataclasses.field(default_factory=lambda: [
+      [0.15, 0.85, 0.75, 0.85, 0.3], [0.15, 0.85, 0.75, 0.85, 0.3],
+      [0.5, 0.85, 0.9, 0.5, 0.3], [0.3, 0.95, 0.6, 0.95, 0.3], [0.65, 0.9, 0.95, 0.3, 0.3],
+      [0.15, 0.85, 0.75, 0.85, 0.3], [0.15, 0.85, 0.75, 0.85, 0.3]])
+  times: list[float] = dataclasses.field(
+      default_factory=lambda: [0.0, 1.0, 4.0, 7.0, 10.0, 13.0, 14.0])
+
+
+@dataclasses.dataclass
+class TeachingConfig:
+  """The simulated human's pushes during teaching (one random draw per teaching;
+  :func:`mjx_musc.human.sample_push_profile`).
+
+  Attributes:
+    max_force: largest mean force of a push, N (norm uniform in ``[0, max_force]``,
+      direction uniform on the sphere).
+    n_pushes: pushes per teaching.
+    push_duration: ``[shortest, longest]`` push duration, s.
+    push_bandwidth: highest frequency of the pushes' wobble, Hz.
+  """
+
+  max_force: float = 40.0
+  n_pushes: int = 3
+  push_duration: list[float] = dataclasses.field(default_factory=lambda: [1.5, 4.0])
+  push_bandwidth: float = 1.0
+
+
+@dataclasses.dataclass
+class CtrlSolveConfig:
+  """CTRL's tension solve (:func:`mjx_musc.body_model.tension_solve`).
+
+  Attributes:
+    f_min: lower tension bound, N.
+    iterations: projected-gradient iterations.
+    reg: ``λ`` of ``‖f‖²``, (N·m)²/N². Small, so that ``f_ref`` balances the gravity
+      torque: an unbalanced remainder moves the arm off ``θ_ref`` without any push, and
+      the muscle-based methods then compensate that tension difference too.
+  """
+
+  f_min: float = 20.0
+  iterations: int = 400
+  reg: float = 1.0e-8
+
+
+@dataclasses.dataclass
+class ComparisonMAEConfig:
+  """The robot's body model for the comparison.
+
+  Attributes:
+    checkpoint: directory of a trained MAE (``checkpoint/`` of an ``experiment=mae`` or
+      comparison run); ``null`` trains one in this run with ``data`` and ``network``.
+    data: training data when training.
+    network: network and training hyperparameters when training.
+  """
+
+  checkpoint: str | None = None
+  data: MAEDataConfig = dataclasses.field(default_factory=MAEDataConfig)
+  network: MAEConfig = dataclasses.field(default_factory=MAEConfig)
+
+
+@dataclasses.dataclass
+class ComparisonExperimentConfig:
+  """The paper's comparison experiment (§IV-B): N teachings of one motion, every method.
+
+  Attributes:
+    kind: ``comparison``.
+    name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
+    seed: PRNG seed of the pushes, the load-cell noise (and the MAE's data).
+    n_teachings: ``N`` random teachings (each taught with every limiter setting).
+    methods: compensation methods (:data:`mjx_musc.compensation.METHODS`).
+    limiter: tension-limiter settings of the teachings (``f_max`` etc. from
+      ``controller.limiter``); reproductions run with the limiter off.
+    body_model: ``mae`` (trained or loaded, ``mae``) or ``exact`` (the nominal analytic
+      body: the method's assumptions on the model hold).
+    excluded_muscles: muscles left out of the compensation (their ``Δl`` is 0).
+    batch_size: rollouts per compiled call (memory bound; the batch is chunked).
+    plot_teaching: the teaching drawn in the single-teaching figures.
+    motion: the original motion.
+    teaching: the pushes.
+    ctrl: CTRL's tension solve.
+    mae: the MAE (when ``body_model=mae``).
+  """
+
+  kind: Literal["comparison"] = "comparison"
+  name: str = "comparison"
+  seed: int = 0
+  n_teachings: int = 32
+  methods: list[str] = dataclasses.field(default_factory=lambda: [
+      "ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"])
+  limiter: list[bool] = dataclasses.field(default_factory=lambda: [False, True])
+  body_model: str = "mae"
+  excluded_muscles: list[str] = dataclasses.field(default_factory=list)
+  batch_size: int = 4096
+  plot_teaching: int = 0
+  motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
+  teaching: TeachingConfig = dataclasses.field(default_factory=TeachingConfig)
+  ctrl: CtrlSolveConfig = dataclasses.field(default_factory=CtrlSolveConfig)
+  mae: ComparisonMAEConfig = dataclasses.field(default_factory=ComparisonMAEConfig)
+
+
+@dataclasses.dataclass
+class ComparisonRunConfig(_RunConfigBase):
+  """Top-level config of the comparison run (``mjx-musc``, the main job)."""
+
+  experiment: ComparisonExperimentConfig = dataclasses.field(
+      default_factory=ComparisonExperimentConfig)
+
+
+RunConfig = DemoConfig | MAERunConfig | ComparisonRunConfig
 
 #: ``experiment.kind`` → top-level schema. The run functions are in :data:`RUNNERS`.
-SCHEMAS: dict[str, type] = {"demo": DemoConfig, "mae": MAERunConfig}
+SCHEMAS: dict[str, type] = {"demo": DemoConfig, "mae": MAERunConfig,
+                            "comparison": ComparisonRunConfig}
 #: ``experiment.kind`` → ``module:function`` that runs it (imported when used).
 RUNNERS: dict[str, str] = {"demo": "mjx_musc.demo:run_demo",
-                           "mae": "mjx_musc.mae_experiment:run_mae"}
+                           "mae": "mjx_musc.mae_experiment:run_mae",
+                           "comparison": "mjx_musc.comparison:run_comparison"}
 
 
 def _join(prefix: str, key: Any) -> str:
@@ -408,7 +532,7 @@ def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
     kind = _chosen_kind(args)
     if kind is None:
       args = [a for a in args if not a.split("=", 1)[0].startswith("experiment.")]
-    cls = SCHEMAS.get(kind or "demo", DemoConfig)
+    cls = SCHEMAS.get(kind or "comparison", ComparisonRunConfig)
   groups = {f.name for f in dataclasses.fields(cls) if dataclasses.is_dataclass(f.type)
             or dataclasses.is_dataclass(typing.get_type_hints(cls).get(f.name))}
   for arg in args:
@@ -436,11 +560,23 @@ def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
       tp = hints[part]
 
 
+def default_experiment() -> str:
+  """The ``experiment`` option of the defaults list of ``configs/config.yaml``."""
+  try:
+    defaults = OmegaConf.load(CONFIG_DIR / "config.yaml").get("defaults", [])
+  except (OSError, OmegaConfBaseException):
+    return "comparison"
+  for item in defaults:
+    if isinstance(item, Mapping) and "experiment" in item:
+      return str(item["experiment"])
+  return "comparison"
+
+
 def _chosen_kind(args: Sequence[str]) -> str | None:
-  """``experiment.kind`` of the ``experiment=<option>`` override (default option:
-  ``demo``); ``None`` if the option's YAML is not in :data:`CONFIG_DIR` or names no
-  known kind."""
-  option = "demo"
+  """``experiment.kind`` of the ``experiment=<option>`` override (default: the option of
+  ``configs/config.yaml``); ``None`` if the option's YAML is not in :data:`CONFIG_DIR`
+  or names no known kind."""
+  option = default_experiment()
   for arg in args:
     if arg.startswith("experiment="):
       option = arg.split("=", 1)[1]
@@ -510,6 +646,24 @@ def _range_pair(where: str, pair: Sequence[float], *, strict_low: bool) -> None:
                       f"got {list(pair)}")
 
 
+def _validate_mae_parts(where: str, d: MAEDataConfig) -> None:
+  for key in ("n_scenarios", "n_keyframes", "batch_size", "keyframes_per_target", "n_pushes"):
+    _positive(f"{where}.{key}", getattr(d, key))
+  for key in ("move_keyframes", "max_force", "analytic_samples"):
+    _nonneg(f"{where}.{key}", getattr(d, key))
+  if d.move_keyframes > d.keyframes_per_target:
+    raise ConfigError(f"{where}.move_keyframes must be <= keyframes_per_target "
+                      f"({d.keyframes_per_target}), got {d.move_keyframes}")
+  if not 0 <= d.no_force_fraction <= 1:
+    raise ConfigError(f"{where}.no_force_fraction must be in [0, 1], got "
+                      f"{d.no_force_fraction}")
+  _range_pair(f"{where}.f_min_range", d.f_min_range, strict_low=False)
+  if (len(d.split) != 3 or any(v < 0 for v in d.split) or abs(sum(d.split) - 1) > 1e-6
+          or d.split[0] <= 0 or d.split[2] <= 0):
+    raise ConfigError(f"{where}.split must be [train, val, test] fractions >= 0 "
+                      f"summing to 1 with train, test > 0, got {d.split}")
+
+
 def validate_mae(cfg: MAERunConfig) -> MAERunConfig:
   """Range checks of the MAE run config that need no model; returns ``cfg``.
 
@@ -519,21 +673,7 @@ def validate_mae(cfg: MAERunConfig) -> MAERunConfig:
   _check_common(cfg)
   e = cfg.experiment
   d, c, o = e.data, e.ctrl, e.online
-  for key in ("n_scenarios", "n_keyframes", "batch_size", "keyframes_per_target", "n_pushes"):
-    _positive(f"experiment.data.{key}", getattr(d, key))
-  for key in ("move_keyframes", "max_force", "analytic_samples"):
-    _nonneg(f"experiment.data.{key}", getattr(d, key))
-  if d.move_keyframes > d.keyframes_per_target:
-    raise ConfigError(f"experiment.data.move_keyframes must be <= keyframes_per_target "
-                      f"({d.keyframes_per_target}), got {d.move_keyframes}")
-  if not 0 <= d.no_force_fraction <= 1:
-    raise ConfigError(f"experiment.data.no_force_fraction must be in [0, 1], got "
-                      f"{d.no_force_fraction}")
-  _range_pair("experiment.data.f_min_range", d.f_min_range, strict_low=False)
-  if (len(d.split) != 3 or any(v < 0 for v in d.split) or abs(sum(d.split) - 1) > 1e-6
-          or d.split[0] <= 0 or d.split[2] <= 0):
-    raise ConfigError(f"experiment.data.split must be [train, val, test] fractions >= 0 "
-                      f"summing to 1 with train, test > 0, got {d.split}")
+  _validate_mae_parts("experiment.data", d)
   for key in ("n_postures", "iterations", "settle_keyframes"):
     _positive(f"experiment.ctrl.{key}", getattr(c, key))
   for key in ("f_min", "reg", "move_keyframes"):
@@ -554,8 +694,60 @@ def validate_mae(cfg: MAERunConfig) -> MAERunConfig:
   return cfg
 
 
+def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
+  """Range checks of the comparison config that need no model; returns ``cfg``.
+
+  The checkpoint directory must exist (``experiment.mae.checkpoint``); muscle names and
+  the waypoints' length are checked against the body when it loads.
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  from mjx_musc.compensation import get_methods
+
+  _check_common(cfg)
+  e = cfg.experiment
+  if int(e.n_teachings) != e.n_teachings or e.n_teachings <= 0:
+    raise ConfigError(f"experiment.n_teachings must be a positive integer, got {e.n_teachings}")
+  _positive("experiment.batch_size", e.batch_size)
+  if not e.methods:
+    raise ConfigError("experiment.methods: list at least one method")
+  try:
+    get_methods(e.methods)
+  except ConfigError as err:
+    raise ConfigError(f"experiment.methods: {err}") from None
+  if not e.limiter or len(set(e.limiter)) != len(e.limiter):
+    raise ConfigError(f"experiment.limiter must list distinct settings (false: off, true: on), "
+                      f"got {e.limiter}")
+  if e.body_model not in ("mae", "exact"):
+    raise ConfigError(f"experiment.body_model must be 'mae' or 'exact', got {e.body_model!r}")
+  if not 0 <= e.plot_teaching < e.n_teachings:
+    raise ConfigError(f"experiment.plot_teaching must be in [0, n_teachings), got "
+                      f"{e.plot_teaching}")
+  _positive("experiment.motion.duration", e.motion.duration)
+  t = e.teaching
+  _nonneg("experiment.teaching.max_force", t.max_force)
+  _positive("experiment.teaching.n_pushes", t.n_pushes)
+  _nonneg("experiment.teaching.push_bandwidth", t.push_bandwidth)
+  _range_pair("experiment.teaching.push_duration", t.push_duration, strict_low=True)
+  _nonneg("experiment.ctrl.f_min", e.ctrl.f_min)
+  _positive("experiment.ctrl.iterations", e.ctrl.iterations)
+  _nonneg("experiment.ctrl.reg", e.ctrl.reg)
+  if e.body_model == "mae":
+    if e.mae.checkpoint is not None:
+      path = pathlib.Path(e.mae.checkpoint).expanduser()
+      if not (path / "mae.json").is_file():
+        raise ConfigError(f"experiment.mae.checkpoint: {path} is not an MAE checkpoint "
+                          f"(no {path / 'mae.json'}); train one with mjx-musc experiment=mae "
+                          "or leave it null to train in this run")
+    else:
+      _validate_mae_parts("experiment.mae.data", e.mae.data)
+  return cfg
+
+
 #: ``experiment.kind`` → its range checks.
-VALIDATORS: dict[str, Any] = {"demo": validate_demo, "mae": validate_mae}
+VALIDATORS: dict[str, Any] = {"demo": validate_demo, "mae": validate_mae,
+                              "comparison": validate_comparison}
 
 
 def experiment_kind(node: Any) -> str:
@@ -575,7 +767,7 @@ def experiment_kind(node: Any) -> str:
   return kind
 
 
-def parse_config(node: Any) -> DemoConfig | MAERunConfig:
+def parse_config(node: Any) -> RunConfig:
   """A validated run config from a composed Hydra config, dict or dataclass.
 
   The schema is chosen by ``experiment.kind`` (:data:`SCHEMAS`; default ``demo``).
@@ -614,13 +806,14 @@ def compose(overrides: Sequence[str] = (), *, config_name: str = "config",
 
 
 def load_config(overrides: Sequence[str] = (), *, config_dir: str | pathlib.Path | None = None
-                ) -> DemoConfig | MAERunConfig:
+                ) -> RunConfig:
   """Compose ``configs/`` with Hydra overrides and validate it (``experiment=mae`` gives
-  an :class:`MAERunConfig`, the default a :class:`DemoConfig`)."""
+  an :class:`MAERunConfig`, ``experiment=demo`` a :class:`DemoConfig`, the default a
+  :class:`ComparisonRunConfig`)."""
   return parse_config(compose(overrides, config_dir=config_dir))
 
 
-def load_run_config(run_dir: str | pathlib.Path) -> DemoConfig | MAERunConfig:
+def load_run_config(run_dir: str | pathlib.Path) -> RunConfig:
   """The config a run directory was made with (its ``config.yaml``)."""
   path = pathlib.Path(run_dir) / "config.yaml"
   if not path.is_file():

@@ -44,7 +44,8 @@ from matplotlib.figure import Figure
 
 from mjx_musc import datasets, human, mae, plotting, scenarios, simulate
 from mjx_musc.body import Body, load_body
-from mjx_musc.config import MAECtrlConfig, MAERunConfig, parse_config, to_yaml, validate_mae
+from mjx_musc.config import (MAECtrlConfig, MAEDataConfig, MAERunConfig, parse_config, to_yaml,
+                             validate_mae)
 from mjx_musc.demo import Progress, enable_compilation_cache, simulate_batch
 from mjx_musc.params import ControllerConfig, RealismConfig, SimParams, sim_params
 from mjx_musc.runs import RunDir
@@ -246,18 +247,73 @@ def _short(ev: Mapping[str, Any]) -> str:
           f"h_l {ev['h_l_mean_mm']:.3f} mm, h_f {ev['h_f_mean_N']:.2f} N")
 
 
-def _collect(body: Body, params: SimParams, cfg: MAERunConfig, *, n_scenarios: int,
-             n_keyframes: int, seed: int, progress: Progress) -> datasets.Dataset:
-  d = cfg.experiment.data
+def _collect(body: Body, params: SimParams, d: MAEDataConfig, controller: ControllerConfig, *,
+             n_scenarios: int, n_keyframes: int, seed: int, progress: Progress
+             ) -> datasets.Dataset:
   return datasets.collect(
       body, params, n_scenarios=n_scenarios, n_keyframes=n_keyframes, seed=seed,
       batch_size=d.batch_size, keyframes_per_target=d.keyframes_per_target,
       move_keyframes=d.move_keyframes, f_min_range=tuple(d.f_min_range),
       max_force=d.max_force, no_force_fraction=d.no_force_fraction, n_pushes=d.n_pushes,
-      controller=cfg.controller, verbose=False,
+      controller=controller, verbose=False,
       callback=lambda info: progress.say(
           f"      chunk {info['chunk']}/{info['n_chunks']}: {info['scenarios_done']} "
           f"rollouts, {info['samples']} samples, {info['elapsed_s']:.1f} s"))
+
+
+def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataConfig,
+                     network: mae.MAEConfig, controller: ControllerConfig, *, seed: int,
+                     progress: Progress
+                     ) -> tuple[mae.MAEModel, dict[str, Any], tuple[datasets.Dataset, ...]]:
+  """Stages *collect*, *train* and *evaluate* of the MAE experiment, into ``run``.
+
+  Collects rollouts of the simulated arm (``params``), splits them by rollout into
+  ``data_{train,val,test}.npz``, trains the MAE on the training rollouts plus
+  ``data.analytic_samples`` nominal-model samples (``checkpoint/``, ``loss_curves.*``)
+  and measures EST / ``h_l`` / ``h_f`` on the test rollouts.
+
+  Returns:
+    ``(model, metrics, (train, val, test))`` with ``metrics`` keys ``data``,
+    ``training``, ``test``.
+  """
+  metrics: dict[str, Any] = {}
+  with progress.stage("collect", f"collecting {data.n_scenarios} rollouts") as st:
+    ds = _collect(body, params, data, controller, n_scenarios=data.n_scenarios,
+                  n_keyframes=data.n_keyframes, seed=seed, progress=progress)
+    train_ds, val_ds, test_ds = datasets.split(ds, tuple(data.split), seed=seed)
+    for name, part in (("train", train_ds), ("val", val_ds), ("test", test_ds)):
+      datasets.save_dataset(run.file(f"data_{name}.npz"), part)
+    metrics["data"] = {
+        "n_samples": len(ds), "rejected_scenarios": ds.metadata["rejected_scenarios"],
+        "collect_s": ds.metadata["collect_s"],
+        "split_samples": {"train": len(train_ds), "val": len(val_ds), "test": len(test_ds)},
+        "split_scenarios": {"train": int(train_ds.scenarios.size),
+                            "val": int(val_ds.scenarios.size),
+                            "test": int(test_ds.scenarios.size)},
+        "realism": ds.metadata["realism"]}
+    st.note = (f"{len(ds)} samples; train/val/test {len(train_ds)}/{len(val_ds)}/"
+               f"{len(test_ds)}; data_*.npz")
+
+  analytic = _analytic_training_samples(body, data.analytic_samples, seed + 1)
+  fit_ds = train_ds if analytic is None else datasets.concatenate([train_ds, analytic])
+  with progress.stage("train", f"training the MAE on {len(fit_ds)} samples "
+                      f"({network.epochs} epochs)") as st:
+    t0 = time.perf_counter()
+    model, history = mae.train(fit_ds, val_ds if len(val_ds) else None, network)
+    train_s = time.perf_counter() - t0
+    mae.save_mae(run.file("checkpoint"), model)
+    run.write_csv("loss_curves.csv", history)
+    plotting.save_figure(loss_curve_figure(history), run.file("loss_curves.png"))
+    metrics["training"] = {"train_s": train_s, "epochs": len(history),
+                           "n_samples": len(fit_ds),
+                           "n_analytic_samples": 0 if analytic is None else len(analytic),
+                           "final": history[-1]}
+    st.note = f"{train_s:.1f} s; checkpoint/, loss_curves.csv, loss_curves.png"
+
+  with progress.stage("evaluate", f"EST and h_l on {len(test_ds)} test samples") as st:
+    metrics["test"] = mae.evaluate(model, test_ds)
+    st.note = _short(metrics["test"])
+  return model, metrics, (train_ds, val_ds, test_ds)
 
 
 def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
@@ -301,42 +357,10 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
     with run:
       run.write_metadata(to_yaml(cfg), exp.seed, overrides)
 
-      with progress.stage("collect", f"collecting {exp.data.n_scenarios} rollouts") as st:
-        ds = _collect(body, params, cfg, n_scenarios=exp.data.n_scenarios,
-                      n_keyframes=exp.data.n_keyframes, seed=exp.seed, progress=progress)
-        train_ds, val_ds, test_ds = datasets.split(ds, tuple(exp.data.split), seed=exp.seed)
-        for name, part in (("train", train_ds), ("val", val_ds), ("test", test_ds)):
-          datasets.save_dataset(run.file(f"data_{name}.npz"), part)
-        metrics["data"] = {
-            "n_samples": len(ds), "rejected_scenarios": ds.metadata["rejected_scenarios"],
-            "collect_s": ds.metadata["collect_s"],
-            "split_samples": {"train": len(train_ds), "val": len(val_ds), "test": len(test_ds)},
-            "split_scenarios": {"train": int(train_ds.scenarios.size),
-                                "val": int(val_ds.scenarios.size),
-                                "test": int(test_ds.scenarios.size)},
-            "realism": ds.metadata["realism"]}
-        st.note = (f"{len(ds)} samples; train/val/test {len(train_ds)}/{len(val_ds)}/"
-                   f"{len(test_ds)}; data_*.npz")
-
-      analytic = _analytic_training_samples(body, exp.data.analytic_samples, exp.seed + 1)
-      fit_ds = train_ds if analytic is None else datasets.concatenate([train_ds, analytic])
-      with progress.stage("train", f"training the MAE on {len(fit_ds)} samples "
-                          f"({exp.network.epochs} epochs)") as st:
-        t0 = time.perf_counter()
-        model, history = mae.train(fit_ds, val_ds if len(val_ds) else None, exp.network)
-        train_s = time.perf_counter() - t0
-        mae.save_mae(run.file("checkpoint"), model)
-        run.write_csv("loss_curves.csv", history)
-        plotting.save_figure(loss_curve_figure(history), run.file("loss_curves.png"))
-        metrics["training"] = {"train_s": train_s, "epochs": len(history),
-                               "n_samples": len(fit_ds),
-                               "n_analytic_samples": 0 if analytic is None else len(analytic),
-                               "final": history[-1]}
-        st.note = f"{train_s:.1f} s; checkpoint/, loss_curves.csv, loss_curves.png"
-
-      with progress.stage("evaluate", f"EST and h_l on {len(test_ds)} test samples") as st:
-        metrics["test"] = mae.evaluate(model, test_ds)
-        st.note = _short(metrics["test"])
+      model, trained, (train_ds, _, test_ds) = train_body_model(
+          run, body, params, exp.data, exp.network, cfg.controller, seed=exp.seed,
+          progress=progress)
+      metrics.update(trained)
 
       nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
       with progress.stage("ctrl", f"CTRL closed loop on {exp.ctrl.n_postures} targets") as st:
@@ -408,8 +432,8 @@ def _online_stage(run: RunDir, body: Body, cfg: MAERunConfig, model: mae.MAEMode
   degraded = params.replace(muscle=params.muscle.replace(
       stiffness_scale=jnp.full_like(params.muscle.stiffness_scale,
                                     1.0 - o.elastic_degradation)))
-  new = _collect(body, degraded, cfg, n_scenarios=o.n_scenarios, n_keyframes=o.n_keyframes,
-                 seed=exp.seed + 3, progress=progress)
+  new = _collect(body, degraded, exp.data, cfg.controller, n_scenarios=o.n_scenarios,
+                 n_keyframes=o.n_keyframes, seed=exp.seed + 3, progress=progress)
   update_ds, test_ds = datasets.split(new, (0.5, 0.5), seed=exp.seed + 3)
   datasets.save_dataset(run.file("data_online_update.npz"), update_ds)
   datasets.save_dataset(run.file("data_online_test.npz"), test_ds)

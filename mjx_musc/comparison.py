@@ -1,0 +1,493 @@
+"""The comparison experiment (paper §IV-B): every compensation method over many teachings.
+
+:func:`run_comparison` is what ``mjx-musc`` runs by default (from a notebook:
+``run_comparison(load_config([]))``). Stages, each printed with its wall time:
+
+1. load the body and the simulated hardware (realism knobs as configured);
+2. the robot's body model: train the MAE (collect, train, evaluate — as
+   ``experiment=mae``; ``checkpoint/`` in this run) or load ``experiment.mae.checkpoint``,
+   or the exact nominal body (``experiment.body_model=exact``);
+3. teach and reproduce (:func:`mjx_musc.teaching.teach_and_reproduce`): the original
+   14 s motion by CTRL, ``N`` teachings under random pushes with the limiter off and on,
+   the compensation terms, and every method's reproduction without force;
+4. the ``E`` table — mean, standard deviation and 95 % confidence interval (Student t)
+   over teachings per method × limiter — as ``E_table.csv``, ``E_table.md`` and on the
+   terminal; per-teaching ``E`` in ``E_per_teaching.csv``; arrays in ``teaching.npz`` and
+   ``reproduction.npz``;
+5. figures: ``|θ_data − θ_rep|`` over time per method for one teaching and as the mean
+   with a band over teachings, ``E`` bars with CIs (limiter off and on), the joint angles
+   of one teaching.
+
+A teaching whose rollouts hold NaN/inf (in teaching, or in any method's reproduction)
+is left out of every method's statistics — paired, so the methods stay comparable — and
+named in ``metrics.json`` and on the terminal; it is never averaged in.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import scipy.stats
+from matplotlib.figure import Figure
+
+from mjx_musc import compensation, mae, plotting, scenarios, simulate, teaching
+from mjx_musc.body import Body, load_body
+from mjx_musc.config import ComparisonRunConfig, parse_config, to_yaml, validate_comparison
+from mjx_musc.demo import Progress, enable_compilation_cache
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.mae_experiment import train_body_model
+from mjx_musc.params import RealismConfig, SimParams, sim_params
+from mjx_musc.runs import RunDir
+
+LIMITER_LABELS = {False: "off", True: "on"}
+
+
+# -------------------------------------------------------------------------- statistics
+
+
+def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float, float, float]:
+  """``(mean, std, ci_low, ci_high)`` of a sample: Student-t interval of the mean.
+
+  ``std`` is the sample standard deviation (``ddof = 1``); with one value the interval
+  is ``(mean, mean)`` and ``std`` is NaN.
+  """
+  x = np.asarray(x, np.float64)
+  m = float(x.mean())
+  if x.size < 2:
+    return m, float("nan"), m, m
+  sd = float(x.std(ddof=1))
+  half = float(scipy.stats.t.ppf(0.5 + level / 2, x.size - 1)) * sd / np.sqrt(x.size)
+  return m, sd, m - half, m + half
+
+
+def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], valid: np.ndarray
+            ) -> list[dict[str, Any]]:
+  """Rows of the ``E`` table, one per limiter setting × method.
+
+  Args:
+    E: ``(L, N, M)`` reproduction errors, degrees.
+    methods: ``M`` method names.
+    limiter: ``L`` limiter settings.
+    valid: ``(L, N)`` teachings kept (finite in every method).
+
+  Returns:
+    Rows with ``limiter, method, n, mean_deg, std_deg, ci95_low_deg, ci95_high_deg,
+    median_deg, rank`` (1 = smallest mean within the limiter setting) and the ratios of
+    the mean to NONE's and THETA's (when those methods are compared).
+  """
+  rows = []
+  for li, on in enumerate(limiter):
+    keep = valid[li]
+    means = {}
+    block = []
+    for mi, name in enumerate(methods):
+      x = E[li, keep, mi]
+      if x.size == 0:
+        raise ConfigError("no finite teaching left to tabulate")
+      m, sd, lo, hi = mean_ci(x)
+      means[name] = m
+      block.append({"limiter": LIMITER_LABELS[bool(on)], "method": name, "n": int(x.size),
+                    "mean_deg": m, "std_deg": sd, "ci95_low_deg": lo, "ci95_high_deg": hi,
+                    "median_deg": float(np.median(x))})
+    order = sorted(means, key=means.get)
+    for r in block:
+      r["rank"] = order.index(r["method"]) + 1
+      for ref in ("NONE", "THETA"):
+        if ref in means:
+          r[f"ratio_to_{ref}"] = r["mean_deg"] / means[ref] if means[ref] > 0 else float("nan")
+    rows += block
+  return rows
+
+
+def format_table(rows: Sequence[Mapping[str, Any]], *, markdown: bool = False) -> str:
+  """The ``E`` table as aligned text (terminal) or a Markdown table."""
+  head = ["limiter", "method", "n", "E mean °", "std °", "95% CI °", "rank", "/NONE", "/THETA"]
+
+  def cells(r: Mapping[str, Any]) -> list[str]:
+    ratio = lambda k: f"{r[k]:.2f}" if k in r else "—"
+    return [r["limiter"], r["method"], str(r["n"]), f"{r['mean_deg']:.3f}",
+            f"{r['std_deg']:.3f}", f"[{r['ci95_low_deg']:.3f}, {r['ci95_high_deg']:.3f}]",
+            str(r["rank"]), ratio("ratio_to_NONE"), ratio("ratio_to_THETA")]
+
+  body = [cells(r) for r in rows]
+  if markdown:
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    return "\n".join(lines + ["| " + " | ".join(c) + " |" for c in body]) + "\n"
+  widths = [max(len(h), *(len(c[i]) for c in body)) for i, h in enumerate(head)]
+  fmt = lambda c: "  ".join(v.rjust(w) if i >= 2 else v.ljust(w)
+                            for i, (v, w) in enumerate(zip(c, widths)))
+  return "\n".join([fmt(head)] + [fmt(c) for c in body]) + "\n"
+
+
+def ranking(rows: Sequence[Mapping[str, Any]], limiter: str) -> str:
+  """``A > B > …`` from most to least accurate (the paper's notation)."""
+  block = sorted((r for r in rows if r["limiter"] == limiter), key=lambda r: r["mean_deg"])
+  return " > ".join(r["method"] for r in block)
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def _time(n_keyframes: int, period: float) -> np.ndarray:
+  return period * (1 + np.arange(n_keyframes))
+
+
+def error_series_figure(series: np.ndarray, methods: Sequence[str], limiter: Sequence[bool],
+                        period: float, *, band: bool, title: str) -> Figure:
+  """``‖θ_data − θ_rep‖`` (deg) over time per method, one panel per limiter setting.
+
+  Args:
+    series: ``(L, M, T)`` one teaching, or ``(L, N, M, T)`` with ``band`` (mean line,
+      25–75 % band over teachings).
+  """
+  fig = Figure(figsize=(10, 3.4 * len(limiter)), layout="constrained")
+  axes = np.atleast_1d(fig.subplots(len(limiter), 1, sharex=True))
+  t = _time(series.shape[-1], period)
+  colors = plotting._colors(len(methods))
+  for li, on in enumerate(limiter):
+    ax = axes[li]
+    for mi, name in enumerate(methods):
+      if band:
+        x = series[li][:, mi]
+        ax.plot(t, x.mean(0), color=colors[mi], lw=1.2, label=name)
+        lo, hi = np.percentile(x, [25, 75], axis=0)
+        ax.fill_between(t, lo, hi, color=colors[mi], alpha=0.12, lw=0)
+      else:
+        ax.plot(t, series[li, mi], color=colors[mi], lw=1.2, label=name)
+    ax.set_ylabel("|θ_data − θ_rep| (deg)")
+    ax.set_title(f"limiter {LIMITER_LABELS[bool(on)]}", fontsize="medium")
+    ax.grid(alpha=0.3)
+  axes[0].legend(ncol=min(len(methods), 5), fontsize="small")
+  axes[-1].set_xlabel("time (s)")
+  fig.suptitle(title)
+  return fig
+
+
+def e_bars_figure(rows: Sequence[Mapping[str, Any]], methods: Sequence[str],
+                  limiter: Sequence[bool], n_teachings: int) -> Figure:
+  """Mean ``E`` per method with 95 % CIs, one panel per limiter setting."""
+  fig = Figure(figsize=(4.6 * len(limiter), 3.6), layout="constrained")
+  axes = np.atleast_1d(fig.subplots(1, len(limiter), sharey=True))
+  colors = plotting._colors(len(methods))
+  for li, on in enumerate(limiter):
+    label = LIMITER_LABELS[bool(on)]
+    block = {r["method"]: r for r in rows if r["limiter"] == label}
+    mean = np.array([block[m]["mean_deg"] for m in methods])
+    err = np.array([[mean[i] - block[m]["ci95_low_deg"], block[m]["ci95_high_deg"] - mean[i]]
+                    for i, m in enumerate(methods)]).T
+    ax = axes[li]
+    ax.bar(np.arange(len(methods)), mean, yerr=err, color=colors, capsize=3)
+    ax.set_xticks(np.arange(len(methods)), methods, rotation=45, ha="right")
+    ax.set_title(f"limiter {label}", fontsize="medium")
+    ax.grid(alpha=0.3, axis="y")
+  axes[0].set_ylabel("E = mean_t |θ_data − θ_rep| (deg)")
+  fig.suptitle(f"reproduction error over {n_teachings} teachings (95 % CI)")
+  return fig
+
+
+def teaching_figure(theta_ref: np.ndarray, theta_orig: np.ndarray, theta_data: np.ndarray,
+                    theta_rep: Mapping[str, np.ndarray], joint_names: Sequence[str],
+                    period: float, title: str) -> Figure:
+  """Joint angles of one teaching: original target and motion, teaching, reproductions."""
+  nj = len(joint_names)
+  fig = Figure(figsize=(10, 1.9 * nj), layout="constrained")
+  axes = np.atleast_1d(fig.subplots(nj, 1, sharex=True))
+  t = _time(theta_ref.shape[0], period)
+  for j, ax in enumerate(axes):
+    ax.plot(t, np.rad2deg(theta_ref[:, j]), "k:", lw=1, label="θ_ref")
+    ax.plot(t, np.rad2deg(theta_orig[:, j]), color="0.5", lw=1, label="original")
+    ax.plot(t, np.rad2deg(theta_data[:, j]), "k", lw=1.6, label="teaching θ_data")
+    for i, (name, th) in enumerate(theta_rep.items()):
+      ax.plot(t, np.rad2deg(th[:, j]), color=f"C{i}", lw=1, ls="--", label=f"{name} θ_rep")
+    ax.set_ylabel(f"{joint_names[j]} (deg)", fontsize="small")
+    ax.grid(alpha=0.3)
+  axes[0].legend(ncol=3, fontsize="small")
+  axes[-1].set_xlabel("time (s)")
+  fig.suptitle(title)
+  return fig
+
+
+# ----------------------------------------------------------------------------- the run
+
+
+def muscle_mask(body: Body, excluded: Sequence[str]) -> np.ndarray | None:
+  """``(n,)`` 1 for compensated muscles, 0 for ``excluded`` ones (``None``: all).
+
+  Raises:
+    ConfigError: for an unknown muscle name.
+  """
+  if not excluded:
+    return None
+  names = list(body.spec.muscle_names)
+  unknown = [m for m in excluded if m not in names]
+  if unknown:
+    raise ConfigError(f"experiment.excluded_muscles: unknown muscle(s) {unknown}; the body's "
+                      f"muscles are {names}")
+  return np.asarray([0.0 if m in excluded else 1.0 for m in names], np.float32)
+
+
+def nonfinite_teachings(result: teaching.TeachingResult) -> np.ndarray:
+  """``(L, N)`` True where a teaching or any of its reproductions holds NaN/inf."""
+  bad = np.zeros(result.theta_rep.shape[:2], bool)
+  for x in list(result.teaching.values()) + [result.theta_rep, result.tension_rep]:
+    bad |= ~np.isfinite(x.reshape(x.shape[:2] + (-1,))).all(-1)
+  return bad
+
+
+def _body_model(run: RunDir, cfg: ComparisonRunConfig, body: Body, params: SimParams,
+                nominal: SimParams, progress: Progress, metrics: dict[str, Any]
+                ) -> teaching.BodyModel:
+  exp = cfg.experiment
+  c = exp.ctrl
+  if exp.body_model == "exact":
+    return teaching.exact_body_model(body, nominal, f_min=c.f_min, reg=c.reg,
+                                     iterations=c.iterations)
+  if exp.mae.checkpoint is None:
+    model, trained, _ = train_body_model(run, body, params, exp.mae.data, exp.mae.network,
+                                         cfg.controller, seed=exp.seed, progress=progress)
+    metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
+  else:
+    with progress.stage("mae", f"loading the MAE from {exp.mae.checkpoint}") as st:
+      model = mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
+                           n_joints=len(body.spec.joint_names), n_muscles=body.n_muscles)
+      metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
+      st.note = f"{model.n_joints} joints, {model.n_muscles} muscles"
+  return teaching.mae_body_model(model, body, nominal, f_min=c.f_min, reg=c.reg,
+                                 iterations=c.iterations)
+
+
+def _stage_count(cfg: ComparisonRunConfig) -> int:
+  exp = cfg.experiment
+  model = 0 if exp.body_model == "exact" else (3 if exp.mae.checkpoint is None else 1)
+  return 4 + model
+
+
+def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
+                   overrides: Sequence[str] | None = None, verbose: bool = True
+                   ) -> pathlib.Path:
+  """Run the comparison experiment (module docstring) and write a complete run directory.
+
+  Args:
+    cfg: a :class:`~mjx_musc.config.ComparisonRunConfig`, or a dict / composed Hydra
+      config.
+    overrides: the command-line overrides, recorded in ``overrides.yaml``.
+    verbose: print progress and the ``E`` table.
+
+  Returns:
+    The run directory (holding ``COMPLETE``).
+
+  Raises:
+    ConfigError: bad config (before any directory is made) or unusable ``run.dir``.
+    NonFiniteRolloutError: every teaching of a limiter setting non-finite (the run
+      directory is marked ``FAILED``).
+  """
+  t_start = time.perf_counter()
+  cfg = (validate_comparison(cfg) if isinstance(cfg, ComparisonRunConfig)
+         else parse_config(cfg))
+  if not isinstance(cfg, ComparisonRunConfig):
+    raise TypeError(f"run_comparison needs experiment.kind=comparison, got "
+                    f"{cfg.experiment.kind!r}")
+  exp = cfg.experiment
+  if cfg.run.jax_cache_dir:
+    enable_compilation_cache(cfg.run.jax_cache_dir)
+  progress = Progress(_stage_count(cfg), verbose)
+  methods = compensation.get_methods(exp.methods)
+  names = [m.name for m in methods]
+  limiter = [bool(x) for x in exp.limiter]
+  progress.say(f"mjx-musc {exp.name}: {exp.n_teachings} teachings × {len(limiter)} limiter "
+               f"setting(s) × {len(methods)} methods, {exp.motion.duration:g} s motion, "
+               f"body model {exp.body_model}, on {jax.default_backend()} "
+               f"({jax.devices()[0].device_kind})")
+  with progress.stage("load", "loading body, parameters and the original motion") as st:
+    body = load_body(cfg.body)
+    params = sim_params(body, cfg.controller, cfg.realism)
+    nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
+    mask = muscle_mask(body, exp.excluded_muscles)
+    n_kf = int(round(exp.motion.duration / cfg.controller.keyframe_period))
+    if n_kf < 1 or abs(n_kf * cfg.controller.keyframe_period - exp.motion.duration) > 1e-6:
+      raise ConfigError(f"experiment.motion.duration ({exp.motion.duration}) must be a "
+                        f"multiple of controller.keyframe_period "
+                        f"({cfg.controller.keyframe_period})")
+    theta_ref = teaching.scripted_motion(body, exp.motion.waypoints, exp.motion.times,
+                                         n_keyframes=n_kf,
+                                         keyframe_period=cfg.controller.keyframe_period)
+    spec = simulate.rollout_spec(body, n_kf, cfg.controller)
+    st.note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
+               f"joints; {n_kf} keyframes, {spec.physics_steps} physics steps per rollout")
+
+  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name)
+  progress.say(f"      run directory: {run.path}")
+  metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
+                             "device": jax.devices()[0].device_kind}
+  try:
+    with run:
+      run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+      model = _body_model(run, cfg, body, params, nominal, progress, metrics)
+
+      n_roll = exp.n_teachings * len(limiter) * (2 + len(methods))
+      with progress.stage("teach", f"original, {exp.n_teachings * len(limiter)} teachings "
+                          f"and their reproductions ({n_roll} rollouts of "
+                          f"{exp.motion.duration:g} s)") as st:
+        k_push, k_noise = jax.random.split(jax.random.PRNGKey(exp.seed), 2)
+        t = exp.teaching
+        pushes = scenarios.sample_pushes(
+            jax.random.split(k_push, exp.n_teachings), exp.motion.duration, t.max_force,
+            n_pushes=t.n_pushes, duration=tuple(map(float, t.push_duration)),
+            bandwidth=float(t.push_bandwidth))
+        result = teaching.teach_and_reproduce(
+            body, params, nominal, model, theta_ref, pushes, methods, limiter_enabled=limiter,
+            key=k_noise, spec=spec, chunk=exp.batch_size, muscle_mask=mask,
+            say=progress.say)
+        steps = n_roll * spec.physics_steps
+        run_s = sum(result.seconds.values())
+        metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
+                               "physics_steps": steps}
+        st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
+
+      with progress.stage("table", "E table, per-teaching E, arrays") as st:
+        bad = nonfinite_teachings(result)
+        valid = ~bad
+        excluded = [{"limiter": LIMITER_LABELS[limiter[li]], "teaching": int(i)}
+                    for li, i in zip(*np.nonzero(bad))]
+        if excluded:
+          progress.say(f"      WARNING: {len(excluded)} teaching(s) with NaN/inf left out of "
+                       f"every method's statistics: {excluded[:10]}")
+        for li in range(len(limiter)):
+          if not valid[li].any():
+            raise NonFiniteRolloutError(np.nonzero(bad[li])[0], ["theta"],
+                                        f"every teaching with the limiter "
+                                        f"{LIMITER_LABELS[limiter[li]]}")
+        rows = e_table(result.error.E, names, limiter, valid)
+        run.write_csv("E_table.csv", rows)
+        run.write_text("E_table.md", format_table(rows, markdown=True))
+        run.write_csv("E_per_teaching.csv", _per_teaching_rows(result, body, names, limiter,
+                                                               valid))
+        _save_arrays(run, result, body, names, limiter, valid)
+        metrics["table"] = rows
+        metrics["ranking"] = {LIMITER_LABELS[on]: ranking(rows, LIMITER_LABELS[on])
+                              for on in limiter}
+        metrics["excluded_teachings"] = excluded
+        metrics["diagnostics"] = _diagnostics(result, names, limiter, valid)
+        st.note = "E_table.csv, E_table.md, E_per_teaching.csv, teaching.npz, reproduction.npz"
+
+      with progress.stage("plot", "figures") as st:
+        _figures(run, result, body, names, limiter, rows, exp.plot_teaching,
+                 cfg.controller.keyframe_period, valid)
+        st.note = ("error_series_teaching.png, error_series_mean.png, E_bars.png, "
+                   "teaching_joint_angles.png")
+
+      metrics["stage_s"] = dict(progress.seconds)
+      metrics["total_s"] = time.perf_counter() - t_start
+      metrics["physics_steps_per_s"] = steps / max(run_s, 1e-9)
+      run.write_json("metrics.json", metrics)
+  except BaseException as e:
+    if hasattr(e, "add_note"):
+      e.add_note(f"run directory: {run.path} (marked FAILED; files kept for inspection)")
+    raise
+
+  if verbose:
+    print()
+    print(f"E = mean over keyframes of ||θ_data − θ_rep||₂ over joints (deg); "
+          f"{exp.n_teachings} teachings, 95 % CI (Student t):")
+    print(format_table(rows), end="")
+    for on in limiter:
+      label = LIMITER_LABELS[on]
+      print(f"limiter {label}: {metrics['ranking'][label]}")
+    print(f"done in {metrics['total_s']:.1f} s: {run.path}")
+  return run.path
+
+
+def _per_teaching_rows(result: teaching.TeachingResult, body: Body, names: Sequence[str],
+                       limiter: Sequence[bool], valid: np.ndarray) -> list[dict[str, Any]]:
+  push = np.linalg.norm(result.teaching["external_force"], axis=-1).max(-1)  # (L, N)
+  dev = np.rad2deg(np.linalg.norm(result.teaching["theta"] - result.original_theta[:, None],
+                                  axis=-1)).mean(-1)  # (L, N)
+  joints = body.spec.joint_names
+  rows = []
+  for li, on in enumerate(limiter):
+    for n in range(valid.shape[1]):
+      for mi, name in enumerate(names):
+        row = {"limiter": LIMITER_LABELS[bool(on)], "teaching": n, "method": name,
+               "E_deg": float(result.error.E[li, n, mi]), "finite": bool(valid[li, n]),
+               "max_push_n": float(push[li, n]), "teaching_deviation_deg": float(dev[li, n])}
+        row.update({f"E_{j}_deg": float(result.error.per_joint[li, n, mi, k])
+                    for k, j in enumerate(joints)})
+        rows.append(row)
+  return rows
+
+
+def _save_arrays(run: RunDir, result: teaching.TeachingResult, body: Body,
+                 names: Sequence[str], limiter: Sequence[bool], valid: np.ndarray) -> None:
+  o = result.original
+  run.save_npz("teaching.npz", {
+      "theta_ref": o.theta_ref, "l_ref": o.l_ref, "f_ref": o.f_ref,
+      "original_theta": result.original_theta,
+      "limiter_enabled": result.limiter_enabled,
+      **{f"teaching_{k}": v for k, v in result.teaching.items()},
+      "delta_l_h": result.terms.delta_l_h, "delta_l_s": result.terms.delta_l_s,
+      "theta_est": result.terms.theta_est,
+      "joint_names": np.asarray(body.spec.joint_names),
+      "muscle_names": np.asarray(body.spec.muscle_names)})
+  run.save_npz("reproduction.npz", {
+      "methods": np.asarray(names), "limiter_enabled": result.limiter_enabled,
+      "valid": valid, "theta_rep": result.theta_rep, "E": result.error.E,
+      "E_per_joint": result.error.per_joint, "E_series": result.error.series})
+
+
+def _diagnostics(result: teaching.TeachingResult, names: Sequence[str],
+                 limiter: Sequence[bool], valid: np.ndarray) -> dict[str, Any]:
+  """How far teaching pushed the arm, and the paper's assumption (i): tensions in
+  reproduction vs ``f_ref`` (per method)."""
+  out: dict[str, Any] = {}
+  f_ref = result.original.f_ref
+  for li, on in enumerate(limiter):
+    keep = valid[li]
+    th = result.teaching["theta"][li, keep]
+    dev = np.rad2deg(np.linalg.norm(th - result.original_theta[li][None], axis=-1))
+    ten = result.teaching["tension"][li, keep]
+    f_rep = result.tension_rep[li, keep]  # (n, M, T, muscles)
+    out[LIMITER_LABELS[bool(on)]] = {
+        "teaching_deviation_mean_deg": float(dev.mean()),
+        "teaching_deviation_max_deg": float(dev.max()),
+        "teaching_max_tension_n": float(ten.max()),
+        "teaching_slack_fraction": float(np.mean(ten < 1.0)),
+        "max_delta_l_e_mm": float(1e3 * result.teaching["delta_l_e"][li, keep].max()),
+        "original_vs_theta_ref_deg": float(np.rad2deg(np.linalg.norm(
+            result.original_theta[li] - result.original.theta_ref, axis=-1)).mean()),
+        "reproduction_tension_minus_f_ref_mean_abs_n": {
+            name: float(np.abs(f_rep[:, mi] - f_ref[None]).mean())
+            for mi, name in enumerate(names)},
+        "teaching_tension_minus_f_ref_mean_abs_n": float(np.abs(ten - f_ref[None]).mean()),
+    }
+  return out
+
+
+def _figures(run: RunDir, result: teaching.TeachingResult, body: Body, names: Sequence[str],
+             limiter: Sequence[bool], rows: Sequence[Mapping[str, Any]], k: int, period: float,
+             valid: np.ndarray) -> None:
+  series = result.error.series  # (L, N, M, T)
+  plotting.save_figure(error_series_figure(
+      series[:, k], names, limiter, period, band=False,
+      title=f"|θ_data − θ_rep| per method, teaching {k}"),
+      run.file("error_series_teaching.png"))
+  keep = valid.all(0)
+  plotting.save_figure(error_series_figure(
+      series[:, keep], names, limiter, period, band=True,
+      title=f"|θ_data − θ_rep| per method, mean and 25–75 % band over {int(keep.sum())} "
+            "teachings"), run.file("error_series_mean.png"))
+  plotting.save_figure(e_bars_figure(rows, names, limiter, int(keep.sum())),
+                       run.file("E_bars.png"))
+  li = len(limiter) - 1
+  show = {n: result.theta_rep[li, k, names.index(n)] for n in ("ALL", "NONE", "THETA")
+          if n in names}
+  plotting.save_figure(teaching_figure(
+      result.original.theta_ref, result.original_theta[li], result.teaching["theta"][li, k],
+      show, body.spec.joint_names, period,
+      f"teaching {k}, limiter {LIMITER_LABELS[limiter[li]]}"),
+      run.file("teaching_joint_angles.png"))

@@ -1,0 +1,435 @@
+"""Motion modification by human teaching: original, teaching, reproduction (paper §III).
+
+The protocol (DESIGN §5), with keyframes every ``keyframe_period`` (0.2 s):
+
+1. **original**: target joint angles ``θ_ref_t`` (:func:`scripted_motion`); the robot's
+   body model gives ``l_ref_t, f_ref_t`` by CTRL (:func:`plan_original`);
+2. **teaching**: the same commands ``l_ref_t`` are replayed while the simulated human
+   pushes; the tension limiter is on or off. The recording gives ``l_data_t``,
+   ``f_data_t``, ``Δl_e,t`` (what the robot sees) and the hidden ``θ_data_t``;
+3. **reproduction**: no external force, the limiter off (it is a teaching aid: its
+   relaxation enters through ``Δl_e``; left on it would relax a second time wherever
+   the reproduction's tensions pass ``f_max``); the commands are ``l_ref_t + Δl_t`` with ``Δl``
+   of a compensation method (:mod:`mjx_musc.compensation`), or CTRL of ``θ_est`` for the
+   joint-based THETA (:func:`reproduction_commands`); the hidden ``θ_rep_t`` is recorded.
+
+:func:`teach_and_reproduce` runs all of it for ``N`` teachings × limiter settings × every
+method: the teachings in one batched rollout program, the terms and every method's
+commands in one jitted function, and every reproduction in the same compiled rollout
+program (fixed-size chunks of the vmapped batch bound the memory).
+
+The robot's body model is a :class:`BodyModel`: the trained MAE (:func:`mae_body_model`)
+or the exact nominal body (:func:`exact_body_model`, for checking the method where its
+assumptions hold).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from mjx_musc import batching, body_model, compensation, control, human, scenarios, simulate
+from mjx_musc.body import Body
+from mjx_musc.errors import ConfigError
+from mjx_musc.params import SimParams, broadcast_params
+
+Array = jax.Array
+#: Postures per call of a body model's batched CTRL.
+CTRL_CHUNK = 1024
+
+
+# ------------------------------------------------------------------------ the motion
+
+
+def min_jerk(s: np.ndarray) -> np.ndarray:
+  """Minimum-jerk blend ``10s³ − 15s⁴ + 6s⁵`` of ``s ∈ [0, 1]`` (zero velocity and
+  acceleration at both ends)."""
+  s = np.clip(s, 0.0, 1.0)
+  return s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def scripted_motion(body: Body, waypoints: Sequence[Sequence[float]], times: Sequence[float],
+                    *, n_keyframes: int, keyframe_period: float) -> np.ndarray:
+  """Keyframed ``θ_ref`` through waypoints, minimum-jerk between successive ones.
+
+  Args:
+    body: gives the posture range ``[posture_low, posture_high]`` of each joint.
+    waypoints: ``(W, n_joints)`` postures as fractions of each joint's posture range
+      (0 = ``posture_low``, 1 = ``posture_high``), so one motion fits any body.
+    times: ``(W,)`` increasing times of the waypoints, s; the posture is held before the
+      first and after the last.
+    n_keyframes: ``T``.
+    keyframe_period: s; keyframe ``k`` is at ``(k + 1) · keyframe_period`` (the end of
+      its interval, :func:`mjx_musc.control.interpolate_keyframes`).
+
+  Returns:
+    ``(T, n_joints)`` joint angles, rad (float32).
+
+  Raises:
+    ConfigError: for waypoints of the wrong length or outside ``[0, 1]``, or times that
+      do not increase.
+  """
+  w = np.asarray(waypoints, dtype=np.float64)
+  t = np.asarray(times, dtype=np.float64)
+  nj = len(body.spec.joint_names)
+  if w.ndim != 2 or w.shape[1] != nj or w.shape[0] < 1:
+    raise ConfigError(f"motion.waypoints: expected a list of postures with {nj} values each "
+                      f"(joints {list(body.spec.joint_names)}), got shape {w.shape}")
+  if t.shape != (w.shape[0],):
+    raise ConfigError(f"motion.times: expected {w.shape[0]} times (one per waypoint), got "
+                      f"{t.shape[0] if t.ndim else t}")
+  if not np.all(np.isfinite(w)) or w.min() < 0 or w.max() > 1:
+    raise ConfigError("motion.waypoints: values are fractions of the posture range, in [0, 1]")
+  if np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
+    raise ConfigError(f"motion.times must increase, got {t.tolist()}")
+  lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
+  tk = (np.arange(n_keyframes) + 1) * keyframe_period
+  seg = np.clip(np.searchsorted(t, tk, side="right") - 1, 0, max(len(t) - 2, 0))
+  if len(t) == 1:
+    frac = np.repeat(w, n_keyframes, axis=0)
+  else:
+    s = min_jerk((tk - t[seg]) / (t[seg + 1] - t[seg]))[:, None]
+    frac = w[seg] + s * (w[seg + 1] - w[seg])
+  return (lo + frac * (hi - lo)).astype(np.float32)
+
+
+# ------------------------------------------------------------------- the body model
+
+
+@dataclasses.dataclass(frozen=True)
+class BodyModel:
+  """What the robot knows of its body: ``h_l``, EST ``h_θ`` and batched CTRL.
+
+  Attributes:
+    name: ``mae`` or ``exact``.
+    h_l: ``h_l(θ, f) → l`` (leading axes batched).
+    h_theta: EST, ``h_θ(f, l) → θ`` (leading axes batched).
+    ctrl: CTRL for ``(P, n_joints)`` targets → :class:`~mjx_musc.body_model.CtrlSolution`
+      with leading axis ``P``.
+  """
+
+  name: str
+  h_l: Callable[[Array, Array], Array]
+  h_theta: Callable[[Array, Array], Array]
+  ctrl: Callable[[Array], body_model.CtrlSolution]
+
+
+def mae_body_model(model: Any, body: Body, nominal: SimParams, *, f_min: float = 20.0,
+                   reg: float = 1e-6, iterations: int = 400) -> BodyModel:
+  """The trained MAE as the robot's body model (CTRL: :func:`mjx_musc.mae.batch_ctrl`)."""
+  from mjx_musc import mae
+
+  def ctrl(thetas: Array) -> body_model.CtrlSolution:
+    fn = lambda th: mae.batch_ctrl(model, body, nominal, th, f_min=f_min, reg=reg,
+                                   iterations=iterations)
+    return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
+  return BodyModel(name="mae", h_l=mae.h_l(model), h_theta=mae.h_theta(model), ctrl=ctrl)
+
+
+@functools.partial(jax.jit, static_argnames=("body", "f_min", "reg", "iterations"))
+def _exact_ctrl(body: Body, params: SimParams, thetas: Array, *, f_min: float, reg: float,
+                iterations: int) -> body_model.CtrlSolution:
+  h = body_model.analytic_h_l(body, params)
+  return jax.vmap(lambda th: body_model.ctrl_solution(body, params, h, th, f_min=f_min,
+                                                      reg=reg, iterations=iterations))(thetas)
+
+
+def exact_body_model(body: Body, nominal: SimParams, *, f_min: float = 20.0, reg: float = 1e-6,
+                     iterations: int = 400) -> BodyModel:
+  """The exact nominal body as the robot's model: ``h_l = L(θ) − g⁻¹(f)``, EST by
+  :func:`mjx_musc.body_model.analytic_h_theta`, CTRL through the analytic ``h_l``."""
+  def ctrl(thetas: Array) -> body_model.CtrlSolution:
+    fn = lambda th: _exact_ctrl(body, nominal, th, f_min=f_min, reg=reg, iterations=iterations)
+    return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
+  return BodyModel(name="exact", h_l=body_model.analytic_h_l(body, nominal),
+                   h_theta=body_model.analytic_h_theta(body, nominal), ctrl=ctrl)
+
+
+# ------------------------------------------------------------------------ the protocol
+
+
+@struct.dataclass
+class Original:
+  """The original motion and its commands (paper §III-A (a)).
+
+  Attributes:
+    theta_ref: ``(T, n_joints)`` target joint angles, rad.
+    l_ref: ``(T, n)`` CTRL's muscle-length commands, m.
+    f_ref: ``(T, n)`` CTRL's tensions, N.
+    qpos0: ``(nq,)`` start posture (``θ_ref_0``, at rest).
+    l0: ``(n,)`` motor-side start lengths: where stiffness control puts the motor at
+      ``f = f_ref_0``, ``l_ref_0 − l_comp(f_ref_0)``, m.
+  """
+
+  theta_ref: Array
+  l_ref: Array
+  f_ref: Array
+  qpos0: Array
+  l0: Array
+
+
+def plan_original(body: Body, model: BodyModel, nominal: SimParams, theta_ref: Array
+                  ) -> Original:
+  """CTRL of every keyframe of ``θ_ref`` ``(T, n_joints)`` (paper eq. 2)."""
+  theta_ref = jnp.asarray(theta_ref, jnp.float32)
+  sol = model.ctrl(theta_ref)
+  l0 = sol.l_ref[0] - control.stiffness_compensation(sol.f_ref[0], nominal.stiffness)
+  return Original(theta_ref=theta_ref, l_ref=sol.l_ref, f_ref=sol.f_ref,
+                  qpos0=scenarios.full_qpos(body, theta_ref[0]), l0=l0)
+
+
+def silent(pushes: human.PushProfile, batch: int) -> human.PushProfile:
+  """``batch`` pushes that apply no force, with the tree shapes of ``pushes`` (so the
+  force-free rollouts run through the teaching's compiled program)."""
+  one = jax.tree.map(lambda x: jnp.zeros_like(x[0]), pushes)
+  one = one.replace(duration=jnp.ones_like(one.duration))
+  return jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), one)
+
+
+def motion_scenarios(original: Original, commands: Array, keys: Array,
+                     pushes: human.PushProfile) -> simulate.Scenario:
+  """Scenarios that start at rest at the original's start and follow ``commands``.
+
+  Args:
+    original: the start state (``qpos0``, ``l0``).
+    commands: ``(B, T, n)`` keyframed muscle-length commands, m.
+    keys: ``(B, 2)`` load-cell noise keys.
+    pushes: batched pushes of the simulated human (:func:`silent` for none).
+  """
+  batch, n_kf = commands.shape[0], commands.shape[1]
+  rows = jnp.arange(batch)
+  return simulate.Scenario(
+      qpos0=jnp.broadcast_to(original.qpos0, (batch,) + original.qpos0.shape),
+      l0=jnp.broadcast_to(original.l0, (batch,) + original.l0.shape),
+      commands=jnp.asarray(commands, jnp.float32), push=pushes,
+      hand=jax.vmap(lambda _: human.no_hand(n_kf))(rows), key=keys,
+      delta_l_e0=jnp.zeros((batch,) + original.l0.shape, jnp.float32))
+
+
+def with_limiter(params: SimParams, enabled: Array) -> SimParams:
+  """Batched parameters ``(B, ...)`` with the tension limiter on (1) or off (0) per row."""
+  params = broadcast_params(params, int(enabled.shape[0]))
+  on = jnp.broadcast_to(jnp.asarray(enabled, jnp.float32)[:, None],
+                        params.limiter.enabled.shape)
+  return params.replace(limiter=params.limiter.replace(enabled=on))
+
+
+def batch_rollout_chunks(body: Body, params: SimParams, scen: simulate.Scenario,
+                         spec: simulate.RolloutSpec, *, chunk: int,
+                         keep: Sequence[str] = ("theta",),
+                         callback: Callable[[int, int], None] | None = None
+                         ) -> dict[str, np.ndarray]:
+  """:func:`mjx_musc.simulate.batch_rollout` in fixed-size chunks (one compile for every
+  batch size), keeping only the signals ``keep`` of the :class:`Recording` on the host.
+
+  Args:
+    body: the simulated body.
+    params: batched parameters ``(B, ...)``.
+    scen: batched scenarios ``(B, ...)``.
+    spec: static rollout settings.
+    chunk: rollouts per compiled call; the last chunk is padded (rows repeated).
+    keep: recording fields returned.
+    callback: ``callback(done, total)`` after each chunk.
+
+  Returns:
+    ``{name: (B, T, ...) array}``.
+  """
+  batch = simulate.validate_scenarios(scen, spec, int(body.mj_model.nq))
+  data0 = simulate.initial_data(body)
+  n_pad = -(-batch // chunk) * chunk
+  idx = np.minimum(np.arange(n_pad), batch - 1)
+  params, scen = simulate.canonical_floats(params), simulate.canonical_floats(scen)
+  out: dict[str, list[np.ndarray]] = {k: [] for k in keep}
+  for start in range(0, n_pad, chunk):
+    rows = idx[start:start + chunk]
+    take = lambda tree: jax.tree.map(lambda x: x[rows], tree)
+    rec = simulate.batch_rollout_jit(body.mjx_model, data0, take(params), take(scen), spec)
+    for k in keep:
+      out[k].append(np.asarray(jax.device_get(getattr(rec, k))))
+    if callback is not None:
+      callback(min(start + chunk, batch), batch)
+  return {k: np.concatenate(v)[:batch] for k, v in out.items()}
+
+
+TEACHING_SIGNALS = ("l", "f", "delta_l_e", "theta", "tension", "external_force")
+
+
+@struct.dataclass
+class Reproduction:
+  """Every method's reproduction of every teaching.
+
+  Attributes:
+    commands: ``(M, B, T, n)`` the commands sent, m (``l_ref + Δl``, or CTRL of
+      ``θ_est`` for THETA).
+    terms: the compensation terms ``(B, T, ...)``.
+  """
+
+  commands: Array
+  terms: compensation.CompensationTerms
+
+
+def reproduction_commands(methods: Sequence[compensation.Method], model: BodyModel,
+                          nominal: SimParams, original: Original, l_data: Array, f_data: Array,
+                          delta_l_e: Array, *, muscle_mask: Array | None = None
+                          ) -> Reproduction:
+  """Reproduction commands of every method from teaching data ``(B, T, n)``.
+
+  Muscle-based methods send ``l_ref + Δl`` with ``Δl`` the sum of their terms
+  (:func:`mjx_musc.compensation.all_delta_l`; ``muscle_mask`` leaves muscles out);
+  THETA sends CTRL of ``θ_est = h_θ(f_data, l_data)``.
+  """
+  terms = _terms(model.h_l, model.h_theta, nominal.stiffness, l_data, f_data,
+                 original.f_ref, delta_l_e)
+  delta = compensation.all_delta_l(methods, terms, muscle_mask)  # (M, B, T, n)
+  commands = original.l_ref + delta
+  if any(m.joint_based for m in methods):
+    theta_est = terms.theta_est
+    sol = model.ctrl(theta_est.reshape(-1, theta_est.shape[-1]))
+    theta_cmd = sol.l_ref.reshape(l_data.shape)
+    joint = jnp.asarray([m.joint_based for m in methods])[:, None, None, None]
+    commands = jnp.where(joint, theta_cmd[None], commands)
+  return Reproduction(commands=commands, terms=terms)
+
+
+def _terms(h_l, h_theta, stiffness, l_data, f_data, f_ref, delta_l_e):
+  fn = jax.jit(lambda l, f, e: compensation.compensation_terms(
+      h_l, h_theta, stiffness, l_data=l, f_data=f, f_ref=f_ref, delta_l_e=e))
+  flat = lambda x: jnp.asarray(x, jnp.float32).reshape((-1,) + x.shape[1:])
+  out = batching.map_chunks(fn, flat(l_data), flat(f_data), flat(delta_l_e),
+                            chunk=min(64, int(l_data.shape[0])))
+  return out
+
+
+@struct.dataclass
+class TeachingResult:
+  """Everything measured in :func:`teach_and_reproduce` (host NumPy arrays).
+
+  Leading axes: ``L`` limiter settings, ``N`` teachings, ``M`` methods, ``T`` keyframes.
+
+  Attributes:
+    original: the original motion and its commands.
+    limiter_enabled: ``(L,)`` 0/1.
+    teaching: ``{signal: (L, N, T, ...)}`` of :data:`TEACHING_SIGNALS` (``l`` =
+      ``l_data``, ``f`` = ``f_data``, ``theta`` = ``θ_data``).
+    original_theta: ``(L, T, n_joints)`` the original motion without force, rad.
+    terms: compensation terms, leaves ``(L, N, T, ...)``.
+    theta_rep: ``(L, N, M, T, n_joints)`` reproductions, rad.
+    tension_rep: ``(L, N, M, T, n)`` true tensions in reproduction, N.
+    error: ``E``, per joint and series, leaves ``(L, N, M, ...)``, degrees.
+    seconds: wall time per stage.
+  """
+
+  original: Original
+  limiter_enabled: np.ndarray
+  teaching: dict[str, np.ndarray]
+  original_theta: np.ndarray
+  terms: compensation.CompensationTerms
+  theta_rep: np.ndarray
+  tension_rep: np.ndarray
+  error: compensation.ReproductionError
+  seconds: dict[str, float]
+
+
+def teach_and_reproduce(
+    body: Body, params: SimParams, nominal: SimParams, model: BodyModel, theta_ref: Array,
+    pushes: human.PushProfile, methods: Sequence[compensation.Method], *,
+    limiter_enabled: Sequence[bool] = (False, True), key: Array,
+    spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
+    say: Callable[[str], None] | None = None) -> TeachingResult:
+  """The whole protocol for ``N`` teachings × limiter settings × methods.
+
+  Args:
+    body: the simulated body (ground truth).
+    params: the simulated hardware (realism knobs as configured; the limiter constants,
+      ``f_max`` included, come from here).
+    nominal: the robot's nominal parameters (stiffness-control constants ``K``, ``f_bias``).
+    model: the robot's body model.
+    theta_ref: ``(T, n_joints)`` original motion, rad.
+    pushes: ``N`` batched pushes of the simulated human (one per teaching; the same
+      pushes are taught with the limiter off and on).
+    methods: the compensation methods.
+    limiter_enabled: the limiter settings of the teachings (reproductions run with the
+      limiter off).
+    key: PRNG key of the load-cell noise (teaching and reproduction draw independently).
+    spec: static rollout settings (``n_keyframes`` = ``T``).
+    chunk: rollouts per compiled call.
+    muscle_mask: ``(n,)`` muscles compensated (1) or left out (0).
+    say: progress printer.
+
+  Returns:
+    The :class:`TeachingResult`.
+  """
+  say = say or (lambda _: None)
+  seconds: dict[str, float] = {}
+  n_teach = int(np.shape(pushes.start)[0])
+  n_lim, n_meth = len(limiter_enabled), len(methods)
+  lim = np.asarray(limiter_enabled, np.float32)
+  if spec.n_keyframes != np.shape(theta_ref)[0]:
+    raise ConfigError(f"theta_ref has {np.shape(theta_ref)[0]} keyframes, spec "
+                      f"{spec.n_keyframes}")
+  chunk = int(max(1, min(chunk, n_lim * n_teach)))
+  k_orig, k_teach, k_rep = jax.random.split(key, 3)
+  progress = lambda what: (lambda done, total: say(f"      {what}: {done}/{total} rollouts"))
+
+  t0 = time.perf_counter()
+  original = jax.device_get(plan_original(body, model, nominal, theta_ref))
+  T = spec.n_keyframes
+  # The original motion without force (one rollout per limiter setting).
+  orig_cmd = jnp.broadcast_to(original.l_ref, (n_lim,) + original.l_ref.shape)
+  orig = batch_rollout_chunks(
+      body, with_limiter(params, jnp.asarray(lim)),
+      motion_scenarios(original, orig_cmd, jax.random.split(k_orig, n_lim),
+                       silent(pushes, n_lim)), spec,
+      chunk=chunk)
+  seconds["original"] = time.perf_counter() - t0
+
+  # Teaching: rows (limiter, teaching), the same pushes under both limiter settings.
+  t0 = time.perf_counter()
+  lim_rows = np.repeat(lim, n_teach)
+  rep_pushes = jax.tree.map(lambda x: jnp.tile(x, (n_lim,) + (1,) * (x.ndim - 1)), pushes)
+  teach_cmd = jnp.broadcast_to(original.l_ref, (n_lim * n_teach, T) + original.l_ref.shape[1:])
+  teach = batch_rollout_chunks(
+      body, with_limiter(params, jnp.asarray(lim_rows)),
+      motion_scenarios(original, teach_cmd, jax.random.split(k_teach, n_lim * n_teach),
+                       rep_pushes), spec, chunk=chunk, keep=TEACHING_SIGNALS,
+      callback=progress("teaching"))
+  seconds["teaching"] = time.perf_counter() - t0
+
+  t0 = time.perf_counter()
+  rep = reproduction_commands(methods, model, nominal, original, jnp.asarray(teach["l"]),
+                              jnp.asarray(teach["f"]), jnp.asarray(teach["delta_l_e"]),
+                              muscle_mask=muscle_mask)
+  commands = jax.device_get(rep.commands)  # (M, L·N, T, n)
+  terms = jax.device_get(rep.terms)
+  seconds["compensation"] = time.perf_counter() - t0
+
+  # Reproduction: rows (limiter, teaching, method); no external force, limiter off.
+  t0 = time.perf_counter()
+  rows = n_lim * n_teach * n_meth
+  rep_cmd = np.moveaxis(commands, 0, 1).reshape((rows, T) + commands.shape[-1:])
+  out = batch_rollout_chunks(
+      body, with_limiter(params, jnp.zeros(rows)),
+      motion_scenarios(original, rep_cmd, jax.random.split(k_rep, rows), silent(pushes, rows)),
+      spec, chunk=chunk,
+      keep=("theta", "tension"), callback=progress("reproduction"))
+  seconds["reproduction"] = time.perf_counter() - t0
+
+  shape = lambda x, *lead: x.reshape(lead + x.shape[1:])
+  theta_data = shape(teach["theta"], n_lim, n_teach)
+  theta_rep = shape(out["theta"], n_lim, n_teach, n_meth)
+  error = jax.device_get(compensation.reproduction_error(theta_data[:, :, None], theta_rep))
+  return TeachingResult(
+      original=original, limiter_enabled=lim,
+      teaching={k: shape(v, n_lim, n_teach) for k, v in teach.items()},
+      original_theta=orig["theta"],
+      terms=jax.tree.map(lambda x: shape(np.asarray(x), n_lim, n_teach), terms),
+      theta_rep=theta_rep, tension_rep=shape(out["tension"], n_lim, n_teach, n_meth),
+      error=jax.tree.map(np.asarray, error), seconds=seconds)
