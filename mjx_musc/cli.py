@@ -1,12 +1,15 @@
 """``mjx-musc``: the command line (Hydra) entry point.
 
-``mjx-musc`` runs the default experiment (the simulation demo, :func:`mjx_musc.demo.run_demo`)
-with ``configs/config.yaml``; ``experiment=<option>`` picks another experiment (its
-``kind`` selects the schema and the run function, :data:`mjx_musc.config.RUNNERS`), and
-Hydra overrides change any key or config group::
+``mjx-musc`` runs the default experiment (the paper's comparison of compensation
+methods, :func:`mjx_musc.comparison.run_comparison`) with ``configs/config.yaml``;
+``experiment=<option>`` picks another experiment (its ``kind`` selects the schema and the
+run function, :data:`mjx_musc.config.RUNNERS`), and Hydra overrides change any key or
+config group::
 
-  mjx-musc experiment.n_scenarios=4 experiment.n_keyframes=10 realism=off body=arm_box
+  mjx-musc experiment.n_teachings=4096 experiment.batch_size=16384   # on a GPU
+  mjx-musc experiment.mae.checkpoint=runs/comparison/<stamp>/checkpoint realism=off
   mjx-musc experiment=mae               # collect data, train the MAE, EST/CTRL metrics
+  mjx-musc experiment=demo experiment.n_scenarios=4 body=arm_box   # the simulation demo
   mjx-musc run.dir=runs/try1            # a chosen run directory (never a completed one)
   mjx-musc --cfg job                    # print the composed config and exit
   mjx-musc -m experiment.seed=0,1,2     # Hydra multirun: one run directory per job

@@ -326,7 +326,7 @@ class ComparisonExperimentConfig:
   kind: Literal["comparison"] = "comparison"
   name: str = "comparison"
   seed: int = 0
-  n_teachings: int = 32
+  n_teachings: int = 16
   methods: list[str] = dataclasses.field(default_factory=lambda: [
       "ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"])
   limiter: list[bool] = dataclasses.field(default_factory=lambda: [False, True])

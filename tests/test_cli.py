@@ -24,7 +24,7 @@ from mjx_musc.simulate import Recording, Scenario
 from cli_helpers import command as _command, env as _env  # tests/ is on sys.path
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SMALL = ["experiment.n_scenarios=2", "experiment.n_keyframes=2", "experiment.n_plot=2"]
+SMALL = ["experiment=demo", "experiment.n_scenarios=2", "experiment.n_keyframes=2", "experiment.n_plot=2"]
 FIGURES = ["joint_angles", "tensions", "delta_l_e", "external_force", "hand_path"]
 
 
@@ -128,8 +128,9 @@ def test_nan_fails_clearly_and_leaves_earlier_runs_untouched(tmp_path, monkeypat
 def test_cli_bad_overrides_in_process(override, field, status, tmp_path, monkeypatch, capsys):
   monkeypatch.chdir(tmp_path)
   # Hydra must not install logging handlers on pytest's capture streams.
-  monkeypatch.setattr(sys, "argv", ["mjx-musc", override, "run.jax_cache_dir=null",
-                                    "hydra/job_logging=none", "hydra/hydra_logging=none"])
+  monkeypatch.setattr(sys, "argv", ["mjx-musc", "experiment=demo", override,
+                                    "run.jax_cache_dir=null", "hydra/job_logging=none",
+                                    "hydra/hydra_logging=none"])
   with pytest.raises(SystemExit) as info:
     cli.main()
   assert info.value.code == status
@@ -156,7 +157,8 @@ def test_cli_subprocess_runs_the_demo(tmp_path):
 
 
 def test_cli_subprocess_rejects_unknown_key(tmp_path):
-  proc = subprocess.run(_command() + ["experiment.n_scenarioz=3"], cwd=tmp_path, env=_env(),
+  proc = subprocess.run(_command() + ["experiment=demo", "experiment.n_scenarioz=3"],
+                        cwd=tmp_path, env=_env(),
                         capture_output=True, text=True, timeout=300)
   assert proc.returncode != 0
   assert "experiment.n_scenarioz: unknown key; did you mean 'n_scenarios'" in proc.stderr

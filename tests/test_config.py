@@ -10,6 +10,8 @@ from omegaconf import OmegaConf
 
 from mjx_musc.body import BodyConfig
 from mjx_musc.config import (
+  ComparisonRunConfig,
+  MAERunConfig,
   CONFIG_DIR,
   DemoConfig,
   SCHEMAS,
@@ -90,23 +92,28 @@ def test_omegaconf_nodes_and_missing_values():
 ])
 def test_validation_of_composed_config(override, match):
   with pytest.raises(ConfigError, match=match):
-    load_config([override])
+    load_config(["experiment=demo", override])
 
 
 def test_hydra_errors_become_config_errors():
   with pytest.raises(ConfigError, match="n_scenarioz"):
-    load_config(["experiment.n_scenarioz=3"])
+    load_config(["experiment=demo", "experiment.n_scenarioz=3"])
+  with pytest.raises(ConfigError, match="n_teachingz"):
+    load_config(["experiment.n_teachingz=3"])
   with pytest.raises(ConfigError, match="arm_boxx"):
     load_config(["body=arm_boxx"])
 
 
 def test_override_keys_checked_with_suggestions():
-  check_override_keys(["experiment.n_scenarios=4", "body=arm_box", "-m", "--cfg", "job",
+  check_override_keys(["experiment=demo", "experiment.n_scenarios=4", "body=arm_box", "-m", "--cfg", "job",
                        "hydra.verbose=true", "+foo=1", "body.unit_overrides.biceps.damping=3",
                        "body.unit.damping=3", "run.dir=x"])
   with pytest.raises(ConfigError, match=r"^experiment\.n_scenarioz: unknown key; did you mean "
                      r"'n_scenarios'"):
-    check_override_keys(["experiment.n_scenarioz=4"])
+    check_override_keys(["experiment=demo", "experiment.n_scenarioz=4"])
+  with pytest.raises(ConfigError, match=r"^experiment\.n_teachingz: unknown key; did you mean "
+                     r"'n_teachings'"):
+    check_override_keys(["experiment.n_teachingz=4"])  # the default experiment
   with pytest.raises(ConfigError, match=r"^body\.unit\.dampin: unknown key; did you mean "
                      r"'damping'"):
     check_override_keys(["body.unit.dampin=4"])
@@ -128,7 +135,7 @@ def _raw_keys(node: typing.Any, schema: dict[str, typing.Any]) -> dict[str, typi
 
 @pytest.mark.parametrize("overrides", [
     [], ["body=arm_box"], ["body=arm_whiteboard"], ["realism=off"], ["controller=limiter"],
-    ["experiment=mae"]])
+    ["experiment=mae"], ["experiment=demo"], ["experiment=comparison"]])
 def test_every_yaml_lists_every_schema_key(overrides):
   """Plain ``key=value`` overrides need the key in the YAML (Hydra's struct mode)."""
   raw = compose(overrides)
@@ -139,7 +146,9 @@ def test_every_yaml_lists_every_schema_key(overrides):
 
 def test_yaml_defaults_equal_dataclass_defaults():
   cfg = load_config(["run.jax_cache_dir=null"])
-  assert cfg == DemoConfig()
+  assert cfg == ComparisonRunConfig()  # the main job
+  assert load_config(["experiment=demo", "run.jax_cache_dir=null"]) == DemoConfig()
+  assert load_config(["experiment=mae", "run.jax_cache_dir=null"]) == MAERunConfig()
   assert load_config(["realism=off"]).realism.enabled is False
   limiter = load_config(["controller=limiter"]).controller.limiter
   assert limiter.enabled is True and limiter.f_max == 100.0
@@ -150,7 +159,8 @@ def test_yaml_defaults_equal_dataclass_defaults():
 
 
 def test_yaml_round_trip():
-  cfg = load_config(["experiment.n_scenarios=3", "body.muscles=[biceps,triceps_long]"])
+  cfg = load_config(["experiment=demo", "experiment.n_scenarios=3",
+                     "body.muscles=[biceps,triceps_long]"])
   again = parse_config(OmegaConf.create(to_yaml(cfg)))
   assert again == cfg
   assert again.experiment == DemoExperimentConfig(n_scenarios=3)
@@ -160,7 +170,8 @@ def test_config_dir_is_in_the_checkout():
   assert (CONFIG_DIR / "config.yaml").is_file()
   for group, option in [("body", "arm"), ("body", "arm_box"), ("body", "arm_whiteboard"),
                         ("controller", "default"), ("realism", "default"), ("realism", "off"),
-                        ("experiment", "demo"), ("experiment", "mae")]:
+                        ("experiment", "demo"), ("experiment", "mae"),
+                        ("experiment", "comparison")]:
     assert (CONFIG_DIR / group / f"{option}.yaml").is_file()
 
 

@@ -9,7 +9,7 @@
 kind: comparison
 name: comparison       # runs go to <run.root>/<name>/<timestamp>
 seed: 0
-n_teachings: 32        # random teachings; each is taught with every limiter setting
+n_teachings: 16        # random teachings (CPU default; 4096 on a GPU), each taught off and on
 methods: [ALL, W-HS, W-ES, W-HE, W-H, W-E, W-S, NONE, THETA]
 limiter: [false, true] # teaching with the tension limiter off / on (f_max: controller.limiter)
 body_model: mae        # mae: the trained MAE; exact: the nominal analytic body

@@ -1,0 +1,173 @@
+"""The comparison experiment (the default ``mjx-musc`` job): the real run function on a
+shrunken config in a temp dir, exact reruns, the statistics, and bad overrides.
+
+Protocol shapes as in tests/test_teaching.py (4 teachings × 2 limiter settings, 4 s =
+20 keyframes, chunks of 8 rollouts); the MAE is trained on test_mae_experiment's tiny
+data shapes.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from mjx_musc import cli, comparison, runs
+from mjx_musc.config import ComparisonRunConfig, load_config, load_run_config
+from mjx_musc.errors import ConfigError
+
+START = "[0.15,0.85,0.75,0.85,0.3]"
+SMALL = ["run.jax_cache_dir=null", "experiment.n_teachings=4", "experiment.motion.duration=4.0",
+         f"experiment.motion.waypoints=[{START},[0.4,0.85,0.85,0.6,0.3]]",
+         "experiment.motion.times=[1.0,3.0]", "experiment.teaching.n_pushes=1",
+         "experiment.teaching.push_duration=[3.0,4.0]"]
+TINY_MAE = ["experiment.mae.data.n_scenarios=6", "experiment.mae.data.n_keyframes=2",
+            "experiment.mae.data.batch_size=3", "experiment.mae.data.keyframes_per_target=1",
+            "experiment.mae.data.move_keyframes=1", "experiment.mae.data.n_pushes=2",
+            "experiment.mae.data.split=[0.5,0.17,0.33]",
+            "experiment.mae.data.analytic_samples=256",
+            "experiment.mae.network.hidden_sizes=[32,32]", "experiment.mae.network.epochs=4",
+            "experiment.mae.network.batch_size=64", "experiment.mae.network.warmup_steps=2"]
+METHODS = ["ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"]
+FILES = ["config.yaml", "versions.json", "seed", "metrics.json", "E_table.csv", "E_table.md",
+         "E_per_teaching.csv", "teaching.npz", "reproduction.npz", "error_series_teaching.png",
+         "error_series_mean.png", "E_bars.png", "teaching_joint_angles.png", runs.COMPLETE]
+
+
+def _run(tmp_path, name, extra=()):
+  cfg = load_config(SMALL + list(extra) + [f"run.dir={tmp_path / name}"])
+  assert isinstance(cfg, ComparisonRunConfig)
+  return comparison.run_comparison(cfg, verbose=False)
+
+
+@pytest.fixture(scope="module")
+def mae_run(tmp_path_factory):
+  return _run(tmp_path_factory.mktemp("cmp"), "mae", TINY_MAE)
+
+
+@pytest.fixture(scope="module")
+def exact_runs(tmp_path_factory):
+  root = tmp_path_factory.mktemp("exact")
+  return [_run(root, f"run{i}", ["experiment.body_model=exact"]) for i in range(2)]
+
+
+def _table(path):
+  with open(path / "E_table.csv") as f:
+    return list(csv.DictReader(f))
+
+
+def test_mae_run_writes_everything(mae_run):
+  path = mae_run
+  for name in FILES + ["checkpoint/mae.json", "loss_curves.csv", "data_train.npz"]:
+    assert (path / name).is_file(), name
+  assert not (path / runs.FAILED).exists()
+  for png in path.glob("*.png"):
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+  rows = _table(path)
+  assert [(r["limiter"], r["method"]) for r in rows] == [
+      (lim, m) for lim in ("off", "on") for m in METHODS]
+  for r in rows:
+    lo, mean, hi = (float(r[k]) for k in ("ci95_low_deg", "mean_deg", "ci95_high_deg"))
+    assert int(r["n"]) == 4 and lo <= mean <= hi and np.isfinite(mean)
+  md = (path / "E_table.md").read_text()
+  assert md.startswith("| limiter | method |") and md.count("\n") == 2 + len(rows)
+  with open(path / "E_per_teaching.csv") as f:
+    per = list(csv.DictReader(f))
+  assert len(per) == 2 * 4 * len(METHODS)
+  with np.load(path / "reproduction.npz", allow_pickle=False) as z:
+    assert z["theta_rep"].shape == (2, 4, len(METHODS), 20, 5)
+    assert z["E"].shape == (2, 4, len(METHODS))
+    # The table is the per-teaching E's mean.
+    np.testing.assert_allclose(z["E"][0, :, 0].mean(), float(rows[0]["mean_deg"]), rtol=1e-6)
+    np.testing.assert_allclose(float(per[0]["E_deg"]), z["E"][0, 0, 0], rtol=1e-6)
+  with np.load(path / "teaching.npz", allow_pickle=False) as z:
+    assert z["teaching_theta"].shape == (2, 4, 20, 5) and z["f_ref"].shape == (20, 15)
+  metrics = json.loads((path / "metrics.json").read_text())
+  assert metrics["excluded_teachings"] == []
+  assert set(metrics["ranking"]) == {"off", "on"}
+  assert metrics["mae"]["training"]["epochs"] == 4
+  assert isinstance(load_run_config(path), ComparisonRunConfig)
+
+
+def test_loads_a_trained_checkpoint(mae_run, tmp_path):
+  path = _run(tmp_path, "again", [f"experiment.mae.checkpoint={mae_run / 'checkpoint'}",
+                                  "experiment.methods=[ALL,THETA]", "experiment.limiter=[true]"])
+  assert not (path / "checkpoint").exists()
+  rows = _table(path)
+  assert [(r["limiter"], r["method"]) for r in rows] == [("on", "ALL"), ("on", "THETA")]
+  metrics = json.loads((path / "metrics.json").read_text())
+  assert metrics["mae"]["checkpoint"].endswith("checkpoint")
+
+
+def test_same_seed_same_table(exact_runs):
+  """The same config and seed give the same E table and arrays, bit for bit (CPU)."""
+  a, b = exact_runs
+  assert (a / "E_table.csv").read_bytes() == (b / "E_table.csv").read_bytes()
+  assert (a / "E_per_teaching.csv").read_bytes() == (b / "E_per_teaching.csv").read_bytes()
+  with np.load(a / "reproduction.npz") as za, np.load(b / "reproduction.npz") as zb:
+    np.testing.assert_array_equal(za["theta_rep"], zb["theta_rep"])
+
+
+def test_other_seed_other_teachings(exact_runs, tmp_path):
+  path = _run(tmp_path, "seed1", ["experiment.body_model=exact", "experiment.seed=1",
+                                  "experiment.methods=[ALL,NONE]"])
+  a = {(r["limiter"], r["method"]): r["mean_deg"] for r in _table(exact_runs[0])}
+  b = {(r["limiter"], r["method"]): r["mean_deg"] for r in _table(path)}
+  assert a[("off", "NONE")] != b[("off", "NONE")]
+
+
+def test_mean_ci_is_the_student_t_interval():
+  x = np.array([1.0, 2.0, 3.0, 4.0])
+  m, sd, lo, hi = comparison.mean_ci(x)
+  assert m == 2.5 and sd == pytest.approx(np.std(x, ddof=1))
+  half = 3.182446305284263 * sd / 2.0  # t_{0.975, 3}
+  assert lo == pytest.approx(m - half) and hi == pytest.approx(m + half)
+  assert comparison.mean_ci(np.array([2.0]))[2:] == (2.0, 2.0)
+
+
+def test_e_table_ranks_and_ratios_and_leaves_out_nonfinite():
+  E = np.array([[[1.0, 2.0, 4.0], [1.0, 2.0, 4.0], [np.nan, 2.0, 4.0]]])  # (L=1, N=3, M=3)
+  valid = np.array([[True, True, False]])
+  rows = comparison.e_table(E, ["ALL", "NONE", "THETA"], [False], valid)
+  by = {r["method"]: r for r in rows}
+  assert [by[m]["rank"] for m in ("ALL", "NONE", "THETA")] == [1, 2, 3]
+  assert all(r["n"] == 2 for r in rows) and by["ALL"]["mean_deg"] == 1.0
+  assert by["ALL"]["ratio_to_NONE"] == 0.5 and by["ALL"]["ratio_to_THETA"] == 0.25
+  assert comparison.ranking(rows, "off") == "ALL > NONE > THETA"
+  text = comparison.format_table(rows)
+  assert text.splitlines()[0].startswith("limiter") and "ALL" in text
+
+
+@pytest.mark.parametrize("override, field", [
+    ("experiment.methods=[ALL,W-XX]", "experiment.methods"),
+    ("experiment.n_teachings=0", "experiment.n_teachings"),
+    ("experiment.n_teachings=-3", "experiment.n_teachings"),
+    ("experiment.n_teachingz=3", "experiment.n_teachingz"),
+    ("experiment.mae.checkpoint=/no/such/checkpoint", "experiment.mae.checkpoint"),
+    ("experiment.excluded_muscles=[bicepz]", "experiment.excluded_muscles"),
+    ("experiment.motion.waypoints=[[0.5,0.5]]", "motion.waypoints"),
+])
+def test_cli_bad_overrides(override, field, tmp_path, monkeypatch, capsys):
+  """A clear message naming the field, exit status 2, and no complete-looking run."""
+  monkeypatch.chdir(tmp_path)
+  monkeypatch.setattr(sys, "argv", ["mjx-musc", override, "run.jax_cache_dir=null",
+                                    "hydra/job_logging=none", "hydra/hydra_logging=none"])
+  with pytest.raises(SystemExit) as info:
+    cli.main()
+  assert info.value.code == 2
+  err = capsys.readouterr().err
+  assert field in err and "Traceback" not in err
+  assert not list(tmp_path.rglob(runs.COMPLETE))
+  assert not list(tmp_path.rglob("config.yaml"))  # nothing that looks like a run
+
+
+def test_config_errors_before_any_directory(tmp_path):
+  with pytest.raises(ConfigError, match="experiment.body_model"):
+    load_config(["experiment.body_model=perfect"])
+  with pytest.raises(ConfigError, match="experiment.limiter"):
+    load_config(["experiment.limiter=[true,true]"])
+  with pytest.raises(ConfigError, match="experiment.plot_teaching"):
+    load_config(["experiment.n_teachings=2", "experiment.plot_teaching=2"])

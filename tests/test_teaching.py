@@ -1,0 +1,116 @@
+"""The teaching/reproduction protocol (mjx_musc.teaching) with the exact body model.
+
+Every protocol run here has the same shapes (4 teachings × 2 limiter settings, 20
+keyframes = 4 s, chunks of 8 rollouts), shared with tests/test_comparison.py, so the
+rollout program compiles once per session (and once per cache for the suite).
+"""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+import pytest
+
+import mjx_musc as mm
+from mjx_musc import compensation, scenarios, simulate, teaching
+from mjx_musc.config import MotionConfig
+from mjx_musc.errors import ConfigError
+from mjx_musc.params import ControllerConfig, LimiterConfig
+
+N_TEACH, N_KF = 4, 20
+START = MotionConfig().waypoints[0]
+
+
+def test_scripted_motion_hits_waypoints_and_holds(body):
+  lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
+  w = [[0.2] * 5, [0.2] * 5, [0.8] * 5]
+  th = teaching.scripted_motion(body, w, [0.0, 1.0, 3.0], n_keyframes=20, keyframe_period=0.2)
+  assert th.shape == (20, 5) and th.dtype == np.float32
+  frac = (th - lo) / (hi - lo)
+  np.testing.assert_allclose(frac[:5], 0.2, atol=1e-6)      # t = 0.2 … 1.0 s: held
+  np.testing.assert_allclose(frac[14:], 0.8, atol=1e-6)     # t ≥ 3 s: the last waypoint
+  mid = frac[9]                                             # t = 2.0 s: half-way
+  np.testing.assert_allclose(mid, 0.5, atol=1e-6)           # min-jerk is symmetric
+  assert np.all(np.diff(frac[:, 0]) >= -1e-7)               # monotone between waypoints
+
+
+@pytest.mark.parametrize("w, t, field", [
+    ([[0.5] * 4], [0.0], "motion.waypoints"),
+    ([[0.5] * 5, [1.2] * 5], [0.0, 1.0], "motion.waypoints"),
+    ([[0.5] * 5, [0.5] * 5], [1.0, 1.0], "motion.times"),
+    ([[0.5] * 5, [0.5] * 5], [0.0], "motion.times"),
+])
+def test_scripted_motion_rejects_bad_waypoints(body, w, t, field):
+  with pytest.raises(ConfigError, match=field):
+    teaching.scripted_motion(body, w, t, n_keyframes=5, keyframe_period=0.2)
+
+
+def _protocol(body, realism: bool, max_force: float, seed: int, *, f_max: float = 100.0):
+  """4 teachings of a held posture under one slow push each (3–4 s, wobble ≤ 0.2 Hz)."""
+  ctrl = ControllerConfig(limiter=LimiterConfig(f_max=f_max))
+  params = mm.sim_params(body, ctrl, mm.RealismConfig(enabled=realism))
+  nominal = mm.sim_params(body, ctrl, mm.RealismConfig(enabled=False))
+  model = teaching.exact_body_model(body, nominal, reg=1e-8)
+  theta_ref = teaching.scripted_motion(body, [START], [0.0], n_keyframes=N_KF,
+                                       keyframe_period=0.2)
+  spec = simulate.rollout_spec(body, N_KF, ctrl)
+  pushes = scenarios.sample_pushes(jax.random.split(jax.random.PRNGKey(seed), N_TEACH),
+                                   N_KF * 0.2, max_force, n_pushes=1, duration=(3.0, 4.0),
+                                   bandwidth=0.2)
+  methods = compensation.get_methods()
+  res = teaching.teach_and_reproduce(body, params, nominal, model, theta_ref, pushes, methods,
+                                     key=jax.random.PRNGKey(seed + 1), spec=spec, chunk=8)
+  return res, [m.name for m in methods]
+
+
+@pytest.fixture(scope="module")
+def exact_teachings(body):
+  # f_max just above the held posture's largest f_ref (73 N): the limiter acts when pushed.
+  return _protocol(body, realism=False, max_force=12.0, seed=5, f_max=75.0)
+
+
+def test_all_is_nearly_exact_with_the_exact_model(exact_teachings):
+  """The method is right where its assumptions hold: exact body model, realism off, and
+  a quasi-static teaching (a held posture, slow pushes) — ALL reproduces the taught
+  posture to within a fifth of the uncompensated error, limiter off and on.
+
+  Faster pushes or ones that slacken antagonists break the static assumptions (the
+  recorded ``(f, l)`` of a slack muscle says nothing about its path): with the default
+  14 s motion and pushes the exact-model ratio is larger (docs/results.md)."""
+  res, names = exact_teachings
+  E = res.error.E  # (L, N, M)
+  assert np.isfinite(E).all()
+  all_, none = names.index("ALL"), names.index("NONE")
+  for li in range(2):
+    e_all, e_none = E[li, :, all_].mean(), E[li, :, none].mean()
+    assert e_none > 0.1, e_none  # the pushes did modify the motion
+    assert e_all <= 0.2 * e_none, (li, e_all, e_none)
+  # Δl_e is 0 without the limiter: ALL == W-HS, NONE == W-E exactly.
+  np.testing.assert_array_equal(E[0, :, all_], E[0, :, names.index("W-HS")])
+  np.testing.assert_array_equal(E[0, :, none], E[0, :, names.index("W-E")])
+  assert res.teaching["delta_l_e"][1].max() > 0  # the limiter did act when on
+  assert res.teaching["delta_l_e"][0].max() == 0
+
+
+def test_none_reproduces_the_original_motion(exact_teachings):
+  """NONE sends the original commands without force: with realism off its reproduction
+  is the original motion."""
+  res, names = exact_teachings
+  rep = res.theta_rep[:, :, names.index("NONE")]
+  np.testing.assert_allclose(rep, np.broadcast_to(res.original_theta[0], rep.shape), atol=1e-6)
+
+
+def test_zero_force_reproduces_within_sensor_noise(body):
+  """No push: every muscle-based method reproduces the teaching to within what load-cell
+  noise and friction move the arm (realism on, exact model); THETA goes through EST and
+  CTRL and is not bound by this."""
+  res, names = _protocol(body, realism=True, max_force=0.0, seed=7)
+  E = res.error.E
+  assert np.isfinite(E).all()
+  assert np.abs(res.teaching["external_force"]).max() == 0.0
+  # 1 N of load-cell noise is ≈ 0.05 mm of muscle length at ≈ 2·10⁴ N/m, ≈ 0.1° at a
+  # 3 cm moment arm: measured 0.02° (NONE: noise only) to 0.09° (ALL also compensates
+  # the noise and friction in f_data − f_ref).
+  for mi, name in enumerate(names):
+    if name != "THETA":
+      assert E[:, :, mi].max() < 0.2, (name, E[:, :, mi].max())
