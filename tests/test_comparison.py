@@ -81,8 +81,8 @@ def test_mae_run_writes_everything(mae_run):
     assert z["theta_rep"].shape == (2, 4, len(METHODS), 20, 5)
     assert z["E"].shape == (2, 4, len(METHODS))
     # The table is the per-teaching E's mean.
-    np.testing.assert_allclose(z["E"][0, :, 0].mean(), float(rows[0]["mean_deg"]), rtol=1e-6)
-    np.testing.assert_allclose(float(per[0]["E_deg"]), z["E"][0, 0, 0], rtol=1e-6)
+    np.testing.assert_allclose(z["E"][0, :, 0].mean(), float(rows[0]["mean_deg"]), rtol=1e-5)
+    np.testing.assert_allclose(float(per[0]["E_deg"]), z["E"][0, 0, 0], rtol=1e-5)  # CSV digits
   with np.load(path / "teaching.npz", allow_pickle=False) as z:
     assert z["teaching_theta"].shape == (2, 4, 20, 5) and z["f_ref"].shape == (20, 15)
   metrics = json.loads((path / "metrics.json").read_text())
