@@ -53,13 +53,13 @@ LIMITER_LABELS = {False: "off", True: "on"}
 def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float, float, float]:
   """``(mean, std, ci_low, ci_high)`` of a sample: Student-t interval of the mean.
 
-  ``std`` is the sample standard deviation (``ddof = 1``); with one value the interval
-  is ``(mean, mean)`` and ``std`` is NaN.
+  ``std`` is the sample standard deviation (``ddof = 1``); with one value ``std`` and
+  the interval are NaN (undefined).
   """
   x = np.asarray(x, np.float64)
   m = float(x.mean())
   if x.size < 2:
-    return m, float("nan"), m, m
+    return m, float("nan"), float("nan"), float("nan")
   sd = float(x.std(ddof=1))
   half = float(scipy.stats.t.ppf(0.5 + level / 2, x.size - 1)) * sd / np.sqrt(x.size)
   return m, sd, m - half, m + half
@@ -137,17 +137,17 @@ def _time(n_keyframes: int, period: float) -> np.ndarray:
   return period * (1 + np.arange(n_keyframes))
 
 
-def error_series_figure(series: np.ndarray, methods: Sequence[str], limiter: Sequence[bool],
+def error_series_figure(series: np.ndarray | Sequence[np.ndarray], methods: Sequence[str], limiter: Sequence[bool],
                         period: float, *, band: bool, title: str) -> Figure:
   """``‖θ_data − θ_rep‖`` (deg) over time per method, one panel per limiter setting.
 
   Args:
-    series: ``(L, M, T)`` one teaching, or ``(L, N, M, T)`` with ``band`` (mean line,
-      25–75 % band over teachings).
+    series: ``(L, M, T)`` one teaching, or with ``band`` one ``(N_l, M, T)`` array per
+      limiter setting (mean line, 25–75 % band over its teachings).
   """
   fig = Figure(figsize=(10, 3.4 * len(limiter)), layout="constrained")
   axes = np.atleast_1d(fig.subplots(len(limiter), 1, sharex=True))
-  t = _time(series.shape[-1], period)
+  t = _time(np.shape(series[0])[-1], period)
   colors = plotting._colors(len(methods))
   for li, on in enumerate(limiter):
     ax = axes[li]
@@ -169,7 +169,7 @@ def error_series_figure(series: np.ndarray, methods: Sequence[str], limiter: Seq
 
 
 def e_bars_figure(rows: Sequence[Mapping[str, Any]], methods: Sequence[str],
-                  limiter: Sequence[bool], n_teachings: int) -> Figure:
+                  limiter: Sequence[bool], n_teachings: int | str) -> Figure:
   """Mean ``E`` per method with 95 % CIs, one panel per limiter setting."""
   fig = Figure(figsize=(4.6 * len(limiter), 3.6), layout="constrained")
   axes = np.atleast_1d(fig.subplots(1, len(limiter), sharey=True))
@@ -231,40 +231,55 @@ def muscle_mask(body: Body, excluded: Sequence[str]) -> np.ndarray | None:
   return np.asarray([0.0 if m in excluded else 1.0 for m in names], np.float32)
 
 
-def nonfinite_teachings(result: teaching.TeachingResult) -> np.ndarray:
-  """``(L, N)`` True where a teaching or any of its reproductions holds NaN/inf."""
-  bad = np.zeros(result.theta_rep.shape[:2], bool)
-  for x in list(result.teaching.values()) + [result.theta_rep, result.tension_rep]:
-    bad |= ~np.isfinite(x.reshape(x.shape[:2] + (-1,))).all(-1)
-  return bad
+def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
+                        ) -> tuple[np.ndarray, list[dict[str, Any]]]:
+  """Teachings whose rollouts hold NaN/inf, in teaching or in any method's reproduction.
+
+  Returns:
+    ``(bad, where)``: ``(L, N)`` flags and one record per bad teaching naming the
+    limiter index, the teaching, whether its teaching rollout failed, and the methods
+    whose reproduction did.
+
+  Raises:
+    NonFiniteRolloutError: when the original motion's own rollout is non-finite (then
+      nothing can be compared).
+  """
+  fin = lambda x, k: np.isfinite(x.reshape(x.shape[:k] + (-1,))).all(-1)
+  if not fin(result.original_theta, 1).all():
+    raise NonFiniteRolloutError(np.nonzero(~fin(result.original_theta, 1))[0], ["theta"],
+                                "the original motion (rows: limiter settings)")
+  teach_bad = np.zeros(result.theta_rep.shape[:2], bool)
+  for x in result.teaching.values():
+    teach_bad |= ~fin(x, 2)
+  rep_bad = ~(fin(result.theta_rep, 3) & fin(result.tension_rep, 3))  # (L, N, M)
+  bad = teach_bad | rep_bad.any(-1)
+  where = [{"limiter_index": int(li), "teaching": int(n), "teaching_rollout": bool(teach_bad[li, n]),
+            "reproductions": [names[m] for m in np.nonzero(rep_bad[li, n])[0]]}
+           for li, n in zip(*np.nonzero(bad))]
+  return bad, where
 
 
 def _body_model(run: RunDir, cfg: ComparisonRunConfig, body: Body, params: SimParams,
-                nominal: SimParams, progress: Progress, metrics: dict[str, Any]
-                ) -> teaching.BodyModel:
+                nominal: SimParams, loaded: mae.MAEModel | None, progress: Progress,
+                metrics: dict[str, Any]) -> teaching.BodyModel:
   exp = cfg.experiment
   c = exp.ctrl
   if exp.body_model == "exact":
     return teaching.exact_body_model(body, nominal, f_min=c.f_min, reg=c.reg,
                                      iterations=c.iterations)
-  if exp.mae.checkpoint is None:
-    model, trained, _ = train_body_model(run, body, params, exp.mae.data, exp.mae.network,
-                                         cfg.controller, seed=exp.seed, progress=progress)
+  if loaded is None:
+    loaded, trained, _ = train_body_model(run, body, params, exp.mae.data, exp.mae.network,
+                                          cfg.controller, seed=exp.seed, progress=progress)
     metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
   else:
-    with progress.stage("mae", f"loading the MAE from {exp.mae.checkpoint}") as st:
-      model = mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
-                           n_joints=len(body.spec.joint_names), n_muscles=body.n_muscles)
-      metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
-      st.note = f"{model.n_joints} joints, {model.n_muscles} muscles"
-  return teaching.mae_body_model(model, body, nominal, f_min=c.f_min, reg=c.reg,
+    metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
+  return teaching.mae_body_model(loaded, body, nominal, f_min=c.f_min, reg=c.reg,
                                  iterations=c.iterations)
 
 
 def _stage_count(cfg: ComparisonRunConfig) -> int:
   exp = cfg.experiment
-  model = 0 if exp.body_model == "exact" else (3 if exp.mae.checkpoint is None else 1)
-  return 4 + model
+  return 4 + (3 if exp.body_model == "mae" and exp.mae.checkpoint is None else 0)
 
 
 def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
@@ -317,8 +332,18 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
                                          n_keyframes=n_kf,
                                          keyframe_period=cfg.controller.keyframe_period)
     spec = simulate.rollout_spec(body, n_kf, cfg.controller)
+    loaded = None
+    if exp.body_model == "mae" and exp.mae.checkpoint is not None:
+      # Before the run directory exists: a checkpoint of another body is a config error.
+      try:
+        loaded = mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
+                              muscle_names=body.spec.muscle_names,
+                              joint_names=body.spec.joint_names)
+      except ConfigError as e:
+        raise ConfigError(f"experiment.mae.checkpoint: {e}") from None
     st.note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
-               f"joints; {n_kf} keyframes, {spec.physics_steps} physics steps per rollout")
+               f"joints; {n_kf} keyframes, {spec.physics_steps} physics steps per rollout"
+               + (f"; MAE from {exp.mae.checkpoint}" if loaded is not None else ""))
 
   run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name)
   progress.say(f"      run directory: {run.path}")
@@ -327,9 +352,9 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
   try:
     with run:
       run.write_metadata(to_yaml(cfg), exp.seed, overrides)
-      model = _body_model(run, cfg, body, params, nominal, progress, metrics)
+      model = _body_model(run, cfg, body, params, nominal, loaded, progress, metrics)
 
-      n_roll = exp.n_teachings * len(limiter) * (2 + len(methods))
+      n_roll = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
       with progress.stage("teach", f"original, {exp.n_teachings * len(limiter)} teachings "
                           f"and their reproductions ({n_roll} rollouts of "
                           f"{exp.motion.duration:g} s)") as st:
@@ -344,16 +369,18 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
             key=k_noise, spec=spec, chunk=exp.batch_size, muscle_mask=mask,
             say=progress.say)
         steps = n_roll * spec.physics_steps
-        run_s = sum(result.seconds.values())
+        run_s = result.seconds["teaching"] + result.seconds["reproduction"]
         metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
-                               "physics_steps": steps}
+                               "physics_steps": steps,
+                               # compiles included
+                               "physics_steps_per_s": steps / max(run_s, 1e-9)}
         st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
 
       with progress.stage("table", "E table, per-teaching E, arrays") as st:
-        bad = nonfinite_teachings(result)
+        bad, excluded = nonfinite_teachings(result, names)
         valid = ~bad
-        excluded = [{"limiter": LIMITER_LABELS[limiter[li]], "teaching": int(i)}
-                    for li, i in zip(*np.nonzero(bad))]
+        for rec in excluded:
+          rec["limiter"] = LIMITER_LABELS[limiter[rec.pop("limiter_index")]]
         if excluded:
           progress.say(f"      WARNING: {len(excluded)} teaching(s) with NaN/inf left out of "
                        f"every method's statistics: {excluded[:10]}")
@@ -383,7 +410,6 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
 
       metrics["stage_s"] = dict(progress.seconds)
       metrics["total_s"] = time.perf_counter() - t_start
-      metrics["physics_steps_per_s"] = steps / max(run_s, 1e-9)
       run.write_json("metrics.json", metrics)
   except BaseException as e:
     if hasattr(e, "add_note"):
@@ -475,13 +501,14 @@ def _figures(run: RunDir, result: teaching.TeachingResult, body: Body, names: Se
       series[:, k], names, limiter, period, band=False,
       title=f"|θ_data − θ_rep| per method, teaching {k}"),
       run.file("error_series_teaching.png"))
-  keep = valid.all(0)
+  # The teachings of the table: per limiter setting, the finite ones.
+  per_limiter = [series[li, valid[li]] for li in range(len(limiter))]
+  counts = "/".join(str(int(v.sum())) for v in valid)
   plotting.save_figure(error_series_figure(
-      series[:, keep], names, limiter, period, band=True,
-      title=f"|θ_data − θ_rep| per method, mean and 25–75 % band over {int(keep.sum())} "
-            "teachings"), run.file("error_series_mean.png"))
-  plotting.save_figure(e_bars_figure(rows, names, limiter, int(keep.sum())),
-                       run.file("E_bars.png"))
+      per_limiter, names, limiter, period, band=True,
+      title=f"|θ_data − θ_rep| per method, mean and 25–75 % band over {counts} teachings"),
+      run.file("error_series_mean.png"))
+  plotting.save_figure(e_bars_figure(rows, names, limiter, counts), run.file("E_bars.png"))
   li = len(limiter) - 1
   show = {n: result.theta_rep[li, k, names.index(n)] for n in ("ALL", "NONE", "THETA")
           if n in names}

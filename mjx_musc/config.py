@@ -751,7 +751,8 @@ VALIDATORS: dict[str, Any] = {"demo": validate_demo, "mae": validate_mae,
 
 
 def experiment_kind(node: Any) -> str:
-  """``experiment.kind`` of a config node (dict, OmegaConf or dataclass; default demo).
+  """``experiment.kind`` of a config node (dict, OmegaConf or dataclass; default
+  comparison, the main job).
 
   Raises:
     ConfigError: for an unknown kind.
@@ -760,7 +761,7 @@ def experiment_kind(node: Any) -> str:
     return node.experiment.kind
   node = _plain(node, "") if node is not None else {}
   exp = node.get("experiment", {}) if isinstance(node, Mapping) else {}
-  kind = exp.get("kind", "demo") if isinstance(exp, Mapping) else "demo"
+  kind = exp.get("kind", "comparison") if isinstance(exp, Mapping) else "comparison"
   if kind not in SCHEMAS:
     raise ConfigError(f"experiment.kind: must be one of {list(SCHEMAS)}, got {kind!r}"
                       f"{_suggest(str(kind), list(SCHEMAS))}")
@@ -770,7 +771,7 @@ def experiment_kind(node: Any) -> str:
 def parse_config(node: Any) -> RunConfig:
   """A validated run config from a composed Hydra config, dict or dataclass.
 
-  The schema is chosen by ``experiment.kind`` (:data:`SCHEMAS`; default ``demo``).
+  The schema is chosen by ``experiment.kind`` (:data:`SCHEMAS`; default ``comparison``).
   """
   kind = experiment_kind(node)
   cfg = to_dataclass(SCHEMAS[kind], node, "")

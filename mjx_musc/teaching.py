@@ -14,9 +14,9 @@ The protocol (DESIGN §5), with keyframes every ``keyframe_period`` (0.2 s):
    joint-based THETA (:func:`reproduction_commands`); the hidden ``θ_rep_t`` is recorded.
 
 :func:`teach_and_reproduce` runs all of it for ``N`` teachings × limiter settings × every
-method: the teachings in one batched rollout program, the terms and every method's
-commands in one jitted function, and every reproduction in the same compiled rollout
-program (fixed-size chunks of the vmapped batch bound the memory).
+method: the original motion and the teachings, then every method's reproduction of
+every teaching, through one compiled, vmapped rollout program (fixed-size chunks of the
+batch bound the memory); the compensation terms of all teachings in one jitted function.
 
 The robot's body model is a :class:`BodyModel`: the trained MAE (:func:`mae_body_model`)
 or the exact nominal body (:func:`exact_body_model`, for checking the method where its
@@ -39,7 +39,7 @@ from flax import struct
 from mjx_musc import batching, body_model, compensation, control, human, scenarios, simulate
 from mjx_musc.body import Body
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import SimParams, broadcast_params
+from mjx_musc.params import SimParams, broadcast_params, validate_params
 
 Array = jax.Array
 #: Postures per call of a body model's batched CTRL.
@@ -243,6 +243,7 @@ def batch_rollout_chunks(body: Body, params: SimParams, scen: simulate.Scenario,
     ``{name: (B, T, ...) array}``.
   """
   batch = simulate.validate_scenarios(scen, spec, int(body.mj_model.nq))
+  validate_params(params, body.n_muscles, int(body.mj_model.nv), batch)
   data0 = simulate.initial_data(body)
   n_pad = -(-batch // chunk) * chunk
   idx = np.minimum(np.arange(n_pad), batch - 1)
@@ -300,12 +301,12 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
 
 
 def _terms(h_l, h_theta, stiffness, l_data, f_data, f_ref, delta_l_e):
+  # One jitted function of the body model's closures, in chunks of teachings.
   fn = jax.jit(lambda l, f, e: compensation.compensation_terms(
       h_l, h_theta, stiffness, l_data=l, f_data=f, f_ref=f_ref, delta_l_e=e))
-  flat = lambda x: jnp.asarray(x, jnp.float32).reshape((-1,) + x.shape[1:])
-  out = batching.map_chunks(fn, flat(l_data), flat(f_data), flat(delta_l_e),
-                            chunk=min(64, int(l_data.shape[0])))
-  return out
+  f32 = lambda x: jnp.asarray(x, jnp.float32)
+  return batching.map_chunks(fn, f32(l_data), f32(f_data), f32(delta_l_e),
+                             chunk=min(64, int(l_data.shape[0])))
 
 
 @struct.dataclass
@@ -319,7 +320,8 @@ class TeachingResult:
     limiter_enabled: ``(L,)`` 0/1.
     teaching: ``{signal: (L, N, T, ...)}`` of :data:`TEACHING_SIGNALS` (``l`` =
       ``l_data``, ``f`` = ``f_data``, ``theta`` = ``θ_data``).
-    original_theta: ``(L, T, n_joints)`` the original motion without force, rad.
+    original_theta: ``(L, T, n_joints)`` the original motion without force (teaching
+      commands, the limiter setting of ``L``), rad.
     terms: compensation terms, leaves ``(L, N, T, ...)``.
     theta_rep: ``(L, N, M, T, n_joints)`` reproductions, rad.
     tension_rep: ``(L, N, M, T, n)`` true tensions in reproduction, N.
@@ -375,32 +377,33 @@ def teach_and_reproduce(
   if spec.n_keyframes != np.shape(theta_ref)[0]:
     raise ConfigError(f"theta_ref has {np.shape(theta_ref)[0]} keyframes, spec "
                       f"{spec.n_keyframes}")
-  chunk = int(max(1, min(chunk, n_lim * n_teach)))
+  # One chunk size for every rollout batch: one compiled program.
+  chunk = int(max(1, min(chunk, n_lim * (n_teach + 1))))
   k_orig, k_teach, k_rep = jax.random.split(key, 3)
   progress = lambda what: (lambda done, total: say(f"      {what}: {done}/{total} rollouts"))
 
   t0 = time.perf_counter()
   original = jax.device_get(plan_original(body, model, nominal, theta_ref))
   T = spec.n_keyframes
-  # The original motion without force (one rollout per limiter setting).
-  orig_cmd = jnp.broadcast_to(original.l_ref, (n_lim,) + original.l_ref.shape)
-  orig = batch_rollout_chunks(
-      body, with_limiter(params, jnp.asarray(lim)),
-      motion_scenarios(original, orig_cmd, jax.random.split(k_orig, n_lim),
-                       silent(pushes, n_lim)), spec,
-      chunk=chunk)
   seconds["original"] = time.perf_counter() - t0
 
-  # Teaching: rows (limiter, teaching), the same pushes under both limiter settings.
+  # Teaching: rows (limiter, teaching), the same pushes under every limiter setting,
+  # then one force-free rollout of the original motion per limiter setting.
   t0 = time.perf_counter()
   lim_rows = np.repeat(lim, n_teach)
-  rep_pushes = jax.tree.map(lambda x: jnp.tile(x, (n_lim,) + (1,) * (x.ndim - 1)), pushes)
-  teach_cmd = jnp.broadcast_to(original.l_ref, (n_lim * n_teach, T) + original.l_ref.shape[1:])
-  teach = batch_rollout_chunks(
-      body, with_limiter(params, jnp.asarray(lim_rows)),
-      motion_scenarios(original, teach_cmd, jax.random.split(k_teach, n_lim * n_teach),
-                       rep_pushes), spec, chunk=chunk, keep=TEACHING_SIGNALS,
-      callback=progress("teaching"))
+  tile = lambda x: jnp.tile(x, (n_lim,) + (1,) * (x.ndim - 1))
+  rows_push = jax.tree.map(lambda a, b: jnp.concatenate([tile(a), b]), pushes,
+                           silent(pushes, n_lim))
+  n_rows = n_lim * (n_teach + 1)
+  teach_cmd = jnp.broadcast_to(original.l_ref, (n_rows, T) + original.l_ref.shape[1:])
+  keys = jnp.concatenate([jax.random.split(k_teach, n_lim * n_teach),
+                          jax.random.split(k_orig, n_lim)])
+  out = batch_rollout_chunks(
+      body, with_limiter(params, jnp.asarray(np.concatenate([lim_rows, lim]))),
+      motion_scenarios(original, teach_cmd, keys, rows_push), spec, chunk=chunk,
+      keep=TEACHING_SIGNALS, callback=progress("original and teaching"))
+  teach = {k: v[:n_lim * n_teach] for k, v in out.items()}
+  orig = {k: v[n_lim * n_teach:] for k, v in out.items()}
   seconds["teaching"] = time.perf_counter() - t0
 
   t0 = time.perf_counter()
@@ -417,7 +420,10 @@ def teach_and_reproduce(
   rep_cmd = np.moveaxis(commands, 0, 1).reshape((rows, T) + commands.shape[-1:])
   out = batch_rollout_chunks(
       body, with_limiter(params, jnp.zeros(rows)),
-      motion_scenarios(original, rep_cmd, jax.random.split(k_rep, rows), silent(pushes, rows)),
+      # Every method's reproduction of a teaching draws the same load-cell noise (paired).
+      motion_scenarios(original, rep_cmd,
+                       jnp.repeat(jax.random.split(k_rep, n_lim * n_teach), n_meth, axis=0),
+                       silent(pushes, rows)),
       spec, chunk=chunk,
       keep=("theta", "tension"), callback=progress("reproduction"))
   seconds["reproduction"] = time.perf_counter() - t0

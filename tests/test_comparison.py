@@ -12,12 +12,13 @@ import csv
 import json
 import sys
 
+import jax
 import numpy as np
 import pytest
 
 from mjx_musc import cli, comparison, runs
 from mjx_musc.config import ComparisonRunConfig, load_config, load_run_config
-from mjx_musc.errors import ConfigError
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 
 START = "[0.15,0.85,0.75,0.85,0.3]"
 SMALL = ["run.jax_cache_dir=null", "experiment.n_teachings=4", "experiment.motion.duration=4.0",
@@ -119,13 +120,45 @@ def test_other_seed_other_teachings(exact_runs, tmp_path):
   assert a[("off", "NONE")] != b[("off", "NONE")]
 
 
+def test_nonfinite_teaching_left_out_and_named(tmp_path, monkeypatch):
+  """A NaN in one teaching's reproduction: that teaching leaves every method's statistics
+  (paired), is named in metrics.json, and the run still completes; when every teaching
+  of a limiter setting is non-finite the run fails (FAILED, no COMPLETE)."""
+  real = comparison.teaching.teach_and_reproduce
+
+  def poisoned(*args, which=(1,), **kw):
+    res = real(*args, **kw)
+    theta_rep = res.theta_rep.copy()
+    theta_rep[0, list(which), 2] = np.nan  # limiter off, method W-ES
+    error = comparison.compensation.reproduction_error(
+        res.teaching["theta"][:, :, None], theta_rep)
+    return res.replace(theta_rep=theta_rep, error=jax.tree.map(np.asarray, error))
+
+  monkeypatch.setattr(comparison.teaching, "teach_and_reproduce", poisoned)
+  path = _run(tmp_path, "nan", ["experiment.body_model=exact"])
+  metrics = json.loads((path / "metrics.json").read_text())
+  assert metrics["excluded_teachings"] == [
+      {"teaching": 1, "teaching_rollout": False, "reproductions": ["W-ES"], "limiter": "off"}]
+  rows = _table(path)
+  assert {int(r["n"]) for r in rows if r["limiter"] == "off"} == {3}
+  assert {int(r["n"]) for r in rows if r["limiter"] == "on"} == {4}
+  assert all(np.isfinite(float(r["mean_deg"])) for r in rows)
+
+  monkeypatch.setattr(comparison.teaching, "teach_and_reproduce",
+                      lambda *a, **k: poisoned(*a, which=(0, 1, 2, 3), **k))
+  with pytest.raises(NonFiniteRolloutError, match="limiter off"):
+    _run(tmp_path, "allnan", ["experiment.body_model=exact"])
+  assert (tmp_path / "allnan" / runs.FAILED).is_file()
+  assert not (tmp_path / "allnan" / runs.COMPLETE).exists()
+
+
 def test_mean_ci_is_the_student_t_interval():
   x = np.array([1.0, 2.0, 3.0, 4.0])
   m, sd, lo, hi = comparison.mean_ci(x)
   assert m == 2.5 and sd == pytest.approx(np.std(x, ddof=1))
   half = 3.182446305284263 * sd / 2.0  # t_{0.975, 3}
   assert lo == pytest.approx(m - half) and hi == pytest.approx(m + half)
-  assert comparison.mean_ci(np.array([2.0]))[2:] == (2.0, 2.0)
+  assert np.isnan(comparison.mean_ci(np.array([2.0]))[2:]).all()
 
 
 def test_e_table_ranks_and_ratios_and_leaves_out_nonfinite():

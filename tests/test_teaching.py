@@ -8,11 +8,12 @@ rollout program compiles once per session (and once per cache for the suite).
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import compensation, scenarios, simulate, teaching
+from mjx_musc import body_model, compensation, scenarios, simulate, teaching
 from mjx_musc.config import MotionConfig
 from mjx_musc.errors import ConfigError
 from mjx_musc.params import ControllerConfig, LimiterConfig
@@ -114,3 +115,59 @@ def test_zero_force_reproduces_within_sensor_noise(body):
   for mi, name in enumerate(names):
     if name != "THETA":
       assert E[:, :, mi].max() < 0.2, (name, E[:, :, mi].max())
+
+
+def test_the_same_pushes_are_taught_with_the_limiter_off_and_on(exact_teachings):
+  res, _ = exact_teachings
+  force = res.teaching["external_force"]
+  assert np.abs(force).max() > 1.0
+  # Same push profiles; the force at the hand differs only through the arm's motion.
+  np.testing.assert_allclose(force[0], force[1], atol=0.5)
+
+
+def _linear_model(n: int, nj: int) -> teaching.BodyModel:
+  """A hand-built linear body model: ``h_l = Gθ − f/k``, EST its least-squares inverse."""
+  rng = np.random.default_rng(0)
+  G = jnp.asarray(rng.normal(size=(n, nj)) * 0.03, jnp.float32)
+  k = 2e4
+  h_l = lambda th, f: th @ G.T - f / k
+  h_theta = lambda f, l: (l + f / k) @ jnp.linalg.pinv(G).T
+
+  def ctrl(thetas):
+    f = jnp.full(thetas.shape[:-1] + (n,), 30.0)
+    return body_model.CtrlSolution(l_ref=h_l(thetas, f), f_ref=f, tau=thetas * 0,
+                                   G=jnp.broadcast_to(G, thetas.shape[:-1] + G.shape),
+                                   residual=thetas * 0)
+  return teaching.BodyModel(name="linear", h_l=h_l, h_theta=h_theta, ctrl=ctrl)
+
+
+def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
+  """``l_ref + Δl`` of each method; masked muscles keep ``l_ref``; THETA is CTRL(θ_est)."""
+  n, nj, B, T = 15, 5, 3, 4
+  model = _linear_model(n, nj)
+  rng = np.random.default_rng(1)
+  theta_ref = jnp.asarray(rng.uniform(0.2, 0.8, size=(T, nj)), jnp.float32)
+  sol = model.ctrl(theta_ref)
+  original = teaching.Original(theta_ref=theta_ref, l_ref=sol.l_ref, f_ref=sol.f_ref,
+                               qpos0=jnp.zeros(7), l0=sol.l_ref[0])
+  f_data = jnp.asarray(30.0 + rng.uniform(0, 50, size=(B, T, n)), jnp.float32)
+  l_data = jnp.asarray(sol.l_ref + rng.normal(size=(B, T, n)) * 1e-3, jnp.float32)
+  dle = jnp.asarray(rng.uniform(0, 1e-3, size=(B, T, n)), jnp.float32)
+  methods = compensation.get_methods(["ALL", "W-S", "NONE", "THETA"])
+  mask = np.ones(n, np.float32)
+  mask[[8, 10]] = 0.0  # biceps, brachialis left out
+  rep = teaching.reproduction_commands(methods, model, exact_params, original, l_data,
+                                       f_data, dle, muscle_mask=mask)
+  c = np.asarray(rep.commands)  # (M, B, T, n)
+  assert c.shape == (4, B, T, n)
+  terms = rep.terms
+  full = terms.delta_l_e + terms.delta_l_h + terms.delta_l_s
+  np.testing.assert_allclose(c[0], np.asarray(sol.l_ref + full * mask), atol=1e-7)
+  np.testing.assert_allclose(c[1], np.asarray(sol.l_ref + terms.delta_l_s * mask), atol=1e-7)
+  np.testing.assert_allclose(c[:3, ..., [8, 10]],
+                             np.broadcast_to(np.asarray(sol.l_ref)[..., [8, 10]], (3, B, T, 2)))
+  np.testing.assert_array_equal(c[2], np.broadcast_to(np.asarray(sol.l_ref), (B, T, n)))
+  np.testing.assert_allclose(c[3], np.asarray(model.ctrl(terms.theta_est).l_ref), atol=1e-7)
+  # Δl_s = (f_data − f_ref)/K with K = 50 N/mm.
+  np.testing.assert_allclose(np.asarray(terms.delta_l_s),
+                             np.asarray((f_data - sol.f_ref) / 5e4), rtol=1e-5)
