@@ -12,7 +12,8 @@
    the compensation terms, and every method's reproduction without force;
 4. the ``E`` table — mean, standard deviation and 95 % confidence interval (Student t)
    over teachings per method × limiter — as ``E_table.csv``, ``E_table.md`` and on the
-   terminal; per-teaching ``E`` in ``E_per_teaching.csv``; arrays in ``teaching.npz`` and
+   terminal; paired differences to ALL over the same teachings (``E_paired.csv``);
+   per-teaching ``E`` in ``E_per_teaching.csv``; arrays in ``teaching.npz`` and
    ``reproduction.npz``;
 5. figures: ``|θ_data − θ_rep|`` over time per method for one teaching and as the mean
    with a band over teachings, ``E`` bars with CIs (limiter off and on), the joint angles
@@ -101,6 +102,37 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
         if ref in means:
           r[f"ratio_to_{ref}"] = r["mean_deg"] / means[ref] if means[ref] > 0 else float("nan")
     rows += block
+  return rows
+
+
+def paired_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool],
+                 valid: np.ndarray, *, reference: str = "ALL") -> list[dict[str, Any]]:
+  """Paired differences ``E_method − E_reference`` over the same teachings.
+
+  Every method reproduces the same teachings (with the same reproduction noise), so the
+  per-teaching difference removes the spread between teachings that dominates the
+  independent CIs of :func:`e_table`.
+
+  Returns:
+    Rows with ``limiter, method, n, mean_diff_deg, ci95_low_deg, ci95_high_deg`` (Student
+    t) and ``reference_better_fraction`` (share of teachings where the reference's E is
+    smaller).
+  """
+  if reference not in methods:
+    return []
+  ref = list(methods).index(reference)
+  rows = []
+  for li, on in enumerate(limiter):
+    keep = valid[li]
+    for mi, name in enumerate(methods):
+      if mi == ref:
+        continue
+      d = E[li, keep, mi] - E[li, keep, ref]
+      m, _, lo, hi = mean_ci(d)
+      rows.append({"limiter": LIMITER_LABELS[bool(on)], "method": name,
+                   "reference": reference, "n": int(d.size), "mean_diff_deg": m,
+                   "ci95_low_deg": lo, "ci95_high_deg": hi,
+                   "reference_better_fraction": float(np.mean(d > 0))})
   return rows
 
 
@@ -392,15 +424,20 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
         rows = e_table(result.error.E, names, limiter, valid)
         run.write_csv("E_table.csv", rows)
         run.write_text("E_table.md", format_table(rows, markdown=True))
+        paired = paired_table(result.error.E, names, limiter, valid)
+        if paired:
+          run.write_csv("E_paired.csv", paired)
         run.write_csv("E_per_teaching.csv", _per_teaching_rows(result, body, names, limiter,
                                                                valid))
         _save_arrays(run, result, body, names, limiter, valid)
         metrics["table"] = rows
+        metrics["paired_vs_ALL"] = paired
         metrics["ranking"] = {LIMITER_LABELS[on]: ranking(rows, LIMITER_LABELS[on])
                               for on in limiter}
         metrics["excluded_teachings"] = excluded
         metrics["diagnostics"] = _diagnostics(result, names, limiter, valid)
-        st.note = "E_table.csv, E_table.md, E_per_teaching.csv, teaching.npz, reproduction.npz"
+        st.note = ("E_table.csv, E_table.md, E_paired.csv, E_per_teaching.csv, teaching.npz, "
+                   "reproduction.npz")
 
       with progress.stage("plot", "figures") as st:
         _figures(run, result, body, names, limiter, rows, exp.plot_teaching,

@@ -34,6 +34,7 @@ TINY_MAE = ["experiment.mae.data.n_scenarios=6", "experiment.mae.data.n_keyframe
             "experiment.mae.network.batch_size=64", "experiment.mae.network.warmup_steps=2"]
 METHODS = ["ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"]
 FILES = ["config.yaml", "versions.json", "seed", "metrics.json", "E_table.csv", "E_table.md",
+         "E_paired.csv",
          "E_per_teaching.csv", "teaching.npz", "reproduction.npz", "error_series_teaching.png",
          "error_series_mean.png", "E_bars.png", "teaching_joint_angles.png", runs.COMPLETE]
 
@@ -172,6 +173,10 @@ def test_e_table_ranks_and_ratios_and_leaves_out_nonfinite():
   assert comparison.ranking(rows, "off") == "ALL > NONE > THETA"
   text = comparison.format_table(rows)
   assert text.splitlines()[0].startswith("limiter") and "ALL" in text
+  paired = {r["method"]: r for r in comparison.paired_table(E, ["ALL", "NONE", "THETA"],
+                                                            [False], valid)}
+  assert set(paired) == {"NONE", "THETA"} and paired["NONE"]["mean_diff_deg"] == 1.0
+  assert paired["THETA"]["reference_better_fraction"] == 1.0 and paired["NONE"]["n"] == 2
 
 
 @pytest.mark.parametrize("override, field", [
