@@ -381,77 +381,72 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
   progress.say(f"      run directory: {run.path}")
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
                              "device": jax.devices()[0].device_kind}
-  try:
-    with run:
-      run.write_metadata(to_yaml(cfg), exp.seed, overrides)
-      model = _body_model(run, cfg, body, params, nominal, loaded, progress, metrics)
+  with run:
+    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+    model = _body_model(run, cfg, body, params, nominal, loaded, progress, metrics)
 
-      n_roll = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
-      with progress.stage("teach", f"original, {exp.n_teachings * len(limiter)} teachings "
-                          f"and their reproductions ({n_roll} rollouts of "
-                          f"{exp.motion.duration:g} s)") as st:
-        k_push, k_noise = jax.random.split(jax.random.PRNGKey(exp.seed), 2)
-        t = exp.teaching
-        pushes = scenarios.sample_pushes(
-            jax.random.split(k_push, exp.n_teachings), exp.motion.duration, t.max_force,
-            n_pushes=t.n_pushes, duration=tuple(map(float, t.push_duration)),
-            bandwidth=float(t.push_bandwidth))
-        result = teaching.teach_and_reproduce(
-            body, params, nominal, model, theta_ref, pushes, methods, limiter_enabled=limiter,
-            key=k_noise, spec=spec, chunk=exp.batch_size, muscle_mask=mask,
-            say=progress.say)
-        steps = n_roll * spec.physics_steps
-        run_s = result.seconds["teaching"] + result.seconds["reproduction"]
-        metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
-                               "physics_steps": steps,
-                               # compiles included
-                               "physics_steps_per_s": steps / max(run_s, 1e-9)}
-        st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
+    n_roll = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
+    with progress.stage("teach", f"original, {exp.n_teachings * len(limiter)} teachings "
+                        f"and their reproductions ({n_roll} rollouts of "
+                        f"{exp.motion.duration:g} s)") as st:
+      k_push, k_noise = jax.random.split(jax.random.PRNGKey(exp.seed), 2)
+      t = exp.teaching
+      pushes = scenarios.sample_pushes(
+          jax.random.split(k_push, exp.n_teachings), exp.motion.duration, t.max_force,
+          n_pushes=t.n_pushes, duration=tuple(map(float, t.push_duration)),
+          bandwidth=float(t.push_bandwidth))
+      result = teaching.teach_and_reproduce(
+          body, params, nominal, model, theta_ref, pushes, methods, limiter_enabled=limiter,
+          key=k_noise, spec=spec, chunk=exp.batch_size, muscle_mask=mask,
+          say=progress.say)
+      steps = n_roll * spec.physics_steps
+      run_s = result.seconds["teaching"] + result.seconds["reproduction"]
+      metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
+                             "physics_steps": steps,
+                             # compiles included
+                             "physics_steps_per_s": steps / max(run_s, 1e-9)}
+      st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
 
-      with progress.stage("table", "E table, per-teaching E, arrays") as st:
-        bad, excluded = nonfinite_teachings(result, names)
-        valid = ~bad
-        for rec in excluded:
-          rec["limiter"] = LIMITER_LABELS[limiter[rec.pop("limiter_index")]]
-        if excluded:
-          progress.say(f"      WARNING: {len(excluded)} teaching(s) with NaN/inf left out of "
-                       f"every method's statistics: {excluded[:10]}")
-        for li in range(len(limiter)):
-          if not valid[li].any():
-            raise NonFiniteRolloutError(np.nonzero(bad[li])[0], ["theta"],
-                                        f"every teaching with the limiter "
-                                        f"{LIMITER_LABELS[limiter[li]]}")
-        rows = e_table(result.error.E, names, limiter, valid)
-        run.write_csv("E_table.csv", rows)
-        run.write_text("E_table.md", format_table(rows, markdown=True))
-        paired = paired_table(result.error.E, names, limiter, valid)
-        if paired:
-          run.write_csv("E_paired.csv", paired)
-        run.write_csv("E_per_teaching.csv", _per_teaching_rows(result, body, names, limiter,
-                                                               valid))
-        _save_arrays(run, result, body, names, limiter, valid)
-        metrics["table"] = rows
-        metrics["paired_vs_ALL"] = paired
-        metrics["ranking"] = {LIMITER_LABELS[on]: ranking(rows, LIMITER_LABELS[on])
-                              for on in limiter}
-        metrics["excluded_teachings"] = excluded
-        metrics["diagnostics"] = _diagnostics(result, names, limiter, valid)
-        st.note = ("E_table.csv, E_table.md, E_paired.csv, E_per_teaching.csv, teaching.npz, "
-                   "reproduction.npz")
+    with progress.stage("table", "E table, per-teaching E, arrays") as st:
+      bad, excluded = nonfinite_teachings(result, names)
+      valid = ~bad
+      for rec in excluded:
+        rec["limiter"] = LIMITER_LABELS[limiter[rec.pop("limiter_index")]]
+      if excluded:
+        progress.say(f"      WARNING: {len(excluded)} teaching(s) with NaN/inf left out of "
+                     f"every method's statistics: {excluded[:10]}")
+      for li in range(len(limiter)):
+        if not valid[li].any():
+          raise NonFiniteRolloutError(np.nonzero(bad[li])[0], ["theta"],
+                                      f"every teaching with the limiter "
+                                      f"{LIMITER_LABELS[limiter[li]]}")
+      rows = e_table(result.error.E, names, limiter, valid)
+      run.write_csv("E_table.csv", rows)
+      run.write_text("E_table.md", format_table(rows, markdown=True))
+      paired = paired_table(result.error.E, names, limiter, valid)
+      if paired:
+        run.write_csv("E_paired.csv", paired)
+      run.write_csv("E_per_teaching.csv", _per_teaching_rows(result, body, names, limiter,
+                                                             valid))
+      _save_arrays(run, result, body, names, limiter, valid)
+      metrics["table"] = rows
+      metrics["paired_vs_ALL"] = paired
+      metrics["ranking"] = {LIMITER_LABELS[on]: ranking(rows, LIMITER_LABELS[on])
+                            for on in limiter}
+      metrics["excluded_teachings"] = excluded
+      metrics["diagnostics"] = _diagnostics(result, names, limiter, valid)
+      st.note = ("E_table.csv, E_table.md, E_paired.csv, E_per_teaching.csv, teaching.npz, "
+                 "reproduction.npz")
 
-      with progress.stage("plot", "figures") as st:
-        _figures(run, result, body, names, limiter, rows, exp.plot_teaching,
-                 cfg.controller.keyframe_period, valid)
-        st.note = ("error_series_teaching.png, error_series_mean.png, E_bars.png, "
-                   "teaching_joint_angles.png")
+    with progress.stage("plot", "figures") as st:
+      _figures(run, result, body, names, limiter, rows, exp.plot_teaching,
+               cfg.controller.keyframe_period, valid)
+      st.note = ("error_series_teaching.png, error_series_mean.png, E_bars.png, "
+                 "teaching_joint_angles.png")
 
-      metrics["stage_s"] = dict(progress.seconds)
-      metrics["total_s"] = time.perf_counter() - t_start
-      run.write_json("metrics.json", metrics)
-  except BaseException as e:
-    if hasattr(e, "add_note"):
-      e.add_note(f"run directory: {run.path} (marked FAILED; files kept for inspection)")
-    raise
+    metrics["stage_s"] = dict(progress.seconds)
+    metrics["total_s"] = time.perf_counter() - t_start
+    run.write_json("metrics.json", metrics)
 
   if verbose:
     print()

@@ -247,74 +247,69 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
 
   run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name)
   progress.say(f"      run directory: {run.path}")
-  try:
-    with run:
-      run.write_metadata(to_yaml(cfg), exp.seed, overrides)
-      with progress.stage("scenarios", f"building {exp.n_scenarios} random-push scenarios"):
-        scen = build_scenarios(body, params, spec, exp)
-        scen = jax.block_until_ready(scen)
+  with run:
+    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+    with progress.stage("scenarios", f"building {exp.n_scenarios} random-push scenarios"):
+      scen = build_scenarios(body, params, spec, exp)
+      scen = jax.block_until_ready(scen)
 
-      with progress.stage("rollout", "compiling and running the batched rollout") as st:
-        rec, timing = simulate_batch(body, params, scen, spec)
-        steps = exp.n_scenarios * spec.physics_steps
-        rate = steps / timing["run_s"] if timing["run_s"] > 0 else math.inf
-        st.note = (f"compile {timing['compile_s']:.1f} s, run {timing['run_s']:.2f} s: "
-                   f"{steps:,} physics steps, {rate:,.0f} steps/s")
+    with progress.stage("rollout", "compiling and running the batched rollout") as st:
+      rec, timing = simulate_batch(body, params, scen, spec)
+      steps = exp.n_scenarios * spec.physics_steps
+      rate = steps / timing["run_s"] if timing["run_s"] > 0 else math.inf
+      st.note = (f"compile {timing['compile_s']:.1f} s, run {timing['run_s']:.2f} s: "
+                 f"{steps:,} physics steps, {rate:,.0f} steps/s")
 
-      with progress.stage("save", "saving recording and metrics") as st:
-        run.save_npz("recording.npz", flat_arrays(rec))
-        scen_np = flat_arrays(scen)
-        theta_ref = scen_np["qpos0"][:, np.asarray(body.spec.qpos_adr)]
-        run.save_npz("scenarios.npz", {**scen_np, "theta_ref": theta_ref})
-        simulate.check_finite(rec, context=f"the {exp.name} rollout")
-        h = _hand_index(body)
-        rest = (site_rest_positions(body, scen_np["qpos0"], body.spec.record_site_ids)
-                if h is not None else None)
-        hand_rest = rest[:, h] if rest is not None else None
-        rows = scenario_metrics(body, rec, theta_ref, hand_rest)
-        metrics = {
-            "experiment": exp.name,
-            "n_scenarios": exp.n_scenarios,
-            "n_keyframes": exp.n_keyframes,
-            "duration_s": spec.duration,
-            "keyframe_period_s": spec.keyframe_period,
-            "control_period_s": spec.control_period,
-            "physics_dt_s": spec.dt,
-            "physics_steps_per_scenario": spec.physics_steps,
-            "physics_steps_total": steps,
-            "compile_s": timing["compile_s"],
-            "run_s": timing["run_s"],
-            "physics_steps_per_s": rate,
-            "stage_s": dict(progress.seconds),
-            "muscle_names": list(body.spec.muscle_names),
-            "joint_names": list(body.spec.joint_names),
-            "aggregate": _aggregate(rows),
-            "scenarios": rows,
-        }
-        run.write_json("metrics.json", metrics)
-        run.write_csv("summary.csv", rows)
-        st.note = "recording.npz, scenarios.npz, metrics.json, summary.csv"
+    with progress.stage("save", "saving recording and metrics") as st:
+      run.save_npz("recording.npz", flat_arrays(rec))
+      scen_np = flat_arrays(scen)
+      theta_ref = scen_np["qpos0"][:, np.asarray(body.spec.qpos_adr)]
+      run.save_npz("scenarios.npz", {**scen_np, "theta_ref": theta_ref})
+      simulate.check_finite(rec, context=f"the {exp.name} rollout")
+      h = _hand_index(body)
+      rest = (site_rest_positions(body, scen_np["qpos0"], body.spec.record_site_ids)
+              if h is not None else None)
+      hand_rest = rest[:, h] if rest is not None else None
+      rows = scenario_metrics(body, rec, theta_ref, hand_rest)
+      metrics = {
+          "experiment": exp.name,
+          "n_scenarios": exp.n_scenarios,
+          "n_keyframes": exp.n_keyframes,
+          "duration_s": spec.duration,
+          "keyframe_period_s": spec.keyframe_period,
+          "control_period_s": spec.control_period,
+          "physics_dt_s": spec.dt,
+          "physics_steps_per_scenario": spec.physics_steps,
+          "physics_steps_total": steps,
+          "compile_s": timing["compile_s"],
+          "run_s": timing["run_s"],
+          "physics_steps_per_s": rate,
+          "stage_s": dict(progress.seconds),
+          "muscle_names": list(body.spec.muscle_names),
+          "joint_names": list(body.spec.joint_names),
+          "aggregate": _aggregate(rows),
+          "scenarios": rows,
+      }
+      run.write_json("metrics.json", metrics)
+      run.write_csv("summary.csv", rows)
+      st.note = "recording.npz, scenarios.npz, metrics.json, summary.csv"
 
-      n_plot = min(exp.n_plot, exp.n_scenarios)
-      with progress.stage("plot", f"plotting {n_plot} scenario(s)") as st:
-        if n_plot:
-          time_axis = spec.keyframe_period * (np.arange(spec.n_keyframes) + 1)
-          figs = plotting.demo_figures(
-              time_axis, rec, joint_names=body.spec.joint_names,
-              muscle_names=body.spec.muscle_names, theta_ref=theta_ref,
-              hand_rest=hand_rest, hand_index=h or 0,
-              hand_name=cfg.body.record_sites[h or 0] if h is not None else "",
-              f_max=cfg.controller.limiter.f_max,
-              limiter_enabled=cfg.controller.limiter.enabled, which=range(n_plot))
-          if h is None:
-            figs.pop("hand_path")
-          for name, fig in figs.items():
-            plotting.save_figure(fig, run.file(f"{name}.png"))
-          st.note = ", ".join(f"{n}.png" for n in figs)
-  except BaseException as e:
-    if hasattr(e, "add_note"):
-      e.add_note(f"run directory: {run.path} (marked FAILED; files kept for inspection)")
-    raise
+    n_plot = min(exp.n_plot, exp.n_scenarios)
+    with progress.stage("plot", f"plotting {n_plot} scenario(s)") as st:
+      if n_plot:
+        time_axis = spec.keyframe_period * (np.arange(spec.n_keyframes) + 1)
+        figs = plotting.demo_figures(
+            time_axis, rec, joint_names=body.spec.joint_names,
+            muscle_names=body.spec.muscle_names, theta_ref=theta_ref,
+            hand_rest=hand_rest, hand_index=h or 0,
+            hand_name=cfg.body.record_sites[h or 0] if h is not None else "",
+            f_max=cfg.controller.limiter.f_max,
+            limiter_enabled=cfg.controller.limiter.enabled, which=range(n_plot))
+        if h is None:
+          figs.pop("hand_path")
+        for name, fig in figs.items():
+          plotting.save_figure(fig, run.file(f"{name}.png"))
+        st.note = ", ".join(f"{n}.png" for n in figs)
 
   if verbose:
     print()

@@ -353,56 +353,51 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
   progress.say(f"      run directory: {run.path}")
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
                              "device": jax.devices()[0].device_kind}
-  try:
-    with run:
-      run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+  with run:
+    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
 
-      model, trained, (train_ds, _, test_ds) = train_body_model(
-          run, body, params, exp.data, exp.network, cfg.controller, seed=exp.seed,
-          progress=progress)
-      metrics.update(trained)
+    model, trained, (train_ds, _, test_ds) = train_body_model(
+        run, body, params, exp.data, exp.network, cfg.controller, seed=exp.seed,
+        progress=progress)
+    metrics.update(trained)
 
-      nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
-      with progress.stage("ctrl", f"CTRL closed loop on {exp.ctrl.n_postures} targets") as st:
-        summary, rows, arrays = closed_loop_ctrl(model, body, params, nominal, exp.ctrl,
-                                                 seed=exp.seed + 2, controller=cfg.controller)
-        metrics["ctrl"] = summary
-        run.write_csv("ctrl.csv", rows)
-        run.save_npz("ctrl.npz", arrays)
-        err = np.asarray([r["theta_err_mean_deg"] for r in rows])
-        res = np.asarray([r["torque_residual_rel"] for r in rows])
-        plotting.save_figure(ctrl_figure(err, res), run.file("ctrl.png"))
-        n_plot = min(exp.n_plot, exp.ctrl.n_postures)
-        if n_plot:
-          t_axis = cfg.controller.keyframe_period * (1 + np.arange(
-              arrays["theta_trajectory"].shape[1]))
-          plotting.save_figure(plotting.plot_joint_angles(
-              t_axis, arrays["theta_trajectory"], body.spec.joint_names,
-              theta_ref=arrays["theta_ref"], which=range(n_plot)),
-              run.file("ctrl_joint_angles.png"))
-        st.note = (f"|θ − θ_ref| {summary['theta_err_mean_deg']:.2f}° mean "
-                   f"({summary['theta_err_p90_deg']:.2f}° p90), residual "
-                   f"{100 * summary['torque_residual_mean_rel']:.2f} % of |τ|")
+    nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
+    with progress.stage("ctrl", f"CTRL closed loop on {exp.ctrl.n_postures} targets") as st:
+      summary, rows, arrays = closed_loop_ctrl(model, body, params, nominal, exp.ctrl,
+                                               seed=exp.seed + 2, controller=cfg.controller)
+      metrics["ctrl"] = summary
+      run.write_csv("ctrl.csv", rows)
+      run.save_npz("ctrl.npz", arrays)
+      err = np.asarray([r["theta_err_mean_deg"] for r in rows])
+      res = np.asarray([r["torque_residual_rel"] for r in rows])
+      plotting.save_figure(ctrl_figure(err, res), run.file("ctrl.png"))
+      n_plot = min(exp.n_plot, exp.ctrl.n_postures)
+      if n_plot:
+        t_axis = cfg.controller.keyframe_period * (1 + np.arange(
+            arrays["theta_trajectory"].shape[1]))
+        plotting.save_figure(plotting.plot_joint_angles(
+            t_axis, arrays["theta_trajectory"], body.spec.joint_names,
+            theta_ref=arrays["theta_ref"], which=range(n_plot)),
+            run.file("ctrl_joint_angles.png"))
+      st.note = (f"|θ − θ_ref| {summary['theta_err_mean_deg']:.2f}° mean "
+                 f"({summary['theta_err_p90_deg']:.2f}° p90), residual "
+                 f"{100 * summary['torque_residual_mean_rel']:.2f} % of |τ|")
 
-      if exp.online.enabled:
-        o = exp.online
-        with progress.stage("online", f"online update after {o.elastic_degradation:.0%} "
-                            "elastic degradation") as st:
-          metrics["online"] = _online_stage(run, body, cfg, model, train_ds, test_ds,
-                                             metrics["test"], nominal, progress)
-          b, a = metrics["online"]["before"], metrics["online"]["after"]
-          st.note = (f"EST {b['est_mean_deg']:.2f}° → {a['est_mean_deg']:.2f}°, h_l "
-                     f"{b['h_l_mean_mm']:.3f} → {a['h_l_mean_mm']:.3f} mm, CTRL "
-                     f"{metrics['online']['ctrl_before']['theta_err_mean_deg']:.2f}° → "
-                     f"{metrics['online']['ctrl_after']['theta_err_mean_deg']:.2f}°")
+    if exp.online.enabled:
+      o = exp.online
+      with progress.stage("online", f"online update after {o.elastic_degradation:.0%} "
+                          "elastic degradation") as st:
+        metrics["online"] = _online_stage(run, body, cfg, model, train_ds, test_ds,
+                                           metrics["test"], nominal, progress)
+        b, a = metrics["online"]["before"], metrics["online"]["after"]
+        st.note = (f"EST {b['est_mean_deg']:.2f}° → {a['est_mean_deg']:.2f}°, h_l "
+                   f"{b['h_l_mean_mm']:.3f} → {a['h_l_mean_mm']:.3f} mm, CTRL "
+                   f"{metrics['online']['ctrl_before']['theta_err_mean_deg']:.2f}° → "
+                   f"{metrics['online']['ctrl_after']['theta_err_mean_deg']:.2f}°")
 
-      metrics["stage_s"] = dict(progress.seconds)
-      metrics["total_s"] = time.perf_counter() - t_start
-      run.write_json("metrics.json", metrics)
-  except BaseException as e:
-    if hasattr(e, "add_note"):
-      e.add_note(f"run directory: {run.path} (marked FAILED; files kept for inspection)")
-    raise
+    metrics["stage_s"] = dict(progress.seconds)
+    metrics["total_s"] = time.perf_counter() - t_start
+    run.write_json("metrics.json", metrics)
 
   if verbose:
     t, c = metrics["test"], metrics["ctrl"]

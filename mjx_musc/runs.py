@@ -280,6 +280,8 @@ class RunDir:
       self.complete()
     else:
       self.fail(exc)
+      if hasattr(exc, "add_note"):
+        exc.add_note(f"run directory: {self.path} (marked FAILED; files kept for inspection)")
     return False
 
   def file(self, name: str) -> pathlib.Path:

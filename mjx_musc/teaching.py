@@ -245,19 +245,19 @@ def batch_rollout_chunks(body: Body, params: SimParams, scen: simulate.Scenario,
   batch = simulate.validate_scenarios(scen, spec, int(body.mj_model.nq))
   validate_params(params, body.n_muscles, int(body.mj_model.nv), batch)
   data0 = simulate.initial_data(body)
-  n_pad = -(-batch // chunk) * chunk
-  idx = np.minimum(np.arange(n_pad), batch - 1)
-  params, scen = simulate.canonical_floats(params), simulate.canonical_floats(scen)
-  out: dict[str, list[np.ndarray]] = {k: [] for k in keep}
-  for start in range(0, n_pad, chunk):
-    rows = idx[start:start + chunk]
-    take = lambda tree: jax.tree.map(lambda x: x[rows], tree)
-    rec = simulate.batch_rollout_jit(body.mjx_model, data0, take(params), take(scen), spec)
-    for k in keep:
-      out[k].append(np.asarray(jax.device_get(getattr(rec, k))))
+  done = [0]
+
+  def run(p: SimParams, s: simulate.Scenario) -> dict[str, Array]:
+    rec = simulate.batch_rollout_jit(body.mjx_model, data0, p, s, spec)
+    out = jax.block_until_ready({k: getattr(rec, k) for k in keep})
+    done[0] = min(done[0] + chunk, batch)
     if callback is not None:
-      callback(min(start + chunk, batch), batch)
-  return {k: np.concatenate(v)[:batch] for k, v in out.items()}
+      callback(done[0], batch)
+    return out
+
+  out = batching.map_chunks(run, simulate.canonical_floats(params),
+                            simulate.canonical_floats(scen), chunk=chunk)
+  return {k: np.asarray(v) for k, v in jax.device_get(out).items()}
 
 
 TEACHING_SIGNALS = ("l", "f", "delta_l_e", "theta", "tension", "external_force")
