@@ -18,6 +18,13 @@ run:
   # JAX persistent compilation cache (reruns of the same shapes compile much faster);
   # null turns it off.
   jax_cache_dir: ${oc.env:MJX_MUSC_JAX_CACHE,'~/.cache/mjx_musc/jax'}
+  # true: rerun into run.dir: a completed run there is skipped ("skipped: ... is
+  # complete") if it is the same run (its config.yaml equals this one outside run:;
+  # another run there is an error), a partial one (killed, FAILED) is emptied and rerun.
+  # Resume an interrupted sweep with the same command, its hydra.sweep.dir and this:
+  #   mjx-musc -m experiment.seed=0,1,2 hydra.sweep.dir=runs/multirun/s1 run.resume=true
+  # (only once no job of that sweep is still running).
+  resume: false
 
 hydra:
   # The run directory is made by mjx_musc.runs, not by Hydra: Hydra writes nothing to
@@ -44,9 +51,15 @@ hydra:
         mjx-musc experiment.mae.checkpoint=runs/mae/<timestamp>/checkpoint
         mjx-musc experiment.body_model=exact realism=off
         mjx-musc -m experiment.seed=0,1,2
+        mjx-musc -m experiment.seed=0,1,2 hydra.sweep.dir=runs/multirun/s1 run.resume=true
+        mjx-musc -m hydra/launcher=slurm hydra.launcher.partition=gpu experiment.seed=0,1,2
         mjx-musc experiment=mae experiment.network.epochs=100
         mjx-musc experiment=demo experiment.n_scenarios=4 body=arm_box
       Use --hydra-help for Hydra's own options.
+  # Multirun (-m): job <n> writes its run directory <sweep.dir>/<n> (run.dir, unless
+  # given), next to Hydra's multirun.yaml; each job's overrides.yaml says which job it is
+  # (mjx_musc.runs.sweep_jobs lists them). Other launchers: hydra/launcher=local
+  # (submitit, local processes) or hydra/launcher=slurm (configs/hydra/launcher/).
   sweep:
     dir: ${run.root}/multirun/${now:%Y%m%d-%H%M%S}
     subdir: ${hydra.job.num}

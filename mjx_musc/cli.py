@@ -15,15 +15,27 @@ config group::
   mjx-musc -m experiment.seed=0,1,2     # Hydra multirun: one run directory per job
   mjx-musc --config-dir my_configs body=my_robot   # your own group options
 
+Sweeps (``-m``): job ``n`` writes to ``<hydra.sweep.dir>/<n>`` (its ``run.dir``, unless
+given; ``hydra.sweep.dir`` defaults to ``<run.root>/multirun/<timestamp>``). Resume an
+interrupted sweep by rerunning the same command with its explicit ``hydra.sweep.dir`` and
+``run.resume=true``: completed jobs are skipped, partial ones rerun, and a job whose
+directory holds a different run (a changed command) stops with a config error::
+
+  mjx-musc -m experiment.seed=0,1,2 hydra.sweep.dir=runs/multirun/s1
+  mjx-musc -m experiment.seed=0,1,2 hydra.sweep.dir=runs/multirun/s1 run.resume=true
+  mjx-musc -m hydra/launcher=slurm hydra.launcher.partition=gpu experiment.seed=0,1,2 \
+      hydra.sweep.dir=runs/multirun/s1        # Slurm jobs (hydra-submitit-launcher)
+
 Bad configs end with a one-paragraph message naming the key and exit status 2 (Hydra's
 own composition errors, e.g. an unknown config-group option, exit with 1); a non-finite
 rollout exits with 3 (such a job also ends a local ``-m`` sweep). Hydra writes nothing
 into the working directory: outputs go to the run directory (a sweep's ``multirun.yaml``
-to ``<run.root>/multirun/<timestamp>``).
+to ``hydra.sweep.dir``; submitit's logs to ``hydra.sweep.dir/.submitit``).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 
 import hydra
@@ -44,13 +56,18 @@ def _app(cfg: DictConfig) -> None:
   import importlib
 
   from hydra.core.hydra_config import HydraConfig
+  from hydra.types import RunMode
 
   from mjx_musc.config import RUNNERS, experiment_kind
 
+  hc = HydraConfig.get()
+  if hc.mode == RunMode.MULTIRUN and cfg.run.dir is None:
+    # The job's own directory: rerunning the same sweep (run.resume=true) finds it again.
+    cfg.run.dir = os.path.join(hc.sweep.dir, hc.sweep.subdir)
   try:
     module, func = RUNNERS[experiment_kind(cfg)].split(":")
     run = getattr(importlib.import_module(module), func)
-    run(cfg, overrides=list(HydraConfig.get().overrides.task))
+    run(cfg, overrides=list(hc.overrides.task))
   except ConfigError as e:
     _report("config error", e, 2)
   except NonFiniteRolloutError as e:

@@ -93,11 +93,17 @@ class RunDirConfig:
     root: parent of the default run directories (relative to the working directory).
     jax_cache_dir: JAX persistent compilation cache (``None``: off); reruns of the
       same shapes then skip most of the XLA compile.
+    resume: rerun into ``dir`` (e.g. an interrupted ``-m`` sweep, whose jobs write to
+      ``<hydra.sweep.dir>/<hydra.sweep.subdir>``): a completed run there is skipped if it
+      is the same run (its ``config.yaml`` equals this one outside ``run``; another run
+      there is an error), a partial one is emptied and run again
+      (:func:`mjx_musc.runs.completed_run`, :func:`mjx_musc.runs.prepare_run_dir`).
   """
 
   dir: str | None = None
   root: str = "runs"
   jax_cache_dir: str | None = None
+  resume: bool = False
 
 
 @dataclasses.dataclass

@@ -36,7 +36,7 @@ from mjx_musc import plotting, scenarios, simulate
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import DemoConfig, DemoExperimentConfig, parse_config, to_yaml, validate_demo
 from mjx_musc.params import SimParams, broadcast_params, sim_params
-from mjx_musc.runs import RunDir
+from mjx_musc.runs import RunDir, completed_run
 from mjx_musc.simulate import Recording, RolloutSpec, Scenario
 
 N_STAGES = 5
@@ -221,7 +221,8 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
     verbose: print progress, timings and the summary table.
 
   Returns:
-    The run directory (holding ``COMPLETE``).
+    The run directory (holding ``COMPLETE``; with ``run.resume=true``, the same run
+    found complete there, skipped: :func:`mjx_musc.runs.completed_run`).
 
   Raises:
     ConfigError: bad config (before any directory is made) or unusable ``run.dir``.
@@ -231,6 +232,9 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
   t_start = time.perf_counter()
   cfg = validate_demo(cfg) if isinstance(cfg, DemoConfig) else parse_config(cfg)
   exp = cfg.experiment
+  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume,
+                           verbose=verbose):
+    return done  # run.resume=true and this run is complete already
   if cfg.run.jax_cache_dir:
     enable_compilation_cache(cfg.run.jax_cache_dir)
   progress = Progress(N_STAGES, verbose)
@@ -245,7 +249,8 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
     st.note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
                f"joints, {spec.physics_steps} physics steps of {spec.dt * 1e3:g} ms each")
 
-  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name)
+  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
+                      resume=cfg.run.resume)
   progress.say(f"      run directory: {run.path}")
   with run:
     run.write_metadata(to_yaml(cfg), exp.seed, overrides)

@@ -48,7 +48,7 @@ from mjx_musc.config import (MAECtrlConfig, MAEDataConfig, MAERunConfig, parse_c
                              validate_mae)
 from mjx_musc.demo import Progress, enable_compilation_cache, simulate_batch
 from mjx_musc.params import ControllerConfig, RealismConfig, SimParams, sim_params
-from mjx_musc.runs import RunDir
+from mjx_musc.runs import RunDir, completed_run
 
 N_STAGES = 6
 
@@ -326,7 +326,8 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
     verbose: print progress and the headline metrics.
 
   Returns:
-    The run directory (holding ``COMPLETE``).
+    The run directory (holding ``COMPLETE``; with ``run.resume=true``, the same run
+    found complete there, skipped: :func:`mjx_musc.runs.completed_run`).
 
   Raises:
     ConfigError: bad config (before any directory is made) or unusable ``run.dir``.
@@ -337,6 +338,9 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
   if not isinstance(cfg, MAERunConfig):
     raise TypeError(f"run_mae needs experiment.kind=mae, got {cfg.experiment.kind!r}")
   exp = cfg.experiment
+  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume,
+                           verbose=verbose):
+    return done  # run.resume=true and this run is complete already
   if cfg.run.jax_cache_dir:
     enable_compilation_cache(cfg.run.jax_cache_dir)
   n_stages = N_STAGES - (0 if exp.online.enabled else 1)
@@ -349,7 +353,8 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
     params = sim_params(body, cfg.controller, cfg.realism)
     st.note = f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} joints"
 
-  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name)
+  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
+                      resume=cfg.run.resume)
   progress.say(f"      run directory: {run.path}")
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
                              "device": jax.devices()[0].device_kind}

@@ -13,6 +13,11 @@ Layout of a run directory (the demo's; other experiments add their own files)::
 Every file is written to a temporary name in the same directory and renamed into place,
 so a reader never sees a half-written file. A directory without ``COMPLETE`` is not a
 finished run. A directory holding ``COMPLETE`` is never written into again.
+
+Resuming (``run.resume=true``, e.g. an interrupted ``mjx-musc -m`` sweep rerun with the same
+command): a run whose directory already holds the same run, complete, is skipped
+(:func:`completed_run`); a partial run there is emptied and run again
+(:func:`prepare_run_dir`). :func:`sweep_jobs` lists the job directories of a sweep.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ import tempfile
 import traceback
 from collections.abc import Iterator, Mapping, Sequence
 from importlib import metadata
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -210,23 +215,48 @@ def new_run_dir(parent: str | os.PathLike) -> pathlib.Path:
   raise RunDirError(f"run.root: cannot make a fresh run directory in {parent}")
 
 
+def _is_partial_run(path: pathlib.Path) -> bool:
+  """Whether a directory without ``COMPLETE`` holds (part of) a run of ours.
+
+  True when it holds ``config.yaml`` or ``FAILED`` (the first and the failure files of a
+  run), or only our temporary files (a run killed while writing its first file).
+  """
+  if (path / CONFIG).is_file() or (path / FAILED).is_file():
+    return True
+  entries = list(path.iterdir())
+  return bool(entries) and all(e.name.startswith(".") and e.name.endswith(".tmp")
+                               for e in entries)
+
+
+def _empty(path: pathlib.Path) -> None:
+  for entry in path.iterdir():
+    if entry.is_dir() and not entry.is_symlink():
+      shutil.rmtree(entry)
+    else:
+      entry.unlink()
+
+
 def prepare_run_dir(run_dir: str | os.PathLike | None, *, root: str | os.PathLike,
-                    experiment: str) -> pathlib.Path:
+                    experiment: str, resume: bool = False) -> pathlib.Path:
   """The directory a new run writes to, created if needed.
 
   Args:
     run_dir: a given directory, or ``None`` for a fresh ``<root>/<experiment>/<timestamp>``.
     root: parent of default run directories.
     experiment: experiment name (sub-directory of ``root``).
+    resume: ``run.resume``: a partial run in ``run_dir`` (no ``COMPLETE``; with or
+      without ``FAILED``) is emptied and run again, as nothing runs there any more. A
+      completed run is still refused here: check :func:`completed_run` first.
 
   Returns:
     The run directory (exists, empty).
 
   Raises:
     RunDirError: if ``run_dir`` holds a completed run (never overwritten), holds an
-      unfinished run that did not record a failure (it may still be running), or is a
-      non-empty directory that is not a run. A directory of a *failed* run (``FAILED``
-      marker, no ``COMPLETE``) is emptied and reused.
+      unfinished run that did not record a failure (it may still be running; with
+      ``resume`` it is rerun instead), or is a non-empty directory that is not a run. A
+      directory of a *failed* run (``FAILED`` marker, no ``COMPLETE``) is emptied and
+      reused.
   """
   if run_dir is None:
     return new_run_dir(pathlib.Path(root).expanduser() / experiment)
@@ -235,19 +265,94 @@ def prepare_run_dir(run_dir: str | os.PathLike | None, *, root: str | os.PathLik
     raise RunDirError(f"run.dir: {path} exists and is not a directory")
   if is_complete(path):
     raise RunDirError(f"run.dir: {path} holds a completed run (its {COMPLETE} marker "
-                      "exists) and is never overwritten; choose a fresh run.dir, or leave "
-                      f"run.dir unset for a new {root}/{experiment}/<timestamp>")
+                      "exists) and is never overwritten; choose a fresh run.dir, leave "
+                      f"run.dir unset for a new {root}/{experiment}/<timestamp>, or rerun "
+                      "with run.resume=true to skip the completed run")
   if path.is_dir() and any(path.iterdir()):
-    if not (path / FAILED).is_file():
-      what = ("holds an unfinished run (still running, or killed)" if (path / CONFIG).exists()
-              else "is not empty and is not an mjx_musc run directory")
-      raise RunDirError(f"run.dir: {path} {what}; choose another run.dir or remove it")
-    for entry in path.iterdir():  # a failed run of ours: start it afresh
-      if entry.is_dir() and not entry.is_symlink():
-        shutil.rmtree(entry)
+    if not (path / FAILED).is_file() and not (resume and _is_partial_run(path)):
+      if (path / CONFIG).exists():
+        what = ("holds an unfinished run (still running, or killed; run.resume=true "
+                "reruns it if nothing runs there any more)")
       else:
-        entry.unlink()
+        what = "is not empty and is not an mjx_musc run directory"
+      raise RunDirError(f"run.dir: {path} {what}; choose another run.dir or remove it")
+    _empty(path)  # a failed (or, resuming, a partial) run of ours: start it afresh
   path.mkdir(parents=True, exist_ok=True)
+  return path
+
+
+def _run_section_dropped(config_yaml: str) -> dict[str, Any]:
+  from omegaconf import OmegaConf
+
+  data = OmegaConf.to_container(OmegaConf.create(config_yaml))
+  if not isinstance(data, dict):
+    raise ValueError("a run config is a mapping")
+  data.pop("run", None)
+  return data
+
+
+def _flat(obj: Any, prefix: str = "") -> dict[str, Any]:
+  if isinstance(obj, dict):
+    out: dict[str, Any] = {}
+    for k, v in obj.items():
+      out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) and v else
+                 {f"{prefix}{k}": v})
+    return out
+  return {prefix.rstrip("."): obj}
+
+
+def completed_run(run_dir: str | os.PathLike | None, config: str, *, resume: bool,
+                  verbose: bool = True) -> pathlib.Path | None:
+  """The completed run a resumed run skips: call it before a run does any work.
+
+  With ``resume`` (``run.resume=true``) and a ``run_dir`` that holds ``COMPLETE``, the run
+  is done already: this prints ``skipped: <run_dir> is complete (run.resume=true)`` and
+  returns ``run_dir``, and the caller returns it without recomputing. In every other case
+  it returns ``None`` and the run goes ahead (:func:`prepare_run_dir` decides about the
+  directory).
+
+  The completed run must be the same run: its ``config.yaml`` must equal ``config`` (the
+  ``config.yaml`` this run would write) in every section but ``run`` (where the run is
+  written, whether it resumes, the JAX cache). Both are compared as parsed YAML, so a
+  changed command line, a changed config file or a changed default all count, while the
+  order or the spelling of the overrides does not.
+
+  Args:
+    run_dir: ``run.dir`` (``None``: a fresh directory, nothing to skip).
+    config: the resolved config YAML this run would write (:func:`mjx_musc.config.to_yaml`).
+    resume: ``run.resume``.
+    verbose: print the ``skipped: ...`` line.
+
+  Returns:
+    ``run_dir`` as a path when the run is skipped, else ``None``.
+
+  Raises:
+    RunDirError: if the completed run in ``run_dir`` is a different run (naming the keys
+      that differ) or has no readable ``config.yaml``.
+  """
+  if not resume or run_dir is None or not is_complete(pathlib.Path(run_dir).expanduser()):
+    return None
+  path = pathlib.Path(run_dir).expanduser()
+  hint = ("; choose a fresh run.dir (for a sweep a fresh hydra.sweep.dir), or rerun the "
+          "command that made it")
+  try:
+    theirs = _run_section_dropped((path / CONFIG).read_text(encoding="utf-8"))
+  except Exception as e:  # noqa: BLE001  (missing, unreadable or not YAML)
+    raise RunDirError(f"run.dir: {path} holds a completed run whose {CONFIG} cannot be "
+                      f"read ({type(e).__name__}), so run.resume=true cannot tell whether it "
+                      f"is this run{hint}") from None
+  ours = _run_section_dropped(config)
+  if theirs != ours:
+    a, b = _flat(theirs), _flat(ours)
+    get = lambda d, k: d.get(k, "<absent>")
+    keys = sorted(k for k in a.keys() | b.keys() if get(a, k) != get(b, k))
+    shown = ", ".join(f"{k}: {get(a, k)!r} there, {get(b, k)!r} here" for k in keys[:5])
+    if len(keys) > 5:
+      shown += f", ... ({len(keys)} keys)"
+    raise RunDirError(f"run.dir: {path} holds a different completed run (run.resume=true "
+                      f"skips only the same run; its {CONFIG} differs in {shown}){hint}")
+  if verbose:
+    print(f"skipped: {path} is complete (run.resume=true)", flush=True)
   return path
 
 
@@ -268,9 +373,9 @@ class RunDir:
 
   @classmethod
   def create(cls, run_dir: str | os.PathLike | None, *, root: str | os.PathLike,
-             experiment: str) -> RunDir:
+             experiment: str, resume: bool = False) -> RunDir:
     """Open a new run directory (see :func:`prepare_run_dir`)."""
-    return cls(prepare_run_dir(run_dir, root=root, experiment=experiment))
+    return cls(prepare_run_dir(run_dir, root=root, experiment=experiment, resume=resume))
 
   def __enter__(self) -> RunDir:
     return self
@@ -352,6 +457,37 @@ def iter_runs(root: str | os.PathLike, experiment: str | None = None,
   for path in sorted(base.glob(pattern)):
     if path.is_dir() and (is_complete(path) or not complete_only):
       yield path
+
+
+class SweepJob(NamedTuple):
+  """One job directory of a sweep (:func:`sweep_jobs`)."""
+
+  path: pathlib.Path  # the job's run directory, <hydra.sweep.dir>/<hydra.sweep.subdir>
+  overrides: list[str]  # its overrides.yaml: the job's command-line overrides
+  complete: bool  # holds COMPLETE
+  failed: bool  # holds FAILED (neither: unfinished, still running or killed)
+
+
+def sweep_jobs(sweep_dir: str | os.PathLike) -> list[SweepJob]:
+  """The job directories of an ``mjx-musc -m`` sweep, by job number.
+
+  Every sub-directory of ``sweep_dir`` that holds a run (``config.yaml``, ``COMPLETE`` or
+  ``FAILED``) counts; hidden ones (submitit's ``.submitit``) and ``multirun.yaml`` do not.
+  """
+  from omegaconf import OmegaConf
+
+  out = []
+  for path in pathlib.Path(sweep_dir).iterdir():
+    if path.name.startswith(".") or not path.is_dir():
+      continue
+    if not any((path / n).is_file() for n in (CONFIG, COMPLETE, FAILED)):
+      continue
+    overrides: list[str] = []
+    if (path / "overrides.yaml").is_file():
+      overrides = [str(o) for o in OmegaConf.load(path / "overrides.yaml")]
+    out.append(SweepJob(path, overrides, is_complete(path), (path / FAILED).is_file()))
+  key = lambda j: (0, int(j.path.name), "") if j.path.name.isdigit() else (1, 0, j.path.name)
+  return sorted(out, key=key)
 
 
 def load_recording(path: str | os.PathLike):
