@@ -23,10 +23,11 @@ from mjx_musc.muscle import (MuscleUnitParams, elastic_tension, elongation_at_te
 from mjx_musc.params import (ControllerConfig, LimiterConfig, RealismConfig, SimParams,
                              broadcast_params, sim_params, validate_params)
 from mjx_musc.realism import RealismParams, load_cell
-from mjx_musc.simulate import (Recording, RolloutSpec, Scenario, batch_rollout,
-                               batch_rollout_jit, check_finite, compile_batch_rollout,
-                               validate_scenarios, find_nonfinite, initial_data, rollout,
-                               rollout_spec)
+from mjx_musc.simulate import (Recording, RolloutSpec, RolloutState, Scenario, batch_rollout,
+                               batch_rollout_chunks, batch_rollout_jit, check_finite,
+                               compile_batch_rollout, find_nonfinite, initial_data, rollout,
+                               rollout_segment, rollout_spec, rollout_start,
+                               validate_scenarios)
 
 __version__ = "0.1.0"
 
@@ -47,10 +48,12 @@ __all__ = [
     "RealismParams",
     "Recording",
     "RolloutSpec",
+    "RolloutState",
     "Scenario",
     "SimParams",
     "StiffnessControlParams",
     "batch_rollout",
+    "batch_rollout_chunks",
     "batch_rollout_jit",
     "broadcast_params",
     "check_finite",
@@ -72,7 +75,9 @@ __all__ = [
     "paper_limiter_params",
     "push_force",
     "rollout",
+    "rollout_segment",
     "rollout_spec",
+    "rollout_start",
     "sample_push_profile",
     "sim_params",
     "stiffness_compensation",

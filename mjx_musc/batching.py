@@ -19,7 +19,8 @@ import numpy as np
 CHUNK = 256
 
 
-def map_chunks(fn: Callable[..., Any], *batched: Any, chunk: int = CHUNK) -> Any:
+def map_chunks(fn: Callable[..., Any], *batched: Any, chunk: int = CHUNK, host: bool = False
+               ) -> Any:
   """``fn(*batched)`` computed ``chunk`` rows at a time (leading axis of every leaf).
 
   The last chunk is padded by repeating its final row (valid input, so no NaN) and the
@@ -29,9 +30,11 @@ def map_chunks(fn: Callable[..., Any], *batched: Any, chunk: int = CHUNK) -> Any
     fn: a (jitted) function of batched pytrees returning a batched pytree.
     *batched: pytrees whose leaves share the leading axis ``B``.
     chunk: rows per call.
+    host: gather each chunk's output to host NumPy arrays as it comes (large outputs
+      never sit on the device all at once).
 
   Returns:
-    ``fn``'s output for all ``B`` rows (JAX arrays).
+    ``fn``'s output for all ``B`` rows (JAX arrays; NumPy arrays with ``host``).
   """
   leaves = jax.tree.leaves(batched)
   if not leaves:
@@ -44,5 +47,7 @@ def map_chunks(fn: Callable[..., Any], *batched: Any, chunk: int = CHUNK) -> Any
   outs = []
   for start in range(0, n_pad, chunk):
     rows = idx[start:start + chunk]
-    outs.append(fn(*jax.tree.map(lambda x: jnp.asarray(x)[rows], batched)))
-  return jax.tree.map(lambda *xs: jnp.concatenate(xs)[:n], *outs)
+    out = fn(*jax.tree.map(lambda x: jnp.asarray(x)[rows], batched))
+    outs.append(jax.tree.map(np.asarray, jax.device_get(out)) if host else out)
+  cat = np.concatenate if host else jnp.concatenate
+  return jax.tree.map(lambda *xs: cat(xs)[:n], *outs)

@@ -26,6 +26,7 @@ named in ``metrics.json`` and on the terminal; it is never averaged in.
 
 from __future__ import annotations
 
+import dataclasses
 import pathlib
 import time
 from collections.abc import Mapping, Sequence
@@ -43,7 +44,7 @@ from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.mae_experiment import train_body_model
 from mjx_musc.params import RealismConfig, SimParams, sim_params
-from mjx_musc.runs import RunDir
+from mjx_musc.runs import RunDir, completed_run
 
 LIMITER_LABELS = {False: "off", True: "on"}
 
@@ -66,8 +67,8 @@ def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float, float, fl
   return m, sd, m - half, m + half
 
 
-def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], valid: np.ndarray
-            ) -> list[dict[str, Any]]:
+def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], valid: np.ndarray,
+            *, empty_ok: bool = False) -> list[dict[str, Any]]:
   """Rows of the ``E`` table, one per limiter setting × method.
 
   Args:
@@ -75,6 +76,8 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
     methods: ``M`` method names.
     limiter: ``L`` limiter settings.
     valid: ``(L, N)`` teachings kept (finite in every method).
+    empty_ok: a limiter setting without any valid teaching gives rows with ``n = 0`` and
+      NaN statistics (a sweep point that failed) instead of an error.
 
   Returns:
     Rows with ``limiter, method, n, mean_deg, std_deg, ci95_low_deg, ci95_high_deg,
@@ -88,14 +91,15 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
     block = []
     for mi, name in enumerate(methods):
       x = E[li, keep, mi]
-      if x.size == 0:
+      if x.size == 0 and not empty_ok:
         raise ConfigError("no finite teaching left to tabulate")
-      m, sd, lo, hi = mean_ci(x)
+      nan = float("nan")
+      m, sd, lo, hi = mean_ci(x) if x.size else (nan, nan, nan, nan)
       means[name] = m
       block.append({"limiter": LIMITER_LABELS[bool(on)], "method": name, "n": int(x.size),
                     "mean_deg": m, "std_deg": sd, "ci95_low_deg": lo, "ci95_high_deg": hi,
-                    "median_deg": float(np.median(x))})
-    order = sorted(means, key=means.get)
+                    "median_deg": float(np.median(x)) if x.size else nan})
+    order = sorted(means, key=lambda k: (np.isnan(means[k]), means[k]))
     for r in block:
       r["rank"] = order.index(r["method"]) + 1
       for ref in ("NONE", "THETA"):
@@ -291,21 +295,101 @@ def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
   return bad, where
 
 
-def _body_model(run: RunDir, cfg: ComparisonRunConfig, body: Body, params: SimParams,
-                nominal: SimParams, loaded: mae.MAEModel | None, progress: Progress,
-                metrics: dict[str, Any]) -> teaching.BodyModel:
+@dataclasses.dataclass(frozen=True)
+class Setup:
+  """What a comparison (or sweep) run loads before its run directory exists.
+
+  Attributes:
+    body: the simulated body.
+    params: the simulated hardware (``sim_params`` of the config).
+    nominal: the robot's nominal parameters (realism off).
+    mask: ``(n,)`` compensated muscles, or ``None`` for all.
+    theta_ref: ``(T, n_joints)`` the original motion, rad.
+    spec: static rollout settings.
+    loaded: the MAE of ``experiment.mae.checkpoint``, if given.
+    note: one line describing it.
+  """
+
+  body: Body
+  params: SimParams
+  nominal: SimParams
+  mask: np.ndarray | None
+  theta_ref: np.ndarray
+  spec: simulate.RolloutSpec
+  loaded: mae.MAEModel | None
+  note: str
+
+
+def load_setup(cfg: ComparisonRunConfig) -> Setup:
+  """Load the body, parameters, motion and (if given) the MAE checkpoint.
+
+  Raises:
+    ConfigError: for a config that does not fit the body (muscle names, waypoints,
+      duration, a checkpoint of another body).
+  """
+  exp = cfg.experiment
+  body = load_body(cfg.body)
+  params = sim_params(body, cfg.controller, cfg.realism,
+                      force_scale=exp.teaching.force_scale)
+  nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
+  mask = muscle_mask(body, exp.excluded_muscles)
+  n_kf = int(round(exp.motion.duration / cfg.controller.keyframe_period))
+  if n_kf < 1 or abs(n_kf * cfg.controller.keyframe_period - exp.motion.duration) > 1e-6:
+    raise ConfigError(f"experiment.motion.duration ({exp.motion.duration}) must be a "
+                      f"multiple of controller.keyframe_period "
+                      f"({cfg.controller.keyframe_period})")
+  theta_ref = teaching.scripted_motion(body, exp.motion.waypoints, exp.motion.times,
+                                       n_keyframes=n_kf,
+                                       keyframe_period=cfg.controller.keyframe_period)
+  spec = simulate.rollout_spec(body, n_kf, cfg.controller)
+  loaded = None
+  if exp.body_model == "mae" and exp.mae.checkpoint is not None:
+    # Before the run directory exists: a checkpoint of another body is a config error.
+    try:
+      loaded = mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
+                            muscle_names=body.spec.muscle_names,
+                            joint_names=body.spec.joint_names)
+    except ConfigError as e:
+      raise ConfigError(f"experiment.mae.checkpoint: {e}") from None
+  note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
+          f"joints; {n_kf} keyframes, {spec.physics_steps} physics steps per rollout"
+          + (f"; MAE from {exp.mae.checkpoint}" if loaded is not None else ""))
+  return Setup(body=body, params=params, nominal=nominal, mask=mask, theta_ref=theta_ref,
+               spec=spec, loaded=loaded, note=note)
+
+
+def teaching_pushes(exp: Any) -> tuple[Any, jax.Array]:
+  """The ``N`` teachings' pushes and the load-cell noise key, from ``experiment.seed``.
+
+  Teaching ``i`` is the same for every ``N`` (the keys are split per teaching).
+  """
+  k_push, k_noise = jax.random.split(jax.random.PRNGKey(exp.seed), 2)
+  t = exp.teaching
+  pushes = scenarios.sample_pushes(
+      jax.random.split(k_push, exp.n_teachings), exp.motion.duration, t.max_force,
+      n_pushes=t.n_pushes, duration=tuple(map(float, t.push_duration)),
+      bandwidth=float(t.push_bandwidth))
+  return pushes, k_noise
+
+
+def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress: Progress,
+                   metrics: dict[str, Any]) -> teaching.BodyModel:
+  """The robot's body model: exact, the loaded MAE, or an MAE trained in this run (on
+  the config's simulated hardware; stages collect/train/evaluate)."""
   exp = cfg.experiment
   c = exp.ctrl
   if exp.body_model == "exact":
-    return teaching.exact_body_model(body, nominal, f_min=c.f_min, reg=c.reg,
+    return teaching.exact_body_model(setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
                                      iterations=c.iterations)
+  loaded = setup.loaded
   if loaded is None:
-    loaded, trained, _ = train_body_model(run, body, params, exp.mae.data, exp.mae.network,
-                                          cfg.controller, seed=exp.seed, progress=progress)
+    loaded, trained, _ = train_body_model(run, setup.body, setup.params, exp.mae.data,
+                                          exp.mae.network, cfg.controller, seed=exp.seed,
+                                          progress=progress)
     metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
   else:
     metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
-  return teaching.mae_body_model(loaded, body, nominal, f_min=c.f_min, reg=c.reg,
+  return teaching.mae_body_model(loaded, setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
                                  iterations=c.iterations)
 
 
@@ -340,6 +424,8 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
     raise TypeError(f"run_comparison needs experiment.kind=comparison, got "
                     f"{cfg.experiment.kind!r}")
   exp = cfg.experiment
+  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume, verbose=verbose):
+    return done  # run.resume=true and this run is complete already
   if cfg.run.jax_cache_dir:
     enable_compilation_cache(cfg.run.jax_cache_dir)
   progress = Progress(_stage_count(cfg), verbose)
@@ -351,54 +437,28 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
                f"body model {exp.body_model}, on {jax.default_backend()} "
                f"({jax.devices()[0].device_kind})")
   with progress.stage("load", "loading body, parameters and the original motion") as st:
-    body = load_body(cfg.body)
-    params = sim_params(body, cfg.controller, cfg.realism)
-    nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
-    mask = muscle_mask(body, exp.excluded_muscles)
-    n_kf = int(round(exp.motion.duration / cfg.controller.keyframe_period))
-    if n_kf < 1 or abs(n_kf * cfg.controller.keyframe_period - exp.motion.duration) > 1e-6:
-      raise ConfigError(f"experiment.motion.duration ({exp.motion.duration}) must be a "
-                        f"multiple of controller.keyframe_period "
-                        f"({cfg.controller.keyframe_period})")
-    theta_ref = teaching.scripted_motion(body, exp.motion.waypoints, exp.motion.times,
-                                         n_keyframes=n_kf,
-                                         keyframe_period=cfg.controller.keyframe_period)
-    spec = simulate.rollout_spec(body, n_kf, cfg.controller)
-    loaded = None
-    if exp.body_model == "mae" and exp.mae.checkpoint is not None:
-      # Before the run directory exists: a checkpoint of another body is a config error.
-      try:
-        loaded = mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
-                              muscle_names=body.spec.muscle_names,
-                              joint_names=body.spec.joint_names)
-      except ConfigError as e:
-        raise ConfigError(f"experiment.mae.checkpoint: {e}") from None
-    st.note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
-               f"joints; {n_kf} keyframes, {spec.physics_steps} physics steps per rollout"
-               + (f"; MAE from {exp.mae.checkpoint}" if loaded is not None else ""))
+    setup = load_setup(cfg)
+    body, params, nominal, spec = setup.body, setup.params, setup.nominal, setup.spec
+    st.note = setup.note
 
-  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name)
+  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
+                      resume=cfg.run.resume)
   progress.say(f"      run directory: {run.path}")
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
                              "device": jax.devices()[0].device_kind}
   with run:
     run.write_metadata(to_yaml(cfg), exp.seed, overrides)
-    model = _body_model(run, cfg, body, params, nominal, loaded, progress, metrics)
+    model = body_model_for(run, cfg, setup, progress, metrics)
 
     n_roll = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
     with progress.stage("teach", f"original, {exp.n_teachings * len(limiter)} teachings "
                         f"and their reproductions ({n_roll} rollouts of "
                         f"{exp.motion.duration:g} s)") as st:
-      k_push, k_noise = jax.random.split(jax.random.PRNGKey(exp.seed), 2)
-      t = exp.teaching
-      pushes = scenarios.sample_pushes(
-          jax.random.split(k_push, exp.n_teachings), exp.motion.duration, t.max_force,
-          n_pushes=t.n_pushes, duration=tuple(map(float, t.push_duration)),
-          bandwidth=float(t.push_bandwidth))
+      pushes, k_noise = teaching_pushes(exp)
       result = teaching.teach_and_reproduce(
-          body, params, nominal, model, theta_ref, pushes, methods, limiter_enabled=limiter,
-          key=k_noise, spec=spec, chunk=exp.batch_size, muscle_mask=mask,
-          say=progress.say)
+          body, params, nominal, model, setup.theta_ref, pushes, methods,
+          limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
+          muscle_mask=setup.mask, say=progress.say)
       steps = n_roll * spec.physics_steps
       run_s = result.seconds["teaching"] + result.seconds["reproduction"]
       metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,

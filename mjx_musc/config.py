@@ -265,12 +265,14 @@ class TeachingConfig:
     n_pushes: pushes per teaching.
     push_duration: ``[shortest, longest]`` push duration, s.
     push_bandwidth: highest frequency of the pushes' wobble, Hz.
+    force_scale: multiplies every push (a traced parameter: sweep it without recompiling).
   """
 
   max_force: float = 40.0
   n_pushes: int = 3
   push_duration: list[float] = dataclasses.field(default_factory=lambda: [1.5, 4.0])
   push_bandwidth: float = 1.0
+  force_scale: float = 1.0
 
 
 @dataclasses.dataclass
@@ -354,15 +356,67 @@ class ComparisonRunConfig(_RunConfigBase):
       default_factory=ComparisonExperimentConfig)
 
 
-RunConfig = DemoConfig | MAERunConfig | ComparisonRunConfig
+#: Sweep axes that are traced parameters (vmapped in one compiled program). Other keys
+#: change shapes or the body model: sweep them as Hydra multirun jobs (``-m``).
+SWEEP_AXES: tuple[str, ...] = (
+    "controller.stiffness", "controller.f_bias", "controller.limiter.f_max",
+    "controller.limiter.c_minus_mm", "controller.limiter.c_plus_mm",
+    "controller.limiter.c_gain_mm", "realism.joint_friction", "realism.joint_friction_velocity",
+    "realism.tendon_friction", "realism.tendon_friction_velocity", "realism.sensor_noise_std",
+    "realism.sensor_bias", "realism.elastic_degradation", "experiment.teaching.force_scale")
+
+
+def _default_axes() -> dict[str, Any]:
+  return {"controller": {"limiter": {"f_max": [60.0, 80.0, 100.0, 150.0]},
+                         "stiffness": [2.5e4, 5.0e4, 1.0e5, 2.0e5]},
+          "experiment": {"teaching": {"force_scale": [0.5, 1.0, 1.5, 2.0]}}}
+
+
+@dataclasses.dataclass
+class SweepExperimentConfig(ComparisonExperimentConfig):
+  """A parameter sweep of the comparison experiment (:mod:`mjx_musc.sweep`).
+
+  Every point replays the comparison (same motion, pushes and noise draws, the body
+  model trained once on the base config or loaded) with its parameter values; all points
+  run as one batch through one compiled program.
+
+  Attributes:
+    kind: ``sweep``.
+    name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
+    axes: nested mapping of config keys (:data:`SWEEP_AXES`) to value lists, e.g.
+      ``{controller: {limiter: {f_max: [60, 100]}}}`` for ``controller.limiter.f_max``.
+    grid: ``true``: every combination of the axes' values; ``false``: the ``k``-th values
+      of all axes together (equal lengths).
+    teachings: also tabulate ``E`` over the first ``n`` teachings for each ``n`` here
+      (the number-of-teachings axis; each ``n <= n_teachings``); ``n_teachings`` itself
+      is always included.
+  """
+
+  kind: Literal["sweep"] = "sweep"  # type: ignore[assignment]
+  name: str = "sweep"
+  n_teachings: int = 64
+  axes: dict[str, Any] = dataclasses.field(default_factory=_default_axes)
+  grid: bool = True
+  teachings: list[int] = dataclasses.field(default_factory=lambda: [4, 16])
+
+
+@dataclasses.dataclass
+class SweepRunConfig(_RunConfigBase):
+  """Top-level config of a sweep run (``mjx-musc experiment=sweep``)."""
+
+  experiment: SweepExperimentConfig = dataclasses.field(default_factory=SweepExperimentConfig)
+
+
+RunConfig = DemoConfig | MAERunConfig | ComparisonRunConfig | SweepRunConfig
 
 #: ``experiment.kind`` → top-level schema. The run functions are in :data:`RUNNERS`.
 SCHEMAS: dict[str, type] = {"demo": DemoConfig, "mae": MAERunConfig,
-                            "comparison": ComparisonRunConfig}
+                            "comparison": ComparisonRunConfig, "sweep": SweepRunConfig}
 #: ``experiment.kind`` → ``module:function`` that runs it (imported when used).
 RUNNERS: dict[str, str] = {"demo": "mjx_musc.demo:run_demo",
                            "mae": "mjx_musc.mae_experiment:run_mae",
-                           "comparison": "mjx_musc.comparison:run_comparison"}
+                           "comparison": "mjx_musc.comparison:run_comparison",
+                           "sweep": "mjx_musc.sweep:run_sweep"}
 
 
 def _join(prefix: str, key: Any) -> str:
@@ -751,9 +805,59 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   return cfg
 
 
+def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes") -> dict[str, list[float]]:
+  """The sweep axes as ``{dotted key: values}`` from their nested mapping.
+
+  Raises:
+    ConfigError: naming an axis that is not a traced parameter (:data:`SWEEP_AXES`) or
+      whose values are not a non-empty list of distinct numbers.
+  """
+  flat: dict[str, list[float]] = {}
+  for key, value in axes.items():
+    where = f"{prefix}.{key}"
+    if isinstance(value, Mapping):
+      flat.update(sweep_axes(value, where))
+      continue
+    path = where.removeprefix("experiment.axes.")
+    if path not in SWEEP_AXES:
+      raise ConfigError(f"{where}: not a sweepable parameter{_suggest(path, SWEEP_AXES)}; "
+                        f"axes vmapped in one program are {list(SWEEP_AXES)} (keys that "
+                        "change shapes or the body model, e.g. experiment.n_teachings or "
+                        "experiment.mae.network.hidden_sizes, are Hydra multirun jobs: "
+                        "mjx-musc -m ...)")
+    if (not isinstance(value, (list, tuple)) or not value
+        or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+      raise ConfigError(f"{where}: expected a non-empty list of numbers, got {value!r}")
+    if len(set(value)) != len(value):
+      raise ConfigError(f"{where}: values must be distinct, got {list(value)}")
+    flat[path] = [float(v) for v in value]
+  return flat
+
+
+def validate_sweep(cfg: SweepRunConfig) -> SweepRunConfig:
+  """Range checks of a sweep config (those of the comparison, then the axes).
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  validate_comparison(cfg)  # type: ignore[arg-type]
+  e = cfg.experiment
+  axes = sweep_axes(e.axes)
+  if not axes:
+    raise ConfigError("experiment.axes: list at least one parameter axis")
+  if not e.grid and len({len(v) for v in axes.values()}) > 1:
+    raise ConfigError(f"experiment.axes: with experiment.grid=false every axis needs the same "
+                      f"number of values, got {({k: len(v) for k, v in axes.items()})}")
+  for n in e.teachings:
+    if int(n) != n or not 0 < n <= e.n_teachings:
+      raise ConfigError(f"experiment.teachings: each must be in [1, n_teachings = "
+                        f"{e.n_teachings}], got {n}")
+  return cfg
+
+
 #: ``experiment.kind`` → its range checks.
 VALIDATORS: dict[str, Any] = {"demo": validate_demo, "mae": validate_mae,
-                              "comparison": validate_comparison}
+                              "comparison": validate_comparison, "sweep": validate_sweep}
 
 
 def experiment_kind(node: Any) -> str:

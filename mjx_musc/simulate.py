@@ -15,15 +15,17 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from mujoco import mjx
 from mujoco.mjx._src import support as mjx_support
 
-from mjx_musc import control, human, muscle, realism
+from mjx_musc import batching, control, human, muscle, realism
 from mjx_musc.body import Body, BodySpec
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.params import ControllerConfig, SimParams, validate_params
@@ -233,12 +235,51 @@ def initial_data(body: Body) -> mjx.Data:
   return mjx.make_data(body.mj_model)
 
 
-def rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario: Scenario,
-            spec: RolloutSpec) -> Recording:
-  """Run one scenario and record keyframe-rate signals (pure; vmap/jit it)."""
-  tpk, sub = spec.ticks_per_keyframe, spec.substeps
+@struct.dataclass
+class RolloutState:
+  """The state a rollout carries from one keyframe to the next (one scenario).
+
+  Attributes:
+    data: the ``mjx.Data``.
+    l: ``(n,)`` motor-side muscle lengths, m.
+    delta_l_e: ``(n,)`` tension-limiter state, m.
+    tension: ``(n,)`` true tension the load cell reads next, N.
+  """
+
+  data: mjx.Data
+  l: Array
+  delta_l_e: Array
+  tension: Array
+
+
+def rollout_start(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario: Scenario,
+                  spec: RolloutSpec) -> RolloutState:
+  """The state before the first keyframe: at rest at ``qpos0``, the motor at ``l0``."""
   d = data0.replace(qpos=scenario.qpos0.astype(data0.qpos.dtype),
                     qvel=jnp.zeros_like(data0.qvel))
+  # The load cell reads the tension of the initial state from the first tick on.
+  l0 = scenario.l0.astype(jnp.float32)
+  d_pos = mjx.tendon(model, mjx.kinematics(model, d))
+  tension0 = muscle.elastic_tension(d_pos.ten_length[np.asarray(spec.body.tendon_ids)] - l0,
+                                    params.muscle)
+  return RolloutState(data=d, l=l0, delta_l_e=scenario.delta_l_e0.astype(jnp.float32),
+                      tension=tension0)
+
+
+def rollout_segment(model: mjx.Model, params: SimParams, scenario: Scenario,
+                    state: RolloutState, first_keyframe: Array, n_keyframes: int,
+                    spec: RolloutSpec) -> tuple[RolloutState, Recording]:
+  """Keyframes ``first_keyframe … first_keyframe + n_keyframes − 1`` of a rollout.
+
+  A whole rollout is :func:`rollout_start` then one segment of ``spec.n_keyframes``;
+  consecutive segments give the same trajectory (time, commands and noise are indexed
+  by the global keyframe), so long horizons run in bounded memory (DESIGN §7).
+
+  Returns:
+    The state after the segment and its :class:`Recording` (leading axis
+    ``n_keyframes``).
+  """
+  tpk, sub = spec.ticks_per_keyframe, spec.substeps
 
   def reading(tension: Array, tick: Array) -> Array:
     return realism.load_cell(tension, jax.random.fold_in(scenario.key, tick), params.realism)
@@ -271,14 +312,17 @@ def rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario: Scen
                     external_force=obs["external_force"])
     return carry, rec
 
-  # The load cell reads the tension of the initial state from the first tick on.
-  l0 = scenario.l0.astype(jnp.float32)
-  d_pos = mjx.tendon(model, mjx.kinematics(model, d))
-  tension0 = muscle.elastic_tension(d_pos.ten_length[np.asarray(spec.body.tendon_ids)] - l0,
-                                    params.muscle)
-  carry = (d, l0, scenario.delta_l_e0.astype(jnp.float32), tension0, _empty_obs(spec, model))
-  _, recording = jax.lax.scan(keyframe_fn, carry, jnp.arange(spec.n_keyframes))
-  return recording
+  carry = (state.data, state.l, state.delta_l_e, state.tension, _empty_obs(spec, model))
+  keyframes = jnp.asarray(first_keyframe, jnp.int32) + jnp.arange(n_keyframes)
+  (d, l, dle, tension, _), recording = jax.lax.scan(keyframe_fn, carry, keyframes)
+  return RolloutState(data=d, l=l, delta_l_e=dle, tension=tension), recording
+
+
+def rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario: Scenario,
+            spec: RolloutSpec) -> Recording:
+  """Run one scenario and record keyframe-rate signals (pure; vmap/jit it)."""
+  state = rollout_start(model, data0, params, scenario, spec)
+  return rollout_segment(model, params, scenario, state, 0, spec.n_keyframes, spec)[1]
 
 
 def _empty_obs(spec: RolloutSpec, model: mjx.Model) -> dict[str, Array]:
@@ -366,6 +410,124 @@ def compile_batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams,
   def run(params: SimParams, scenarios: Scenario) -> Recording:
     return compiled(model, data0, canonical_floats(params), canonical_floats(scenarios))
   return run
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "keep"))
+def _rollout_signals_jit(model: mjx.Model, data0: mjx.Data, params: SimParams,
+                         scenarios: Scenario, spec: RolloutSpec, keep: tuple[str, ...]
+                         ) -> dict[str, Array]:
+  rec = jax.vmap(lambda p, s: rollout(model, data0, p, s, spec))(params, scenarios)
+  return {k: getattr(rec, k) for k in keep}  # the rest is never materialised
+
+
+@functools.partial(jax.jit, static_argnames=("spec",))
+def _rollout_start_jit(model: mjx.Model, data0: mjx.Data, params: SimParams,
+                       scenarios: Scenario, spec: RolloutSpec) -> RolloutState:
+  return jax.vmap(lambda p, s: rollout_start(model, data0, p, s, spec))(params, scenarios)
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "n_keyframes", "keep"))
+def _rollout_segment_jit(model: mjx.Model, params: SimParams, scenarios: Scenario,
+                         state: RolloutState, first_keyframe: Array, spec: RolloutSpec,
+                         n_keyframes: int, keep: tuple[str, ...]
+                         ) -> tuple[RolloutState, dict[str, Array]]:
+  state, rec = jax.vmap(lambda p, s, st: rollout_segment(
+      model, p, s, st, first_keyframe, n_keyframes, spec))(params, scenarios, state)
+  return state, {k: getattr(rec, k) for k in keep}
+
+
+def rollout_programs_compiled() -> int:
+  """How many rollout programs (shapes × static settings) this process has compiled — for
+  checking that a sweep compiles no more than one run."""
+  return sum(f._cache_size() for f in (batch_rollout_jit, _rollout_signals_jit,
+                                       _rollout_start_jit, _rollout_segment_jit))
+
+
+def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
+                         spec: RolloutSpec, *, chunk: int,
+                         keep: Sequence[str] = ("theta",),
+                         outputs: Sequence[str] | None = None,
+                         time_chunk: int | None = None,
+                         devices: Sequence[jax.Device] | None = None,
+                         callback: Callable[[int, int], None] | None = None
+                         ) -> dict[str, np.ndarray]:
+  """Batched rollouts of any size in bounded memory, on every local device.
+
+  The batch runs ``chunk`` rollouts per call of one compiled program (the last chunk
+  padded by repeating rows), so every batch size shares a compile and memory is bounded
+  by ``chunk``. Only the signals ``keep`` are computed into outputs and gathered to the
+  host after each chunk. With ``time_chunk`` the horizon runs in segments of that many
+  keyframes (state carried on the device; the same trajectory), so device memory does not
+  grow with ``T``. With several ``devices`` each chunk is sharded over them along the
+  batch axis (``NamedSharding``; the model is replicated): the same results as one device.
+
+  Args:
+    body: the simulated body.
+    params: batched parameters ``(B, ...)``.
+    scenarios: batched scenarios ``(B, ...)``.
+    spec: static rollout settings.
+    chunk: rollouts per compiled call (rounded up to a multiple of the device count).
+    keep: :class:`Recording` fields the compiled program computes.
+    outputs: the subset of ``keep`` returned (default: all of ``keep``); dropped per
+      chunk, so calls that need fewer signals can share one compiled program.
+    time_chunk: keyframes per segment (``None``: the whole horizon in one program).
+    devices: devices to shard over (``None``: all local devices).
+    callback: ``callback(done, total)`` after each chunk.
+
+  Returns:
+    ``{name: (B, T, ...) NumPy array}``.
+
+  Raises:
+    ConfigError: for inputs of the wrong shape or a bad ``chunk``/``time_chunk``.
+  """
+  batch = validate_scenarios(scenarios, spec, int(body.mj_model.nq))
+  validate_params(params, spec.body.n_muscles, int(body.mj_model.nv), batch)
+  keep = tuple(keep)
+  outputs = keep if outputs is None else tuple(outputs)
+  unknown = [k for k in keep + outputs if k not in Recording.__dataclass_fields__]
+  if unknown:
+    raise ConfigError(f"keep: unknown recording signal(s) {unknown}; valid: "
+                      f"{list(Recording.__dataclass_fields__)}")
+  if set(outputs) - set(keep):
+    raise ConfigError(f"outputs {sorted(set(outputs) - set(keep))} are not in keep {keep}")
+  if chunk < 1:
+    raise ConfigError(f"chunk must be >= 1, got {chunk}")
+  T = spec.n_keyframes
+  seg = T if time_chunk is None else int(time_chunk)
+  if seg < 1:
+    raise ConfigError(f"time_chunk must be >= 1 keyframe, got {time_chunk}")
+  devices = list(devices) if devices is not None else jax.local_devices()
+  chunk = -(-int(chunk) // len(devices)) * len(devices)
+  model, data0 = body.mjx_model, initial_data(body)
+  if len(devices) > 1:
+    mesh = Mesh(np.asarray(devices), ("batch",))
+    rows = NamedSharding(mesh, PartitionSpec("batch"))
+    model, data0 = jax.device_put((model, data0), NamedSharding(mesh, PartitionSpec()))
+    put = lambda tree: jax.device_put(tree, rows)
+  else:
+    put = lambda tree: jax.device_put(tree, devices[0])
+  done = [0]
+
+  def run(p: SimParams, s: Scenario) -> dict[str, Array]:
+    p, s = put(p), put(s)
+    if seg >= T:
+      out = _rollout_signals_jit(model, data0, p, s, spec, keep)
+    else:
+      state = _rollout_start_jit(model, data0, p, s, spec)
+      parts = []
+      for k0 in range(0, T, seg):
+        state, part = _rollout_segment_jit(model, p, s, state, jnp.int32(k0), spec,
+                                           min(seg, T - k0), keep)
+        parts.append(jax.device_get(part))  # off the device before the next segment
+      out = {k: np.concatenate([q[k] for q in parts], axis=1) for k in outputs}
+    out = jax.device_get({k: out[k] for k in outputs})
+    done[0] = min(done[0] + chunk, batch)
+    if callback is not None:
+      callback(done[0], batch)
+    return out
+
+  return batching.map_chunks(run, canonical_floats(params), canonical_floats(scenarios),
+                             chunk=chunk, host=True)
 
 
 def canonical_floats(tree):

@@ -39,7 +39,7 @@ from flax import struct
 from mjx_musc import batching, body_model, compensation, control, human, scenarios, simulate
 from mjx_musc.body import Body
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import SimParams, broadcast_params, validate_params
+from mjx_musc.params import SimParams, broadcast_params
 
 Array = jax.Array
 #: Postures per call of a body model's batched CTRL.
@@ -114,12 +114,16 @@ class BodyModel:
     h_theta: EST, ``h_θ(f, l) → θ`` (leading axes batched).
     ctrl: CTRL for ``(P, n_joints)`` targets → :class:`~mjx_musc.body_model.CtrlSolution`
       with leading axis ``P``.
+    stiffness: the stiffness-control constants (``K``, ``f_bias``) inside CTRL's
+      ``l_ref = h_l(θ, f_ref) + l_comp(f_ref)`` (:func:`retarget_commands` moves commands
+      to other constants).
   """
 
   name: str
   h_l: Callable[[Array, Array], Array]
   h_theta: Callable[[Array, Array], Array]
   ctrl: Callable[[Array], body_model.CtrlSolution]
+  stiffness: control.StiffnessControlParams
 
 
 def mae_body_model(model: Any, body: Body, nominal: SimParams, *, f_min: float = 20.0,
@@ -131,7 +135,8 @@ def mae_body_model(model: Any, body: Body, nominal: SimParams, *, f_min: float =
     fn = lambda th: mae.batch_ctrl(model, body, nominal, th, f_min=f_min, reg=reg,
                                    iterations=iterations)
     return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
-  return BodyModel(name="mae", h_l=mae.h_l(model), h_theta=mae.h_theta(model), ctrl=ctrl)
+  return BodyModel(name="mae", h_l=mae.h_l(model), h_theta=mae.h_theta(model), ctrl=ctrl,
+                   stiffness=nominal.stiffness)
 
 
 @functools.partial(jax.jit, static_argnames=("body", "f_min", "reg", "iterations"))
@@ -150,7 +155,8 @@ def exact_body_model(body: Body, nominal: SimParams, *, f_min: float = 20.0, reg
     fn = lambda th: _exact_ctrl(body, nominal, th, f_min=f_min, reg=reg, iterations=iterations)
     return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
   return BodyModel(name="exact", h_l=body_model.analytic_h_l(body, nominal),
-                   h_theta=body_model.analytic_h_theta(body, nominal), ctrl=ctrl)
+                   h_theta=body_model.analytic_h_theta(body, nominal), ctrl=ctrl,
+                   stiffness=nominal.stiffness)
 
 
 # ------------------------------------------------------------------------ the protocol
@@ -162,7 +168,8 @@ class Original:
 
   Attributes:
     theta_ref: ``(T, n_joints)`` target joint angles, rad.
-    l_ref: ``(T, n)`` CTRL's muscle-length commands, m.
+    l_ref: ``(T, n)`` CTRL's muscle-length commands, m (``(P, T, n)`` in a sweep: one per
+      point's stiffness-control constants).
     f_ref: ``(T, n)`` CTRL's tensions, N.
     qpos0: ``(nq,)`` start posture (``θ_ref_0``, at rest).
     l0: ``(n,)`` motor-side start lengths: where stiffness control puts the motor at
@@ -176,13 +183,36 @@ class Original:
   l0: Array
 
 
+def retarget_commands(l_ref: Array, f_ref: Array, from_stiffness: control.StiffnessControlParams,
+                      to_stiffness: control.StiffnessControlParams) -> Array:
+  """CTRL's commands for other stiffness-control constants:
+  ``l_ref − l_comp(f_ref; K, f_bias) + l_comp(f_ref; K', f_bias')`` (paper eq. 1), m.
+
+  The body-side length ``h_l(θ, f_ref)`` does not depend on the controller; only the
+  compensation term does. Shapes broadcast (e.g. ``(T, n)`` commands with ``(P, 1, n)``
+  constants give ``(P, T, n)``).
+  """
+  return (l_ref - control.stiffness_compensation(f_ref, from_stiffness)
+          + control.stiffness_compensation(f_ref, to_stiffness))
+
+
 def plan_original(body: Body, model: BodyModel, nominal: SimParams, theta_ref: Array
                   ) -> Original:
-  """CTRL of every keyframe of ``θ_ref`` ``(T, n_joints)`` (paper eq. 2)."""
+  """CTRL of every keyframe of ``θ_ref`` ``(T, n_joints)`` (paper eq. 2).
+
+  ``nominal`` gives the robot's stiffness-control constants; with a leading axis of sweep
+  points (leaves ``(P, n)``) ``l_ref`` is ``(P, T, n)`` (``f_ref`` and the motor start
+  ``l0 = h_l(θ_ref_0, f_ref_0)`` come from the body model alone).
+  """
   theta_ref = jnp.asarray(theta_ref, jnp.float32)
   sol = model.ctrl(theta_ref)
-  l0 = sol.l_ref[0] - control.stiffness_compensation(sol.f_ref[0], nominal.stiffness)
-  return Original(theta_ref=theta_ref, l_ref=sol.l_ref, f_ref=sol.f_ref,
+  k = nominal.stiffness
+  if jnp.ndim(k.stiffness) == 2:
+    k = jax.tree.map(lambda x: x[:, None, :], k)  # (P, 1, n) over keyframes
+  l_ref = retarget_commands(sol.l_ref, sol.f_ref, model.stiffness, k)
+  # Where stiffness control puts the motor at f = f_ref_0: l_ref_0 − l_comp(f_ref_0).
+  l0 = sol.l_ref[0] - control.stiffness_compensation(sol.f_ref[0], model.stiffness)
+  return Original(theta_ref=theta_ref, l_ref=l_ref, f_ref=sol.f_ref,
                   qpos0=scenarios.full_qpos(body, theta_ref[0]), l0=l0)
 
 
@@ -215,49 +245,31 @@ def motion_scenarios(original: Original, commands: Array, keys: Array,
 
 
 def with_limiter(params: SimParams, enabled: Array) -> SimParams:
-  """Batched parameters ``(B, ...)`` with the tension limiter on (1) or off (0) per row."""
-  params = broadcast_params(params, int(enabled.shape[0]))
+  """Batched parameters ``(B, ...)`` with the tension limiter on (1) or off (0) per row.
+
+  ``params`` is one parameter set (broadcast to every row) or already batched ``(B, ...)``.
+  """
+  batch = int(enabled.shape[0])
+  if jnp.ndim(params.force_scale) == 0:
+    params = broadcast_params(params, batch)
   on = jnp.broadcast_to(jnp.asarray(enabled, jnp.float32)[:, None],
                         params.limiter.enabled.shape)
   return params.replace(limiter=params.limiter.replace(enabled=on))
 
 
-def batch_rollout_chunks(body: Body, params: SimParams, scen: simulate.Scenario,
-                         spec: simulate.RolloutSpec, *, chunk: int,
-                         keep: Sequence[str] = ("theta",),
-                         callback: Callable[[int, int], None] | None = None
-                         ) -> dict[str, np.ndarray]:
-  """:func:`mjx_musc.simulate.batch_rollout` in fixed-size chunks (one compile for every
-  batch size), keeping only the signals ``keep`` of the :class:`Recording` on the host.
+def point_rows(points: Any, repeats: int) -> Any:
+  """Each sweep point's leaves ``(P, ...)`` repeated for ``repeats`` consecutive rows:
+  ``(P · repeats, ...)`` (rows ordered point-major)."""
+  return jax.tree.map(lambda x: jnp.repeat(jnp.asarray(x), repeats, axis=0), points)
 
-  Args:
-    body: the simulated body.
-    params: batched parameters ``(B, ...)``.
-    scen: batched scenarios ``(B, ...)``.
-    spec: static rollout settings.
-    chunk: rollouts per compiled call; the last chunk is padded (rows repeated).
-    keep: recording fields returned.
-    callback: ``callback(done, total)`` after each chunk.
 
-  Returns:
-    ``{name: (B, T, ...) array}``.
-  """
-  batch = simulate.validate_scenarios(scen, spec, int(body.mj_model.nq))
-  validate_params(params, body.n_muscles, int(body.mj_model.nv), batch)
-  data0 = simulate.initial_data(body)
-  done = [0]
-
-  def run(p: SimParams, s: simulate.Scenario) -> dict[str, Array]:
-    rec = simulate.batch_rollout_jit(body.mjx_model, data0, p, s, spec)
-    out = jax.block_until_ready({k: getattr(rec, k) for k in keep})
-    done[0] = min(done[0] + chunk, batch)
-    if callback is not None:
-      callback(done[0], batch)
-    return out
-
-  out = batching.map_chunks(run, simulate.canonical_floats(params),
-                            simulate.canonical_floats(scen), chunk=chunk)
-  return {k: np.asarray(v) for k, v in jax.device_get(out).items()}
+def teaching_keys(key: Array, n_teachings: int, n_limiter: int) -> Array:
+  """``(L, N, 2)`` load-cell noise keys: teaching ``i`` under limiter setting ``j`` draws
+  ``fold_in(split(key, N)[i], j)``, so teaching ``i`` is the same whatever ``N`` is
+  (a run with more teachings extends one with fewer)."""
+  per = jax.random.split(key, n_teachings)
+  return jax.vmap(lambda j: jax.vmap(lambda k: jax.random.fold_in(k, j))(per))(
+      jnp.arange(n_limiter))
 
 
 TEACHING_SIGNALS = ("l", "f", "delta_l_e", "theta", "tension", "external_force")
@@ -279,41 +291,126 @@ class Reproduction:
 
 def reproduction_commands(methods: Sequence[compensation.Method], model: BodyModel,
                           nominal: SimParams, original: Original, l_data: Array, f_data: Array,
-                          delta_l_e: Array, *, muscle_mask: Array | None = None
-                          ) -> Reproduction:
+                          delta_l_e: Array, *, muscle_mask: Array | None = None,
+                          l_ref: Array | None = None) -> Reproduction:
   """Reproduction commands of every method from teaching data ``(B, T, n)``.
 
   Muscle-based methods send ``l_ref + Δl`` with ``Δl`` the sum of their terms
   (:func:`mjx_musc.compensation.all_delta_l`; ``muscle_mask`` leaves muscles out);
   THETA sends CTRL of ``θ_est = h_θ(f_data, l_data)``.
+
+  Args:
+    nominal: the robot's stiffness-control constants: one set, or one per teaching row
+      (leaves ``(B, n)``, a sweep).
+    l_ref: the original commands of each row ``(B, T, n)`` (default ``original.l_ref``).
   """
-  terms = _terms(model.h_l, model.h_theta, nominal.stiffness, l_data, f_data,
-                 original.f_ref, delta_l_e)
+  stiffness = nominal.stiffness
+  terms = _terms(model.h_l, model.h_theta, stiffness, l_data, f_data, original.f_ref,
+                 delta_l_e)
   delta = compensation.all_delta_l(methods, terms, muscle_mask)  # (M, B, T, n)
-  commands = original.l_ref + delta
+  commands = (original.l_ref if l_ref is None else l_ref) + delta
   if any(m.joint_based for m in methods):
     theta_est = terms.theta_est
     sol = model.ctrl(theta_est.reshape(-1, theta_est.shape[-1]))
-    theta_cmd = sol.l_ref.reshape(l_data.shape)
+    if jnp.ndim(stiffness.stiffness) == 2:
+      stiffness = jax.tree.map(lambda x: x[:, None, :], stiffness)  # (B, 1, n)
+    theta_cmd = retarget_commands(sol.l_ref.reshape(l_data.shape),
+                                  sol.f_ref.reshape(l_data.shape), model.stiffness, stiffness)
     joint = jnp.asarray([m.joint_based for m in methods])[:, None, None, None]
     commands = jnp.where(joint, theta_cmd[None], commands)
   return Reproduction(commands=commands, terms=terms)
 
 
+@functools.partial(jax.jit, static_argnames=("h_l", "h_theta"))
+def _terms_jit(h_l, h_theta, stiffness, l_data, f_data, f_ref, delta_l_e):
+  return compensation.compensation_terms(h_l, h_theta, stiffness, l_data=l_data,
+                                         f_data=f_data, f_ref=f_ref, delta_l_e=delta_l_e)
+
+
 def _terms(h_l, h_theta, stiffness, l_data, f_data, f_ref, delta_l_e):
-  # One jitted function of the body model's closures, in chunks of teachings.
-  fn = jax.jit(lambda l, f, e: compensation.compensation_terms(
-      h_l, h_theta, stiffness, l_data=l, f_data=f, f_ref=f_ref, delta_l_e=e))
+  # One compiled program per body model (its closures are static), in chunks of
+  # teachings; ``stiffness`` is one set or one per teaching row ``(B, n)``.
   f32 = lambda x: jnp.asarray(x, jnp.float32)
-  return batching.map_chunks(fn, f32(l_data), f32(f_data), f32(delta_l_e),
-                             chunk=min(64, int(l_data.shape[0])))
+  b = int(l_data.shape[0])
+  per_row = jax.tree.map(lambda x: jnp.broadcast_to(f32(x), (b,) + jnp.shape(x)[-1:])[:, None],
+                         stiffness)  # (B, 1, n): broadcasts over keyframes
+  fn = lambda k, l, f, e: _terms_jit(h_l, h_theta, k, l, f, f32(f_ref), e)
+  return batching.map_chunks(fn, per_row, f32(l_data), f32(f_data), f32(delta_l_e),
+                             chunk=min(64, b))
+
+
+def teaching_batch(original: Original, points: SimParams, pushes: human.PushProfile,
+                   limiter_enabled: np.ndarray, key: Array, key_original: Array
+                   ) -> tuple[SimParams, simulate.Scenario]:
+  """Parameters and scenarios of every teaching rollout, then the force-free originals.
+
+  Rows: ``(point, limiter, teaching)`` — the same ``N`` pushes under every limiter
+  setting and point, noise of :func:`teaching_keys` — followed by one rollout of the
+  original motion without force per ``(point, limiter)``. Commands are ``l_ref``.
+
+  Args:
+    original: the original motion (``l_ref`` per point, ``(P, T, n)``).
+    points: simulated hardware per point, leaves ``(P, ...)``.
+    pushes: ``N`` pushes.
+    limiter_enabled: ``(L,)`` 0/1.
+    key: noise key of the teachings.
+    key_original: noise key of the originals.
+
+  Returns:
+    ``(params, scenarios)`` with ``P · L · (N + 1)`` rows.
+  """
+  n_pt, n_teach = int(np.shape(points.force_scale)[0]), int(np.shape(pushes.start)[0])
+  lim = np.asarray(limiter_enabled, np.float32)
+  n_lim = lim.shape[0]
+  per_point = n_lim * n_teach
+  tile = lambda x, n: jnp.tile(x, (n,) + (1,) * (jnp.ndim(x) - 1))
+  push = jax.tree.map(lambda a, b: jnp.concatenate([a, b]),
+                      jax.tree.map(lambda x: tile(x, n_pt * n_lim), pushes),
+                      silent(pushes, n_pt * n_lim))
+  cat = lambda a, b: jax.tree.map(lambda x, y: jnp.concatenate([x, y]), a, b)
+  commands = cat(point_rows(original.l_ref, per_point), point_rows(original.l_ref, n_lim))
+  keys = jnp.concatenate([tile(teaching_keys(key, n_teach, n_lim).reshape(per_point, -1), n_pt),
+                          tile(jax.random.split(key_original, n_lim), n_pt)])
+  on = np.concatenate([np.tile(np.repeat(lim, n_teach), n_pt), np.tile(lim, n_pt)])
+  params = cat(point_rows(points, per_point), point_rows(points, n_lim))
+  return (with_limiter(params, jnp.asarray(on)), motion_scenarios(original, commands, keys, push))
+
+
+def reproduction_batch(original: Original, points: SimParams, commands: np.ndarray,
+                       pushes: human.PushProfile, n_limiter: int, key: Array
+                       ) -> tuple[SimParams, simulate.Scenario]:
+  """Parameters and scenarios of every reproduction: no external force, the limiter off.
+
+  Args:
+    original: the original motion (its start).
+    points: simulated hardware per point, leaves ``(P, ...)``.
+    commands: ``(M, P · L · N, T, n)`` every method's commands per teaching row.
+    pushes: the teachings' pushes (only their tree shapes are used).
+    n_limiter: ``L``.
+    key: noise key of the reproductions: every method's reproduction of a teaching
+      draws the same load-cell noise (paired), at every point.
+
+  Returns:
+    ``(params, scenarios)`` with rows ``(point, limiter, teaching, method)``.
+  """
+  n_meth, n_rows = int(commands.shape[0]), int(commands.shape[1])
+  n_pt, n_teach = int(np.shape(points.force_scale)[0]), int(np.shape(pushes.start)[0])
+  per_point = n_limiter * n_teach
+  rows = n_rows * n_meth
+  cmd = np.moveaxis(np.asarray(commands), 0, 1).reshape((rows,) + commands.shape[2:])
+  keys = jnp.tile(jnp.repeat(teaching_keys(key, n_teach, n_limiter).reshape(per_point, -1),
+                             n_meth, axis=0), (n_pt, 1))
+  params = with_limiter(point_rows(points, per_point * n_meth), jnp.zeros(rows))
+  return params, motion_scenarios(original, cmd, keys, silent(pushes, rows))
 
 
 @struct.dataclass
 class TeachingResult:
   """Everything measured in :func:`teach_and_reproduce` (host NumPy arrays).
 
-  Leading axes: ``L`` limiter settings, ``N`` teachings, ``M`` methods, ``T`` keyframes.
+  Leading axes: ``L`` limiter settings, ``N`` teachings, ``M`` methods, ``T`` keyframes;
+  :func:`sweep_teach_and_reproduce` puts an axis ``P`` of sweep points before them
+  (and ``original.l_ref`` is then ``(P, T, n)``).
 
   Attributes:
     original: the original motion and its commands.
@@ -345,6 +442,7 @@ def teach_and_reproduce(
     pushes: human.PushProfile, methods: Sequence[compensation.Method], *,
     limiter_enabled: Sequence[bool] = (False, True), key: Array,
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
+    devices: Sequence[jax.Device] | None = None,
     say: Callable[[str], None] | None = None) -> TeachingResult:
   """The whole protocol for ``N`` teachings × limiter settings × methods.
 
@@ -360,82 +458,110 @@ def teach_and_reproduce(
     methods: the compensation methods.
     limiter_enabled: the limiter settings of the teachings (reproductions run with the
       limiter off).
-    key: PRNG key of the load-cell noise (teaching and reproduction draw independently).
+    key: PRNG key of the load-cell noise (teaching and reproduction draw independently;
+      :func:`teaching_keys`).
     spec: static rollout settings (``n_keyframes`` = ``T``).
     chunk: rollouts per compiled call.
     muscle_mask: ``(n,)`` muscles compensated (1) or left out (0).
+    devices: devices the rollouts are sharded over (``None``: all local devices).
     say: progress printer.
 
   Returns:
     The :class:`TeachingResult`.
   """
+  one = lambda p: jax.tree.map(lambda x: jnp.asarray(x)[None], p)
+  res = sweep_teach_and_reproduce(
+      body, one(params), one(nominal), model, theta_ref, pushes, methods,
+      limiter_enabled=limiter_enabled, key=key, spec=spec, chunk=chunk,
+      muscle_mask=muscle_mask, devices=devices, say=say)
+  first = lambda tree: jax.tree.map(lambda x: x[0], tree)
+  return res.replace(original=res.original.replace(l_ref=res.original.l_ref[0]),
+                     teaching=first(res.teaching), original_theta=res.original_theta[0],
+                     terms=first(res.terms), theta_rep=res.theta_rep[0],
+                     tension_rep=res.tension_rep[0], error=first(res.error))
+
+
+def sweep_teach_and_reproduce(
+    body: Body, points: SimParams, nominal_points: SimParams, model: BodyModel,
+    theta_ref: Array, pushes: human.PushProfile, methods: Sequence[compensation.Method], *,
+    limiter_enabled: Sequence[bool] = (False, True), key: Array,
+    spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
+    devices: Sequence[jax.Device] | None = None,
+    say: Callable[[str], None] | None = None) -> TeachingResult:
+  """:func:`teach_and_reproduce` at ``P`` parameter points in one batch.
+
+  Every point replays the same original motion with the same ``N`` pushes and the same
+  load-cell noise draws (common random numbers: differences between points are the
+  parameters' effect); only the parameters differ. All rollouts of all points go through
+  one compiled rollout program (fixed ``chunk``), the compensation terms through one
+  compiled program, so a sweep over any number of points of traced parameters compiles
+  what a single run compiles.
+
+  Args:
+    points: the simulated hardware per point, leaves ``(P, ...)``.
+    nominal_points: the robot's controller constants per point (``K``, ``f_bias``
+      enter the compensation ``Δl_s`` and the motor's start), leaves ``(P, ...)``.
+    Others as :func:`teach_and_reproduce`.
+
+  Returns:
+    A :class:`TeachingResult` whose arrays lead with ``P``.
+  """
   say = say or (lambda _: None)
   seconds: dict[str, float] = {}
+  n_pt = int(np.shape(points.force_scale)[0])
   n_teach = int(np.shape(pushes.start)[0])
   n_lim, n_meth = len(limiter_enabled), len(methods)
   lim = np.asarray(limiter_enabled, np.float32)
   if spec.n_keyframes != np.shape(theta_ref)[0]:
     raise ConfigError(f"theta_ref has {np.shape(theta_ref)[0]} keyframes, spec "
                       f"{spec.n_keyframes}")
+  if int(np.shape(nominal_points.force_scale)[0]) != n_pt:
+    raise ConfigError(f"nominal_points has {np.shape(nominal_points.force_scale)[0]} points, "
+                      f"points {n_pt}")
   # One chunk size for every rollout batch: one compiled program.
-  chunk = int(max(1, min(chunk, n_lim * (n_teach + 1))))
+  chunk = int(max(1, min(chunk, n_pt * n_lim * (n_teach + 1))))
   k_orig, k_teach, k_rep = jax.random.split(key, 3)
   progress = lambda what: (lambda done, total: say(f"      {what}: {done}/{total} rollouts"))
 
   t0 = time.perf_counter()
-  original = jax.device_get(plan_original(body, model, nominal, theta_ref))
-  T = spec.n_keyframes
+  original = jax.device_get(plan_original(body, model, nominal_points, theta_ref))
   seconds["original"] = time.perf_counter() - t0
 
-  # Teaching: rows (limiter, teaching), the same pushes under every limiter setting,
-  # then one force-free rollout of the original motion per limiter setting.
   t0 = time.perf_counter()
-  lim_rows = np.repeat(lim, n_teach)
-  tile = lambda x: jnp.tile(x, (n_lim,) + (1,) * (x.ndim - 1))
-  rows_push = jax.tree.map(lambda a, b: jnp.concatenate([tile(a), b]), pushes,
-                           silent(pushes, n_lim))
-  n_rows = n_lim * (n_teach + 1)
-  teach_cmd = jnp.broadcast_to(original.l_ref, (n_rows, T) + original.l_ref.shape[1:])
-  keys = jnp.concatenate([jax.random.split(k_teach, n_lim * n_teach),
-                          jax.random.split(k_orig, n_lim)])
-  out = batch_rollout_chunks(
-      body, with_limiter(params, jnp.asarray(np.concatenate([lim_rows, lim]))),
-      motion_scenarios(original, teach_cmd, keys, rows_push), spec, chunk=chunk,
-      keep=TEACHING_SIGNALS, callback=progress("original and teaching"))
-  teach = {k: v[:n_lim * n_teach] for k, v in out.items()}
-  orig = {k: v[n_lim * n_teach:] for k, v in out.items()}
+  per_point = n_lim * n_teach
+  row_params, row_scen = teaching_batch(original, points, pushes, lim, k_teach, k_orig)
+  out = simulate.batch_rollout_chunks(
+      body, row_params, row_scen, spec, chunk=chunk, keep=TEACHING_SIGNALS, devices=devices,
+      callback=progress("original and teaching"))
+  teach = {k: v[:n_pt * per_point] for k, v in out.items()}
+  orig = {k: v[n_pt * per_point:] for k, v in out.items()}
   seconds["teaching"] = time.perf_counter() - t0
 
   t0 = time.perf_counter()
-  rep = reproduction_commands(methods, model, nominal, original, jnp.asarray(teach["l"]),
-                              jnp.asarray(teach["f"]), jnp.asarray(teach["delta_l_e"]),
-                              muscle_mask=muscle_mask)
-  commands = jax.device_get(rep.commands)  # (M, L·N, T, n)
+  rep = reproduction_commands(methods, model, point_rows(nominal_points, per_point), original,
+                              jnp.asarray(teach["l"]), jnp.asarray(teach["f"]),
+                              jnp.asarray(teach["delta_l_e"]), muscle_mask=muscle_mask,
+                              l_ref=point_rows(original.l_ref, per_point))
+  commands = jax.device_get(rep.commands)  # (M, P·L·N, T, n)
   terms = jax.device_get(rep.terms)
   seconds["compensation"] = time.perf_counter() - t0
 
-  # Reproduction: rows (limiter, teaching, method); no external force, limiter off.
   t0 = time.perf_counter()
-  rows = n_lim * n_teach * n_meth
-  rep_cmd = np.moveaxis(commands, 0, 1).reshape((rows, T) + commands.shape[-1:])
-  out = batch_rollout_chunks(
-      body, with_limiter(params, jnp.zeros(rows)),
-      # Every method's reproduction of a teaching draws the same load-cell noise (paired).
-      motion_scenarios(original, rep_cmd,
-                       jnp.repeat(jax.random.split(k_rep, n_lim * n_teach), n_meth, axis=0),
-                       silent(pushes, rows)),
-      spec, chunk=chunk,
-      keep=("theta", "tension"), callback=progress("reproduction"))
+  row_params, row_scen = reproduction_batch(original, points, commands, pushes, n_lim, k_rep)
+  out = simulate.batch_rollout_chunks(
+      # The teachings' program (same signals computed), so one rollout program serves all.
+      body, row_params, row_scen, spec, chunk=chunk, keep=TEACHING_SIGNALS,
+      outputs=("theta", "tension"), devices=devices, callback=progress("reproduction"))
   seconds["reproduction"] = time.perf_counter() - t0
 
   shape = lambda x, *lead: x.reshape(lead + x.shape[1:])
-  theta_data = shape(teach["theta"], n_lim, n_teach)
-  theta_rep = shape(out["theta"], n_lim, n_teach, n_meth)
-  error = jax.device_get(compensation.reproduction_error(theta_data[:, :, None], theta_rep))
+  theta_data = shape(teach["theta"], n_pt, n_lim, n_teach)
+  theta_rep = shape(out["theta"], n_pt, n_lim, n_teach, n_meth)
+  error = jax.device_get(compensation.reproduction_error(theta_data[:, :, :, None], theta_rep))
   return TeachingResult(
       original=original, limiter_enabled=lim,
-      teaching={k: shape(v, n_lim, n_teach) for k, v in teach.items()},
-      original_theta=orig["theta"],
-      terms=jax.tree.map(lambda x: shape(np.asarray(x), n_lim, n_teach), terms),
-      theta_rep=theta_rep, tension_rep=shape(out["tension"], n_lim, n_teach, n_meth),
+      teaching={k: shape(v, n_pt, n_lim, n_teach) for k, v in teach.items()},
+      original_theta=shape(orig["theta"], n_pt, n_lim),
+      terms=jax.tree.map(lambda x: shape(np.asarray(x), n_pt, n_lim, n_teach), terms),
+      theta_rep=theta_rep, tension_rep=shape(out["tension"], n_pt, n_lim, n_teach, n_meth),
       error=jax.tree.map(np.asarray, error), seconds=seconds)

@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from mjx_musc import demo, mae_experiment, runs
+from mjx_musc import comparison, demo, mae_experiment, runs, sweep
 from mjx_musc.config import load_config, parse_config, to_yaml
 from cli_helpers import command as _command, env as _env  # tests/ is on sys.path
 
@@ -131,19 +131,21 @@ def test_sweep_jobs_lists_job_dirs_by_number(tmp_path):
   assert jobs[3].overrides == []
 
 
-@pytest.mark.parametrize("runner, module, overrides", [
-    ("run_demo", demo, TINY),
-    ("run_mae", mae_experiment, ["experiment=mae"]),
+@pytest.mark.parametrize("runner, module, patched, overrides", [
+    ("run_demo", demo, "load_body", TINY),
+    ("run_mae", mae_experiment, "load_body", ["experiment=mae"]),
+    ("run_comparison", comparison, "load_setup", ["experiment=comparison"]),
+    ("run_sweep", sweep, "load_setup", ["experiment=sweep"]),
 ])
-def test_runners_skip_a_completed_run_before_any_work(runner, module, overrides, tmp_path,
-                                                      monkeypatch, capsys):
+def test_runners_skip_a_completed_run_before_any_work(runner, module, patched, overrides,
+                                                      tmp_path, monkeypatch, capsys):
   path = _completed(tmp_path / "job", _config_yaml(overrides))
   before = _snapshot(path)
 
   def no_work(*args, **kwargs):
     raise AssertionError("a skipped run loads nothing")
 
-  monkeypatch.setattr(module, "load_body", no_work)
+  monkeypatch.setattr(module, patched, no_work)
   cfg = load_config(overrides + [f"run.dir={path}", "run.resume=true"])
   assert getattr(module, runner)(cfg) == path
   assert capsys.readouterr().out == f"skipped: {path} is complete (run.resume=true)\n"

@@ -176,3 +176,22 @@ def test_thousand_random_rollouts_have_no_nan(body, default_params, data0):
   mm.check_finite(rec, "1000 random rollouts")  # raises naming the scenarios
   peak = np.linalg.norm(np.asarray(rec.external_force), axis=-1).max()
   assert 20.0 < peak <= 50.0 + 1e-3  # the pushes really happened, within the limit
+
+
+def test_time_chunks_give_the_same_rollout(body, default_params):
+  """A horizon run in segments of 2 keyframes (state carried) = the whole horizon."""
+  B, T = 3, 5
+  sc = scenarios.random_push_scenarios(jax.random.PRNGKey(5), body, default_params, B, T,
+                                       max_force=40.0)
+  spec = mm.rollout_spec(body, T)
+  pb = mm.broadcast_params(default_params, B)
+  keep = ("theta", "f", "delta_l_e", "tension")
+  whole = mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=keep)
+  parts = mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=keep,
+                                           time_chunk=2)
+  for k in keep:
+    assert whole[k].shape == (B, T) + whole[k].shape[2:]
+    np.testing.assert_allclose(parts[k], whole[k], rtol=1e-4,
+                               atol=1e-4 * max(1.0, np.abs(whole[k]).max()))
+  with pytest.raises(mm.ConfigError, match="keep: unknown"):
+    mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=("nope",))

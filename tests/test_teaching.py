@@ -125,8 +125,9 @@ def test_the_same_pushes_are_taught_with_the_limiter_off_and_on(exact_teachings)
   np.testing.assert_allclose(force[0], force[1], atol=0.5)
 
 
-def _linear_model(n: int, nj: int) -> teaching.BodyModel:
-  """A hand-built linear body model: ``h_l = Gθ − f/k``, EST its least-squares inverse."""
+def _linear_model(n: int, nj: int, stiffness) -> teaching.BodyModel:
+  """A hand-built linear body model: ``h_l = Gθ − f/k``, EST its least-squares inverse
+  (its CTRL's ``l_ref`` holds no stiffness compensation: ``stiffness`` says whose)."""
   rng = np.random.default_rng(0)
   G = jnp.asarray(rng.normal(size=(n, nj)) * 0.03, jnp.float32)
   k = 2e4
@@ -138,13 +139,14 @@ def _linear_model(n: int, nj: int) -> teaching.BodyModel:
     return body_model.CtrlSolution(l_ref=h_l(thetas, f), f_ref=f, tau=thetas * 0,
                                    G=jnp.broadcast_to(G, thetas.shape[:-1] + G.shape),
                                    residual=thetas * 0)
-  return teaching.BodyModel(name="linear", h_l=h_l, h_theta=h_theta, ctrl=ctrl)
+  return teaching.BodyModel(name="linear", h_l=h_l, h_theta=h_theta, ctrl=ctrl,
+                            stiffness=stiffness)
 
 
 def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
   """``l_ref + Δl`` of each method; masked muscles keep ``l_ref``; THETA is CTRL(θ_est)."""
   n, nj, B, T = 15, 5, 3, 4
-  model = _linear_model(n, nj)
+  model = _linear_model(n, nj, exact_params.stiffness)
   rng = np.random.default_rng(1)
   theta_ref = jnp.asarray(rng.uniform(0.2, 0.8, size=(T, nj)), jnp.float32)
   sol = model.ctrl(theta_ref)

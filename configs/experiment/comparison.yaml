@@ -36,6 +36,7 @@ teaching:              # random smooth pushes at the hand, one draw per teaching
   n_pushes: 3
   push_duration: [1.5, 4.0]   # s
   push_bandwidth: 1.0  # Hz, wobble
+  force_scale: 1.0     # multiplies every push (traced: a sweep axis)
 ctrl:                  # CTRL's tension solve (original motion and THETA)
   f_min: 20.0          # N
   iterations: 400

@@ -1,0 +1,369 @@
+"""Parameter sweeps of the comparison experiment in one compiled program.
+
+``mjx-musc experiment=sweep`` (:func:`run_sweep`) replays the comparison (paper §IV-B) at
+every point of a grid of traced parameters — ``f_max``, ``K``, ``f_bias``, force scale,
+friction, elastic degradation, sensor noise (:data:`mjx_musc.config.SWEEP_AXES`) — and
+tabulates ``E`` per point, limiter setting and method. All points run as one batch
+(:func:`mjx_musc.teaching.sweep_teach_and_reproduce`): parameters are traced arrays
+with a leading point axis, so the rollout program is compiled once whatever the number
+of points, as in MuJoCo Playground's ``vmap`` over ``in_axes`` trees. The number of
+teachings is an axis for free: ``E`` over the first ``n`` teachings (teaching ``i`` is
+the same for every ``N``). Axes that change shapes or the body model (MAE size, training
+data, the motion) are Hydra multirun jobs, one such sweep per job.
+
+Stages:
+
+1. load the body, the base parameters and the motion; build every point's parameters
+   (each point's config is the base config with the point's values, built by
+   :func:`mjx_musc.params.sim_params`, so a point equals a comparison run with the same
+   overrides and the same body model);
+2. the body model, once (trained on the base config, loaded, or exact);
+3. teach and reproduce at every point (same pushes and noise draws everywhere);
+4. ``sweep.csv``: one tidy long-format row per point × number of teachings × limiter ×
+   method (the axes' values, ``n``, mean, std, 95 % CI, median, rank, ratios);
+   ``sweep_points.csv`` (point → values, left-out teachings); ``E.npz`` (``E`` and
+   per-joint ``E`` of every teaching, no pickle);
+5. figures ``E_vs_<axis>.png``: ``E`` against each axis per method (other axes at the
+   values nearest their base config values).
+
+A teaching with NaN/inf at a point is left out of that point's statistics (paired over
+methods) and listed with the point's values; a point whose rollouts all failed gets
+``n = 0`` rows with NaN statistics, so one unstable corner never ends the sweep.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import pathlib
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from matplotlib.figure import Figure
+
+from mjx_musc import compensation, plotting, simulate, teaching
+from mjx_musc.body import Body
+from mjx_musc.comparison import (LIMITER_LABELS, body_model_for, e_table, load_setup,
+                                 nonfinite_teachings, teaching_pushes)
+from mjx_musc.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
+                             validate_sweep)
+from mjx_musc.demo import Progress, enable_compilation_cache
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.params import RealismConfig, SimParams, sim_params
+from mjx_musc.runs import RunDir, completed_run
+
+# ------------------------------------------------------------------------ the points
+
+
+def sweep_points(axes: Mapping[str, Sequence[float]], *, grid: bool = True
+                 ) -> list[dict[str, float]]:
+  """The sweep's points: every combination of the axes' values (``grid``), or the
+  ``k``-th values of every axis together.
+
+  Args:
+    axes: ``{dotted config key: values}`` (:func:`mjx_musc.config.sweep_axes`).
+    grid: Cartesian product (first axis slowest) or zip.
+
+  Returns:
+    ``P`` dicts ``{key: value}``.
+  """
+  keys = list(axes)
+  combos = itertools.product(*axes.values()) if grid else zip(*axes.values())
+  return [dict(zip(keys, map(float, c))) for c in combos]
+
+
+def get_value(cfg: Any, key: str) -> Any:
+  """The value of a dotted ``key`` of a config dataclass."""
+  node = cfg
+  for part in key.split("."):
+    node = getattr(node, part)
+  return node
+
+
+def point_config(cfg: Any, values: Mapping[str, float]) -> Any:
+  """A copy of ``cfg`` with the point's ``{dotted key: value}`` set."""
+  out = copy.deepcopy(cfg)
+  for key, value in values.items():
+    *path, leaf = key.split(".")
+    node = out
+    for part in path:
+      node = getattr(node, part)
+    if not hasattr(node, leaf):
+      raise ConfigError(f"experiment.axes.{key}: no such config key")
+    setattr(node, leaf, float(value))
+  return out
+
+
+def stack_params(trees: Sequence[SimParams]) -> SimParams:
+  """``P`` parameter sets → one with leaves ``(P, ...)``."""
+  return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
+
+
+def point_params(body: Body, cfg: Any, points: Sequence[Mapping[str, float]]
+                 ) -> tuple[SimParams, SimParams]:
+  """Every point's simulated hardware and the robot's nominal controller constants.
+
+  Each is :func:`mjx_musc.params.sim_params` of the point's config (the same code path
+  as a comparison run with those overrides), stacked along a leading axis ``P``.
+
+  Raises:
+    ConfigError: naming the point and the field of a bad value.
+  """
+  hw, nominal = [], []
+  for values in points:
+    c = point_config(cfg, values)
+    try:
+      hw.append(sim_params(body, c.controller, c.realism,
+                           force_scale=c.experiment.teaching.force_scale))
+      nominal.append(sim_params(body, c.controller, RealismConfig(enabled=False)))
+    except ConfigError as e:
+      raise ConfigError(f"experiment.axes: the point {dict(values)}: {e}") from None
+  return stack_params(hw), stack_params(nominal)
+
+
+def point_result(result: teaching.TeachingResult, p: int) -> teaching.TeachingResult:
+  """The :class:`~mjx_musc.teaching.TeachingResult` of point ``p`` of a sweep's result."""
+  first = lambda tree: jax.tree.map(lambda x: x[p], tree)
+  return result.replace(original=result.original.replace(l_ref=result.original.l_ref[p]),
+                        teaching=first(result.teaching),
+                        original_theta=result.original_theta[p], terms=first(result.terms),
+                        theta_rep=result.theta_rep[p], tension_rep=result.tension_rep[p],
+                        error=first(result.error))
+
+
+def valid_teachings(result: teaching.TeachingResult, names: Sequence[str], limiter: Sequence[bool]
+                    ) -> tuple[np.ndarray, list[dict[str, Any]]]:
+  """``(P, L, N)`` teachings kept at each point, and the left-out ones (with the point).
+
+  A point whose original motion is non-finite keeps none of its teachings.
+  """
+  n_pt = result.theta_rep.shape[0]
+  valid = np.zeros(result.theta_rep.shape[:3], bool)
+  excluded: list[dict[str, Any]] = []
+  for p in range(n_pt):
+    try:
+      bad, where = nonfinite_teachings(point_result(result, p), names)
+    except NonFiniteRolloutError as e:
+      excluded.append({"point": p, "original_motion": str(e)})
+      continue
+    valid[p] = ~bad
+    for rec in where:
+      rec["limiter"] = LIMITER_LABELS[bool(limiter[rec.pop("limiter_index")])]
+      excluded.append({"point": p, **rec})
+  return valid, excluded
+
+
+def teaching_counts(n_teachings: int, subsets: Sequence[int]) -> list[int]:
+  """The numbers of teachings tabulated: the subsets and ``N``, increasing."""
+  return sorted({int(n) for n in subsets} | {int(n_teachings)})
+
+
+def sweep_table(E: np.ndarray, valid: np.ndarray, methods: Sequence[str],
+                limiter: Sequence[bool], points: Sequence[Mapping[str, float]],
+                counts: Sequence[int]) -> list[dict[str, Any]]:
+  """The tidy long-format table: one row per point × number of teachings × limiter ×
+  method.
+
+  Args:
+    E: ``(P, L, N, M)`` reproduction errors, degrees.
+    valid: ``(P, L, N)`` teachings kept.
+    methods, limiter: names and settings of the ``M`` and ``L`` axes.
+    points: ``P`` dicts of axis values.
+    counts: numbers of teachings ``n``: statistics over the first ``n``.
+
+  Returns:
+    Rows ``point, <axis keys...>, n_teachings, limiter, method, n, mean_deg, std_deg,
+    ci95_low_deg, ci95_high_deg, median_deg, rank, ratio_to_NONE, ratio_to_THETA`` (``n``:
+    the teachings left after non-finite ones are dropped).
+  """
+  rows = []
+  for p, values in enumerate(points):
+    for n in counts:
+      block = e_table(E[p][:, :n], methods, limiter, valid[p][:, :n], empty_ok=True)
+      rows += [{"point": p, **values, "n_teachings": n, **r} for r in block]
+  return rows
+
+
+# ------------------------------------------------------------------------- figures
+
+
+def _slice(points: Sequence[Mapping[str, float]], axis: str, base: Mapping[str, float],
+           grid: bool) -> list[int]:
+  """Points along ``axis`` with every other axis at the value nearest its base."""
+  if not grid:
+    return sorted(range(len(points)), key=lambda p: points[p][axis])
+  others = {}
+  for key in points[0]:
+    if key != axis:
+      vals = sorted({pt[key] for pt in points})
+      others[key] = min(vals, key=lambda v: abs(v - base[key]))
+  idx = [p for p, pt in enumerate(points) if all(pt[k] == v for k, v in others.items())]
+  return sorted(idx, key=lambda p: points[p][axis])
+
+
+def e_against_axis_figure(rows: Sequence[Mapping[str, Any]], axis: str, point_ids: Sequence[int],
+                          points: Sequence[Mapping[str, float]], methods: Sequence[str],
+                          limiter: Sequence[bool], n_teachings: int, note: str) -> Figure:
+  """``E`` (mean, 95 % CI) against one axis, a line per method, a panel per limiter."""
+  fig = Figure(figsize=(5.0 * len(limiter), 3.8), layout="constrained")
+  axes = fig.subplots(1, len(limiter), squeeze=False)[0]
+  colors = plotting._colors(len(methods))
+  index = {(r["point"], r["limiter"], r["method"]): r for r in rows
+           if r["n_teachings"] == n_teachings}
+  x = np.asarray([points[p][axis] for p in point_ids])
+  for ax, on in zip(axes, limiter):
+    label = LIMITER_LABELS[bool(on)]
+    for mi, m in enumerate(methods):
+      rs = [index[(p, label, m)] for p in point_ids]
+      mean = np.asarray([r["mean_deg"] for r in rs])
+      lo = np.asarray([r["ci95_low_deg"] for r in rs])
+      hi = np.asarray([r["ci95_high_deg"] for r in rs])
+      ax.errorbar(x, mean, yerr=np.abs(np.stack([mean - lo, hi - mean])), marker="o",
+                  ms=3, capsize=2, lw=1.2, color=colors[mi], label=m)
+    ax.set_title(f"limiter {label}", fontsize="medium")
+    ax.set_xlabel(axis)
+    ax.grid(alpha=0.3)
+  axes[0].set_ylabel("E (deg), mean and 95 % CI")
+  axes[0].legend(ncol=3, fontsize="small")
+  fig.suptitle(f"E against {axis} ({n_teachings} teachings; {note})", fontsize="medium")
+  return fig
+
+
+# ------------------------------------------------------------------------- the run
+
+
+def _stage_count(cfg: SweepRunConfig) -> int:
+  exp = cfg.experiment
+  return 4 + (3 if exp.body_model == "mae" and exp.mae.checkpoint is None else 0)
+
+
+def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
+              overrides: Sequence[str] | None = None, verbose: bool = True) -> pathlib.Path:
+  """Run a parameter sweep of the comparison (module docstring); write a run directory.
+
+  Args:
+    cfg: a :class:`~mjx_musc.config.SweepRunConfig`, or a dict / composed Hydra config.
+    overrides: the command-line overrides, recorded in ``overrides.yaml``.
+    verbose: print progress and a summary.
+
+  Returns:
+    The run directory (holding ``COMPLETE``).
+
+  Raises:
+    ConfigError: bad config (before any directory is made), e.g. an axis that is not a
+      traced parameter or a value out of range at some point.
+  """
+  t_start = time.perf_counter()
+  cfg = validate_sweep(cfg) if isinstance(cfg, SweepRunConfig) else parse_config(cfg)
+  if not isinstance(cfg, SweepRunConfig):
+    raise TypeError(f"run_sweep needs experiment.kind=sweep, got {cfg.experiment.kind!r}")
+  exp = cfg.experiment
+  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume, verbose=verbose):
+    return done  # run.resume=true and this run is complete already
+  if cfg.run.jax_cache_dir:
+    enable_compilation_cache(cfg.run.jax_cache_dir)
+  progress = Progress(_stage_count(cfg), verbose)
+  methods = compensation.get_methods(exp.methods)
+  names = [m.name for m in methods]
+  limiter = [bool(x) for x in exp.limiter]
+  axes = sweep_axes(exp.axes)
+  points = sweep_points(axes, grid=exp.grid)
+  counts = teaching_counts(exp.n_teachings, exp.teachings)
+  shape = " × ".join(f"{k} [{len(v)}]" for k, v in axes.items())
+  progress.say(f"mjx-musc {exp.name}: {len(points)} points ({shape}"
+               f"{'' if exp.grid else ', zipped'}) × "
+               f"{exp.n_teachings} teachings × {len(limiter)} limiter setting(s) × "
+               f"{len(methods)} methods, on {jax.default_backend()} "
+               f"({jax.devices()[0].device_kind})")
+  with progress.stage("load", "loading body, parameters, points and the motion") as st:
+    setup = load_setup(cfg)
+    hw, nominal = point_params(setup.body, cfg, points)
+    st.note = f"{setup.note}; {len(points)} parameter points"
+
+  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
+                      resume=cfg.run.resume)
+  progress.say(f"      run directory: {run.path}")
+  metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
+                             "device": jax.devices()[0].device_kind,
+                             "devices": jax.local_device_count(), "points": len(points),
+                             "axes": axes, "grid": exp.grid}
+  with run:
+    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+    model = body_model_for(run, cfg, setup, progress, metrics)
+    spec = setup.spec
+    per_point = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
+    n_roll = len(points) * per_point
+    with progress.stage("teach", f"{len(points)} points × (original, {exp.n_teachings} "
+                        f"teachings × {len(limiter)} and their reproductions): {n_roll} "
+                        f"rollouts of {exp.motion.duration:g} s") as st:
+      pushes, k_noise = teaching_pushes(exp)
+      compiled0 = simulate.rollout_programs_compiled()
+      result = teaching.sweep_teach_and_reproduce(
+          setup.body, hw, nominal, model, setup.theta_ref, pushes, methods,
+          limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
+          muscle_mask=setup.mask, say=progress.say)
+      steps = n_roll * spec.physics_steps
+      run_s = result.seconds["teaching"] + result.seconds["reproduction"]
+      metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
+                             "physics_steps": steps,
+                             "physics_steps_per_s": steps / max(run_s, 1e-9),  # compiles in
+                             "rollout_programs_compiled":
+                                 simulate.rollout_programs_compiled() - compiled0}
+      st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
+
+    with progress.stage("table", "sweep table, per-teaching E") as st:
+      valid, excluded = valid_teachings(result, names, limiter)
+      if excluded:
+        progress.say(f"      WARNING: {len(excluded)} teaching(s)/point(s) with NaN/inf left "
+                     f"out of the statistics: {excluded[:5]}")
+      rows = sweep_table(result.error.E, valid, names, limiter, points, counts)
+      run.write_csv("sweep.csv", rows)
+      n_valid = valid.sum(axis=(1, 2))
+      run.write_csv("sweep_points.csv", [
+          {"point": p, **pt, "valid_teachings": int(n_valid[p]),
+           "excluded_teachings": int(valid[p].size - n_valid[p])}
+          for p, pt in enumerate(points)])
+      run.save_npz("E.npz", {
+          "E": result.error.E, "E_per_joint": result.error.per_joint, "valid": valid,
+          "axis_names": np.asarray(list(axes)),
+          "point_values": np.asarray([[pt[k] for k in axes] for pt in points]),
+          "methods": np.asarray(names), "limiter": np.asarray(limiter)})
+      metrics["excluded"] = excluded
+      st.note = "sweep.csv, sweep_points.csv, E.npz"
+
+    with progress.stage("plot", "E against each axis") as st:
+      base = {k: float(get_value(cfg, k)) for k in axes}
+      files = []
+      for axis in axes:
+        ids = _slice(points, axis, base, exp.grid)
+        others = {k: points[ids[0]][k] for k in axes if k != axis}
+        note = ("others: " + ", ".join(f"{k}={v:g}" for k, v in others.items())
+                if exp.grid and others else ("axes zipped" if others else "one axis"))
+        fig = e_against_axis_figure(rows, axis, ids, points, names, limiter,
+                                    exp.n_teachings, note)
+        name = f"E_vs_{axis}.png"
+        plotting.save_figure(fig, run.file(name))
+        files.append(name)
+      st.note = ", ".join(files)
+
+    metrics["stage_s"] = dict(progress.seconds)
+    metrics["total_s"] = time.perf_counter() - t_start
+    run.write_json("metrics.json", metrics)
+
+  if verbose:
+    best = {}
+    for r in rows:
+      if r["n_teachings"] == exp.n_teachings and r["rank"] == 1:
+        best.setdefault(r["limiter"], {}).setdefault(r["method"], 0)
+        best[r["limiter"]][r["method"]] += 1
+    print()
+    for label, wins in best.items():
+      print(f"limiter {label}: most accurate method per point: "
+            + ", ".join(f"{m} at {k}/{len(points)}" for m, k in
+                        sorted(wins.items(), key=lambda kv: -kv[1])))
+    print(f"done in {metrics['total_s']:.1f} s: {run.path}")
+  return run.path

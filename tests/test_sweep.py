@@ -1,0 +1,122 @@
+"""Parameter sweeps (mjx_musc.sweep): one compiled program for any number of points,
+results equal to separate comparison runs of the same points, the tidy table, figures and
+bad axes.
+
+Shapes: the exact body model, a 1 s motion (5 keyframes), 2 teachings with the limiter
+on, methods ALL and NONE, rollouts in chunks of 3 (the comparison's whole batch, so the
+sweep and the separate runs go through the same compiled program).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from mjx_musc import comparison, runs, sweep
+from mjx_musc.config import SweepRunConfig, load_config
+from mjx_musc.errors import ConfigError
+
+START = "[0.15,0.85,0.75,0.85,0.3]"
+BASE = ["run.jax_cache_dir=null", "experiment.n_teachings=2", "experiment.teachings=[1]",
+        "experiment.motion.duration=1.0", f"experiment.motion.waypoints=[{START}]",
+        "experiment.motion.times=[0.0]", "experiment.teaching.n_pushes=1",
+        "experiment.teaching.push_duration=[0.5,1.0]", "experiment.teaching.max_force=30",
+        "experiment.body_model=exact", "experiment.methods=[ALL,NONE]",
+        "experiment.limiter=[true]", "experiment.batch_size=3"]
+# 3 axes × 4 values: 64 points.
+AXES = ["experiment.axes.controller.limiter.f_max=[40,60,80,100]",
+        "experiment.axes.controller.stiffness=[2.5e4,5e4,1e5,2e5]",
+        "experiment.axes.experiment.teaching.force_scale=[0.5,1,1.5,2]"]
+
+
+def _sweep(path, extra=()):
+  cfg = load_config(["experiment=sweep"] + BASE + list(extra) + [f"run.dir={path}"])
+  assert isinstance(cfg, SweepRunConfig)
+  return sweep.run_sweep(cfg, verbose=False)
+
+
+def _rows(path, name="sweep.csv"):
+  with open(path / name) as f:
+    return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def grid_run(tmp_path_factory):
+  return _sweep(tmp_path_factory.mktemp("sweep") / "grid", AXES)
+
+
+def test_sweep_of_64_points_compiles_one_rollout_program(grid_run, tmp_path):
+  metrics = json.loads((grid_run / "metrics.json").read_text())
+  assert metrics["points"] == 64
+  assert metrics["teaching"]["rollout_programs_compiled"] == 1
+  # Other values and another number of points: the same program, nothing compiled.
+  again = _sweep(tmp_path / "other", [
+      "experiment.axes.controller.limiter.f_max=[50,90]",
+      "experiment.axes.controller.stiffness=[3e4,8e4]",
+      "experiment.axes.experiment.teaching.force_scale=[0.8,1.2]"])
+  m2 = json.loads((again / "metrics.json").read_text())
+  assert m2["points"] == 8 and m2["teaching"]["rollout_programs_compiled"] == 0
+
+
+def test_sweep_writes_a_tidy_table_and_figures(grid_run):
+  for name in ["sweep.csv", "sweep_points.csv", "E.npz", "metrics.json", "config.yaml",
+               runs.COMPLETE, "E_vs_controller.limiter.f_max.png",
+               "E_vs_controller.stiffness.png", "E_vs_experiment.teaching.force_scale.png"]:
+    assert (grid_run / name).is_file(), name
+  rows = _rows(grid_run)
+  # point × n_teachings {1, 2} × limiter {on} × method {ALL, NONE}
+  assert len(rows) == 64 * 2 * 1 * 2
+  keys = {"point", "controller.limiter.f_max", "controller.stiffness",
+          "experiment.teaching.force_scale", "n_teachings", "limiter", "method", "n",
+          "mean_deg", "ci95_low_deg", "ci95_high_deg", "rank"}
+  assert keys <= set(rows[0])
+  full = [r for r in rows if r["n_teachings"] == "2"]
+  assert all(r["n"] == "2" and np.isfinite(float(r["mean_deg"])) for r in full)
+  points = {(r["controller.limiter.f_max"], r["controller.stiffness"],
+             r["experiment.teaching.force_scale"]) for r in rows}
+  assert len(points) == 64
+  arrays = runs.load_npz(grid_run / "E.npz")
+  assert arrays["E"].shape == (64, 1, 2, 2) and arrays["valid"].all()
+  # The number-of-teachings axis is the prefix of the same teachings.
+  one = {(r["point"], r["method"]): float(r["mean_deg"]) for r in rows if r["n_teachings"] == "1"}
+  for (p, m), v in one.items():
+    assert v == pytest.approx(arrays["E"][int(p), 0, 0, ["ALL", "NONE"].index(m)], rel=1e-5)
+  # Larger pushes move the arm more: NONE's E grows with the force scale (others fixed).
+  none = {(float(r["controller.limiter.f_max"]), float(r["controller.stiffness"]),
+           float(r["experiment.teaching.force_scale"])): float(r["mean_deg"])
+          for r in full if r["method"] == "NONE"}
+  line = [none[(100.0, 5e4, s)] for s in (0.5, 1.0, 1.5, 2.0)]
+  assert line == sorted(line)
+
+
+@pytest.mark.parametrize("point", [0, 45])
+def test_sweep_points_equal_separate_runs(grid_run, tmp_path, point):
+  """A point of the sweep = a comparison run with that point's values as overrides."""
+  pts = _rows(grid_run, "sweep_points.csv")
+  values = pts[point]
+  over = [f"controller.limiter.f_max={values['controller.limiter.f_max']}",
+          f"controller.stiffness={values['controller.stiffness']}",
+          f"experiment.teaching.force_scale={values['experiment.teaching.force_scale']}"]
+  base = [a for a in BASE if not a.startswith("experiment.teachings")]
+  cfg = load_config(base + over + [f"run.dir={tmp_path / 'single'}"])
+  path = comparison.run_comparison(cfg, verbose=False)
+  single = runs.load_npz(path / "reproduction.npz")
+  E = runs.load_npz(grid_run / "E.npz")["E"][point]  # (L, N, M)
+  np.testing.assert_allclose(single["E"], E, rtol=0, atol=1e-6)
+
+
+def test_bad_axes_are_config_errors(tmp_path):
+  with pytest.raises(ConfigError, match=r"experiment.axes.experiment.n_teachings: not a "
+                     r"sweepable parameter.*multirun"):
+    _sweep(tmp_path / "a", ["+experiment.axes.experiment.n_teachings=[2,4]"])
+  with pytest.raises(ConfigError, match=r"experiment.axes.*point.*elastic_degradation"):
+    _sweep(tmp_path / "b", ["+experiment.axes.realism.elastic_degradation=[0.1,1.5]"])
+  with pytest.raises(ConfigError, match=r"experiment.axes: with experiment.grid=false"):
+    _sweep(tmp_path / "c", AXES[:1] + ["experiment.axes.controller.stiffness=[1e5]",
+                                       "experiment.grid=false"])
+  with pytest.raises(ConfigError, match=r"experiment.teachings"):
+    _sweep(tmp_path / "d", ["experiment.teachings=[5]"])
+  assert not any(tmp_path.iterdir())  # nothing written
