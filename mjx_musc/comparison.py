@@ -458,7 +458,7 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
       result = teaching.teach_and_reproduce(
           body, params, nominal, model, setup.theta_ref, pushes, methods,
           limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
-          muscle_mask=setup.mask, say=progress.say)
+          muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say)
       steps = n_roll * spec.physics_steps
       run_s = result.seconds["teaching"] + result.seconds["reproduction"]
       metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,

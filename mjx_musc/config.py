@@ -324,6 +324,8 @@ class ComparisonExperimentConfig:
       body: the method's assumptions on the model hold).
     excluded_muscles: muscles left out of the compensation (their ``Δl`` is 0).
     batch_size: rollouts per compiled call (memory bound; the batch is chunked).
+    time_chunk: keyframes per rollout segment (``null``: the whole motion in one
+      program); long motions then need device memory for ``time_chunk`` keyframes only.
     plot_teaching: the teaching drawn in the single-teaching figures.
     motion: the original motion.
     teaching: the pushes.
@@ -341,6 +343,7 @@ class ComparisonExperimentConfig:
   body_model: str = "mae"
   excluded_muscles: list[str] = dataclasses.field(default_factory=list)
   batch_size: int = 4096
+  time_chunk: int | None = None
   plot_teaching: int = 0
   motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
   teaching: TeachingConfig = dataclasses.field(default_factory=TeachingConfig)
@@ -770,6 +773,8 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   if int(e.n_teachings) != e.n_teachings or e.n_teachings <= 0:
     raise ConfigError(f"experiment.n_teachings must be a positive integer, got {e.n_teachings}")
   _positive("experiment.batch_size", e.batch_size)
+  if e.time_chunk is not None:
+    _positive("experiment.time_chunk", e.time_chunk)
   if not e.methods:
     raise ConfigError("experiment.methods: list at least one method")
   try:

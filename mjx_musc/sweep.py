@@ -34,8 +34,10 @@ methods) and listed with the point's values; a point whose rollouts all failed g
 from __future__ import annotations
 
 import copy
+import csv
 import itertools
 import pathlib
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -45,7 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import compensation, plotting, simulate, teaching
+from mjx_musc import compensation, plotting, runs, simulate, teaching
 from mjx_musc.body import Body
 from mjx_musc.comparison import (LIMITER_LABELS, body_model_for, e_table, load_setup,
                                  nonfinite_teachings, teaching_pushes)
@@ -305,7 +307,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
       result = teaching.sweep_teach_and_reproduce(
           setup.body, hw, nominal, model, setup.theta_ref, pushes, methods,
           limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
-          muscle_mask=setup.mask, say=progress.say)
+          muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say)
       steps = n_roll * spec.physics_steps
       run_s = result.seconds["teaching"] + result.seconds["reproduction"]
       metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
@@ -367,3 +369,127 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
                         sorted(wins.items(), key=lambda kv: -kv[1])))
     print(f"done in {metrics['total_s']:.1f} s: {run.path}")
   return run.path
+
+
+# ------------------------------------------------------- multirun jobs: one table
+
+
+def _job_value(text: str) -> Any:
+  try:
+    return float(text)
+  except ValueError:
+    return text
+
+
+def job_axes(jobs: Sequence[runs.SweepJob]) -> list[str]:
+  """The override keys whose values differ between the jobs of a multirun (the job
+  axes; ``run.*`` and ``hydra.*`` keys are bookkeeping, not axes)."""
+  values: dict[str, set[str]] = {}
+  for job in jobs:
+    for o in job.overrides:
+      key, _, val = o.partition("=")
+      if not key.startswith(("run.", "hydra.", "+run.", "+hydra.")):
+        values.setdefault(key.lstrip("+~"), set()).add(val)
+  keys = [k for k, v in values.items() if len(v) > 1]
+  return keys or list(values)
+
+
+def collect_sweep(sweep_dir: str | pathlib.Path, *, write: bool = True
+                  ) -> tuple[list[dict[str, Any]], list[runs.SweepJob]]:
+  """One tidy long-format table from every completed job of an ``mjx-musc -m`` sweep.
+
+  Each completed job contributes its own table once (``sweep.csv`` of a sweep job,
+  ``E_table.csv`` of a comparison job), its rows prefixed with ``job`` and the job axes'
+  values (:func:`job_axes`); unfinished and failed jobs contribute nothing and are
+  returned, so a partial sweep never mixes in partial results. With ``write`` the table
+  goes to ``<sweep_dir>/sweep.csv`` (atomically) and, where every job has one row per
+  limiter × method (comparison jobs), ``E_vs_<axis>.png`` for each job axis.
+
+  Returns:
+    ``(rows, incomplete jobs)``.
+
+  Raises:
+    ConfigError: if ``sweep_dir`` holds no job, or a completed job holds no table.
+  """
+  sweep_dir = pathlib.Path(sweep_dir)
+  if not sweep_dir.is_dir():
+    raise ConfigError(f"{sweep_dir}: not a directory")
+  jobs = runs.sweep_jobs(sweep_dir)
+  if not jobs:
+    raise ConfigError(f"{sweep_dir}: no mjx-musc jobs (sub-directories with config.yaml)")
+  keys = job_axes(jobs)
+  rows: list[dict[str, Any]] = []
+  done = [j for j in jobs if j.complete]
+  for job in done:
+    table = next((job.path / n for n in ("sweep.csv", "E_table.csv")
+                  if (job.path / n).is_file()), None)
+    if table is None:
+      raise ConfigError(f"{job.path}: complete, but holds neither sweep.csv nor E_table.csv")
+    given = dict(o.lstrip("+").partition("=")[::2] for o in job.overrides)
+    with open(table, newline="") as f:
+      for r in csv.DictReader(f):
+        rows.append({"job": job.path.name, **{k: _job_value(given.get(k, "")) for k in keys},
+                     **{k: _job_value(v) for k, v in r.items()}})
+  if write and rows:
+    runs.write_csv(sweep_dir / "sweep.csv", rows)
+    _job_figures(sweep_dir, rows, keys)
+  return rows, [j for j in jobs if not j.complete]
+
+
+def _job_figures(sweep_dir: pathlib.Path, rows: Sequence[Mapping[str, Any]],
+                 keys: Sequence[str]) -> None:
+  if any("point" in r for r in rows):
+    return  # jobs that are sweeps themselves: their own figures, the table here
+  methods = list(dict.fromkeys(r["method"] for r in rows))
+  limiter = list(dict.fromkeys(r["limiter"] for r in rows))
+  colors = plotting._colors(len(methods))
+  for key in keys:
+    values = list(dict.fromkeys(r[key] for r in rows))
+    numeric = all(isinstance(v, float) for v in values)
+    values = sorted(values) if numeric else values
+    x = np.asarray(values if numeric else range(len(values)), float)
+    fig = Figure(figsize=(5.0 * len(limiter), 3.8), layout="constrained")
+    axes = fig.subplots(1, len(limiter), squeeze=False)[0]
+    for ax, label in zip(axes, limiter):
+      for mi, m in enumerate(methods):
+        by = {r[key]: r for r in rows if r["limiter"] == label and r["method"] == m}
+        if len(by) != len(values):
+          continue
+        mean = np.asarray([by[v]["mean_deg"] for v in values], float)
+        lo = np.asarray([by[v]["ci95_low_deg"] for v in values], float)
+        hi = np.asarray([by[v]["ci95_high_deg"] for v in values], float)
+        ax.errorbar(x, mean, yerr=np.abs(np.stack([mean - lo, hi - mean])), marker="o",
+                    ms=3, capsize=2, lw=1.2, color=colors[mi], label=m)
+      if not numeric:
+        ax.set_xticks(x, [str(v) for v in values], rotation=20, fontsize="small")
+      ax.set_title(f"limiter {label}", fontsize="medium")
+      ax.set_xlabel(key)
+      ax.grid(alpha=0.3)
+    axes[0].set_ylabel("E (deg), mean and 95 % CI")
+    axes[0].legend(ncol=3, fontsize="small")
+    fig.suptitle(f"E against {key} (one job per value)", fontsize="medium")
+    plotting.save_figure(fig, sweep_dir / f"E_vs_{key.replace('/', '_')}.png")
+
+
+def collect_main(argv: Sequence[str] | None = None) -> int:
+  """``mjx-musc-collect SWEEP_DIR``: the tidy table of a multirun's completed jobs."""
+  import argparse
+
+  parser = argparse.ArgumentParser(prog="mjx-musc-collect", description=collect_main.__doc__)
+  parser.add_argument("sweep_dir", help="hydra.sweep.dir of an mjx-musc -m sweep")
+  args = parser.parse_args(argv)
+  try:
+    rows, incomplete = collect_sweep(args.sweep_dir)
+  except ConfigError as e:
+    print(f"mjx-musc-collect: {e}", file=sys.stderr)
+    return 2
+  jobs = len({r["job"] for r in rows})
+  print(f"{len(rows)} rows from {jobs} completed job(s) -> {pathlib.Path(args.sweep_dir) / 'sweep.csv'}")
+  if incomplete:
+    print(f"not included (unfinished or failed; rerun the sweep with run.resume=true): "
+          f"{[str(j.path) for j in incomplete]}")
+  return 0 if rows else 1
+
+
+if __name__ == "__main__":
+  raise SystemExit(collect_main())

@@ -442,7 +442,7 @@ def teach_and_reproduce(
     pushes: human.PushProfile, methods: Sequence[compensation.Method], *,
     limiter_enabled: Sequence[bool] = (False, True), key: Array,
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
-    devices: Sequence[jax.Device] | None = None,
+    devices: Sequence[jax.Device] | None = None, time_chunk: int | None = None,
     say: Callable[[str], None] | None = None) -> TeachingResult:
   """The whole protocol for ``N`` teachings × limiter settings × methods.
 
@@ -464,6 +464,8 @@ def teach_and_reproduce(
     chunk: rollouts per compiled call.
     muscle_mask: ``(n,)`` muscles compensated (1) or left out (0).
     devices: devices the rollouts are sharded over (``None``: all local devices).
+    time_chunk: keyframes per rollout segment (``None``: the whole horizon at once;
+      :func:`mjx_musc.simulate.batch_rollout_chunks`): device memory independent of ``T``.
     say: progress printer.
 
   Returns:
@@ -473,7 +475,7 @@ def teach_and_reproduce(
   res = sweep_teach_and_reproduce(
       body, one(params), one(nominal), model, theta_ref, pushes, methods,
       limiter_enabled=limiter_enabled, key=key, spec=spec, chunk=chunk,
-      muscle_mask=muscle_mask, devices=devices, say=say)
+      muscle_mask=muscle_mask, devices=devices, time_chunk=time_chunk, say=say)
   first = lambda tree: jax.tree.map(lambda x: x[0], tree)
   return res.replace(original=res.original.replace(l_ref=res.original.l_ref[0]),
                      teaching=first(res.teaching), original_theta=res.original_theta[0],
@@ -486,7 +488,7 @@ def sweep_teach_and_reproduce(
     theta_ref: Array, pushes: human.PushProfile, methods: Sequence[compensation.Method], *,
     limiter_enabled: Sequence[bool] = (False, True), key: Array,
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
-    devices: Sequence[jax.Device] | None = None,
+    devices: Sequence[jax.Device] | None = None, time_chunk: int | None = None,
     say: Callable[[str], None] | None = None) -> TeachingResult:
   """:func:`teach_and_reproduce` at ``P`` parameter points in one batch.
 
@@ -532,7 +534,7 @@ def sweep_teach_and_reproduce(
   row_params, row_scen = teaching_batch(original, points, pushes, lim, k_teach, k_orig)
   out = simulate.batch_rollout_chunks(
       body, row_params, row_scen, spec, chunk=chunk, keep=TEACHING_SIGNALS, devices=devices,
-      callback=progress("original and teaching"))
+      time_chunk=time_chunk, callback=progress("original and teaching"))
   teach = {k: v[:n_pt * per_point] for k, v in out.items()}
   orig = {k: v[n_pt * per_point:] for k, v in out.items()}
   seconds["teaching"] = time.perf_counter() - t0
@@ -551,7 +553,8 @@ def sweep_teach_and_reproduce(
   out = simulate.batch_rollout_chunks(
       # The teachings' program (same signals computed), so one rollout program serves all.
       body, row_params, row_scen, spec, chunk=chunk, keep=TEACHING_SIGNALS,
-      outputs=("theta", "tension"), devices=devices, callback=progress("reproduction"))
+      outputs=("theta", "tension"), devices=devices, time_chunk=time_chunk,
+      callback=progress("reproduction"))
   seconds["reproduction"] = time.perf_counter() - t0
 
   shape = lambda x, *lead: x.reshape(lead + x.shape[1:])

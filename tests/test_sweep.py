@@ -120,3 +120,35 @@ def test_bad_axes_are_config_errors(tmp_path):
   with pytest.raises(ConfigError, match=r"experiment.teachings"):
     _sweep(tmp_path / "d", ["experiment.teachings=[5]"])
   assert not any(tmp_path.iterdir())  # nothing written
+
+
+def _fake_job(root, n, overrides, complete=True, mean=1.0):
+  path = root / str(n)
+  path.mkdir(parents=True)
+  (path / "config.yaml").write_text("experiment: {}\n")
+  (path / "overrides.yaml").write_text("".join(f"- {o}\n" for o in overrides))
+  if complete:
+    rows = [{"limiter": lim, "method": m, "n": 4, "mean_deg": mean + i, "ci95_low_deg": mean + i - 0.1,
+             "ci95_high_deg": mean + i + 0.1} for lim in ("off", "on")
+            for i, m in enumerate(["ALL", "NONE"])]
+    runs.write_csv(path / "E_table.csv", rows)
+    (path / runs.COMPLETE).write_text("done\n")
+  return path
+
+
+def test_collect_multirun_jobs_into_one_table(tmp_path, capsys):
+  """Job axes (e.g. the MAE size) as Hydra multirun jobs: one tidy table of the
+  completed jobs, each once; unfinished jobs are listed, never mixed in."""
+  base = ["experiment.n_teachings=4", "hydra.sweep.dir=x", "run.resume=true"]
+  _fake_job(tmp_path, 0, base + ["experiment.mae.data.n_scenarios=128"], mean=2.0)
+  _fake_job(tmp_path, 1, base + ["experiment.mae.data.n_scenarios=384"], mean=1.0)
+  _fake_job(tmp_path, 2, base + ["experiment.mae.data.n_scenarios=1024"], complete=False)
+  assert sweep.collect_main([str(tmp_path)]) == 0
+  out = capsys.readouterr().out
+  assert "8 rows from 2 completed job(s)" in out and str(tmp_path / "2") in out
+  rows = _rows(tmp_path)
+  assert len(rows) == 8 and {r["job"] for r in rows} == {"0", "1"}
+  assert {float(r["experiment.mae.data.n_scenarios"]) for r in rows} == {128.0, 384.0}
+  assert "experiment.n_teachings" not in rows[0]  # the same in every job: not an axis
+  assert (tmp_path / "E_vs_experiment.mae.data.n_scenarios.png").is_file()
+  assert sweep.collect_main([str(tmp_path / "nothing")]) == 2

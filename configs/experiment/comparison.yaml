@@ -15,6 +15,7 @@ limiter: [false, true] # teaching with the tension limiter off / on (f_max: cont
 body_model: mae        # mae: the trained MAE; exact: the nominal analytic body
 excluded_muscles: []   # muscles left out of the compensation (Δl = 0), e.g. [biceps]
 batch_size: 4096       # rollouts per compiled call
+time_chunk: null       # keyframes per rollout segment (null: whole motion; set for long motions)
 plot_teaching: 0       # the teaching drawn in the single-teaching figures
 motion:
   duration: 14.0       # s: 70 keyframes of 0.2 s
