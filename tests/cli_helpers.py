@@ -7,11 +7,12 @@ import pathlib
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+JAX_CACHE = pathlib.Path(os.environ.get("MJX_MUSC_TEST_JAX_CACHE", ROOT / ".jax_cache"))
 
 
 def env() -> dict[str, str]:
   env = dict(os.environ)
-  env.update(MJX_MUSC_JAX_CACHE=str(ROOT / ".jax_cache"), MPLBACKEND="Agg",
+  env.update(MJX_MUSC_JAX_CACHE=str(JAX_CACHE), MPLBACKEND="Agg",
              JAX_PLATFORMS="cpu", HYDRA_FULL_ERROR="0")
   env.pop("HYDRA_FULL_ERROR")
   return env

@@ -9,7 +9,9 @@ import jax
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 # Persistent compilation cache inside the checkout: reruns of the suite skip XLA compiles.
-jax.config.update("jax_compilation_cache_dir", str(ROOT / ".jax_cache"))
+# MJX_MUSC_TEST_JAX_CACHE points it elsewhere (e.g. an empty directory, to time a cold CI run).
+JAX_CACHE = pathlib.Path(os.environ.get("MJX_MUSC_TEST_JAX_CACHE", ROOT / ".jax_cache"))
+jax.config.update("jax_compilation_cache_dir", str(JAX_CACHE))
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -38,3 +40,30 @@ def default_params(body) -> mm.SimParams:
 @pytest.fixture(scope="session")
 def data0(body):
   return mm.initial_data(body)
+
+
+if os.environ.get("MJX_MUSC_TEST_COMPILE_LOG"):
+  # Measuring aid: MJX_MUSC_TEST_COMPILE_LOG=<dir> appends every XLA compile (test id,
+  # program, seconds) to <dir>/<worker>.tsv, to see which tests compile what.
+  import logging
+  import re
+
+  _LOG = pathlib.Path(os.environ["MJX_MUSC_TEST_COMPILE_LOG"])
+  _LOG.mkdir(parents=True, exist_ok=True)
+  _current = ["(collect)"]
+
+  class _CompileLog(logging.Handler):
+    def emit(self, record):
+      m = re.match(r"Finished XLA compilation of (.*) in ([0-9.e-]+) sec", record.getMessage())
+      if m:
+        name = os.environ.get("PYTEST_XDIST_WORKER", "main")
+        with open(_LOG / f"{name}.tsv", "a") as f:
+          f.write(f"{_current[0]}\t{m.group(1)}\t{m.group(2)}\n")
+
+  jax.config.update("jax_log_compiles", True)
+  logging.getLogger("jax").addHandler(_CompileLog())
+
+  @pytest.hookimpl(wrapper=True)
+  def pytest_runtest_protocol(item, nextitem):
+    _current[0] = item.nodeid
+    return (yield)

@@ -14,7 +14,7 @@ import subprocess
 import sys
 import textwrap
 
-from cli_helpers import ROOT, env
+from cli_helpers import JAX_CACHE, ROOT, env
 
 SCRIPT = textwrap.dedent("""
     import jax, numpy as np
@@ -44,7 +44,7 @@ SCRIPT = textwrap.dedent("""
 def test_four_devices_equal_one_device():
   e = env()
   e["XLA_FLAGS"] = (e.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4").strip()
-  code = SCRIPT % {"cache": str(ROOT / ".jax_cache")}
+  code = SCRIPT % {"cache": str(JAX_CACHE)}
   out = subprocess.run([sys.executable, "-c", code], env=e, cwd=ROOT, capture_output=True,
                        text=True, timeout=900)
   assert out.returncode == 0, out.stdout + out.stderr
