@@ -179,7 +179,9 @@ def test_analytic_samples_follow_the_static_relation(body, exact_params):
   assert ds.theta.shape == (16, 5) and ds.l.shape == (16, body.n_muscles)
   from mjx_musc import body_model
   h = body_model.analytic_h_l(body, exact_params)
-  l = np.asarray(jax.vmap(h)(ds.theta, ds.f))
+  # jit: one compile of the kinematics instead of op-by-op dispatch (which compiles every
+  # primitive of MJX's wrapping at these shapes, ~1 min on a 2-core CI machine).
+  l = np.asarray(jax.jit(jax.vmap(h))(ds.theta, ds.f))
   np.testing.assert_allclose(l, ds.l, atol=2e-6)
   degraded = mm.sim_params(body, realism=mm.RealismConfig(enabled=True, sensor_noise_std=0.0,
                                                           elastic_degradation=0.2))
