@@ -17,12 +17,26 @@ T_SETTLE = 15  # 3 s
 
 
 N_RANDOM_HOLD = 12
+PEAK = 5  # keyframe at t = 1.2 s: the push (0.2–2.2 s, sin² envelope) peaks, df/dt = 0
+PUSH_THETA_DEG = [45.0, 10.0, 0.0, 60.0, 0.0]
+
+
+def _push_rows(body, params, force, *, f_max=None):
+  """A forward-raised arm held without a push (row 0) and under a constant push at the
+  hand from 0.2 s for 2 s (row 1)."""
+  theta = jnp.deg2rad(jnp.asarray([PUSH_THETA_DEG] * 2))
+  push = jax.tree.map(lambda a, b: jnp.stack([a, b]),
+                      human.no_push(), human.constant_push(jnp.asarray(force), 0.2, 2.0))
+  sc = scenarios.hold_scenarios(body, params, theta, T_SETTLE, pushes=push)
+  if f_max is not None:
+    params = params.replace(limiter=mm.paper_limiter_params(body.n_muscles, f_max=f_max))
+  return sc, mm.broadcast_params(params, 2)
 
 
 @pytest.fixture(scope="module")
-def hold(body, exact_params, default_params, data0):
-  """Hold postures for 3 s: the fixed postures with realism off (rows 0–3) and at the
-  defaults (rows 4–7), then 12 random reachable postures with realism off."""
+def settle_runs(body, exact_params, default_params, data0):
+  """Every 3 s rollout of this file in one batch (one compiled program): the holds, then
+  the 30 N push (realism and limiter off) and the 50 N push with the limiter at 150 N."""
   th = jnp.deg2rad(jnp.asarray(HOLD_POSTURES_DEG, dtype=jnp.float32))
   rand = scenarios.random_postures(jax.random.PRNGKey(7), body, N_RANDOM_HOLD)
   th = jnp.concatenate([th, th, rand])
@@ -30,9 +44,25 @@ def hold(body, exact_params, default_params, data0):
   params = jax.tree.map(lambda a, b, c: jnp.concatenate([a, b, c]),
                         mm.broadcast_params(exact_params, 4), mm.broadcast_params(default_params, 4),
                         mm.broadcast_params(exact_params, N_RANDOM_HOLD))
-  spec = mm.rollout_spec(body, T_SETTLE)
-  rec = mm.batch_rollout(body.mjx_model, data0, params, sc, spec)
-  return th, jax.tree.map(np.asarray, rec)
+  push30 = _push_rows(body, exact_params, [0.0, 0.0, -30.0])
+  push50 = _push_rows(body, exact_params, [0.0, 0.0, -50.0], f_max=150.0)
+  cat = lambda *trees: jax.tree.map(lambda *xs: jnp.concatenate(xs), *trees)
+  sc_all = cat(sc, push30[0], push50[0])
+  rec = mm.batch_rollout(body.mjx_model, data0, cat(params, push30[1], push50[1]), sc_all,
+                         mm.rollout_spec(body, T_SETTLE))
+  rec = jax.tree.map(np.asarray, rec)
+  n = th.shape[0]
+  rows = lambda a, b: jax.tree.map(lambda x: x[a:b], rec)
+  return {"hold": (th, rows(0, n)),
+          "push30": (rows(n, n + 2), np.asarray(push30[0].commands[0, 0])),
+          "push50": (rows(n + 2, n + 4), np.asarray(push50[0].commands[0, 0]))}
+
+
+@pytest.fixture(scope="module")
+def hold(settle_runs):
+  """Hold postures for 3 s: the fixed postures with realism off (rows 0–3) and at the
+  defaults (rows 4–7), then 12 random reachable postures with realism off."""
+  return settle_runs["hold"]
 
 
 def test_settles_and_holds_postures(hold):
@@ -57,25 +87,10 @@ def test_settles_and_holds_postures(hold):
   assert (rec.tension[:, -5:] > 0).all()
 
 
-PEAK = 5  # keyframe at t = 1.2 s: the push (0.2–2.2 s, sin² envelope) peaks, df/dt = 0
-
-
-def _push_run(body, params, data0, force, *, f_max=None, T=T_SETTLE):
-  theta = jnp.deg2rad(jnp.asarray([[45.0, 10.0, 0.0, 60.0, 0.0]] * 2))
-  push = jax.tree.map(lambda a, b: jnp.stack([a, b]),
-                      human.no_push(), human.constant_push(jnp.asarray(force), 0.2, 2.0))
-  sc = scenarios.hold_scenarios(body, params, theta, T, pushes=push)
-  if f_max is not None:
-    params = params.replace(limiter=mm.paper_limiter_params(body.n_muscles, f_max=f_max))
-  rec = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(params, 2), sc,
-                         mm.rollout_spec(body, T))
-  return jax.tree.map(np.asarray, rec), np.asarray(sc.commands[0, 0])
-
-
-def test_push_loads_the_resisting_muscles(body, exact_params, data0):
+def test_push_loads_the_resisting_muscles(body, exact_params, settle_runs):
   """A 30 N downward push at the hand of a forward-raised arm stretches and loads the
   shoulder and elbow flexors; the motor-side length moves only by stiffness control."""
-  rec, l_cmd = _push_run(body, exact_params, data0, [0.0, 0.0, -30.0])
+  rec, l_cmd = settle_runs["push30"]
   names = body.spec.muscle_names
   k = PEAK
   for m in ("deltoid_ant", "biceps", "brachialis"):
@@ -97,12 +112,12 @@ def test_push_loads_the_resisting_muscles(body, exact_params, data0):
   np.testing.assert_allclose(rec.theta[1, -1], rec.theta[0, -1], atol=np.deg2rad(0.5))
 
 
-def test_push_with_limiter_relaxes_overloaded_muscles(body, exact_params, data0):
+def test_push_with_limiter_relaxes_overloaded_muscles(body, exact_params, settle_runs):
   """With the limiter at 150 N a 50 N push overloads the flexors, which relax by Δl_e
   (many mm), and l follows l_cmd + Δl_e − l_comp(f) up to the push's peak within the
   motor's lag (τ·dΔl_e/dt < 1 mm). After the push the arm's fast return can exceed
   the motor current limit, which back-drives the motor: a third, physical path."""
-  rec, l_cmd = _push_run(body, exact_params, data0, [0.0, 0.0, -50.0], f_max=150.0)
+  rec, l_cmd = settle_runs["push50"]
   names = body.spec.muscle_names
   for m in ("deltoid_ant", "biceps"):
     i = names.index(m)
