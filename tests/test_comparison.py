@@ -1,9 +1,10 @@
 """The comparison experiment (the default ``mjx-musc`` job): the real run function on a
 shrunken config in a temp dir, exact reruns, the statistics, and bad overrides.
 
-Protocol shapes as in tests/test_teaching.py (4 teachings × 2 limiter settings, 4 s =
-20 keyframes, chunks of 8 rollouts); the MAE is trained on test_mae_experiment's tiny
-data shapes.
+Protocol shapes: 4 teachings × 2 limiter settings, 4 s = 20 keyframes, rollouts in
+chunks of 5 (``experiment.batch_size=5``: every run here, also the one with the limiter
+on only, goes through the same compiled rollout program); the MAE is trained on
+test_mae_experiment's tiny data shapes.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from mjx_musc.config import ComparisonRunConfig, load_config, load_run_config
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 
 START = "[0.15,0.85,0.75,0.85,0.3]"
-SMALL = ["run.jax_cache_dir=null", "experiment.n_teachings=4", "experiment.motion.duration=4.0",
+SMALL = ["run.jax_cache_dir=null", "experiment.n_teachings=4", "experiment.batch_size=5",
+         "experiment.motion.duration=4.0",
          f"experiment.motion.waypoints=[{START},[0.4,0.85,0.85,0.6,0.3]]",
          "experiment.motion.times=[1.0,3.0]", "experiment.teaching.n_pushes=1",
          "experiment.teaching.push_duration=[3.0,4.0]"]
