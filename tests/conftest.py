@@ -20,6 +20,26 @@ import pytest  # noqa: E402
 import mjx_musc as mm  # noqa: E402
 
 
+# Seconds per file of a cold run on 2 cores (compiles, mostly), roughly. With
+# `--dist loadfile` each file runs on one worker, so the heavy files go out first (longest
+# processing time first) and the light ones fill in at the end; otherwise a heavy file
+# handed out last becomes the critical path. Unlisted files: cheap, last.
+FILE_COST = {"test_simulate.py": 400, "test_comparison.py": 300, "test_body.py": 260,
+             "test_sweep.py": 230, "test_datasets.py": 220, "test_benchmarks.py": 190,
+             "test_teaching.py": 160, "test_sharding.py": 150, "test_multirun.py": 150,
+             "test_reference.py": 110, "test_mae.py": 100, "test_mae_experiment.py": 80,
+             "test_cli.py": 75}
+
+
+def pytest_configure(config):
+  if hasattr(config.option, "loadscopereorder"):  # xdist: keep our file order (below)
+    config.option.loadscopereorder = False
+
+
+def pytest_collection_modifyitems(session, config, items):
+  items.sort(key=lambda item: -FILE_COST.get(item.path.name, 0))  # stable within a file
+
+
 @pytest.fixture(scope="session")
 def body() -> mm.Body:
   return mm.load_body()
