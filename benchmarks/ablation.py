@@ -60,12 +60,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib.metadata
 import inspect
 import json
 import os
 import pathlib
-import platform
 import sys
 import time
 from collections.abc import Iterator
@@ -74,6 +72,10 @@ from typing import Any
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run from a checkout without installing
   sys.path.insert(0, str(ROOT))
+
+from benchmarks.common import cpu_name as _cpu_name  # noqa: E402
+from benchmarks.common import is_oom as _is_oom  # noqa: E402
+from benchmarks.common import package_versions  # noqa: E402
 
 PAPER_TEACHINGS = 4096
 GOAL_SECONDS = 60.0
@@ -143,27 +145,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   return args
 
 
-def _version(dist: str) -> str:
-  try:
-    return importlib.metadata.version(dist)
-  except importlib.metadata.PackageNotFoundError:
-    return "not installed"
 
 
-def _cpu_name() -> str:
-  try:
-    for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-      if line.startswith("model name"):
-        return line.split(":", 1)[1].strip()
-  except OSError:
-    pass
-  return platform.processor() or platform.machine()
 
 
-def _is_oom(err: BaseException) -> bool:
-  text = f"{type(err).__name__}: {err}".lower()
-  return isinstance(err, MemoryError) or any(
-      s in text for s in ("resource_exhausted", "out of memory", "oom", "cannot allocate"))
 
 
 # ------------------------------------------------------------------------------- setup
@@ -586,9 +571,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   print(f"jax.devices(): {jax.devices()}  (rollouts sharded over {n_dev})")
   print(f"device kind: {all_dev[0].device_kind} (platform {all_dev[0].platform}); "
         f"CPU: {_cpu_name()}, os.cpu_count() = {os.cpu_count()}")
-  versions = {name: _version(name) for name in ("jax", "jaxlib", "mujoco", "mujoco-mjx",
-                                                "numpy")}
-  versions["python"] = platform.python_version()
+  versions = package_versions(("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy"))
   print("versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
 
   cfg, setup, overrides = load(args)

@@ -44,11 +44,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
-import importlib.metadata
 import json
 import os
 import pathlib
-import platform
 import sys
 import time
 from typing import Any
@@ -56,6 +54,10 @@ from typing import Any
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run from a checkout without installing
   sys.path.insert(0, str(ROOT))
+
+from benchmarks.common import cpu_name as _cpu_name  # noqa: E402
+from benchmarks.common import is_oom as _is_oom  # noqa: E402
+from benchmarks.common import package_versions  # noqa: E402
 
 MIB = 2 ** 20
 
@@ -128,27 +130,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   return args
 
 
-def _version(dist: str) -> str:
-  try:
-    return importlib.metadata.version(dist)
-  except importlib.metadata.PackageNotFoundError:
-    return "not installed"
 
 
-def _cpu_name() -> str:
-  try:
-    for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-      if line.startswith("model name"):
-        return line.split(":", 1)[1].strip()
-  except OSError:
-    pass
-  return platform.processor() or platform.machine()
 
 
-def _is_oom(err: BaseException) -> bool:
-  text = f"{type(err).__name__}: {err}".lower()
-  return isinstance(err, MemoryError) or any(
-      s in text for s in ("resource_exhausted", "out of memory", "oom", "cannot allocate"))
 
 
 # ------------------------------------------------------------------------------ inputs
@@ -328,9 +313,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   print(f"jax.devices(): {jax.devices()}")
   print(f"device kind: {dev.device_kind} (platform {dev.platform}); CPU: {_cpu_name()}, "
         f"os.cpu_count() = {os.cpu_count()}")
-  versions = {name: _version(name) for name in ("jax", "jaxlib", "mujoco", "mujoco-mjx",
-                                                "numpy")}
-  versions["python"] = platform.python_version()
+  versions = package_versions(("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy"))
   print("versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
   cfg, setup = load(list(args.override))
   horizons, batches = sorted(set(args.horizons)), sorted(set(args.batches))

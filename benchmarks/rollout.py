@@ -27,11 +27,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.metadata
 import json
 import os
 import pathlib
-import platform
 import sys
 import time
 from typing import Any
@@ -39,6 +37,10 @@ from typing import Any
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run from a checkout without installing
   sys.path.insert(0, str(ROOT))
+
+from benchmarks.common import cpu_name as _cpu_name  # noqa: E402
+from benchmarks.common import is_oom as _is_oom  # noqa: E402
+from benchmarks.common import package_versions  # noqa: E402
 
 DEFAULT_BATCHES = [4 ** k for k in range(9)]  # 1 … 65536
 # C saturates at a few hundred simulations per thread: powers of 4 up to 512 per core
@@ -113,21 +115,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   return args
 
 
-def _version(dist: str) -> str:
-  try:
-    return importlib.metadata.version(dist)
-  except importlib.metadata.PackageNotFoundError:
-    return "not installed"
 
 
-def _cpu_name() -> str:
-  try:
-    for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-      if line.startswith("model name"):
-        return line.split(":", 1)[1].strip()
-  except OSError:
-    pass
-  return platform.processor() or platform.machine()
 
 
 def _free_bytes(device: Any) -> int | None:
@@ -152,10 +141,6 @@ def _free_bytes(device: Any) -> int | None:
     return None
 
 
-def _is_oom(err: BaseException) -> bool:
-  text = f"{type(err).__name__}: {err}".lower()
-  return isinstance(err, MemoryError) or any(
-      s in text for s in ("resource_exhausted", "out of memory", "oom", "cannot allocate"))
 
 
 def _time_calls(fn, repeats: int, max_seconds: float) -> list[float]:
@@ -310,9 +295,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   print(f"jax.devices(): {devices}")
   print(f"device kind: {devices[0].device_kind} (platform {devices[0].platform}); "
         f"CPU: {_cpu_name()}, os.cpu_count() = {os.cpu_count()}")
-  versions = {name: _version(name) for name in ("jax", "jaxlib", "mujoco", "mujoco-mjx",
-                                                "numpy")}
-  versions["python"] = platform.python_version()
+  versions = package_versions(("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy"))
   print("versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
 
   body = mm.load_body()

@@ -49,8 +49,8 @@ from matplotlib.figure import Figure
 
 from mjx_musc import compensation, plotting, runs, simulate, teaching
 from mjx_musc.body import Body
-from mjx_musc.comparison import (LIMITER_LABELS, body_model_for, e_table, load_setup,
-                                 nonfinite_teachings, teaching_pushes)
+from mjx_musc.comparison import (LIMITER_LABELS, _stage_count, body_model_for, e_table,
+                                 load_setup, nonfinite_teachings, teaching_pushes)
 from mjx_musc.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
                              validate_sweep)
 from mjx_musc.demo import Progress, enable_compilation_cache
@@ -238,9 +238,6 @@ def e_against_axis_figure(rows: Sequence[Mapping[str, Any]], axis: str, point_id
 # ------------------------------------------------------------------------- the run
 
 
-def _stage_count(cfg: SweepRunConfig) -> int:
-  exp = cfg.experiment
-  return 4 + (3 if exp.body_model == "mae" and exp.mae.checkpoint is None else 0)
 
 
 def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
