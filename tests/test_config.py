@@ -12,6 +12,7 @@ from mjx_musc.body import BodyConfig
 from mjx_musc.config import (
   ComparisonRunConfig,
   MAERunConfig,
+  SweepRunConfig,
   CONFIG_DIR,
   DemoConfig,
   SCHEMAS,
@@ -135,7 +136,7 @@ def _raw_keys(node: typing.Any, schema: dict[str, typing.Any]) -> dict[str, typi
 
 @pytest.mark.parametrize("overrides", [
     [], ["body=arm_box"], ["body=arm_whiteboard"], ["realism=off"], ["controller=limiter"],
-    ["experiment=mae"], ["experiment=demo"], ["experiment=comparison"]])
+    ["experiment=mae"], ["experiment=demo"], ["experiment=comparison"], ["experiment=sweep"]])
 def test_every_yaml_lists_every_schema_key(overrides):
   """Plain ``key=value`` overrides need the key in the YAML (Hydra's struct mode)."""
   raw = compose(overrides)
@@ -149,6 +150,7 @@ def test_yaml_defaults_equal_dataclass_defaults():
   assert cfg == ComparisonRunConfig()  # the main job
   assert load_config(["experiment=demo", "run.jax_cache_dir=null"]) == DemoConfig()
   assert load_config(["experiment=mae", "run.jax_cache_dir=null"]) == MAERunConfig()
+  assert load_config(["experiment=sweep", "run.jax_cache_dir=null"]) == SweepRunConfig()
   assert load_config(["realism=off"]).realism.enabled is False
   limiter = load_config(["controller=limiter"]).controller.limiter
   assert limiter.enabled is True and limiter.f_max == 100.0
