@@ -207,6 +207,15 @@ def _slice(points: Sequence[Mapping[str, float]], axis: str, base: Mapping[str, 
   return sorted(idx, key=lambda p: points[p][axis])
 
 
+def _e_errorbar(ax: Any, x: np.ndarray, rows: Sequence[Mapping[str, Any]], color: Any,
+                label: str) -> None:
+  """One method's ``E`` (mean, 95 % CI) at ``x`` from its table rows."""
+  get = lambda k: np.asarray([r[k] for r in rows], float)
+  mean, lo, hi = get("mean_deg"), get("ci95_low_deg"), get("ci95_high_deg")
+  ax.errorbar(x, mean, yerr=np.abs(np.stack([mean - lo, hi - mean])), marker="o", ms=3,
+              capsize=2, lw=1.2, color=color, label=label)
+
+
 def e_against_axis_figure(rows: Sequence[Mapping[str, Any]], axis: str, point_ids: Sequence[int],
                           points: Sequence[Mapping[str, float]], methods: Sequence[str],
                           limiter: Sequence[bool], n_teachings: int, note: str) -> Figure:
@@ -220,12 +229,7 @@ def e_against_axis_figure(rows: Sequence[Mapping[str, Any]], axis: str, point_id
   for ax, on in zip(axes, limiter):
     label = LIMITER_LABELS[bool(on)]
     for mi, m in enumerate(methods):
-      rs = [index[(p, label, m)] for p in point_ids]
-      mean = np.asarray([r["mean_deg"] for r in rs])
-      lo = np.asarray([r["ci95_low_deg"] for r in rs])
-      hi = np.asarray([r["ci95_high_deg"] for r in rs])
-      ax.errorbar(x, mean, yerr=np.abs(np.stack([mean - lo, hi - mean])), marker="o",
-                  ms=3, capsize=2, lw=1.2, color=colors[mi], label=m)
+      _e_errorbar(ax, x, [index[(p, label, m)] for p in point_ids], colors[mi], m)
     ax.set_title(f"limiter {label}", fontsize="medium")
     ax.set_xlabel(axis)
     ax.grid(alpha=0.3)
@@ -452,11 +456,7 @@ def _job_figures(sweep_dir: pathlib.Path, rows: Sequence[Mapping[str, Any]],
         by = {r[key]: r for r in rows if r["limiter"] == label and r["method"] == m}
         if len(by) != len(values):
           continue
-        mean = np.asarray([by[v]["mean_deg"] for v in values], float)
-        lo = np.asarray([by[v]["ci95_low_deg"] for v in values], float)
-        hi = np.asarray([by[v]["ci95_high_deg"] for v in values], float)
-        ax.errorbar(x, mean, yerr=np.abs(np.stack([mean - lo, hi - mean])), marker="o",
-                    ms=3, capsize=2, lw=1.2, color=colors[mi], label=m)
+        _e_errorbar(ax, x, [by[v] for v in values], colors[mi], m)
       if not numeric:
         ax.set_xticks(x, [str(v) for v in values], rotation=20, fontsize="small")
       ax.set_title(f"limiter {label}", fontsize="medium")
