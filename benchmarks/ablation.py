@@ -61,7 +61,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import inspect
-import json
 import os
 import pathlib
 import sys
@@ -75,7 +74,7 @@ if str(ROOT) not in sys.path:  # run from a checkout without installing
 
 from benchmarks.common import cpu_name as _cpu_name  # noqa: E402
 from benchmarks.common import is_oom as _is_oom  # noqa: E402
-from benchmarks.common import package_versions  # noqa: E402
+from benchmarks.common import package_versions, write_results  # noqa: E402
 
 PAPER_TEACHINGS = 4096
 GOAL_SECONDS = 60.0
@@ -561,7 +560,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   if args.compile_cache:
     jax.config.update("jax_compilation_cache_dir", args.compile_cache)
   import mujoco
-  import numpy as np
 
   from mjx_musc import comparison, compensation
 
@@ -696,10 +694,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
       best_c=best_c, ratio_mjx_to_c=ratio, ratio_steps_mjx_to_c=ratio_steps, goals=goals,
       nonfinite_teachings=nonfinite, summary=summary)
   if args.json:
-    path = pathlib.Path(args.json)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=2, default=lambda o: np.asarray(o).tolist()))
-    print(f"results written to {path}")
+    write_results(args.json, out)
   return out
 
 

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import pathlib
 import platform
+from typing import Any
+
+import numpy as np
 
 #: Distributions whose versions every benchmark records.
 PACKAGES = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "flax", "optax", "numpy")
@@ -41,3 +45,12 @@ def is_oom(err: BaseException) -> bool:
   text = f"{type(err).__name__}: {err}".lower()
   return isinstance(err, MemoryError) or any(
       s in text for s in ("resource_exhausted", "out of memory", "oom", "cannot allocate"))
+
+
+def write_results(path: str | pathlib.Path, results: dict[str, Any]) -> pathlib.Path:
+  """Write a benchmark's results as JSON (arrays as lists) and say where."""
+  path = pathlib.Path(path)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  path.write_text(json.dumps(results, indent=2, default=lambda o: np.asarray(o).tolist()))
+  print(f"results written to {path}")
+  return path

@@ -44,7 +44,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
-import json
 import os
 import pathlib
 import sys
@@ -57,7 +56,7 @@ if str(ROOT) not in sys.path:  # run from a checkout without installing
 
 from benchmarks.common import cpu_name as _cpu_name  # noqa: E402
 from benchmarks.common import is_oom as _is_oom  # noqa: E402
-from benchmarks.common import package_versions  # noqa: E402
+from benchmarks.common import package_versions, write_results  # noqa: E402
 
 MIB = 2 ** 20
 
@@ -305,7 +304,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   if args.compile_cache:
     jax.config.update("jax_compilation_cache_dir", args.compile_cache)
   import mujoco
-  import numpy as np
 
   from mjx_musc import simulate, teaching
 
@@ -404,10 +402,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
       ratio_whole_to_segment_at_max_T={str(B): r for B, r in ratios.items()},
       max_T=t_max, measured=measured)
   if args.json:
-    path = pathlib.Path(args.json)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=2, default=lambda o: np.asarray(o).tolist()))
-    print(f"results written to {path}")
+    write_results(args.json, out)
   return out
 
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import pathlib
 import sys
@@ -40,7 +39,7 @@ if str(ROOT) not in sys.path:  # run from a checkout without installing
 
 from benchmarks.common import cpu_name as _cpu_name  # noqa: E402
 from benchmarks.common import is_oom as _is_oom  # noqa: E402
-from benchmarks.common import package_versions  # noqa: E402
+from benchmarks.common import package_versions, write_results  # noqa: E402
 
 DEFAULT_BATCHES = [4 ** k for k in range(9)]  # 1 … 65536
 # C saturates at a few hundred simulations per thread: powers of 4 up to 512 per core
@@ -286,7 +285,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   if args.compile_cache:
     jax.config.update("jax_compilation_cache_dir", args.compile_cache)
   import mujoco
-  import numpy as np
 
   import mjx_musc as mm
   from mjx_musc import scenarios
@@ -343,10 +341,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
       best_c=dataclasses.asdict(best_c) if best_c else None,
       ratio_best_mjx_to_c=ratio)
   if args.json:
-    path = pathlib.Path(args.json)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=2, default=lambda o: np.asarray(o).tolist()))
-    print(f"results written to {path}")
+    write_results(args.json, out)
   return out
 
 

@@ -216,6 +216,18 @@ def _e_errorbar(ax: Any, x: np.ndarray, rows: Sequence[Mapping[str, Any]], color
               capsize=2, lw=1.2, color=color, label=label)
 
 
+def _label_panel(ax: Any, limiter_label: str, xlabel: str) -> None:
+  ax.set_title(f"limiter {limiter_label}", fontsize="medium")
+  ax.set_xlabel(xlabel)
+  ax.grid(alpha=0.3)
+
+
+def _finish_e_figure(fig: Figure, axes: Sequence[Any], title: str) -> None:
+  axes[0].set_ylabel("E (deg), mean and 95 % CI")
+  axes[0].legend(ncol=3, fontsize="small")
+  fig.suptitle(title, fontsize="medium")
+
+
 def e_against_axis_figure(rows: Sequence[Mapping[str, Any]], axis: str, point_ids: Sequence[int],
                           points: Sequence[Mapping[str, float]], methods: Sequence[str],
                           limiter: Sequence[bool], n_teachings: int, note: str) -> Figure:
@@ -230,12 +242,8 @@ def e_against_axis_figure(rows: Sequence[Mapping[str, Any]], axis: str, point_id
     label = LIMITER_LABELS[bool(on)]
     for mi, m in enumerate(methods):
       _e_errorbar(ax, x, [index[(p, label, m)] for p in point_ids], colors[mi], m)
-    ax.set_title(f"limiter {label}", fontsize="medium")
-    ax.set_xlabel(axis)
-    ax.grid(alpha=0.3)
-  axes[0].set_ylabel("E (deg), mean and 95 % CI")
-  axes[0].legend(ncol=3, fontsize="small")
-  fig.suptitle(f"E against {axis} ({n_teachings} teachings; {note})", fontsize="medium")
+    _label_panel(ax, label, axis)
+  _finish_e_figure(fig, axes, f"E against {axis} ({n_teachings} teachings; {note})")
   return fig
 
 
@@ -459,12 +467,8 @@ def _job_figures(sweep_dir: pathlib.Path, rows: Sequence[Mapping[str, Any]],
         _e_errorbar(ax, x, [by[v] for v in values], colors[mi], m)
       if not numeric:
         ax.set_xticks(x, [str(v) for v in values], rotation=20, fontsize="small")
-      ax.set_title(f"limiter {label}", fontsize="medium")
-      ax.set_xlabel(key)
-      ax.grid(alpha=0.3)
-    axes[0].set_ylabel("E (deg), mean and 95 % CI")
-    axes[0].legend(ncol=3, fontsize="small")
-    fig.suptitle(f"E against {key} (one job per value)", fontsize="medium")
+      _label_panel(ax, label, key)
+    _finish_e_figure(fig, axes, f"E against {key} (one job per value)")
     plotting.save_figure(fig, sweep_dir / f"E_vs_{key.replace('/', '_')}.png")
 
 
