@@ -12,6 +12,7 @@ constraints (``soft_joint_limits``): MJX then builds no constraint rows, which i
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import pathlib
@@ -104,6 +105,7 @@ class BodySpec:
   contact_geom_ids: tuple[int, ...]
   posture_low: tuple[float, ...]  # rad
   posture_high: tuple[float, ...]
+  n_mocap: int = 0  # mocap bodies (scene objects a scenario may place)
 
   @property
   def n_muscles(self) -> int:
@@ -277,8 +279,21 @@ def load_body(cfg: BodyConfig | None = None) -> Body:
       contact_geom_ids=con_geoms,
       posture_low=tuple(low),
       posture_high=tuple(high),
+      n_mocap=int(m.nmocap),
   )
   return Body(config=cfg, mj_model=m, mjx_model=mjx.put_model(m), spec=body_spec, unit=unit)
+
+
+def without_contacts(body: Body) -> Body:
+  """The same body with contacts disabled (``mjDSBL_CONTACT``): no constraint rows.
+
+  For work that must not touch a scene's objects, e.g. collecting a body model's training
+  data in a scene whose box or whiteboard would otherwise be hit by random postures.
+  """
+  m = copy.deepcopy(body.mj_model)
+  m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+  spec = dataclasses.replace(body.spec, contact_geom_ids=())
+  return dataclasses.replace(body, mj_model=m, mjx_model=mjx.put_model(m), spec=spec)
 
 
 def as_config(obj: Any) -> BodyConfig:

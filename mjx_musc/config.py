@@ -30,6 +30,7 @@ import typing
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal, TypeVar
 
+import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
@@ -410,16 +411,206 @@ class SweepRunConfig(_RunConfigBase):
   experiment: SweepExperimentConfig = dataclasses.field(default_factory=SweepExperimentConfig)
 
 
-RunConfig = DemoConfig | MAERunConfig | ComparisonRunConfig | SweepRunConfig
+@dataclasses.dataclass
+class TaskPathConfig:
+  """The task's tool-site path, planned on the object's nominal pose.
+
+  Attributes:
+    duration: length of the motion, s (a multiple of ``controller.keyframe_period``).
+    waypoints: ``(W, 3)`` positions of the first IK site (the tool: ``hand`` or
+      ``pen_tip``) in the object's frame, m; minimum-jerk straight segments between them.
+    times: time of each waypoint, s (increasing).
+  """
+
+  duration: float = 12.0
+  waypoints: list[list[float]] = dataclasses.field(default_factory=lambda: [
+      [0.02, -0.02, 0.25], [0.02, -0.02, 0.181], [-0.1, -0.02, 0.181], [-0.16, -0.02, 0.22],
+      [-0.151, -0.02, 0.12], [-0.151, -0.02, -0.02], [-0.2, -0.02, -0.02],
+      [-0.2, -0.02, -0.02]])
+  times: list[float] = dataclasses.field(
+      default_factory=lambda: [0.0, 1.5, 4.0, 5.0, 6.0, 10.0, 11.0, 12.0])
+
+
+@dataclasses.dataclass
+class IKConfig:
+  """Damped-least-squares IK of the path (:func:`mjx_musc.ik.solve_ik`).
+
+  Attributes:
+    sites: sites placed on the path; the first is the tool, the others hold it in an
+      orientation (e.g. ``[pen_tip, hand]``: the hand behind the pen's tip).
+    offsets: per site, its target's offset from the path point in the object's frame, m.
+    weights: per site, the weight of its error.
+    tolerance: per site, the largest miss before a target counts as unreachable, m.
+    rest: rest posture of the null-space term as fractions of each joint's posture range
+      (``null``: the middle).
+    damping: ``λ`` of the damped least squares, m.
+    rest_gain: ``α`` of the null-space pull toward ``rest``.
+    iterations: iterations per path point.
+  """
+
+  sites: list[str] = dataclasses.field(default_factory=lambda: ["hand"])
+  offsets: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, 0.0]])
+  weights: list[float] = dataclasses.field(default_factory=lambda: [1.0])
+  tolerance: list[float] = dataclasses.field(default_factory=lambda: [0.002])
+  rest: list[float] | None = None
+  damping: float = 0.02
+  rest_gain: float = 0.05
+  iterations: int = 60
+
+
+@dataclasses.dataclass
+class GuideConfig:
+  """The simulated human's guidance during teaching: an impedance hand at
+  ``body.force_site`` pulling it toward a modified path (:class:`mjx_musc.human.ImpedanceHand`).
+
+  Attributes:
+    shape: ``press``: the planned path pushed ``depth`` beyond the surface along
+      ``normal`` (wiping: onto the vertical face); ``circle``: a circle of ``radius``
+      about ``center`` in the plane of ``axes``, ``depth`` beyond the surface (drawing).
+    hold: ``[take hold, let go]`` times, s; a circle is traced once in this window.
+    normal: into the surface, in the object's frame (unit vector).
+    depth: ``[low, high]`` m, per variation uniform: how far beyond the surface the hand
+      pulls (the pressing force).
+    stiffness: ``[low, high]`` N/m, per variation uniform.
+    damping: N·s/m.
+    max_force: norm limit of the guiding force, N.
+    center: circle centre on the surface, object frame, m.
+    radius: circle radius, m.
+    axes: two unit vectors spanning the circle's plane, object frame.
+    start_angle_deg: angle of the circle's first point (from ``axes[0]`` toward
+      ``axes[1]``), degrees.
+  """
+
+  shape: Literal["press", "circle"] = "press"
+  hold: list[float] = dataclasses.field(default_factory=lambda: [5.6, 10.4])
+  normal: list[float] = dataclasses.field(default_factory=lambda: [1.0, 0.0, 0.0])
+  depth: list[float] = dataclasses.field(default_factory=lambda: [0.02, 0.04])
+  stiffness: list[float] = dataclasses.field(default_factory=lambda: [600.0, 1200.0])
+  damping: float = 10.0
+  max_force: float = 50.0
+  center: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+  radius: float = 0.04
+  axes: list[list[float]] = dataclasses.field(
+      default_factory=lambda: [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+  start_angle_deg: float = -135.0
+
+
+@dataclasses.dataclass
+class VariationConfig:
+  """Random variations of the task, one draw per variation (the robot plans on the
+  nominal object pose; the teacher and the physics see the varied one).
+
+  Attributes:
+    position: half-widths of the uniform offset of the object's position (x, y, z), m.
+    yaw_deg: half-width of the uniform rotation of the object about the vertical, deg.
+  """
+
+  position: list[float] = dataclasses.field(default_factory=lambda: [0.015, 0.01, 0.01])
+  yaw_deg: float = 2.0
+
+
+@dataclasses.dataclass
+class VideoConfig:
+  """Rendered image sequences (:mod:`mjx_musc.render`, MuJoCo's offscreen renderer).
+
+  Attributes:
+    enabled: render (skipped with a message where no OpenGL backend is available).
+    methods: the reproductions rendered beside the original and the teaching.
+    variation: which variation.
+    width: pixels.
+    height: pixels.
+    camera: a camera of the MJCF (``null``: a free camera looking at the object).
+    fps: frames per second of the MP4 (frames at keyframes interpolated).
+  """
+
+  enabled: bool = True
+  methods: list[str] = dataclasses.field(default_factory=lambda: ["ALL"])
+  variation: int = 0
+  width: int = 480
+  height: int = 360
+  camera: str | None = None
+  fps: int = 20
+
+
+@dataclasses.dataclass
+class TaskExperimentConfig:
+  """A task experiment (paper §IV-C box wiping, §IV-D drawing; :mod:`mjx_musc.tasks`).
+
+  Attributes:
+    kind: ``wiping`` or ``drawing``.
+    name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
+    seed: PRNG seed of the variations, the load-cell noise (and the MAE's data).
+    n_variations: random variations (object pose, guidance stiffness and depth, noise).
+    methods: compensation methods (:data:`mjx_musc.compensation.METHODS`).
+    masked_methods: methods also reproduced with ``masked_muscles`` left out of the
+      compensation (rows ``<method>-mask``; the paper left two elbow muscles out).
+    masked_muscles: the muscles those rows leave out.
+    excluded_muscles: muscles left out of every method's compensation.
+    limiter: the tension limiter during teaching (reproductions run with it off).
+    f_max: the limiter's tension threshold for this task, N (``null``:
+      ``controller.limiter.f_max``).
+    body_model: ``mae`` or ``exact``.
+    batch_size: rollouts per compiled call.
+    object: the scene's mocap body the task works on (its pose varies).
+    window: ``[start, end]`` s: the evaluated part of the motion (wiping: the vertical
+      face's stroke; drawing: the drawing).
+    contact_threshold: normal force above which the tool counts as in contact, N.
+    plot_variation: the variation drawn in the single-variation figures.
+    path: the tool path.
+    ik: its inverse kinematics.
+    guide: the teacher's guidance.
+    variation: the random variations.
+    video: rendered image sequences.
+    ctrl: CTRL's tension solve.
+    mae: the MAE (when ``body_model=mae``); trained on the body with contacts disabled.
+  """
+
+  kind: Literal["wiping", "drawing"] = "wiping"
+  name: str = "wiping"
+  seed: int = 0
+  n_variations: int = 8
+  methods: list[str] = dataclasses.field(default_factory=lambda: [
+      "ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"])
+  masked_methods: list[str] = dataclasses.field(default_factory=list)
+  masked_muscles: list[str] = dataclasses.field(default_factory=list)
+  excluded_muscles: list[str] = dataclasses.field(default_factory=list)
+  limiter: bool = False
+  f_max: float | None = None
+  body_model: str = "mae"
+  batch_size: int = 4096
+  object: str = "box"
+  window: list[float] = dataclasses.field(default_factory=lambda: [6.2, 10.0])
+  contact_threshold: float = 0.5
+  plot_variation: int = 0
+  path: TaskPathConfig = dataclasses.field(default_factory=TaskPathConfig)
+  ik: IKConfig = dataclasses.field(default_factory=IKConfig)
+  guide: GuideConfig = dataclasses.field(default_factory=GuideConfig)
+  variation: VariationConfig = dataclasses.field(default_factory=VariationConfig)
+  video: VideoConfig = dataclasses.field(default_factory=VideoConfig)
+  ctrl: CtrlSolveConfig = dataclasses.field(default_factory=CtrlSolveConfig)
+  mae: ComparisonMAEConfig = dataclasses.field(default_factory=ComparisonMAEConfig)
+
+
+@dataclasses.dataclass
+class TaskRunConfig(_RunConfigBase):
+  """Top-level config of a task run (``mjx-musc experiment=wiping`` / ``drawing``)."""
+
+  experiment: TaskExperimentConfig = dataclasses.field(default_factory=TaskExperimentConfig)
+
+
+RunConfig = DemoConfig | MAERunConfig | ComparisonRunConfig | SweepRunConfig | TaskRunConfig
 
 #: ``experiment.kind`` → top-level schema. The run functions are in :data:`RUNNERS`.
 SCHEMAS: dict[str, type] = {"demo": DemoConfig, "mae": MAERunConfig,
-                            "comparison": ComparisonRunConfig, "sweep": SweepRunConfig}
+                            "comparison": ComparisonRunConfig, "sweep": SweepRunConfig,
+                            "wiping": TaskRunConfig, "drawing": TaskRunConfig}
 #: ``experiment.kind`` → ``module:function`` that runs it (imported when used).
 RUNNERS: dict[str, str] = {"demo": "mjx_musc.demo:run_demo",
                            "mae": "mjx_musc.mae_experiment:run_mae",
                            "comparison": "mjx_musc.comparison:run_comparison",
-                           "sweep": "mjx_musc.sweep:run_sweep"}
+                           "sweep": "mjx_musc.sweep:run_sweep",
+                           "wiping": "mjx_musc.tasks:run_task",
+                           "drawing": "mjx_musc.tasks:run_task"}
 
 
 def _join(prefix: str, key: Any) -> str:
@@ -784,8 +975,6 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   if not e.limiter or len(set(e.limiter)) != len(e.limiter):
     raise ConfigError(f"experiment.limiter must list distinct settings (false: off, true: on), "
                       f"got {e.limiter}")
-  if e.body_model not in ("mae", "exact"):
-    raise ConfigError(f"experiment.body_model must be 'mae' or 'exact', got {e.body_model!r}")
   if not 0 <= e.plot_teaching < e.n_teachings:
     raise ConfigError(f"experiment.plot_teaching must be in [0, n_teachings), got "
                       f"{e.plot_teaching}")
@@ -798,15 +987,7 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   _nonneg("experiment.ctrl.f_min", e.ctrl.f_min)
   _positive("experiment.ctrl.iterations", e.ctrl.iterations)
   _nonneg("experiment.ctrl.reg", e.ctrl.reg)
-  if e.body_model == "mae":
-    if e.mae.checkpoint is not None:
-      path = pathlib.Path(e.mae.checkpoint).expanduser()
-      if not (path / "mae.json").is_file():
-        raise ConfigError(f"experiment.mae.checkpoint: {path} is not an MAE checkpoint "
-                          f"(no {path / 'mae.json'}); train one with mjx-musc experiment=mae "
-                          "or leave it null to train in this run")
-    else:
-      _validate_mae_parts("experiment.mae.data", e.mae.data)
+  _check_mae_source(e)
   return cfg
 
 
@@ -860,9 +1041,142 @@ def validate_sweep(cfg: SweepRunConfig) -> SweepRunConfig:
   return cfg
 
 
+def _check_mae_source(e: Any) -> None:
+  if e.body_model not in ("mae", "exact"):
+    raise ConfigError(f"experiment.body_model must be 'mae' or 'exact', got {e.body_model!r}")
+  if e.body_model == "mae":
+    if e.mae.checkpoint is not None:
+      path = pathlib.Path(e.mae.checkpoint).expanduser()
+      if not (path / "mae.json").is_file():
+        raise ConfigError(f"experiment.mae.checkpoint: {path} is not an MAE checkpoint "
+                          f"(no {path / 'mae.json'}); train one with mjx-musc experiment=mae "
+                          "or leave it null to train in this run")
+    else:
+      _validate_mae_parts("experiment.mae.data", e.mae.data)
+
+
+def _window(where: str, pair: Sequence[float], duration: float) -> None:
+  if len(pair) != 2 or not 0 <= pair[0] < pair[1] <= duration + 1e-9:
+    raise ConfigError(f"{where} must be [start, end] with 0 <= start < end <= "
+                      f"experiment.path.duration ({duration}), got {list(pair)}")
+
+
+def _vector(where: str, v: Sequence[float], *, unit: bool = False) -> None:
+  if len(v) != 3 or not all(np.isfinite(v)):
+    raise ConfigError(f"{where} must be 3 finite numbers, got {list(v)}")
+  if unit and abs(float(np.linalg.norm(v)) - 1.0) > 1e-3:
+    raise ConfigError(f"{where} must be a unit vector, got {list(v)} (norm "
+                      f"{float(np.linalg.norm(v)):.3f})")
+
+
+def validate_task(cfg: TaskRunConfig) -> TaskRunConfig:
+  """Range checks of a task config that need no model; returns ``cfg``.
+
+  Names (sites, the object, muscles) and reachability are checked against the scene
+  when it loads (:func:`mjx_musc.tasks.load_task`).
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  from mjx_musc.compensation import get_methods
+
+  _check_common(cfg)
+  e = cfg.experiment
+  if int(e.n_variations) != e.n_variations or e.n_variations <= 0:
+    raise ConfigError(f"experiment.n_variations must be a positive integer, got "
+                      f"{e.n_variations}")
+  _positive("experiment.batch_size", e.batch_size)
+  for key in ("methods", "masked_methods"):
+    if key == "methods" and not e.methods:
+      raise ConfigError("experiment.methods: list at least one method")
+    try:
+      get_methods(getattr(e, key))
+    except ConfigError as err:
+      raise ConfigError(f"experiment.{key}: {err}") from None
+  if e.masked_methods and not e.masked_muscles:
+    raise ConfigError("experiment.masked_muscles: list the muscles the masked_methods leave "
+                      "out (or empty masked_methods)")
+  if e.f_max is not None:
+    _positive("experiment.f_max", e.f_max)
+  _check_mae_source(e)
+  if not 0 <= e.plot_variation < e.n_variations:
+    raise ConfigError(f"experiment.plot_variation must be in [0, n_variations), got "
+                      f"{e.plot_variation}")
+  _positive("experiment.contact_threshold", e.contact_threshold)
+  p = e.path
+  _positive("experiment.path.duration", p.duration)
+  if not p.waypoints or any(len(w) != 3 for w in p.waypoints):
+    raise ConfigError(f"experiment.path.waypoints: expected a list of [x, y, z] points, got "
+                      f"{p.waypoints}")
+  if len(p.times) != len(p.waypoints):
+    raise ConfigError(f"experiment.path.times: expected {len(p.waypoints)} times (one per "
+                      f"waypoint), got {len(p.times)}")
+  if any(b <= a for a, b in zip(p.times, p.times[1:])) or p.times[0] < 0:
+    raise ConfigError(f"experiment.path.times must increase from >= 0, got {p.times}")
+  _window("experiment.window", e.window, p.duration)
+  _window("experiment.guide.hold", e.guide.hold, p.duration)
+  k = e.ik
+  if not k.sites:
+    raise ConfigError("experiment.ik.sites: list at least the tool site")
+  for key in ("offsets", "weights", "tolerance"):
+    if len(getattr(k, key)) != len(k.sites):
+      raise ConfigError(f"experiment.ik.{key}: expected {len(k.sites)} entries (one per "
+                        f"site of experiment.ik.sites), got {len(getattr(k, key))}")
+  for i, o in enumerate(k.offsets):
+    _vector(f"experiment.ik.offsets[{i}]", o)
+  for key in ("weights", "tolerance"):
+    if any(v <= 0 for v in getattr(k, key)):
+      raise ConfigError(f"experiment.ik.{key} must be > 0, got {getattr(k, key)}")
+  if k.rest is not None and (any(not 0 <= v <= 1 for v in k.rest)):
+    raise ConfigError(f"experiment.ik.rest: fractions of the posture range in [0, 1], got "
+                      f"{k.rest}")
+  _positive("experiment.ik.iterations", k.iterations)
+  _nonneg("experiment.ik.damping", k.damping)
+  _nonneg("experiment.ik.rest_gain", k.rest_gain)
+  g = e.guide
+  if g.shape not in ("press", "circle"):
+    raise ConfigError(f"experiment.guide.shape must be 'press' or 'circle', got {g.shape!r}")
+  _vector("experiment.guide.normal", g.normal, unit=True)
+  _range_pair("experiment.guide.depth", g.depth, strict_low=False)
+  _range_pair("experiment.guide.stiffness", g.stiffness, strict_low=False)
+  _nonneg("experiment.guide.damping", g.damping)
+  _positive("experiment.guide.max_force", g.max_force)
+  if g.shape == "circle":
+    _positive("experiment.guide.radius", g.radius)
+    _vector("experiment.guide.center", g.center)
+    if len(g.axes) != 2:
+      raise ConfigError(f"experiment.guide.axes: two unit vectors, got {g.axes}")
+    for i, a in enumerate(g.axes):
+      _vector(f"experiment.guide.axes[{i}]", a, unit=True)
+    if abs(float(np.dot(g.axes[0], g.axes[1]))) > 1e-3:
+      raise ConfigError(f"experiment.guide.axes must be orthogonal, got {g.axes}")
+  v = e.variation
+  if len(v.position) != 3 or any(x < 0 for x in v.position):
+    raise ConfigError(f"experiment.variation.position: 3 half-widths >= 0 (m), got "
+                      f"{v.position}")
+  _nonneg("experiment.variation.yaw_deg", v.yaw_deg)
+  vid = e.video
+  _positive("experiment.video.width", vid.width)
+  _positive("experiment.video.height", vid.height)
+  _positive("experiment.video.fps", vid.fps)
+  if not 0 <= vid.variation < e.n_variations:
+    raise ConfigError(f"experiment.video.variation must be in [0, n_variations), got "
+                      f"{vid.variation}")
+  unknown = [m for m in vid.methods
+             if m not in e.methods and m not in [f"{x}-mask" for x in e.masked_methods]]
+  if unknown:
+    raise ConfigError(f"experiment.video.methods: {unknown} are not reproduced in this run "
+                      f"(experiment.methods / masked_methods)")
+  _nonneg("experiment.ctrl.f_min", e.ctrl.f_min)
+  _positive("experiment.ctrl.iterations", e.ctrl.iterations)
+  _nonneg("experiment.ctrl.reg", e.ctrl.reg)
+  return cfg
+
+
 #: ``experiment.kind`` → its range checks.
 VALIDATORS: dict[str, Any] = {"demo": validate_demo, "mae": validate_mae,
-                              "comparison": validate_comparison, "sweep": validate_sweep}
+                              "comparison": validate_comparison, "sweep": validate_sweep,
+                              "wiping": validate_task, "drawing": validate_task}
 
 
 def experiment_kind(node: Any) -> str:

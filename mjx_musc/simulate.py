@@ -103,6 +103,9 @@ class Scenario:
     hand: impedance hand at the force site.
     key: PRNG key for the load-cell noise.
     delta_l_e0: ``(n,)`` initial tension-limiter state, m.
+    mocap_pos: ``(n_mocap, 3)`` poses of the scene's mocap bodies (objects such as the
+      box or the whiteboard; held for the whole rollout), m; ``None``: the model's.
+    mocap_quat: ``(n_mocap, 4)`` their orientations (w, x, y, z); ``None``: the model's.
   """
 
   qpos0: Array
@@ -112,6 +115,8 @@ class Scenario:
   hand: human.ImpedanceHand
   key: Array
   delta_l_e0: Array
+  mocap_pos: Array | None = None
+  mocap_quat: Array | None = None
 
 
 @struct.dataclass
@@ -257,6 +262,10 @@ def rollout_start(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario
   """The state before the first keyframe: at rest at ``qpos0``, the motor at ``l0``."""
   d = data0.replace(qpos=scenario.qpos0.astype(data0.qpos.dtype),
                     qvel=jnp.zeros_like(data0.qvel))
+  if scenario.mocap_pos is not None:  # the scene's objects where this scenario puts them
+    d = d.replace(mocap_pos=scenario.mocap_pos.astype(data0.mocap_pos.dtype))
+  if scenario.mocap_quat is not None:
+    d = d.replace(mocap_quat=scenario.mocap_quat.astype(data0.mocap_quat.dtype))
   # The load cell reads the tension of the initial state from the first tick on.
   l0 = scenario.l0.astype(jnp.float32)
   d_pos = mjx.tendon(model, mjx.kinematics(model, d))
@@ -364,6 +373,12 @@ def validate_scenarios(scenarios: Scenario, spec: RolloutSpec, nq: int) -> int:
       if jnp.ndim(leaf) == 0 or jnp.shape(leaf)[0] != B:
         raise ConfigError(f"scenarios.{group}{jax.tree_util.keystr(path)}: shape "
                           f"{jnp.shape(leaf)}, expected a leading batch axis of {B}")
+  n_mocap = int(spec.body.n_mocap)
+  for name, width in (("mocap_pos", 3), ("mocap_quat", 4)):
+    value = getattr(scenarios, name)
+    if value is not None and tuple(jnp.shape(value)) != (B, n_mocap, width):
+      raise ConfigError(f"scenarios.{name}: shape {tuple(jnp.shape(value))}, expected "
+                        f"({B}, {n_mocap}, {width}) (the model has {n_mocap} mocap bodies)")
   if jnp.shape(scenarios.hand.target)[1:] != (T, 3):
     raise ConfigError(f"scenarios.hand.target: shape {jnp.shape(scenarios.hand.target)}, "
                       f"expected ({B}, {T}, 3)")

@@ -14,7 +14,7 @@ unit:
   motor_tension_limit: 600.0  # N
 # Per-muscle overrides, e.g. {biceps: {grommet_k1: 12000.0}}.
 unit_overrides: {}
-force_site: hand           # where the simulated human pushes
+force_site: pen_tip        # where the teacher guides (holding the pen)
 record_sites: [hand, pen_tip]  # sites whose positions are recorded
 contact_geoms: [whiteboard]  # geoms whose contact normal force is recorded
 soft_joint_limits: true    # joint ranges as penalty torques in JAX (no constraints)

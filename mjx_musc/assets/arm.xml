@@ -92,10 +92,10 @@
             <joint name="forearm_rot" axis="0 0 1" range="-70 70" damping="0.1"/>
             <geom name="radius" type="capsule" fromto="0.012 0 -0.03 0.012 0 -0.24" size="0.014"/>
             <geom name="hand" type="sphere" pos="0 0 -0.3" size="0.035" contype="2" rgba="0.9 0.7 0.6 1"/>
-            <geom name="pen" type="capsule" fromto="0 0 -0.3 0.11 0 -0.3" size="0.006" mass="0.02"
+            <geom name="pen" type="capsule" fromto="0 0 -0.33 0 0 -0.42" size="0.006" mass="0.02"
                   contype="4" rgba="0.1 0.1 0.6 1"/>
             <site name="hand" pos="0 0 -0.3"/>
-            <site name="pen_tip" pos="0.116 0 -0.3"/>
+            <site name="pen_tip" pos="0 0 -0.426"/>
             <site name="i_biceps" pos="0.022 -0.008 -0.05"/>
             <site name="i_pronator" pos="0.016 -0.022 -0.14"/>
             <site name="i_supinator" pos="0.016 0.022 -0.07"/>
