@@ -91,14 +91,22 @@ def scripted_motion(body: Body, waypoints: Sequence[Sequence[float]], times: Seq
   if np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
     raise ConfigError(f"motion.times must increase, got {t.tolist()}")
   lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
-  tk = (np.arange(n_keyframes) + 1) * keyframe_period
-  seg = np.clip(np.searchsorted(t, tk, side="right") - 1, 0, max(len(t) - 2, 0))
-  if len(t) == 1:
-    frac = np.repeat(w, n_keyframes, axis=0)
-  else:
-    s = min_jerk((tk - t[seg]) / (t[seg + 1] - t[seg]))[:, None]
-    frac = w[seg] + s * (w[seg + 1] - w[seg])
+  frac = interpolate_waypoints(w, t, n_keyframes=n_keyframes, keyframe_period=keyframe_period)
   return (lo + frac * (hi - lo)).astype(np.float32)
+
+
+def interpolate_waypoints(values: np.ndarray, times: np.ndarray, *, n_keyframes: int,
+                          keyframe_period: float) -> np.ndarray:
+  """``(T, D)`` keyframe values through waypoints ``(W, D)`` at ``times`` ``(W,)``:
+  minimum-jerk between successive ones, held before the first and after the last
+  (keyframe ``k`` at ``(k + 1) · keyframe_period``)."""
+  w, t = np.asarray(values, np.float64), np.asarray(times, np.float64)
+  tk = (np.arange(n_keyframes) + 1) * keyframe_period
+  if len(t) == 1:
+    return np.repeat(w, n_keyframes, axis=0)
+  seg = np.clip(np.searchsorted(t, tk, side="right") - 1, 0, len(t) - 2)
+  s = min_jerk((tk - t[seg]) / (t[seg + 1] - t[seg]))[:, None]
+  return w[seg] + s * (w[seg + 1] - w[seg])
 
 
 # ------------------------------------------------------------------- the body model

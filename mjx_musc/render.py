@@ -1,0 +1,148 @@
+"""Rendered image sequences of rollouts with MuJoCo's offscreen renderer.
+
+MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is imported: ``egl`` on a
+machine with a GPU driver (headless), ``osmesa`` for CPU software rendering (Debian/Ubuntu
+package ``libosmesa6``), ``glfw`` with a display. Where none works,
+:func:`task_video` skips the video and says why; everything else in a run is kept.
+
+Frames are drawn from the recorded keyframe joint angles (every 0.2 s), linearly
+interpolated to the frame rate; panels side by side (original | teaching | methods).
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from mjx_musc.body import Body
+
+
+class RenderUnavailable(RuntimeError):
+  """No OpenGL context could be made (the message says which backend was tried)."""
+
+
+def _hint() -> str:
+  gl = os.environ.get("MUJOCO_GL")
+  return (f"MUJOCO_GL={gl!r}" if gl else "MUJOCO_GL unset (glfw, needs a display)") + (
+      "; set MUJOCO_GL=egl on a GPU machine or MUJOCO_GL=osmesa with libosmesa6 installed")
+
+
+def make_renderer(body: Body, width: int, height: int) -> mujoco.Renderer:
+  """An offscreen renderer, or :class:`RenderUnavailable` naming the backend."""
+  try:
+    return mujoco.Renderer(body.mj_model, height=height, width=width)
+  except Exception as e:  # noqa: BLE001 - every backend fails differently
+    raise RenderUnavailable(f"no OpenGL context ({type(e).__name__}: {e}); {_hint()}") from None
+
+
+def render_frames(body: Body, qpos: np.ndarray, *, mocap_pos: np.ndarray | None = None,
+                  mocap_quat: np.ndarray | None = None, width: int = 480, height: int = 360,
+                  camera: str | None = None, lookat: Sequence[float] | None = None,
+                  renderer: mujoco.Renderer | None = None) -> np.ndarray:
+  """``(F, height, width, 3)`` uint8 images of the body at ``qpos`` ``(F, nq)``.
+
+  Args:
+    mocap_pos, mocap_quat: ``(n_mocap, 3/4)`` where the scene's objects are.
+    camera: a named camera of the model; ``None``: a free camera at ``lookat``.
+    lookat: the free camera's target (default: the model's centre).
+  """
+  m = body.mj_model
+  d = mujoco.MjData(m)
+  own = renderer is None
+  r = make_renderer(body, width, height) if own else renderer
+  cam: Any = camera
+  if camera is None:
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = np.asarray(lookat if lookat is not None else m.stat.center)
+    cam.distance, cam.azimuth, cam.elevation = 1.5, 215.0, -15.0
+  frames = np.empty((len(qpos), height, width, 3), np.uint8)
+  try:
+    for k, q in enumerate(qpos):
+      d.qpos[:] = q
+      if mocap_pos is not None:
+        d.mocap_pos[:] = mocap_pos
+      if mocap_quat is not None:
+        d.mocap_quat[:] = mocap_quat
+      mujoco.mj_forward(m, d)
+      r.update_scene(d, camera=cam)
+      frames[k] = r.render()
+  finally:
+    if own:
+      r.close()
+  return frames
+
+
+def resample(theta: np.ndarray, period: float, fps: int) -> np.ndarray:
+  """Keyframe values ``(T, D)`` (at ``(k + 1) · period``, from rest at ``theta[0]`` at
+  ``t = 0``) linearly interpolated to ``fps`` frames per second."""
+  t_key = period * np.arange(len(theta) + 1)
+  x = np.concatenate([theta[:1], theta])
+  t = np.arange(0.0, t_key[-1] + 1e-9, 1.0 / fps)
+  return np.stack([np.interp(t, t_key, x[:, j]) for j in range(x.shape[1])], -1)
+
+
+def write_sequence(frames: np.ndarray, directory: pathlib.Path, fps: int) -> dict[str, Any]:
+  """PNG frames ``frame_00000.png …`` in ``directory``, and ``video.mp4`` beside them
+  where ``imageio`` with ffmpeg is installed."""
+  import matplotlib.image
+
+  directory.mkdir(parents=True, exist_ok=True)
+  for k, f in enumerate(frames):
+    matplotlib.image.imsave(directory / f"frame_{k:05d}.png", f)
+  out: dict[str, Any] = {"frames": len(frames), "directory": str(directory), "mp4": None}
+  try:
+    import imageio.v2 as imageio
+
+    imageio.mimwrite(directory / "video.mp4", list(frames), fps=fps, macro_block_size=8)
+    out["mp4"] = str(directory / "video.mp4")
+  except Exception as e:  # noqa: BLE001 - imageio or its ffmpeg plugin missing
+    out["mp4_skipped"] = f"{type(e).__name__}: {e}"
+  return out
+
+
+def task_video(directory: pathlib.Path, exp: Any, setup: Any, var: Any, res: Any
+               ) -> dict[str, Any]:
+  """Original | teaching | ``exp.video.methods`` side by side for one variation.
+
+  Returns:
+    What was written (``rendered``: bool, ``message``, ``panels``, frame count, paths);
+    ``rendered=False`` with the reason when disabled or no OpenGL backend exists.
+  """
+  vid = exp.video
+  if not vid.enabled:
+    return {"rendered": False, "message": "skipped: experiment.video.enabled=false"}
+  from mjx_musc.scenarios import full_qpos
+
+  i = vid.variation
+  panels = ["original", "teaching"] + list(vid.methods)
+  body = setup.body
+  mocap_pos = np.asarray(body.mj_model.body_pos[body.mj_model.body_mocapid >= 0]).copy()
+  mocap_quat = np.asarray(body.mj_model.body_quat[body.mj_model.body_mocapid >= 0]).copy()
+  mocap_pos[setup.mocap] = var.object_pos[i]
+  from mjx_musc.tasks import yaw_quat
+
+  mocap_quat[setup.mocap] = yaw_quat(var.object_yaw[i])
+  try:
+    renderer = make_renderer(body, vid.width, vid.height)
+  except RenderUnavailable as e:
+    return {"rendered": False, "message": f"video skipped: {e}"}
+  try:
+    strips = []
+    for name in panels:
+      theta = resample(res.theta[i, res.names.index(name)], setup.spec.keyframe_period, vid.fps)
+      qpos = np.stack([np.asarray(full_qpos(body, th)) for th in theta])
+      strips.append(render_frames(body, qpos, mocap_pos=mocap_pos, mocap_quat=mocap_quat,
+                                  width=vid.width, height=vid.height, camera=vid.camera,
+                                  lookat=var.object_pos[i], renderer=renderer))
+  finally:
+    renderer.close()
+  frames = np.concatenate(strips, axis=2)  # panels side by side
+  out = write_sequence(frames, pathlib.Path(directory), vid.fps)
+  return {"rendered": True, "panels": panels, "variation": i,
+          "message": f"{out['frames']} frames ({' | '.join(panels)}) in {directory}"
+                     + ("" if out["mp4"] else " (PNG only: no imageio/ffmpeg)"), **out}
