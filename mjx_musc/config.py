@@ -519,8 +519,12 @@ class VideoConfig:
     variation: which variation.
     width: pixels.
     height: pixels.
-    camera: a camera of the MJCF (``null``: a free camera looking at the object).
-    fps: frames per second of the MP4 (frames at keyframes interpolated).
+    camera: a camera of the MJCF (``null``: a free camera looking at the point halfway
+      between the object and the model's centre, from ``azimuth``/``elevation``/``distance``).
+    azimuth: the free camera's azimuth, deg (90: looking along +y from the arm's side).
+    elevation: deg (negative: from above).
+    distance: m.
+    fps: frames per second (frames between keyframes interpolated).
   """
 
   enabled: bool = True
@@ -529,6 +533,9 @@ class VideoConfig:
   width: int = 480
   height: int = 360
   camera: str | None = None
+  azimuth: float = 60.0
+  elevation: float = -20.0
+  distance: float = 1.5
   fps: int = 20
 
 

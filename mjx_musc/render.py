@@ -11,8 +11,11 @@ interpolated to the frame rate; panels side by side (original | teaching | metho
 
 from __future__ import annotations
 
+import functools
 import os
 import pathlib
+import subprocess
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -32,8 +35,41 @@ def _hint() -> str:
       "; set MUJOCO_GL=egl on a GPU machine or MUJOCO_GL=osmesa with libosmesa6 installed")
 
 
+_PROBE = """
+import mujoco
+m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=".1"/></worldbody></mujoco>')
+r = mujoco.Renderer(m, height=8, width=8)
+d = mujoco.MjData(m)
+mujoco.mj_forward(m, d)
+r.update_scene(d)
+r.render()
+r.close()
+"""
+
+
+@functools.cache
+def backend_problem() -> str | None:
+  """Why no offscreen OpenGL context can be made here (``None``: one can).
+
+  Probed once per process in a subprocess: a failing backend (GLFW without a display)
+  can abort the whole process instead of raising.
+  """
+  try:
+    p = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                       timeout=120, env=os.environ.copy())
+  except (OSError, subprocess.TimeoutExpired) as e:
+    return f"the OpenGL probe did not run ({type(e).__name__}: {e}); {_hint()}"
+  if p.returncode == 0:
+    return None
+  last = [line for line in (p.stderr or p.stdout).strip().splitlines() if line.strip()]
+  why = last[-1] if last else f"exit status {p.returncode}"
+  return f"no OpenGL context ({why}); {_hint()}"
+
+
 def make_renderer(body: Body, width: int, height: int) -> mujoco.Renderer:
   """An offscreen renderer, or :class:`RenderUnavailable` naming the backend."""
+  if (problem := backend_problem()) is not None:
+    raise RenderUnavailable(problem)
   try:
     return mujoco.Renderer(body.mj_model, height=height, width=width)
   except Exception as e:  # noqa: BLE001 - every backend fails differently
@@ -43,6 +79,7 @@ def make_renderer(body: Body, width: int, height: int) -> mujoco.Renderer:
 def render_frames(body: Body, qpos: np.ndarray, *, mocap_pos: np.ndarray | None = None,
                   mocap_quat: np.ndarray | None = None, width: int = 480, height: int = 360,
                   camera: str | None = None, lookat: Sequence[float] | None = None,
+                  azimuth: float = 60.0, elevation: float = -20.0, distance: float = 1.5,
                   renderer: mujoco.Renderer | None = None) -> np.ndarray:
   """``(F, height, width, 3)`` uint8 images of the body at ``qpos`` ``(F, nq)``.
 
@@ -50,6 +87,7 @@ def render_frames(body: Body, qpos: np.ndarray, *, mocap_pos: np.ndarray | None 
     mocap_pos, mocap_quat: ``(n_mocap, 3/4)`` where the scene's objects are.
     camera: a named camera of the model; ``None``: a free camera at ``lookat``.
     lookat: the free camera's target (default: the model's centre).
+    azimuth, elevation, distance: the free camera's view (deg, deg, m).
   """
   m = body.mj_model
   d = mujoco.MjData(m)
@@ -59,7 +97,7 @@ def render_frames(body: Body, qpos: np.ndarray, *, mocap_pos: np.ndarray | None 
   if camera is None:
     cam = mujoco.MjvCamera()
     cam.lookat[:] = np.asarray(lookat if lookat is not None else m.stat.center)
-    cam.distance, cam.azimuth, cam.elevation = 1.5, 215.0, -15.0
+    cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
   frames = np.empty((len(qpos), height, width, 3), np.uint8)
   try:
     for k, q in enumerate(qpos):
@@ -138,7 +176,9 @@ def task_video(directory: pathlib.Path, exp: Any, setup: Any, var: Any, res: Any
       qpos = np.stack([np.asarray(full_qpos(body, th)) for th in theta])
       strips.append(render_frames(body, qpos, mocap_pos=mocap_pos, mocap_quat=mocap_quat,
                                   width=vid.width, height=vid.height, camera=vid.camera,
-                                  lookat=var.object_pos[i], renderer=renderer))
+                                  lookat=0.5 * (var.object_pos[i] + body.mj_model.stat.center),
+                                  azimuth=vid.azimuth, elevation=vid.elevation,
+                                  distance=vid.distance, renderer=renderer))
   finally:
     renderer.close()
   frames = np.concatenate(strips, axis=2)  # panels side by side

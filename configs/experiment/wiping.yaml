@@ -68,7 +68,10 @@ video:
   variation: 0
   width: 480
   height: 360
-  camera: null         # null: a free camera looking at the object
+  camera: null         # null: a free camera (azimuth/elevation deg, distance m)
+  azimuth: 60.0
+  elevation: -20.0
+  distance: 1.5
   fps: 20
 ctrl:
   f_min: 20.0

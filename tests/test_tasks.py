@@ -1,0 +1,156 @@
+"""Box wiping and drawing (mjx_musc.tasks): the real run function end to end on tiny
+configs (2 variations, a 4 s path, 3 methods, the exact body model), the task metrics,
+and bad scene configs.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from mjx_musc import cli, runs, tasks
+from mjx_musc.config import load_config
+from mjx_musc.errors import ConfigError
+
+COMMON = ["run.jax_cache_dir=null", "experiment.body_model=exact", "experiment.n_variations=2",
+          "experiment.methods=[ALL,NONE,THETA]", "experiment.path.duration=4.0",
+          "experiment.video.width=64", "experiment.video.height=48", "experiment.video.fps=5"]
+WIPING = ["experiment=wiping", *COMMON,
+          "experiment.path.waypoints=[[-0.1,-0.02,0.181],[-0.16,-0.02,0.22],"
+          "[-0.151,-0.02,0.12],[-0.151,-0.02,0.02]]",
+          "experiment.path.times=[0.0,1.0,2.0,4.0]", "experiment.window=[2.2,4.0]",
+          "experiment.guide.hold=[1.6,4.0]"]
+DRAWING = ["experiment=drawing", *COMMON,
+           "experiment.path.waypoints=[[-0.05,-0.04,-0.04],[-0.007,-0.04,-0.04],"
+           "[-0.007,0.04,-0.04],[-0.007,0.04,0.04]]",
+           "experiment.path.times=[0.0,1.0,2.5,4.0]", "experiment.window=[1.2,4.0]",
+           "experiment.guide.hold=[1.0,4.0]"]
+
+
+def _run(overrides, tmp_path, name):
+  return tasks.run_task(load_config(overrides + [f"run.dir={tmp_path / name}"]), verbose=False)
+
+
+def _table(path):
+  with open(path / "task_table.csv") as f:
+    return {(r["row"], r["metric"]): r for r in csv.DictReader(f)}
+
+
+def _check_run(path, kind, rows):
+  for f in ("config.yaml", "metrics.json", "task_table.csv", "task_table.md", "task_paired.csv",
+            "task_per_variation.csv", "task.npz", f"{kind}.png", "task_bars.png", runs.COMPLETE):
+    assert (path / f).is_file(), f
+  table = _table(path)
+  for row in rows:
+    for metric in ("contact_fraction", "mean_normal_force_n", "path_error_mm"):
+      r = table[(row, metric)]
+      assert int(r["n"]) == 2 and np.isfinite(float(r["mean"])), (row, metric, r)
+  for row in rows[2:]:
+    assert np.isfinite(float(table[(row, "E_deg")]["mean"]))
+  metrics = json.loads((path / "metrics.json").read_text())
+  video = metrics["video"]
+  if video["rendered"]:  # an OpenGL backend exists (MUJOCO_GL=egl/osmesa)
+    assert video["frames"] == len(list((path / "video").glob("frame_*.png"))) > 0
+  else:
+    assert "MUJOCO_GL" in video["message"], video
+  with np.load(path / "task.npz", allow_pickle=False) as z:
+    assert list(z["names"]) == rows
+    assert z["contact_force"].shape[:2] == (2, len(rows))
+  return table, metrics
+
+
+def test_wiping_end_to_end(tmp_path):
+  path = _run(WIPING, tmp_path, "wiping")
+  table, metrics = _check_run(path, "wiping", ["original", "teaching", "ALL", "NONE", "THETA"])
+  # The teacher presses the hand onto the vertical face for the whole stroke.
+  assert float(table[("teaching", "contact_fraction")]["mean"]) > 0.8
+  assert float(table[("teaching", "mean_normal_force_n")]["mean"]) > 5.0
+  assert float(table[("teaching", "path_error_mm")]["mean"]) == 0.0  # the reference
+  assert any("vertical-face contact, ALL" in line for line in metrics["summary"]["lines"])
+
+
+def test_drawing_end_to_end_with_the_elbow_mask(tmp_path):
+  path = _run(DRAWING, tmp_path, "drawing")
+  rows = ["original", "teaching", "ALL", "NONE", "THETA", "ALL-mask"]
+  table, metrics = _check_run(path, "drawing", rows)
+  for metric in ("trace_distance_mm", "circularity_error", "circle_radius_mm"):
+    assert ("ALL-mask", metric) in table
+  # The taught trace is its own reference.
+  assert float(table[("teaching", "trace_distance_mm")]["mean"]) == 0.0
+  with np.load(path / "task.npz", allow_pickle=False) as z:
+    # The masked ALL differs from ALL only where the two elbow muscles are left out.
+    assert not np.allclose(z["theta"][:, rows.index("ALL")], z["theta"][:, rows.index("ALL-mask")])
+
+
+def test_task_metrics_on_known_shapes():
+  t = np.linspace(0, 2 * np.pi, 50, endpoint=False)
+  circle = np.c_[0.03 + 0.05 * np.cos(t), -0.01 + 0.05 * np.sin(t)]
+  center, radius, err = tasks.fit_circle(circle)
+  np.testing.assert_allclose(center, [0.03, -0.01], atol=1e-9)
+  assert abs(radius - 0.05) < 1e-9 and err < 1e-9
+  s = np.linspace(-1, 1, 25)
+  square = np.concatenate([np.c_[s, -np.ones_like(s)], np.c_[np.ones_like(s), s],
+                           np.c_[-s, np.ones_like(s)], np.c_[-np.ones_like(s), -s]])
+  assert 0.05 < tasks.fit_circle(square)[2] < 0.12
+  line = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+  np.testing.assert_allclose(tasks.polyline_distance(np.array([[0.5, 0.2], [1.5, 0.5],
+                                                               [2.0, 2.0]]), line),
+                             [0.2, 0.5, np.sqrt(2.0)])
+  win = tasks.window_keyframes(10, 0.2, [0.4, 1.0])
+  assert win.tolist() == [False, True, True, True, True, False, False, False, False, False]
+  # The guide's circle: one turn in the hold window, held at its ends.
+  g = load_config(["experiment=drawing"]).experiment.guide
+  times = np.array([0.0, 1.5, 6.5, 11.5, 13.0])
+  p = tasks.guide_path(g, np.zeros((5, 3)), times, 0.01)
+  np.testing.assert_allclose(p[:, 0], g.center[0] + 0.01)
+  np.testing.assert_allclose(np.linalg.norm(p[:, 1:] - np.asarray(g.center)[1:], axis=1),
+                             g.radius, atol=1e-12)
+  np.testing.assert_allclose(p[1], p[3], atol=1e-12)  # a whole turn
+  np.testing.assert_allclose(p[0], p[1])
+
+
+@pytest.mark.parametrize("override, message", [
+    ("experiment.object=shelf", r"experiment.object: the scene 'arm_box' has no body 'shelf'"),
+    ("experiment.object=torso", r"experiment.object: body 'torso' of 'arm_box' is not a mocap"),
+    ("body.contact_geoms=[]", r"body.contact_geoms: list a geom of the task's object 'box'"),
+    ("experiment.ik.sites=[pen_tip]", r"body.record_sites: list the task's tool site"),
+    ("body.force_site=pen_tip", r"body.force_site \('pen_tip'\) must be the task's tool site"),
+    ("experiment.path.duration=12.1", r"experiment.path.duration \(12.1\) must be a multiple"),
+    ("experiment.masked_methods=[ALL]", r"experiment.masked_muscles: list the muscles"),
+])
+def test_bad_scene_config_is_named(override, message):
+  with pytest.raises(ConfigError, match=message):
+    tasks.load_task(load_config(["experiment=wiping", override]))
+
+
+def test_unreachable_path_is_an_error_not_a_clip():
+  far = "experiment.path.waypoints=[[0.0,0.0,0.2],[0.0,0.0,0.2],[0.9,0.0,0.2],[0.9,0.0,0.2]]"
+  with pytest.raises(ConfigError, match=r"experiment.path.waypoints: \d+ of 60 targets are "
+                     r"out of reach; worst: site 'hand'"):
+    tasks.load_task(load_config(["experiment=wiping", far,
+                                 "experiment.path.times=[0.0,2.0,8.0,12.0]"]))
+
+
+@pytest.mark.parametrize("override, field", [
+    ("experiment.guide.normal=[1.0,1.0,0.0]", "experiment.guide.normal"),
+    ("experiment.window=[6.0,20.0]", "experiment.window"),
+    ("experiment.n_variations=0", "experiment.n_variations"),
+    ("experiment.video.methods=[ALL-mask]", "experiment.video.methods"),
+    ("experiment.path.times=[0.0,1.0]", "experiment.path.times"),
+    ("experiment.ik.weights=[1.0,1.0]", "experiment.ik.weights"),
+])
+def test_cli_bad_task_overrides(override, field, tmp_path, monkeypatch, capsys):
+  monkeypatch.chdir(tmp_path)
+  monkeypatch.setattr(sys, "argv", ["mjx-musc", "experiment=wiping", override,
+                                    "run.jax_cache_dir=null", "hydra/job_logging=none",
+                                    "hydra/hydra_logging=none"])
+  with pytest.raises(SystemExit) as info:
+    cli.main()
+  assert info.value.code == 2
+  err = capsys.readouterr().err
+  assert field in err and "Traceback" not in err
+  assert not list(tmp_path.rglob("config.yaml"))
