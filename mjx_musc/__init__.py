@@ -2,6 +2,17 @@
 
 import contextlib as _contextlib
 import io as _io
+import os as _os
+
+import jax as _jax
+
+# Float32 matrix products at full float32 precision on every backend. JAX's default on
+# NVIDIA GPUs rounds float32 matmul inputs to TF32 (10 mantissa bits): on an H200 that put
+# the main job's original motion 4.5° off θ_ref (1° on the CPU) through CTRL's
+# ill-conditioned tension solve and the MAE's differences of lengths. No effect on CPUs.
+# MJX_MUSC_MATMUL_PRECISION (e.g. "default") overrides it.
+_jax.config.update("jax_default_matmul_precision",
+                   _os.environ.get("MJX_MUSC_MATMUL_PRECISION", "highest"))
 
 # mujoco.mjx prints "Failed to import warp" on import when the optional MJX-Warp backend
 # is absent; the project targets the JAX implementation, so that line is only noise.
@@ -16,6 +27,7 @@ from mjx_musc.control import (LimiterParams, StiffnessControlParams, interpolate
                               motor_target, paper_limiter_params, stiffness_compensation,
                               tension_limiter)
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.ik import IKResult, check_reachable, solve_ik
 from mjx_musc.human import (ImpedanceHand, PushProfile, constant_push, hand_force, no_hand,
                             no_push, push_force, sample_push_profile)
 from mjx_musc.muscle import (MuscleUnitParams, elastic_tension, elongation_at_tension,
@@ -37,6 +49,7 @@ __all__ = [
     "BodySpec",
     "ConfigError",
     "ControllerConfig",
+    "IKResult",
     "ImpedanceHand",
     "LimiterConfig",
     "LimiterParams",
@@ -57,6 +70,7 @@ __all__ = [
     "batch_rollout_jit",
     "broadcast_params",
     "check_finite",
+    "check_reachable",
     "compile_batch_rollout",
     "constant_push",
     "elastic_tension",
@@ -80,6 +94,7 @@ __all__ = [
     "rollout_start",
     "sample_push_profile",
     "sim_params",
+    "solve_ik",
     "stiffness_compensation",
     "tension_limiter",
     "validate_params",
