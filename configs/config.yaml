@@ -42,6 +42,9 @@ hydra:
       experiment=comparison (default): the paper's comparison of the nine
         compensation methods over many simulated teachings (trains the MAE first);
       experiment=mae: collect data, train the Musculoskeletal AutoEncoder, EST/CTRL;
+      experiment=wiping / experiment=drawing: the paper's task experiments (IK plan,
+        teaching by an impedance hand, every method, contact and trace metrics);
+      experiment=sweep: the comparison over a grid of parameters in one program;
       experiment=demo: random postures held under random pushes.
       Outputs go to run.dir, or to a fresh <run.root>/<experiment.name>/<timestamp>;
       Hydra writes nothing else.

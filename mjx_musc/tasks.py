@@ -47,7 +47,7 @@ from mjx_musc.comparison import body_model_for, mean_ci, muscle_mask
 from mjx_musc.config import TaskRunConfig, parse_config, to_yaml, validate_task
 from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.params import RealismConfig, SimParams, broadcast_params, sim_params
+from mjx_musc.params import RealismConfig, SimParams, sim_params
 from mjx_musc.runs import RunDir, completed_run
 
 Array = jax.Array
