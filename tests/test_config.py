@@ -182,3 +182,12 @@ def test_jax_cache_dir_from_environment(monkeypatch):
   assert load_config().run.jax_cache_dir == "/tmp/somewhere"
   monkeypatch.delenv("MJX_MUSC_JAX_CACHE")
   assert load_config().run.jax_cache_dir == "~/.cache/mjx_musc/jax"
+
+
+def test_float32_matmuls_at_full_precision():
+  # TF32 (JAX's default on NVIDIA GPUs) broke CTRL and the MAE's length differences.
+  import jax
+
+  import mjx_musc  # noqa: F401
+
+  assert jax.config.jax_default_matmul_precision == "highest"
