@@ -159,11 +159,10 @@ def task_video(directory: pathlib.Path, exp: Any, setup: Any, var: Any, res: Any
   i = vid.variation
   panels = ["original", "teaching"] + list(vid.methods)
   body = setup.body
-  mocap_pos = np.asarray(body.mj_model.body_pos[body.mj_model.body_mocapid >= 0]).copy()
-  mocap_quat = np.asarray(body.mj_model.body_quat[body.mj_model.body_mocapid >= 0]).copy()
-  mocap_pos[setup.mocap] = var.object_pos[i]
-  from mjx_musc.tasks import yaw_quat
+  from mjx_musc.tasks import mocap_poses, yaw_quat
 
+  mocap_pos, mocap_quat = mocap_poses(body)
+  mocap_pos[setup.mocap] = var.object_pos[i]
   mocap_quat[setup.mocap] = yaw_quat(var.object_yaw[i])
   try:
     renderer = make_renderer(body, vid.width, vid.height)

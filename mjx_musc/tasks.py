@@ -152,6 +152,15 @@ def _object(body: Body, name: str) -> tuple[int, np.ndarray, float, int]:
   return mocap, np.asarray(m.body_pos[bid], np.float64), quat_yaw(m.body_quat[bid]), geoms[0]
 
 
+def mocap_poses(body: Body) -> tuple[np.ndarray, np.ndarray]:
+  """The model's ``(n_mocap, 3)`` positions and ``(n_mocap, 4)`` orientations of its mocap
+  bodies, in mocap-id order (as ``mjData.mocap_pos/quat``)."""
+  m = body.mj_model
+  ids = np.nonzero(m.body_mocapid >= 0)[0]
+  ids = ids[np.argsort(m.body_mocapid[ids])]
+  return np.array(m.body_pos[ids], np.float64), np.array(m.body_quat[ids], np.float64)
+
+
 def load_task(cfg: TaskRunConfig) -> TaskSetup:
   """Load the scene, plan the tool path by IK and (if given) load the MAE checkpoint.
 
@@ -368,11 +377,7 @@ def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyMod
   methods = compensation.get_methods(exp.methods)
   masked = compensation.get_methods(exp.masked_methods)
   n_mocap = int(body.mj_model.nmocap)
-  data_mocap = (np.asarray(body.mj_model.body_pos[body.mj_model.body_mocapid >= 0]),
-                np.asarray(body.mj_model.body_quat[body.mj_model.body_mocapid >= 0]))
-  if n_mocap:  # mocap bodies in mocap-id order
-    order = np.argsort(body.mj_model.body_mocapid[body.mj_model.body_mocapid >= 0])
-    data_mocap = (data_mocap[0][order], data_mocap[1][order])
+  data_mocap = mocap_poses(body)
   hands = teacher(exp, setup, var)
   none = jax.vmap(lambda _: human.no_hand(spec.n_keyframes))(jnp.arange(v))
   cat = lambda *trees: jax.tree.map(lambda *x: jnp.concatenate(x), *trees)

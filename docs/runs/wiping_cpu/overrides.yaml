@@ -1,0 +1,4 @@
+- experiment=wiping
+- experiment.n_variations=32
+- experiment.mae.checkpoint=/tmp/wcpu/checkpoint
+- run.dir=/tmp/w32
