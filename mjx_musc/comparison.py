@@ -320,6 +320,18 @@ class Setup:
   note: str
 
 
+def load_checkpoint(exp: Any, body: Body) -> mae.MAEModel | None:
+  """The MAE of ``experiment.mae.checkpoint`` (``None`` when training or exact), loaded
+  before the run directory exists: a checkpoint of another body is a config error."""
+  if exp.body_model != "mae" or exp.mae.checkpoint is None:
+    return None
+  try:
+    return mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
+                        muscle_names=body.spec.muscle_names, joint_names=body.spec.joint_names)
+  except ConfigError as e:
+    raise ConfigError(f"experiment.mae.checkpoint: {e}") from None
+
+
 def load_setup(cfg: ComparisonRunConfig) -> Setup:
   """Load the body, parameters, motion and (if given) the MAE checkpoint.
 
@@ -342,15 +354,7 @@ def load_setup(cfg: ComparisonRunConfig) -> Setup:
                                        n_keyframes=n_kf,
                                        keyframe_period=cfg.controller.keyframe_period)
   spec = simulate.rollout_spec(body, n_kf, cfg.controller)
-  loaded = None
-  if exp.body_model == "mae" and exp.mae.checkpoint is not None:
-    # Before the run directory exists: a checkpoint of another body is a config error.
-    try:
-      loaded = mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
-                            muscle_names=body.spec.muscle_names,
-                            joint_names=body.spec.joint_names)
-    except ConfigError as e:
-      raise ConfigError(f"experiment.mae.checkpoint: {e}") from None
+  loaded = load_checkpoint(exp, body)
   note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
           f"joints; {n_kf} keyframes, {spec.physics_steps} physics steps per rollout"
           + (f"; MAE from {exp.mae.checkpoint}" if loaded is not None else ""))

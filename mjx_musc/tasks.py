@@ -43,7 +43,7 @@ from matplotlib.patches import Rectangle
 
 from mjx_musc import compensation, human, ik, mae, plotting, simulate, teaching
 from mjx_musc.body import Body, load_body, without_contacts
-from mjx_musc.comparison import body_model_for, mean_ci, muscle_mask
+from mjx_musc.comparison import body_model_for, load_checkpoint, mean_ci, muscle_mask
 from mjx_musc.config import TaskRunConfig, parse_config, to_yaml, validate_task
 from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
@@ -220,14 +220,7 @@ def load_task(cfg: TaskRunConfig) -> TaskSetup:
   ik.check_reachable(sol, exp.ik.tolerance, field="experiment.path.waypoints",
                      sites=exp.ik.sites, times=period * (1 + np.arange(n_kf)))
   spec = simulate.rollout_spec(body, n_kf, controller)
-  loaded = None
-  if exp.body_model == "mae" and exp.mae.checkpoint is not None:
-    try:
-      loaded = mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
-                            muscle_names=body.spec.muscle_names,
-                            joint_names=body.spec.joint_names)
-    except ConfigError as e:
-      raise ConfigError(f"experiment.mae.checkpoint: {e}") from None
+  loaded = load_checkpoint(exp, body)
   note = (f"{cfg.body.mjcf}: object {exp.object!r}, tool {tool!r}; {n_kf} keyframes; IK "
           f"miss {1e3 * float(np.max(sol.error[:, 0])):.2f} mm max"
           + (f"; MAE from {exp.mae.checkpoint}" if loaded is not None else ""))
