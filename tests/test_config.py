@@ -191,3 +191,17 @@ def test_float32_matmuls_at_full_precision():
   import mjx_musc  # noqa: F401
 
   assert jax.config.jax_default_matmul_precision == "highest"
+
+
+def test_task_yamls_compose_their_scenes():
+  from mjx_musc.config import TaskExperimentConfig
+
+  wiping = load_config(["experiment=wiping"])
+  assert wiping.experiment == TaskExperimentConfig()  # the schema's defaults are wiping's
+  assert wiping.body.mjcf == "arm_box" and wiping.body.force_site == "hand"
+  drawing = load_config(["experiment=drawing"])
+  assert drawing.body.mjcf == "arm_whiteboard" and drawing.body.force_site == "pen_tip"
+  e = drawing.experiment
+  assert e.kind == "drawing" and e.limiter and e.f_max == 200.0 and e.guide.shape == "circle"
+  assert e.masked_methods == ["ALL"] and e.mae == wiping.experiment.mae
+  assert load_config(["experiment=drawing", "body=arm"]).body.mjcf == "arm"  # CLI wins
