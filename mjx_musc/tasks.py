@@ -393,12 +393,14 @@ def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyMod
 
   t0 = time.perf_counter()
   teach = {k: x[v:] for k, x in out.items()}
-  commands, names = [], []
+  commands, names, terms = [], [], None
   for suffix, mask in setup.masks:
     group = methods if suffix == "" else masked
-    rep = teaching.reproduction_commands(
+    rep = teaching.reproduction_commands(  # the terms once, for every mask
         group, model, setup.nominal, original, jnp.asarray(teach["l"]),
-        jnp.asarray(teach["f"]), jnp.asarray(teach["delta_l_e"]), muscle_mask=mask)
+        jnp.asarray(teach["f"]), jnp.asarray(teach["delta_l_e"]), muscle_mask=mask,
+        terms=terms)
+    terms = rep.terms
     commands.append(np.asarray(jax.device_get(rep.commands)))
     names += [m.name + suffix for m in group]
   cmd = np.concatenate(commands)  # (M, V, T, n)

@@ -300,7 +300,8 @@ class Reproduction:
 def reproduction_commands(methods: Sequence[compensation.Method], model: BodyModel,
                           nominal: SimParams, original: Original, l_data: Array, f_data: Array,
                           delta_l_e: Array, *, muscle_mask: Array | None = None,
-                          l_ref: Array | None = None) -> Reproduction:
+                          l_ref: Array | None = None,
+                          terms: compensation.CompensationTerms | None = None) -> Reproduction:
   """Reproduction commands of every method from teaching data ``(B, T, n)``.
 
   Muscle-based methods send ``l_ref + Δl`` with ``Δl`` the sum of their terms
@@ -311,10 +312,13 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
     nominal: the robot's stiffness-control constants: one set, or one per teaching row
       (leaves ``(B, n)``, a sweep).
     l_ref: the original commands of each row ``(B, T, n)`` (default ``original.l_ref``).
+    terms: the compensation terms of this teaching data, if computed already (e.g. by a
+      call with another ``muscle_mask``); computed here otherwise.
   """
   stiffness = nominal.stiffness
-  terms = _terms(model.h_l, model.h_theta, stiffness, l_data, f_data, original.f_ref,
-                 delta_l_e)
+  if terms is None:
+    terms = _terms(model.h_l, model.h_theta, stiffness, l_data, f_data, original.f_ref,
+                   delta_l_e)
   delta = compensation.all_delta_l(methods, terms, muscle_mask)  # (M, B, T, n)
   commands = (original.l_ref if l_ref is None else l_ref) + delta
   if any(m.joint_based for m in methods):
