@@ -773,12 +773,13 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
       run.write_text("task_table.md", format_task_table(rows, order, markdown=True))
       if paired:
         run.write_csv("task_paired.csv", paired)
-      run.write_csv("task_per_variation.csv", _per_variation(values, res.names, var, valid))
+      run.write_csv("task_per_variation.csv",
+                    _per_variation(values, res.names, var, valid, setup.object_pos))
       run.save_npz("task.npz", _arrays(setup, var, res, valid))
       metrics["table"] = rows
       metrics["paired_vs_ALL"] = paired
       metrics["excluded_variations"] = excluded
-      metrics["summary"] = _summary(exp, rows, paired)
+      metrics["summary"] = _summary(exp, rows, paired, values, res.names, valid)
       st.note = "task_table.csv, task_table.md, task_paired.csv, task_per_variation.csv, task.npz"
 
     with progress.stage("plot", "figures") as st:
@@ -810,12 +811,13 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
 
 
 def _per_variation(values: Mapping[str, np.ndarray], names: Sequence[str], var: Variations,
-                   valid: np.ndarray) -> list[dict[str, Any]]:
+                   valid: np.ndarray, nominal_pos: np.ndarray) -> list[dict[str, Any]]:
   rows = []
   for i in range(len(valid)):
+    offset = 1e3 * (var.object_pos[i] - nominal_pos)  # from where the robot planned, mm
     for j, name in enumerate(names):
       row = {"variation": i, "row": name, "finite": bool(valid[i]),
-             "object_dx_mm": 1e3 * float(var.object_pos[i, 0] - var.object_pos[:, 0].mean()),
+             **{f"object_d{a}_mm": float(offset[k]) for k, a in enumerate("xyz")},
              "object_yaw_deg": float(np.rad2deg(var.object_yaw[i])),
              "guide_stiffness": float(var.stiffness[i]), "guide_depth_mm": 1e3 * float(var.depth[i])}
       row.update({k: float(x[i, j]) for k, x in values.items()})
@@ -836,9 +838,15 @@ def _arrays(setup: TaskSetup, var: Variations, res: TaskResult, valid: np.ndarra
           "muscle_names": np.asarray(setup.body.spec.muscle_names)}
 
 
-def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mapping[str, Any]]
+def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mapping[str, Any]],
+             values: Mapping[str, np.ndarray], names: Sequence[str], valid: np.ndarray
              ) -> dict[str, Any]:
-  """The task's headline numbers (what the paper's figure shows) as lines and values."""
+  """The task's headline numbers (what the paper's figure shows) as lines and values.
+
+  Wiping also splits the variations by the paper's situation — the original leaving the
+  face (contact on less than half of the stroke) — and gives each row's mean contact
+  fraction, normal force and path error in both groups (``split``).
+  """
   get = lambda row, key: next((r for r in rows if r["row"] == row and r["metric"] == key), None)
   fmt = lambda r, unit="": (f"{r['mean']:.3g}{unit} [{r['ci95_low']:.3g}, {r['ci95_high']:.3g}]"
                             if r is not None else "—")
@@ -849,6 +857,23 @@ def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mappi
       if r is not None:
         out[f"{name}_contact_fraction"] = r["mean"]
         lines.append(f"vertical-face contact, {name}: {fmt(r)}")
+    c = values["contact_fraction"]
+    off = valid & (c[:, names.index("original")] < 0.5)
+    groups = {"original_off_face": off, "original_on_face": valid & ~off}
+    out["split"] = {
+        g: {"n": int(m.sum()), **{name: {k: float(np.mean(values[k][m, j])) if m.any()
+                                          else float("nan")
+                                          for k in ("contact_fraction", "mean_normal_force_n",
+                                                    "path_error_mm")}
+                                  for j, name in enumerate(names)}}
+        for g, m in groups.items()}
+    for g, label in (("original_off_face", "original off the face (< 50 % contact)"),
+                     ("original_on_face", "original on the face")):
+      block = out["split"][g]
+      shown = ", ".join(f"{name} {block[name]['contact_fraction']:.2f}"
+                        for name in ("original", "teaching", "ALL", "NONE", "THETA")
+                        if name in block)
+      lines.append(f"{label}, {block['n']} variations: contact {shown}")
   else:
     for name in ("ALL", "ALL-mask", "NONE", "THETA", "original"):
       r = get(name, "trace_distance_mm")

@@ -71,6 +71,12 @@ def test_wiping_end_to_end(tmp_path):
   assert float(table[("teaching", "mean_normal_force_n")]["mean"]) > 5.0
   assert float(table[("teaching", "path_error_mm")]["mean"]) == 0.0  # the reference
   assert any("vertical-face contact, ALL" in line for line in metrics["summary"]["lines"])
+  split = metrics["summary"]["split"]  # the variations by the original's contact
+  assert split["original_off_face"]["n"] + split["original_on_face"]["n"] == 2
+  with open(path / "task_per_variation.csv") as f:
+    per = [r for r in csv.DictReader(f) if r["row"] == "original"]
+  assert sum(float(r["contact_fraction"]) < 0.5 for r in per) == split["original_off_face"]["n"]
+  assert all(abs(float(r["object_dx_mm"])) <= 15.0 for r in per)  # within ±position[0]
 
 
 def test_drawing_end_to_end_with_the_elbow_mask(tmp_path):
