@@ -465,8 +465,8 @@ def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float, float]:
 
   Returns:
     ``(center, radius, circularity_error)`` with the error the RMS of
-    ``|p − center| − radius`` over ``radius`` (0 for points on a circle; ≈ 0.08 for a
-    square's perimeter).
+    ``|p − center| − radius`` over ``radius`` (0 for points on a circle; 0.11 for points
+    spread evenly over a square's perimeter).
   """
   A = np.c_[points, np.ones(len(points))]
   sol = np.linalg.lstsq(A, -np.sum(points ** 2, -1), rcond=None)[0]

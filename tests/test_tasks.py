@@ -98,10 +98,10 @@ def test_task_metrics_on_known_shapes():
   center, radius, err = tasks.fit_circle(circle)
   np.testing.assert_allclose(center, [0.03, -0.01], atol=1e-9)
   assert abs(radius - 0.05) < 1e-9 and err < 1e-9
-  s = np.linspace(-1, 1, 25)
+  s = np.linspace(-1, 1, 200)
   square = np.concatenate([np.c_[s, -np.ones_like(s)], np.c_[np.ones_like(s), s],
                            np.c_[-s, np.ones_like(s)], np.c_[-np.ones_like(s), -s]])
-  assert 0.05 < tasks.fit_circle(square)[2] < 0.12
+  assert abs(tasks.fit_circle(square)[2] - 0.11) < 0.005  # the value docs/tasks.md gives
   line = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
   np.testing.assert_allclose(tasks.polyline_distance(np.array([[0.5, 0.2], [1.5, 0.5],
                                                                [2.0, 2.0]]), line),
