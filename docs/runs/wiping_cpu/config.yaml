@@ -40,7 +40,7 @@ realism:
   sensor_bias: 0.0
   elastic_degradation: 0.0
 run:
-  dir: /tmp/w32
+  dir: /tmp/w32b
   root: runs
   jax_cache_dir: /tmp/jc
   resume: false

@@ -1,4 +1,4 @@
 - experiment=wiping
 - experiment.n_variations=32
 - experiment.mae.checkpoint=/tmp/wcpu/checkpoint
-- run.dir=/tmp/w32
+- run.dir=/tmp/w32b
