@@ -28,7 +28,8 @@ FILE_COST = {"test_simulate.py": 400, "test_comparison.py": 300, "test_body.py":
              "test_sweep.py": 230, "test_datasets.py": 220, "test_benchmarks.py": 190,
              "test_teaching.py": 160, "test_sharding.py": 150, "test_multirun.py": 150,
              "test_reference.py": 110, "test_mae.py": 100, "test_mae_experiment.py": 80,
-             "test_cli.py": 75, "test_tasks.py": 240, "test_ik.py": 40}
+             "test_cli.py": 75, "test_tasks.py": 240, "test_ik.py": 40,
+             "test_notebooks.py": 150, "test_analysis.py": 30}
 
 
 def pytest_configure(config):

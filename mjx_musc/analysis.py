@@ -1,0 +1,1016 @@
+"""Analysis of saved runs, for the notebooks in ``notebooks/`` (and any script).
+
+Everything a notebook computes lives here, typed, documented and tested; the notebooks
+only choose inputs and show what these functions return. Three groups:
+
+* **Loading** — :func:`load_comparison` and :func:`load_sweep` read a complete run
+  directory of ``mjx-musc`` (``experiment=comparison`` / ``experiment=sweep``) into a
+  frozen dataclass of its config, metrics, tables (:func:`read_table`: CSV with numbers as
+  numbers) and arrays (:func:`mjx_musc.runs.load_npz`); :func:`latest_run` finds the newest
+  complete run, :func:`run_from_env` the one an environment variable names.
+* **Figures of a run** — the paper's comparison figures redrawn from the saved arrays with
+  :mod:`mjx_musc.comparison`'s own figure functions (:func:`comparison_figures`), one
+  teaching in detail (:func:`teaching_figures`, :func:`compensation_terms_figure`), and a
+  sweep's ``E`` against its axes (:func:`sweep_axis_figures`, through
+  :func:`mjx_musc.sweep.e_against_axis_figure`), over two axes (:func:`e_heatmap_figure`)
+  and against the number of teachings (:func:`e_vs_teachings_figure`).
+* **The MAE over the workspace** — :func:`load_run_mae` loads the MAE a run trained or
+  used; :func:`posture_grid` spans two joints (others fixed);
+  :func:`static_samples` gives the exact ``(f, l)`` of the body holding each posture
+  (exact-model CTRL, :func:`mjx_musc.scenarios.batch_posture_commands`), and
+  :func:`mae_errors` the errors of EST ``h_θ(f, l)``, ``h_l(θ, f)`` and ``h_f(θ, l)`` on
+  them (or on any data set, e.g. the run's held-out rollouts); :func:`workspace_grid` and
+  :func:`workspace_figure` make the heat maps, :func:`error_by_joint_figure` the errors
+  against each joint angle.
+
+Figures are :class:`matplotlib.figure.Figure` objects (no pyplot); :func:`show` displays
+them in Jupyter, :func:`save_figures` writes them (PNG) with
+:func:`mjx_musc.plotting.save_figure`.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+import pathlib
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from matplotlib.figure import Figure
+
+from mjx_musc import comparison, mae, plotting, runs, scenarios, sweep
+from mjx_musc.body import Body, load_body
+from mjx_musc.config import load_run_config
+from mjx_musc.datasets import Dataset
+from mjx_musc.errors import ConfigError
+from mjx_musc.params import SimParams, sim_params
+
+LIMITER_NAMES = {"off": False, "on": True}
+
+
+# -------------------------------------------------------------------------- finding runs
+
+
+def _search_roots(root: str | os.PathLike | None) -> list[pathlib.Path]:
+  if root is not None:
+    return [pathlib.Path(root).expanduser()]
+  cwd = pathlib.Path.cwd()
+  return [cwd / "runs", cwd.parent / "runs"]  # the checkout's runs/, also from notebooks/
+
+
+def latest_run(experiment: str, root: str | os.PathLike | None = None, *,
+               require: Sequence[str] = ()) -> pathlib.Path:
+  """The newest complete run directory ``<root>/<experiment>/<timestamp>``.
+
+  Args:
+    experiment: the experiment name (``comparison``, ``sweep``, ...: ``experiment.name``).
+    root: ``run.root`` of the runs; default ``./runs``, else ``../runs`` (from
+      ``notebooks/``).
+    require: file or directory names the run must hold (e.g. ``["checkpoint"]``).
+
+  Raises:
+    FileNotFoundError: if there is none, saying how to make one.
+  """
+  for base in _search_roots(root):
+    found = [p for p in runs.iter_runs(base, experiment)
+             if all((p / name).exists() for name in require)]
+    if found:
+      return max(found, key=lambda p: (p / runs.COMPLETE).stat().st_mtime)
+  where = " or ".join(str(b / experiment) for b in _search_roots(root))
+  raise FileNotFoundError(
+      f"no complete {experiment} run in {where}"
+      + (f" holding {list(require)}" if require else "")
+      + f"; make one with `mjx-musc experiment={experiment}` (or small ones with "
+      "`python notebooks/make_small_results.py runs/small`) and point the notebook at it "
+      "with its environment variable")
+
+
+def run_from_env(variable: str, experiment: str, *, require: Sequence[str] = ()
+                 ) -> pathlib.Path:
+  """The run directory named by the environment ``variable``, else :func:`latest_run`."""
+  value = os.environ.get(variable)
+  if value:
+    path = pathlib.Path(value).expanduser()
+    if not path.exists():
+      raise FileNotFoundError(f"{variable}={value}: no such directory")
+    return path
+  return latest_run(experiment, require=require)
+
+
+def figures_dir(run_dir: str | os.PathLike, variable: str = "MJX_MUSC_FIGURES", *,
+                create: bool = True) -> pathlib.Path:
+  """Where a notebook saves its figures: ``$variable`` if set, else ``<run>.analysis``.
+
+  The default sits next to the run directory, not inside it: a complete run directory is
+  never written into again (:mod:`mjx_musc.runs`).
+  """
+  run_dir = pathlib.Path(run_dir).expanduser().resolve()
+  value = os.environ.get(variable)
+  path = pathlib.Path(value).expanduser() if value else run_dir.with_name(run_dir.name
+                                                                          + ".analysis")
+  if create:
+    path.mkdir(parents=True, exist_ok=True)
+  return path
+
+
+# ------------------------------------------------------------------------------ tables
+
+
+def _cell(text: str) -> Any:
+  """A CSV cell as a Python value: ``""`` → NaN, ``True``/``False`` → bool, numbers →
+  ``int`` (no fraction or exponent) or ``float``, anything else the string."""
+  if text == "":
+    return float("nan")
+  if text in ("True", "False"):
+    return text == "True"
+  try:
+    return int(text)
+  except ValueError:
+    pass
+  try:
+    return float(text)
+  except ValueError:
+    return text
+
+
+def read_table(path: str | os.PathLike) -> list[dict[str, Any]]:
+  """The rows of a CSV written by :func:`mjx_musc.runs.write_csv`, with numbers as numbers.
+
+  Empty cells (NaN/inf when written) become NaN, so the rows of ``E_table.csv`` or
+  ``sweep.csv`` can go straight into :mod:`mjx_musc.comparison`'s and
+  :mod:`mjx_musc.sweep`'s figure functions.
+  """
+  with open(path, newline="", encoding="utf-8") as f:
+    return [{k: _cell(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def select(rows: Iterable[Mapping[str, Any]], **where: Any) -> list[dict[str, Any]]:
+  """The rows whose columns equal every ``where`` value (e.g. ``teaching=0``)."""
+  return [dict(r) for r in rows if all(r.get(k) == v for k, v in where.items())]
+
+
+def format_rows(rows: Sequence[Mapping[str, Any]], columns: Sequence[str] | None = None,
+                digits: int = 3) -> str:
+  """Rows as an aligned text table (floats with ``digits`` decimals)."""
+  if not rows:
+    return "(no rows)\n"
+  columns = list(columns or rows[0])
+  fmt = lambda v: f"{v:.{digits}f}" if isinstance(v, float) else str(v)
+  cells = [[fmt(r.get(c, "")) for c in columns] for r in rows]
+  widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
+  line = lambda vals: "  ".join(v.rjust(w) for v, w in zip(vals, widths))
+  return "\n".join([line(columns)] + [line(row) for row in cells]) + "\n"
+
+
+def _require(path: pathlib.Path, files: Sequence[str], what: str) -> None:
+  if not path.is_dir():
+    raise FileNotFoundError(f"{path}: not a directory")
+  if not runs.is_complete(path):
+    state = "FAILED" if (path / runs.FAILED).is_file() else "unfinished"
+    raise ConfigError(f"{path}: not a complete run ({state}; no {runs.COMPLETE} marker)")
+  missing = [f for f in files if not (path / f).is_file()]
+  if missing:
+    raise ConfigError(f"{path}: not a {what} run directory (missing {missing})")
+
+
+# ------------------------------------------------------------------ comparison: loading
+
+
+@dataclasses.dataclass(frozen=True)
+class ComparisonRun:
+  """A complete comparison run directory, loaded (:func:`load_comparison`).
+
+  Axes of the arrays: ``L`` limiter settings, ``N`` teachings, ``M`` methods, ``T``
+  keyframes, ``J`` joints, ``n`` muscles.
+
+  Attributes:
+    path: the run directory.
+    config: its :class:`~mjx_musc.config.ComparisonRunConfig` (``config.yaml``).
+    metrics: ``metrics.json``.
+    table: ``E_table.csv`` rows (limiter × method: ``n``, ``mean_deg``, CIs, rank, ...).
+    paired: ``E_paired.csv`` rows (each method minus ALL), empty without ALL.
+    per_teaching: ``E_per_teaching.csv`` rows (limiter × teaching × method).
+    teaching: ``teaching.npz``: ``theta_ref (T, J)``, ``l_ref``/``f_ref (T, n)``,
+      ``original_theta (L, T, J)``, ``teaching_<signal> (L, N, T, ...)`` (``theta``,
+      ``l``, ``f``, ``tension``, ``delta_l_e``, ``external_force``), ``delta_l_h``,
+      ``delta_l_s (L, N, T, n)``, ``theta_est (L, N, T, J)``; angles in rad, lengths m.
+    reproduction: ``reproduction.npz``: ``theta_rep (L, N, M, T, J)``, ``E (L, N, M)``,
+      ``E_per_joint (L, N, M, J)``, ``E_series (L, N, M, T)`` (deg), ``valid (L, N)``.
+  """
+
+  path: pathlib.Path
+  config: Any
+  metrics: dict[str, Any]
+  table: list[dict[str, Any]]
+  paired: list[dict[str, Any]]
+  per_teaching: list[dict[str, Any]]
+  teaching: dict[str, np.ndarray]
+  reproduction: dict[str, np.ndarray]
+
+  @property
+  def methods(self) -> list[str]:
+    return [str(m) for m in self.reproduction["methods"]]
+
+  @property
+  def limiter(self) -> list[bool]:
+    return [bool(x) for x in self.reproduction["limiter_enabled"]]
+
+  @property
+  def limiter_labels(self) -> list[str]:
+    return [comparison.LIMITER_LABELS[on] for on in self.limiter]
+
+  @property
+  def joint_names(self) -> list[str]:
+    return [str(j) for j in self.teaching["joint_names"]]
+
+  @property
+  def muscle_names(self) -> list[str]:
+    return [str(m) for m in self.teaching["muscle_names"]]
+
+  @property
+  def n_teachings(self) -> int:
+    return int(self.reproduction["E"].shape[1])
+
+  @property
+  def valid(self) -> np.ndarray:
+    """``(L, N)`` teachings in the statistics (finite in every method)."""
+    return np.asarray(self.reproduction["valid"], bool)
+
+  @property
+  def keyframe_period(self) -> float:
+    return float(self.config.controller.keyframe_period)
+
+  @property
+  def time(self) -> np.ndarray:
+    """``(T,)`` keyframe times, s (the end of each keyframe, as the run's figures)."""
+    return self.keyframe_period * (1 + np.arange(self.teaching["theta_ref"].shape[0]))
+
+
+COMPARISON_FILES = ("config.yaml", "metrics.json", "E_table.csv", "E_per_teaching.csv",
+                    "teaching.npz", "reproduction.npz")
+
+
+def load_comparison(run_dir: str | os.PathLike) -> ComparisonRun:
+  """Load a complete ``mjx-musc`` comparison run directory.
+
+  Raises:
+    FileNotFoundError: no such directory.
+    ConfigError: not complete (no ``COMPLETE``), or not a comparison run.
+  """
+  path = pathlib.Path(run_dir).expanduser().resolve()
+  _require(path, COMPARISON_FILES, "comparison")
+  paired = path / "E_paired.csv"
+  return ComparisonRun(
+      path=path, config=load_run_config(path),
+      metrics=json.loads((path / "metrics.json").read_text(encoding="utf-8")),
+      table=read_table(path / "E_table.csv"),
+      paired=read_table(paired) if paired.is_file() else [],
+      per_teaching=read_table(path / "E_per_teaching.csv"),
+      teaching=runs.load_npz(path / "teaching.npz"),
+      reproduction=runs.load_npz(path / "reproduction.npz"))
+
+
+def limiter_index(run: ComparisonRun, limiter: str | bool | int) -> int:
+  """The index along ``L`` of a limiter setting (``"off"``/``"on"``, a bool or an index).
+
+  Raises:
+    ValueError: if the run did not teach with that setting.
+  """
+  if isinstance(limiter, str):
+    if limiter not in LIMITER_NAMES:
+      raise ValueError(f"limiter {limiter!r}: use 'off' or 'on'")
+    limiter = LIMITER_NAMES[limiter]
+  if isinstance(limiter, bool):
+    if limiter not in run.limiter:
+      raise ValueError(f"{run.path}: no teachings with the limiter "
+                       f"{comparison.LIMITER_LABELS[limiter]} (settings {run.limiter_labels})")
+    return run.limiter.index(limiter)
+  if not 0 <= int(limiter) < len(run.limiter):
+    raise ValueError(f"limiter index {limiter} out of range 0..{len(run.limiter) - 1}")
+  return int(limiter)
+
+
+def _check_teaching(run: ComparisonRun, k: int) -> int:
+  if not 0 <= int(k) < run.n_teachings:
+    raise ValueError(f"teaching {k} out of range: the run has teachings 0..{run.n_teachings - 1}")
+  return int(k)
+
+
+# ------------------------------------------------------------------ comparison: figures
+
+
+def comparison_figures(run: ComparisonRun, teaching: int | None = None
+                       ) -> dict[str, Figure]:
+  """The run's four figures, redrawn from its saved arrays (as the run drew them).
+
+  ``E_bars`` (mean ``E`` per method with 95 % CIs, limiter off and on),
+  ``error_series_mean`` (``|θ_data − θ_rep|`` over time, mean and 25–75 % band over the
+  tabulated teachings), ``error_series_teaching`` and ``teaching_joint_angles`` (one
+  teaching: ``teaching``, default the run's ``experiment.plot_teaching``; the joint angles
+  with the last limiter setting and the ALL, NONE, THETA reproductions), by
+  :mod:`mjx_musc.comparison`'s figure functions.
+  """
+  k = _check_teaching(run, run.config.experiment.plot_teaching if teaching is None
+                      else teaching)
+  names, limiter, valid, period = run.methods, run.limiter, run.valid, run.keyframe_period
+  series = run.reproduction["E_series"]  # (L, N, M, T)
+  counts = "/".join(str(int(v.sum())) for v in valid)
+  li = len(limiter) - 1
+  show = [m for m in ("ALL", "NONE", "THETA") if m in names]
+  return {
+      "E_bars": comparison.e_bars_figure(run.table, names, limiter, counts),
+      "error_series_mean": comparison.error_series_figure(
+          [series[i, valid[i]] for i in range(len(limiter))], names, limiter, period,
+          band=True, title=f"|θ_data − θ_rep| per method, mean and 25–75 % band over "
+          f"{counts} teachings"),
+      "error_series_teaching": comparison.error_series_figure(
+          series[:, k], names, limiter, period, band=False,
+          title=f"|θ_data − θ_rep| per method, teaching {k}"),
+      "teaching_joint_angles": teaching_joint_angles_figure(run, k, li, methods=show),
+  }
+
+
+def teaching_joint_angles_figure(run: ComparisonRun, teaching: int, limiter: str | bool | int,
+                                 methods: Sequence[str] | None = None) -> Figure:
+  """Joint angles of one teaching over time: ``θ_ref``, the original motion, the teaching
+  ``θ_data`` and the reproductions ``θ_rep`` of ``methods`` (default every method)."""
+  k, li = _check_teaching(run, teaching), limiter_index(run, limiter)
+  names = run.methods
+  methods = list(names if methods is None else methods)
+  unknown = [m for m in methods if m not in names]
+  if unknown:
+    raise ValueError(f"methods {unknown} not in the run (it compared {names})")
+  rep = run.reproduction["theta_rep"]
+  return comparison.teaching_figure(
+      run.teaching["theta_ref"], run.teaching["original_theta"][li],
+      run.teaching["teaching_theta"][li, k], {m: rep[li, k, names.index(m)] for m in methods},
+      run.joint_names, run.keyframe_period,
+      f"teaching {k}, limiter {run.limiter_labels[li]}")
+
+
+def teaching_summary(run: ComparisonRun, teaching: int) -> list[dict[str, Any]]:
+  """One teaching's rows of ``E_per_teaching.csv`` (limiter × method: ``E_deg``, the
+  per-joint ``E``, the largest push, how far the teaching moved the arm), ranked."""
+  k = _check_teaching(run, teaching)
+  rows = select(run.per_teaching, teaching=k)
+  for label in run.limiter_labels:
+    block = sorted((r for r in rows if r["limiter"] == label), key=lambda r: r["E_deg"])
+    for rank, r in enumerate(block, 1):
+      r["rank"] = rank
+  return rows
+
+
+def teaching_figures(run: ComparisonRun, teaching: int,
+                     limiter: str | bool | int | None = None) -> dict[str, Figure]:
+  """One teaching in detail (``limiter``: the setting drawn where one is; default the last).
+
+  Keys: ``joint_angles`` (every method's reproduction), ``error_series`` (per method,
+  every limiter setting), ``external_force`` (the simulated human's push),
+  ``tensions`` (true tensions in teaching; the limiter's ``f_max`` when it was on),
+  ``compensation_terms`` (:func:`compensation_terms_figure`).
+  """
+  k = _check_teaching(run, teaching)
+  li = limiter_index(run, len(run.limiter) - 1 if limiter is None else limiter)
+  t, tch = run.time, run.teaching
+  on = run.limiter[li]
+  f_max = float(run.config.controller.limiter.f_max) if on else None
+  label = f"teaching {k}, limiter {run.limiter_labels[li]}"
+  figs = {
+      "joint_angles": teaching_joint_angles_figure(run, k, li),
+      "error_series": comparison.error_series_figure(
+          run.reproduction["E_series"][:, k], run.methods, run.limiter, run.keyframe_period,
+          band=False, title=f"|θ_data − θ_rep| per method, teaching {k}"),
+      "external_force": plotting.plot_external_force(
+          t, tch["teaching_external_force"][li, k][None]),
+      "tensions": plotting.plot_tensions(t, tch["teaching_tension"][li, k][None],
+                                         run.muscle_names, f_max=f_max),
+      "compensation_terms": compensation_terms_figure(run, k, li),
+  }
+  for name in ("external_force", "tensions"):
+    figs[name].suptitle(f"{figs[name].get_suptitle()}: {label}")
+  return figs
+
+
+def compensation_terms_figure(run: ComparisonRun, teaching: int, limiter: str | bool | int
+                              ) -> Figure:
+  """The compensation terms of one teaching over time and the EST error behind ``Δl_h``.
+
+  Panels: ``Δl_e`` (the limiter state recorded in teaching), ``Δl_h``, ``Δl_s`` (mm, one
+  line per muscle; ALL sends ``l_ref + Δl_e + Δl_h + Δl_s``, without the muscles of
+  ``experiment.excluded_muscles``) and ``|θ_est − θ_data|`` per joint (deg, ``θ_est =
+  h_θ(f_data, l_data)``, the posture ``Δl_h`` and THETA use).
+  """
+  k, li = _check_teaching(run, teaching), limiter_index(run, limiter)
+  t, tch = run.time, run.teaching
+  fig = Figure(figsize=(10, 9), layout="constrained")
+  axes = fig.subplots(4, 1, sharex=True)
+  colors = plotting._colors(len(run.muscle_names))
+  terms = [("Δl_e (limiter)", tch["teaching_delta_l_e"]), ("Δl_h (hardware)", tch["delta_l_h"]),
+           ("Δl_s (software)", tch["delta_l_s"])]
+  for ax, (name, x) in zip(axes, terms):
+    for i, m in enumerate(run.muscle_names):
+      ax.plot(t, 1e3 * x[li, k, :, i], color=colors[i], lw=1, label=m)
+    ax.set_ylabel(f"{name} (mm)", fontsize="small")
+    ax.grid(alpha=0.3)
+  est = np.rad2deg(np.abs(tch["theta_est"][li, k] - tch["teaching_theta"][li, k]))
+  jc = plotting._colors(len(run.joint_names))
+  for j, name in enumerate(run.joint_names):
+    axes[3].plot(t, est[:, j], color=jc[j], lw=1.2, label=name)
+  axes[3].set_ylabel("|θ_est − θ_data| (deg)", fontsize="small")
+  axes[3].grid(alpha=0.3)
+  axes[3].legend(fontsize="x-small", ncol=len(run.joint_names))
+  axes[3].set_xlabel("time (s)")
+  handles, labels = axes[0].get_legend_handles_labels()
+  fig.legend(handles, labels, loc="outside right upper", fontsize="x-small")
+  fig.suptitle(f"compensation terms, teaching {k}, limiter {run.limiter_labels[li]}")
+  return fig
+
+
+# ---------------------------------------------------------------------------- sweeps
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepRun:
+  """A complete sweep run directory, loaded (:func:`load_sweep`).
+
+  Attributes:
+    path: the run directory.
+    config: its :class:`~mjx_musc.config.SweepRunConfig`.
+    metrics: ``metrics.json`` (``axes``, ``points``, timings, excluded teachings).
+    rows: ``sweep.csv``: one row per point × number of teachings × limiter × method.
+    points: ``P`` dicts ``{axis key: value}`` (``sweep_points.csv``; point ``p`` is
+      ``points[p]``).
+    arrays: ``E.npz``: ``E (P, L, N, M)`` and ``E_per_joint (P, L, N, M, J)`` deg,
+      ``valid (P, L, N)``, ``axis_names``, ``point_values (P, n_axes)``, ``methods``,
+      ``limiter``.
+  """
+
+  path: pathlib.Path
+  config: Any
+  metrics: dict[str, Any]
+  rows: list[dict[str, Any]]
+  points: list[dict[str, float]]
+  arrays: dict[str, np.ndarray]
+
+  @property
+  def axes(self) -> list[str]:
+    return [str(a) for a in self.arrays["axis_names"]]
+
+  @property
+  def methods(self) -> list[str]:
+    return [str(m) for m in self.arrays["methods"]]
+
+  @property
+  def limiter(self) -> list[bool]:
+    return [bool(x) for x in self.arrays["limiter"]]
+
+  @property
+  def n_teachings(self) -> int:
+    return int(self.config.experiment.n_teachings)
+
+  @property
+  def teaching_counts(self) -> list[int]:
+    """The numbers of teachings tabulated (``experiment.teachings`` and ``N``)."""
+    return sorted({int(r["n_teachings"]) for r in self.rows})
+
+  @property
+  def base(self) -> dict[str, float]:
+    """Each axis's value in the base config (what the run's figures slice at)."""
+    return {k: float(sweep.get_value(self.config, k)) for k in self.axes}
+
+
+SWEEP_FILES = ("config.yaml", "metrics.json", "sweep.csv", "E.npz")
+
+
+def load_sweep(run_dir: str | os.PathLike) -> SweepRun:
+  """Load a complete ``mjx-musc experiment=sweep`` run directory.
+
+  Raises:
+    FileNotFoundError: no such directory.
+    ConfigError: not complete, or not a sweep run (for the table of a multirun's jobs,
+      ``mjx-musc-collect``'s ``sweep.csv``, use :func:`read_table`).
+  """
+  path = pathlib.Path(run_dir).expanduser().resolve()
+  _require(path, SWEEP_FILES, "sweep")
+  arrays = runs.load_npz(path / "E.npz")
+  keys = [str(a) for a in arrays["axis_names"]]
+  points = [dict(zip(keys, map(float, v))) for v in arrays["point_values"]]
+  return SweepRun(path=path, config=load_run_config(path),
+                  metrics=json.loads((path / "metrics.json").read_text(encoding="utf-8")),
+                  rows=read_table(path / "sweep.csv"), points=points, arrays=arrays)
+
+
+def _nearest(values: Iterable[float], target: float) -> float:
+  return min(sorted(set(values)), key=lambda v: abs(v - target))
+
+
+def slice_points(points: Sequence[Mapping[str, float]], axes: str | Sequence[str],
+                 at: Mapping[str, float]) -> list[int]:
+  """The points along ``axes`` with every other axis at (the grid value nearest) ``at``.
+
+  Args:
+    points: ``P`` dicts of axis values (a grid).
+    axes: the axis (or axes) that vary.
+    at: values of the other axes (missing ones: an error).
+
+  Returns:
+    Point indices, sorted by the varying axes' values.
+
+  Raises:
+    KeyError: naming an axis without a value in ``at``.
+  """
+  vary = [axes] if isinstance(axes, str) else list(axes)
+  fixed = {}
+  for key in points[0]:
+    if key in vary:
+      continue
+    if key not in at:
+      raise KeyError(f"slice_points: no value for the axis {key!r} (give it in `at`)")
+    fixed[key] = _nearest((p[key] for p in points), float(at[key]))
+  idx = [i for i, p in enumerate(points) if all(p[k] == v for k, v in fixed.items())]
+  return sorted(idx, key=lambda i: tuple(points[i][a] for a in vary))
+
+
+def _at(run: SweepRun, at: Mapping[str, float] | None) -> dict[str, float]:
+  unknown = sorted(set(at or {}) - set(run.axes))
+  if unknown:
+    raise KeyError(f"{unknown}: not axes of the sweep (axes {run.axes})")
+  return {**run.base, **(at or {})}
+
+
+def sweep_axis_figures(run: SweepRun, at: Mapping[str, float] | None = None,
+                       n_teachings: int | None = None) -> dict[str, Figure]:
+  """``E`` (mean, 95 % CI) against each axis, a line per method, a panel per limiter.
+
+  Args:
+    run: the sweep.
+    at: values of the other axes on each figure's slice (default the base config's; the
+      nearest grid values are used). The run's own ``E_vs_<axis>.png`` are these with the
+      defaults.
+    n_teachings: statistics over the first ``n`` teachings (default all).
+
+  Returns:
+    ``{axis: figure}`` by :func:`mjx_musc.sweep.e_against_axis_figure`.
+  """
+  n = run.n_teachings if n_teachings is None else int(n_teachings)
+  if n not in run.teaching_counts:
+    raise ValueError(f"n_teachings {n}: the sweep tabulated {run.teaching_counts}")
+  at = _at(run, at)
+  out = {}
+  for axis in run.axes:
+    ids = (slice_points(run.points, axis, at) if run.config.experiment.grid
+           else sorted(range(len(run.points)), key=lambda p: run.points[p][axis]))
+    others = {k: run.points[ids[0]][k] for k in run.axes if k != axis}
+    note = ", ".join(f"{k}={v:g}" for k, v in others.items()) or "one axis"
+    out[axis] = sweep.e_against_axis_figure(run.rows, axis, ids, run.points, run.methods,
+                                            run.limiter, n, note)
+  return out
+
+
+def e_grid(run: SweepRun, x_axis: str, y_axis: str, method: str, limiter: str, *,
+           at: Mapping[str, float] | None = None, n_teachings: int | None = None,
+           value: str = "mean_deg") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+  """One method's ``E`` statistic over two axes of a grid sweep.
+
+  Returns:
+    ``(x (nx,), y (ny,), values (ny, nx))`` with ``value`` (a ``sweep.csv`` column) of
+    ``method`` with the limiter ``limiter`` (``"off"``/``"on"``), other axes at ``at``.
+  """
+  n = run.n_teachings if n_teachings is None else int(n_teachings)
+  ids = slice_points(run.points, [x_axis, y_axis], _at(run, at))
+  xs = sorted({run.points[i][x_axis] for i in ids})
+  ys = sorted({run.points[i][y_axis] for i in ids})
+  index = {r["point"]: r for r in select(run.rows, n_teachings=n, limiter=limiter,
+                                         method=method)}
+  if not index:
+    raise ValueError(f"no rows for method {method!r}, limiter {limiter!r}, {n} teachings")
+  grid = np.full((len(ys), len(xs)), np.nan)
+  for i in ids:
+    p = run.points[i]
+    grid[ys.index(p[y_axis]), xs.index(p[x_axis])] = float(index[i][value])
+  return np.asarray(xs), np.asarray(ys), grid
+
+
+def e_heatmap_figure(run: SweepRun, x_axis: str, y_axis: str, *, limiter: str = "on",
+                     methods: Sequence[str] | None = None,
+                     at: Mapping[str, float] | None = None, n_teachings: int | None = None,
+                     relative_to: str | None = None) -> Figure:
+  """Mean ``E`` of each method over two axes (a panel per method, a shared colour scale).
+
+  ``relative_to`` (e.g. ``"NONE"``) draws the ratio ``E_method / E_reference`` instead
+  (below 1: the method beats the reference at that point).
+  """
+  methods = list(run.methods if methods is None else methods)
+  fig = Figure(figsize=(3.2 * len(methods) + 1.0, 3.4), layout="constrained")
+  axes = fig.subplots(1, len(methods), squeeze=False)[0]
+  maps = []
+  for m in methods:
+    xs, ys, g = e_grid(run, x_axis, y_axis, m, limiter, at=at, n_teachings=n_teachings)
+    if relative_to is not None:
+      g = g / e_grid(run, x_axis, y_axis, relative_to, limiter, at=at,
+                     n_teachings=n_teachings)[2]
+    maps.append(g)
+  finite = np.concatenate([g[np.isfinite(g)] for g in maps] + [np.zeros(0)])
+  vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+  image = None
+  for ax, m, g in zip(axes, methods, maps):
+    image = ax.imshow(g, origin="lower", aspect="auto", cmap="viridis", vmin=vmin, vmax=vmax)
+    ax.set_xticks(np.arange(len(xs)), [f"{v:g}" for v in xs], fontsize="small")
+    ax.set_yticks(np.arange(len(ys)), [f"{v:g}" for v in ys], fontsize="small")
+    for (iy, ix), v in np.ndenumerate(g):
+      ax.text(ix, iy, f"{v:.2f}", ha="center", va="center", fontsize="x-small", color="w")
+    ax.set_title(m, fontsize="medium")
+    ax.set_xlabel(x_axis, fontsize="small")
+  axes[0].set_ylabel(y_axis, fontsize="small")
+  what = f"E / E_{relative_to}" if relative_to else "mean E (deg)"
+  fig.colorbar(image, ax=list(axes), label=what)
+  n = run.n_teachings if n_teachings is None else n_teachings
+  fig.suptitle(f"{what}, limiter {limiter}, {n} teachings", fontsize="medium")
+  return fig
+
+
+def e_vs_teachings_figure(run: SweepRun, point: int, methods: Sequence[str] | None = None
+                          ) -> Figure:
+  """``E`` (mean, 95 % CI) over the first ``n`` teachings against ``n``, at one point.
+
+  The CIs narrow as teachings are added (teaching ``i`` is the same for every ``n``).
+  """
+  if not 0 <= point < len(run.points):
+    raise ValueError(f"point {point} out of range 0..{len(run.points) - 1}")
+  methods = list(run.methods if methods is None else methods)
+  counts = run.teaching_counts
+  fig = Figure(figsize=(5.0 * len(run.limiter), 3.8), layout="constrained")
+  axes = fig.subplots(1, len(run.limiter), squeeze=False)[0]
+  colors = plotting._colors(len(run.methods))
+  for ax, on in zip(axes, run.limiter):
+    label = comparison.LIMITER_LABELS[on]
+    for m in methods:
+      rows = sorted(select(run.rows, point=point, limiter=label, method=m),
+                    key=lambda r: r["n_teachings"])
+      sweep._e_errorbar(ax, np.asarray(counts, float), rows,
+                        colors[run.methods.index(m)], m)
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(counts, [str(c) for c in counts])
+    sweep._label_panel(ax, label, "number of teachings n")
+  values = ", ".join(f"{k}={v:g}" for k, v in run.points[point].items())
+  sweep._finish_e_figure(fig, axes, f"E over the first n teachings, point {point} ({values})")
+  return fig
+
+
+# ------------------------------------------------------------------- the MAE: loading
+
+
+def run_checkpoint(run_dir: str | os.PathLike) -> pathlib.Path:
+  """The MAE checkpoint of a run: its own ``checkpoint/`` (trained there), else the one
+  it loaded (``metrics.json``'s ``mae.checkpoint``), or the path itself if it is one.
+
+  Raises:
+    ConfigError: if the run used the exact body model (no MAE).
+  """
+  path = pathlib.Path(run_dir).expanduser().resolve()
+  if (path / mae.CONFIG_FILE).is_file():
+    return path
+  if (path / "checkpoint" / mae.CONFIG_FILE).is_file():
+    return path / "checkpoint"
+  metrics = path / "metrics.json"
+  if metrics.is_file():
+    used = json.loads(metrics.read_text(encoding="utf-8")).get("mae", {}).get("checkpoint")
+    if used:
+      return pathlib.Path(used).expanduser()
+  raise ConfigError(f"{path}: neither an MAE checkpoint nor a run with one (a run with "
+                    "experiment.body_model=exact has none)")
+
+
+@dataclasses.dataclass(frozen=True)
+class RunMAE:
+  """The MAE of a run and what it needs (:func:`load_run_mae`).
+
+  Attributes:
+    model: the MAE.
+    checkpoint: where it was loaded from.
+    body: the run's body (``config.body``).
+    params: the run's simulated hardware, ``sim_params(body, controller, realism)``
+      (elastic elements and load-cell bias as the MAE's training data saw them).
+    config: the run's config (``None`` for a bare checkpoint: default body).
+  """
+
+  model: mae.MAEModel
+  checkpoint: pathlib.Path
+  body: Body
+  params: SimParams
+  config: Any
+
+
+def load_run_mae(run_dir: str | os.PathLike) -> RunMAE:
+  """Load a run's MAE (:func:`run_checkpoint`) with the run's body and hardware.
+
+  ``run_dir`` may be a comparison, sweep or MAE run directory, or a checkpoint directory
+  (then the default body and hardware).
+
+  Raises:
+    ConfigError: no checkpoint, or one of another body.
+  """
+  path = pathlib.Path(run_dir).expanduser().resolve()
+  ckpt = run_checkpoint(path)
+  cfg = load_run_config(path) if (path / "config.yaml").is_file() else None
+  body = load_body(cfg.body if cfg is not None else None)
+  params = (sim_params(body, cfg.controller, cfg.realism) if cfg is not None
+            else sim_params(body))
+  return RunMAE(model=mae.load_mae(ckpt, body=body), checkpoint=ckpt, body=body,
+                params=params, config=cfg)
+
+
+# --------------------------------------------------------------- the MAE: workspace
+
+
+def _joint(body: Body, joint: str | int) -> int:
+  names = list(body.spec.joint_names)
+  if isinstance(joint, str):
+    if joint not in names:
+      raise ValueError(f"unknown joint {joint!r}; the body's joints are {names}")
+    return names.index(joint)
+  if not 0 <= int(joint) < len(names):
+    raise ValueError(f"joint index {joint} out of range 0..{len(names) - 1}")
+  return int(joint)
+
+
+def posture_grid(body: Body, joints: tuple[str | int, str | int], n: int | tuple[int, int] = 21,
+                 at: Mapping[str | int, float] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+  """Postures on a grid of two joints over the body's posture range, others fixed.
+
+  Args:
+    body: the body (its ``posture_low``/``posture_high`` range).
+    joints: the two joints ``(x, y)`` (names or indices) that span the grid.
+    n: grid points per joint (``(nx, ny)``, or one number for both).
+    at: the other joints' values as fractions of their range (0: low, 1: high; the
+      comparison's waypoint convention), by name or index; default 0.5 (mid-range).
+
+  Returns:
+    ``(thetas (ny·nx, J) rad, x (nx,) rad, y (ny,) rad)``; ``thetas`` row ``iy·nx + ix``
+    has joint ``x`` at ``x[ix]`` and joint ``y`` at ``y[iy]`` (``reshape(ny, nx, J)``).
+  """
+  jx, jy = (_joint(body, j) for j in joints)
+  if jx == jy:
+    raise ValueError(f"posture_grid: two different joints, got {joints}")
+  nx, ny = (n, n) if isinstance(n, int) else n
+  if min(nx, ny) < 1:
+    raise ValueError(f"posture_grid: n must be >= 1, got {n}")
+  lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
+  frac = np.full(lo.shape, 0.5)
+  for j, v in (at or {}).items():
+    frac[_joint(body, j)] = float(v)
+  base = lo + frac * (hi - lo)
+  x = np.linspace(lo[jx], hi[jx], nx)
+  y = np.linspace(lo[jy], hi[jy], ny)
+  thetas = np.broadcast_to(base, (ny, nx, lo.size)).copy()
+  thetas[:, :, jx] = x[None, :]
+  thetas[:, :, jy] = y[:, None]
+  return thetas.reshape(ny * nx, lo.size).astype(np.float32), x, y
+
+
+def static_samples(body: Body, params: SimParams, thetas: np.ndarray, *, f_min: float = 20.0
+                   ) -> Dataset:
+  """The body holding each posture at rest, exactly: ``(θ, f, l)`` without simulating.
+
+  For each ``θ`` the exact-model CTRL tensions ``f`` that balance gravity (co-contraction
+  ``f ≥ f_min``) and the motor-side lengths at those tensions, ``l = L(θ) − g⁻¹(f)``
+  (:func:`mjx_musc.scenarios.batch_posture_commands`: where stiffness control settles);
+  ``f`` as the load cells read it (``params``' bias, no noise). A held posture, as in
+  the MAE's training rollouts' rest phases, on any grid of postures.
+
+  Args:
+    body: the body.
+    params: the simulated hardware (its elastic elements give ``g⁻¹``).
+    thetas: ``(B, J)`` postures, rad.
+    f_min: co-contraction level, N.
+
+  Returns:
+    A :class:`~mjx_musc.datasets.Dataset` of ``B`` samples (one scenario each), so
+    :func:`mjx_musc.mae.evaluate` summarises the MAE on it.
+  """
+  thetas = np.asarray(thetas, np.float32)
+  _, l0, f_ref = jax.device_get(scenarios.batch_posture_commands(body, params, thetas, f_min))
+  f_meas = np.asarray(f_ref) + np.asarray(params.realism.sensor_bias)
+  idx = np.arange(thetas.shape[0], dtype=np.int32)
+  meta = {"source": "static exact-model CTRL (mjx_musc.analysis.static_samples)",
+          "muscle_names": list(body.spec.muscle_names),
+          "joint_names": list(body.spec.joint_names), "f_min": float(f_min)}
+  return Dataset(theta=thetas, f=f_meas.astype(np.float32), l=np.asarray(l0, np.float32),
+                 scenario=idx, keyframe=np.zeros_like(idx),
+                 external_force=np.zeros((thetas.shape[0], 3), np.float32), metadata=meta)
+
+
+@jax.jit
+def _predict_all(model: mae.MAEModel, theta: jax.Array, f: jax.Array, l: jax.Array
+                 ) -> tuple[jax.Array, jax.Array, jax.Array]:
+  return (mae.h_theta(model)(f, l), mae.h_l(model)(theta, f), mae.h_f(model)(theta, l))
+
+
+@dataclasses.dataclass(frozen=True)
+class MAEErrors:
+  """Per-sample errors of the MAE's derived functions (:func:`mae_errors`).
+
+  Attributes:
+    theta: ``(B, J)`` true postures, rad.
+    est: ``(B, J)`` EST error ``|h_θ(f, l) − θ|``, deg.
+    h_l: ``(B, n)`` ``|h_l(θ, f) − l|``, mm.
+    h_f: ``(B, n)`` ``|h_f(θ, l) − f|``, N.
+  """
+
+  theta: np.ndarray
+  est: np.ndarray
+  h_l: np.ndarray
+  h_f: np.ndarray
+
+  @property
+  def est_norm(self) -> np.ndarray:
+    """``(B,)`` ``‖h_θ(f, l) − θ‖₂`` over joints, deg (as ``E`` measures postures)."""
+    return np.linalg.norm(self.est, axis=-1)
+
+  def summary(self) -> dict[str, float]:
+    """Means and 95th percentiles (the units of :func:`mjx_musc.mae.evaluate`)."""
+    pct = lambda x: float(np.percentile(x, 95))
+    return {"n_samples": int(self.theta.shape[0]), "est_mean_deg": float(self.est.mean()),
+            "est_p95_deg": pct(self.est), "est_norm_mean_deg": float(self.est_norm.mean()),
+            "h_l_mean_mm": float(self.h_l.mean()), "h_l_p95_mm": pct(self.h_l),
+            "h_f_mean_N": float(self.h_f.mean()), "h_f_p95_N": pct(self.h_f)}
+
+
+def mae_errors(model: mae.MAEModel, data: Dataset) -> MAEErrors:
+  """Errors of EST, ``h_l`` and ``h_f`` on every sample of ``data`` (its ``θ, f, l``)."""
+  if data.n_joints != model.n_joints or data.n_muscles != model.n_muscles:
+    raise ConfigError(f"mae_errors: data of {data.n_joints} joints / {data.n_muscles} "
+                      f"muscles, the MAE has {model.n_joints} / {model.n_muscles}")
+  th, l, f = jax.device_get(_predict_all(model, jnp.asarray(data.theta), jnp.asarray(data.f),
+                                         jnp.asarray(data.l)))
+  return MAEErrors(theta=np.asarray(data.theta),
+                   est=np.rad2deg(np.abs(np.asarray(th) - data.theta)),
+                   h_l=1e3 * np.abs(np.asarray(l) - data.l), h_f=np.abs(np.asarray(f) - data.f))
+
+
+@dataclasses.dataclass(frozen=True)
+class WorkspaceGrid:
+  """The MAE's errors on a grid of two joints (:func:`workspace_grid`).
+
+  Attributes:
+    joints: ``(x, y)`` joint names.
+    x: ``(nx,)`` joint ``x`` values, deg.
+    y: ``(ny,)`` joint ``y`` values, deg.
+    data: the ``ny·nx`` exact samples (:func:`static_samples`).
+    errors: their errors (:func:`mae_errors`).
+    at: every joint's fixed value, fraction of its range (``x`` and ``y``: NaN).
+  """
+
+  joints: tuple[str, str]
+  x: np.ndarray
+  y: np.ndarray
+  data: Dataset
+  errors: MAEErrors
+  at: dict[str, float]
+
+  def map(self, values: np.ndarray) -> np.ndarray:
+    """Per-sample ``(ny·nx,)`` values as the grid ``(ny, nx)``."""
+    return np.asarray(values).reshape(self.y.size, self.x.size)
+
+  @property
+  def est_map(self) -> np.ndarray:
+    """``(ny, nx)`` ``‖h_θ(f, l) − θ‖₂``, deg."""
+    return self.map(self.errors.est_norm)
+
+  @property
+  def h_l_map(self) -> np.ndarray:
+    """``(ny, nx)`` mean over muscles of ``|h_l(θ, f) − l|``, mm."""
+    return self.map(self.errors.h_l.mean(-1))
+
+  @property
+  def h_f_map(self) -> np.ndarray:
+    """``(ny, nx)`` mean over muscles of ``|h_f(θ, l) − f|``, N."""
+    return self.map(self.errors.h_f.mean(-1))
+
+
+def workspace_grid(model: mae.MAEModel, body: Body, params: SimParams,
+                   joints: tuple[str | int, str | int], n: int | tuple[int, int] = 21, *,
+                   at: Mapping[str | int, float] | None = None, f_min: float = 20.0
+                   ) -> WorkspaceGrid:
+  """The MAE's EST, ``h_l`` and ``h_f`` errors on a grid of two joints' posture range.
+
+  The grid (:func:`posture_grid`) holds the other joints at ``at`` (fractions of their
+  range; default mid-range); the truth at every posture is the body holding it at rest
+  (:func:`static_samples`).
+  """
+  thetas, x, y = posture_grid(body, joints, n, at)
+  data = static_samples(body, params, thetas, f_min=f_min)
+  names = tuple(body.spec.joint_names[_joint(body, j)] for j in joints)
+  frac = {name: float("nan") if name in names else 0.5 for name in body.spec.joint_names}
+  for j, v in (at or {}).items():
+    name = body.spec.joint_names[_joint(body, j)]
+    if name not in names:
+      frac[name] = float(v)
+  return WorkspaceGrid(joints=(names[0], names[1]), x=np.rad2deg(x), y=np.rad2deg(y), data=data,
+                       errors=mae_errors(model, data), at=frac)
+
+
+def workspace_figure(grid: WorkspaceGrid, *, samples: np.ndarray | None = None,
+                     title: str = "") -> Figure:
+  """Heat maps of EST ``‖h_θ − θ‖`` (deg), mean ``|h_l − l|`` (mm) and mean ``|h_f − f|``
+  (N) over the grid's two joints.
+
+  ``samples`` ``(B, J)`` (rad; e.g. the MAE's training postures) are drawn as dots in the
+  two joints' plane — where the network has seen data, whatever the other joints were.
+  """
+  fig = Figure(figsize=(14, 4.2), layout="constrained")
+  axes = fig.subplots(1, 3)
+  jx, jy = grid.joints
+  names = list(grid.data.metadata.get("joint_names", []))
+  extent = (grid.x[0], grid.x[-1], grid.y[0], grid.y[-1])
+  panels = [(grid.est_map, "EST ‖h_θ(f, l) − θ‖ (deg)", "magma"),
+            (grid.h_l_map, "mean |h_l(θ, f) − l| (mm)", "viridis"),
+            (grid.h_f_map, "mean |h_f(θ, l) − f| (N)", "cividis")]
+  for ax, (values, label, cmap) in zip(axes, panels):
+    image = ax.imshow(values, origin="lower", aspect="auto", extent=extent, cmap=cmap,
+                      interpolation="nearest")
+    fig.colorbar(image, ax=ax, label=label)
+    if samples is not None and names:
+      s = np.rad2deg(np.asarray(samples))
+      ax.plot(s[:, names.index(jx)], s[:, names.index(jy)], ".", color="w", ms=2, alpha=0.5)
+      ax.set_xlim(extent[0], extent[1])
+      ax.set_ylim(extent[2], extent[3])
+    ax.set_xlabel(f"{jx} (deg)")
+    ax.set_ylabel(f"{jy} (deg)")
+    ax.set_title(label, fontsize="medium")
+  fixed = ", ".join(f"{k} {v:.2f}" for k, v in grid.at.items() if not math.isnan(v))
+  fig.suptitle(title or f"MAE error over {jx} × {jy} (others at fractions of their range: "
+               f"{fixed})", fontsize="medium")
+  return fig
+
+
+def error_by_joint_figure(errors: MAEErrors, joint_names: Sequence[str], *, bins: int = 10,
+                          title: str = "EST error against each joint angle") -> Figure:
+  """EST error ``‖h_θ − θ‖`` (deg) of every sample against each joint's angle: dots and
+  the mean per angle bin (where in each joint's range the MAE is worse)."""
+  nj = len(joint_names)
+  fig = Figure(figsize=(3.2 * nj, 3.2), layout="constrained")
+  axes = fig.subplots(1, nj, sharey=True, squeeze=False)[0]
+  err = errors.est_norm
+  deg = np.rad2deg(errors.theta)
+  for j, ax in enumerate(axes):
+    x = deg[:, j]
+    ax.plot(x, err, ".", ms=2, alpha=0.4, color="C0")
+    if x.max() > x.min():
+      edges = np.linspace(x.min(), x.max(), bins + 1)
+      which = np.clip(np.digitize(x, edges) - 1, 0, bins - 1)
+      mean = np.array([err[which == b].mean() if np.any(which == b) else np.nan
+                       for b in range(bins)])
+      ax.plot(0.5 * (edges[1:] + edges[:-1]), mean, "-o", ms=3, color="C3", label="bin mean")
+    ax.set_xlabel(f"{joint_names[j]} (deg)", fontsize="small")
+    ax.grid(alpha=0.3)
+  axes[0].set_ylabel("‖h_θ(f, l) − θ‖ (deg)")
+  axes[0].legend(fontsize="small")
+  fig.suptitle(title, fontsize="medium")
+  return fig
+
+
+# --------------------------------------------------------------------- show and save
+
+
+def figure_png(fig: Figure, *, dpi: int = 100) -> bytes:
+  """``fig`` as PNG bytes."""
+  buf = io.BytesIO()
+  fig.savefig(buf, format="png", dpi=dpi)
+  return buf.getvalue()
+
+
+def show(*figs: Figure | Mapping[str, Figure], dpi: int = 100) -> None:
+  """Display figures (or dicts of them) in Jupyter as PNG images; elsewhere nothing.
+
+  The figures are pyplot-free :class:`~matplotlib.figure.Figure` objects, so Jupyter does
+  not draw them by itself whatever the Matplotlib backend.
+  """
+  try:
+    from IPython import get_ipython
+    from IPython.display import Image, display
+  except ImportError:
+    return
+  if get_ipython() is None:
+    return
+  for f in figs:
+    for fig in (f.values() if isinstance(f, Mapping) else [f]):
+      display(Image(data=figure_png(fig, dpi=dpi)))
+
+
+def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike, *, prefix: str = "",
+                 suffix: str = ".png") -> list[pathlib.Path]:
+  """Write ``{name: figure}`` as ``<out_dir>/<prefix><name><suffix>`` (atomically);
+  returns the paths."""
+  out = pathlib.Path(out_dir)
+  out.mkdir(parents=True, exist_ok=True)
+  return [plotting.save_figure(fig, out / f"{prefix}{name.replace('/', '_')}{suffix}")
+          for name, fig in figs.items()]
