@@ -37,7 +37,8 @@ import numpy as np
 import scipy.stats
 from matplotlib.figure import Figure
 
-from mjx_musc import compensation, mae, plotting, scenarios, simulate, teaching
+from mjx_musc import (compensation, demonstrations, mae, oracle, plotting, scenarios,
+                      simulate, teaching)
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import ComparisonRunConfig, parse_config, to_yaml, validate_comparison
 from mjx_musc.demo import Progress, enable_compilation_cache
@@ -399,7 +400,8 @@ def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress
 
 def _stage_count(cfg: ComparisonRunConfig) -> int:
   exp = cfg.experiment
-  return 4 + (3 if exp.body_model == "mae" and exp.mae.checkpoint is None else 0)
+  return (4 + (3 if exp.body_model == "mae" and exp.mae.checkpoint is None else 0)
+          + int(exp.oracle.enabled) + int(exp.demonstrations.enabled))
 
 
 def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
@@ -508,6 +510,22 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
       st.note = ("error_series_teaching.png, error_series_mean.png, E_bars.png, "
                  "teaching_joint_angles.png")
 
+    if exp.oracle.enabled:
+      with progress.stage("oracle", f"ORACLE on {exp.oracle.n_teachings} teaching(s) per "
+                          f"limiter setting ({exp.oracle.steps} gradient steps)") as st:
+        metrics["oracle"] = _oracle_stage(run, cfg, setup, result, pushes, methods, k_noise,
+                                          valid, progress)
+        st.note = "oracle_table.csv, oracle_paired.csv, oracle.npz, oracle.png"
+
+    if exp.demonstrations.enabled:
+      d = exp.demonstrations
+      with progress.stage("demos", f"{d.n_corrections} corrections × {max(d.counts)} "
+                          f"demonstrations, combined D = {list(d.counts)}") as st:
+        metrics["demonstrations"] = _demonstrations_stage(run, cfg, setup, model, result,
+                                                          pushes, k_noise, progress)
+        st.note = ("demonstrations.csv, demonstrations_paired.csv, demonstrations.npz, "
+                   "demonstrations.png")
+
     metrics["stage_s"] = dict(progress.seconds)
     metrics["total_s"] = time.perf_counter() - t_start
     run.write_json("metrics.json", metrics)
@@ -613,3 +631,157 @@ def _figures(run: RunDir, result: teaching.TeachingResult, body: Body, names: Se
       show, body.spec.joint_names, period,
       f"teaching {k}, limiter {LIMITER_LABELS[limiter[li]]}"),
       run.file("teaching_joint_angles.png"))
+
+
+def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
+                  result: teaching.TeachingResult, pushes: Any,
+                  methods: Sequence[compensation.Method], key: jax.Array, valid: np.ndarray,
+                  progress: Progress) -> dict[str, Any]:
+  """The ORACLE beside the methods on the first ``K`` teachings: tables, arrays, figure."""
+  exp = cfg.experiment
+  o = exp.oracle
+  names = [m.name for m in methods]
+  limiter = [bool(x) for x in exp.limiter]
+  res = oracle.oracle_reproduction(
+      setup.body, setup.params, result, pushes, methods, key=key, spec=setup.spec,
+      n_teachings=o.n_teachings,
+      settings=oracle.OracleSettings(steps=o.steps, learning_rate_mm=o.learning_rate_mm),
+      chunk=o.batch_size, rollout_chunk=exp.batch_size, muscle_mask=setup.mask,
+      say=progress.say)
+  k = o.n_teachings
+  E = np.concatenate([result.error.E[:, :k], res.error.E[..., None]], axis=-1)  # (L, K, M+1)
+  ok = valid[:, :k] & np.isfinite(res.error.E)
+  if not ok.all():
+    progress.say(f"      WARNING: {int((~ok).sum())} ORACLE teaching(s) non-finite, left out")
+  all_names = names + ["ORACLE"]
+  rows = e_table(E, all_names, limiter, ok, empty_ok=True)
+  paired = paired_table(E, all_names, limiter, ok, reference="ORACLE")
+  run.write_csv("oracle_table.csv", rows)
+  run.write_csv("oracle_paired.csv", paired)
+  run.save_npz("oracle.npz", {
+      "methods": np.asarray(names), "limiter_enabled": result.limiter_enabled,
+      "valid": ok, "delta_l": res.delta_l, "start_method": res.start_method,
+      "theta_rep": res.theta_rep, "E": res.error.E, "E_series": res.error.series,
+      "E_methods": result.error.E[:, :k], "loss": res.loss})
+  plotting.save_figure(oracle_figure(rows, res.loss, all_names, limiter, ok),
+                       run.file("oracle.png"))
+  best = {}
+  for li, on in enumerate(limiter):
+    block = {r["method"]: r["mean_deg"] for r in rows if r["limiter"] == LIMITER_LABELS[on]}
+    best_name = min(names, key=lambda n: block[n])
+    best[LIMITER_LABELS[on]] = {
+        "best_method": best_name, "best_method_mean_deg": block[best_name],
+        "oracle_mean_deg": block["ORACLE"],
+        "oracle_share_of_ALL": (block["ORACLE"] / block["ALL"] if "ALL" in block
+                                else float("nan"))}
+  for label, b in best.items():
+    progress.say(f"      limiter {label}: ORACLE {b['oracle_mean_deg']:.3f} deg vs best method "
+                 f"{b['best_method']} {b['best_method_mean_deg']:.3f} deg")
+  return {"n_teachings": k, "steps": o.steps, "learning_rate_mm": o.learning_rate_mm,
+          "seconds": res.seconds, "table": rows, "paired_vs_ORACLE": paired, "summary": best}
+
+
+def oracle_figure(rows: Sequence[Mapping[str, Any]], loss: np.ndarray, names: Sequence[str],
+                  limiter: Sequence[bool], valid: np.ndarray) -> Figure:
+  """``E`` of the methods and the ORACLE on the same teachings (bars, 95 % CI), and the
+  ORACLE's descent: mean ``E`` per gradient step (``loss`` ``(L, K, steps)``)."""
+  fig = Figure(figsize=(4.6 * len(limiter) + 4.0, 3.6), layout="constrained")
+  axes = fig.subplots(1, len(limiter) + 1)
+  colors = plotting._colors(len(names))
+  for li, on in enumerate(limiter):
+    label = LIMITER_LABELS[bool(on)]
+    block = {r["method"]: r for r in rows if r["limiter"] == label}
+    mean = np.array([block[m]["mean_deg"] for m in names])
+    err = np.array([[mean[i] - block[m]["ci95_low_deg"], block[m]["ci95_high_deg"] - mean[i]]
+                    for i, m in enumerate(names)]).T
+    ax = axes[li]
+    ax.bar(np.arange(len(names)), mean, yerr=np.nan_to_num(err), color=colors, capsize=3)
+    ax.set_xticks(np.arange(len(names)), names, rotation=45, ha="right")
+    ax.set_title(f"limiter {label}, {int(valid[li].sum())} teachings", fontsize="medium")
+    ax.grid(alpha=0.3, axis="y")
+    axes[-1].plot(np.arange(loss.shape[-1]), np.nanmean(np.where(valid[li][:, None],
+                                                                 loss[li], np.nan), axis=0),
+                  label=f"limiter {label}")
+  axes[0].set_ylabel("E (deg)")
+  axes[-1].set_xlabel("gradient step")
+  axes[-1].set_ylabel("ORACLE's E, mean over teachings (deg)")
+  axes[-1].legend(fontsize="small")
+  axes[-1].grid(alpha=0.3)
+  fig.suptitle("ORACLE (Δl by gradient descent on the hidden θ_data) beside the methods")
+  return fig
+
+
+def _demonstrations_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
+                          model: teaching.BodyModel, result: teaching.TeachingResult,
+                          pushes: Any, key: jax.Array, progress: Progress) -> dict[str, Any]:
+  """E against the number of combined demonstrations: tables, arrays, figure."""
+  exp = cfg.experiment
+  d = exp.demonstrations
+  methods = compensation.get_methods(d.methods)
+  names = [m.name for m in methods]
+  res = demonstrations.teach_demonstrations(
+      setup.body, setup.params, setup.nominal, model, result.original,
+      jax.tree.map(lambda x: x[:d.n_corrections], pushes), methods, counts=d.counts,
+      limiter=d.limiter, key=jax.random.fold_in(key, 1), spec=setup.spec,
+      force_jitter=d.force_jitter, direction_jitter_deg=d.direction_jitter_deg,
+      timing_jitter=d.timing_jitter, chunk=exp.batch_size, muscle_mask=setup.mask,
+      say=progress.say)
+  E = res.error.E  # (Q, C, M)
+  ok = np.isfinite(E).all(axis=(0, 2))  # (C,): a correction counts in every D or none
+  if not ok.any():
+    raise NonFiniteRolloutError(np.arange(E.shape[1]), ["theta"], "every correction's "
+                                "multi-demonstration reproduction")
+  if not ok.all():
+    progress.say(f"      WARNING: corrections {np.nonzero(~ok)[0].tolist()} non-finite, "
+                 "left out")
+  rows, paired = [], []
+  for qi, n_d in enumerate(res.counts):
+    for mi, name in enumerate(names):
+      m, sd, lo, hi = mean_ci(E[qi, ok, mi])
+      rows.append({"demonstrations": int(n_d), "method": name, "n": int(ok.sum()),
+                   "mean_deg": m, "std_deg": sd, "ci95_low_deg": lo, "ci95_high_deg": hi})
+      if qi:
+        dm, _, dlo, dhi = mean_ci(E[qi, ok, mi] - E[0, ok, mi])
+        paired.append({"demonstrations": int(n_d), "method": name,
+                       "reference_demonstrations": int(res.counts[0]), "n": int(ok.sum()),
+                       "mean_diff_deg": dm, "ci95_low_deg": dlo, "ci95_high_deg": dhi})
+  run.write_csv("demonstrations.csv", rows)
+  run.write_csv("demonstrations_paired.csv", paired)
+  run.save_npz("demonstrations.npz", {
+      "counts": res.counts, "methods": np.asarray(names), "valid": ok,
+      "theta_target": res.theta_target, "theta_demo": res.theta_demo,
+      "demo_deviation": res.demo_deviation, "theta_rep": res.theta_rep, "E": E,
+      "E_series": res.error.series})
+  plotting.save_figure(demonstrations_figure(rows, names, res.demo_deviation[ok]),
+                       run.file("demonstrations.png"))
+  dev = res.demo_deviation[ok]
+  progress.say("      " + "; ".join(
+      f"{r['method']} D={r['demonstrations']}: {r['mean_deg']:.3f}" for r in rows))
+  return {"n_corrections": int(d.n_corrections), "counts": [int(c) for c in res.counts],
+          "limiter": d.limiter, "seconds": res.seconds, "table": rows, "paired_vs_first": paired,
+          "demonstration_deviation_mean_deg": float(dev.mean()),
+          "excluded_corrections": np.nonzero(~ok)[0].tolist()}
+
+
+def demonstrations_figure(rows: Sequence[Mapping[str, Any]], names: Sequence[str],
+                          deviation: np.ndarray) -> Figure:
+  """``E`` (mean, 95 % CI) against the number of combined demonstrations per method; the
+  dotted line is how far single demonstrations stray from the intended correction."""
+  fig = Figure(figsize=(5.5, 3.8), layout="constrained")
+  ax = fig.subplots()
+  for color, name in zip(plotting._colors(len(names)), names, strict=True):
+    r = [x for x in rows if x["method"] == name]
+    d = np.array([x["demonstrations"] for x in r])
+    m = np.array([x["mean_deg"] for x in r])
+    lo = np.array([x["ci95_low_deg"] for x in r])
+    hi = np.array([x["ci95_high_deg"] for x in r])
+    ax.plot(d, m, "o-", color=color, label=name)
+    ax.fill_between(d, lo, hi, color=color, alpha=0.2)
+  ax.axhline(float(np.mean(deviation)), color="k", ls=":", lw=1,
+             label="one demonstration vs intended")
+  ax.set_xscale("log", base=2)
+  ax.set_xlabel("demonstrations combined D")
+  ax.set_ylabel("E vs the intended correction (deg)")
+  ax.grid(alpha=0.3)
+  ax.legend(fontsize="small")
+  return fig

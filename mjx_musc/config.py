@@ -294,6 +294,57 @@ class CtrlSolveConfig:
 
 
 @dataclasses.dataclass
+class OracleConfig:
+  """The ORACLE (:mod:`mjx_musc.oracle`): ``Δl`` found by gradient descent through the
+  differentiable reproduction with the hidden ``θ_data`` — the lower bound of muscle-length
+  replay, reported beside the methods.
+
+  Attributes:
+    enabled: run it (costly: each step is a forward and a backward rollout).
+    n_teachings: the first ``K`` teachings of each limiter setting get an ORACLE.
+    steps: Adam steps per teaching.
+    learning_rate_mm: Adam's step size on ``Δl``, mm (cosine-decayed).
+    batch_size: reproductions per compiled call of the descent (memory).
+  """
+
+  enabled: bool = False
+  n_teachings: int = 4
+  steps: int = 30
+  learning_rate_mm: float = 0.05
+  batch_size: int = 64
+
+
+@dataclasses.dataclass
+class DemonstrationsConfig:
+  """Multi-demonstration reproduction (:mod:`mjx_musc.demonstrations`, the paper's future
+  work): each of ``n_corrections`` corrections is taught ``max(counts)`` times, each time
+  with the human's force, direction and timing jittered and fresh load-cell noise; the
+  first ``D`` demonstrations are combined into one compensation for every ``D`` in
+  ``counts``, and ``E`` is measured against the intended correction (its unjittered
+  teaching).
+
+  Attributes:
+    enabled: run it.
+    n_corrections: corrections (the first of the run's pushes).
+    counts: numbers of demonstrations ``D`` combined.
+    methods: the methods reproduced from the combined data.
+    limiter: the limiter setting of the demonstrations.
+    force_jitter: relative standard deviation of a demonstration's push force.
+    direction_jitter_deg: standard deviation of its push direction, deg.
+    timing_jitter: standard deviation of its push start, s.
+  """
+
+  enabled: bool = False
+  n_corrections: int = 8
+  counts: list[int] = dataclasses.field(default_factory=lambda: [1, 2, 4, 8])
+  methods: list[str] = dataclasses.field(default_factory=lambda: ["ALL", "NONE", "THETA"])
+  limiter: bool = False
+  force_jitter: float = 0.15
+  direction_jitter_deg: float = 10.0
+  timing_jitter: float = 0.1
+
+
+@dataclasses.dataclass
 class ComparisonMAEConfig:
   """The robot's body model for the comparison.
 
@@ -332,6 +383,8 @@ class ComparisonExperimentConfig:
     teaching: the pushes.
     ctrl: CTRL's tension solve.
     mae: the MAE (when ``body_model=mae``).
+    oracle: the ORACLE beside the methods.
+    demonstrations: the multi-demonstration stage.
   """
 
   kind: Literal["comparison"] = "comparison"
@@ -350,6 +403,8 @@ class ComparisonExperimentConfig:
   teaching: TeachingConfig = dataclasses.field(default_factory=TeachingConfig)
   ctrl: CtrlSolveConfig = dataclasses.field(default_factory=CtrlSolveConfig)
   mae: ComparisonMAEConfig = dataclasses.field(default_factory=ComparisonMAEConfig)
+  oracle: OracleConfig = dataclasses.field(default_factory=OracleConfig)
+  demonstrations: DemonstrationsConfig = dataclasses.field(default_factory=DemonstrationsConfig)
 
 
 @dataclasses.dataclass
@@ -994,8 +1049,46 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   _nonneg("experiment.ctrl.f_min", e.ctrl.f_min)
   _positive("experiment.ctrl.iterations", e.ctrl.iterations)
   _nonneg("experiment.ctrl.reg", e.ctrl.reg)
+  _check_oracle(e)
+  _check_demonstrations(e)
   _check_mae_source(e)
   return cfg
+
+
+def _check_oracle(e: ComparisonExperimentConfig) -> None:
+  o = e.oracle
+  if not o.enabled:
+    return
+  if int(o.n_teachings) != o.n_teachings or not 1 <= o.n_teachings <= e.n_teachings:
+    raise ConfigError(f"experiment.oracle.n_teachings must be an integer in [1, "
+                      f"n_teachings={e.n_teachings}], got {o.n_teachings}")
+  _positive("experiment.oracle.steps", o.steps)
+  _positive("experiment.oracle.learning_rate_mm", o.learning_rate_mm)
+  _positive("experiment.oracle.batch_size", o.batch_size)
+  if not any(m != "THETA" for m in e.methods):
+    raise ConfigError("experiment.oracle starts from a muscle-based method: list one in "
+                      "experiment.methods")
+
+
+def _check_demonstrations(e: ComparisonExperimentConfig) -> None:
+  from mjx_musc.compensation import get_methods
+
+  d = e.demonstrations
+  if not d.enabled:
+    return
+  if int(d.n_corrections) != d.n_corrections or not 1 <= d.n_corrections <= e.n_teachings:
+    raise ConfigError(f"experiment.demonstrations.n_corrections must be an integer in [1, "
+                      f"n_teachings={e.n_teachings}], got {d.n_corrections}")
+  if (not d.counts or any(int(c) != c or c < 1 for c in d.counts)
+      or list(d.counts) != sorted(set(d.counts))):
+    raise ConfigError(f"experiment.demonstrations.counts must be increasing positive "
+                      f"integers, got {d.counts}")
+  try:
+    get_methods(d.methods)
+  except ConfigError as err:
+    raise ConfigError(f"experiment.demonstrations.methods: {err}") from None
+  for key in ("force_jitter", "direction_jitter_deg", "timing_jitter"):
+    _nonneg(f"experiment.demonstrations.{key}", getattr(d, key))
 
 
 def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes") -> dict[str, list[float]]:

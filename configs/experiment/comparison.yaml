@@ -46,3 +46,19 @@ ctrl:                  # CTRL's tension solve (original motion and THETA)
   f_min: 20.0          # N
   iterations: 400
   reg: 1.0e-08         # small: f_ref must balance gravity (see CtrlSolveConfig)
+oracle:                # Δl by gradient descent through the MJX reproduction on the hidden
+                       # θ_data: the lower bound of muscle-length replay (mjx_musc.oracle)
+  enabled: false       # costly: a forward + backward rollout per step and teaching
+  n_teachings: 4       # the first K teachings of each limiter setting
+  steps: 30            # Adam steps
+  learning_rate_mm: 0.05
+  batch_size: 64       # reproductions per compiled descent call
+demonstrations:        # multi-demonstration reproduction (mjx_musc.demonstrations)
+  enabled: false
+  n_corrections: 8     # the first of the run's pushes, each the intended correction
+  counts: [1, 2, 4, 8] # demonstrations combined (averaged terms), nested
+  methods: [ALL, NONE, THETA]
+  limiter: false       # limiter setting of the demonstrations
+  force_jitter: 0.15   # relative sd of a demonstration's push force
+  direction_jitter_deg: 10.0
+  timing_jitter: 0.1   # s, sd of the push start

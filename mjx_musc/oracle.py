@@ -1,0 +1,281 @@
+"""ORACLE: the best reproduction that muscle-length replay can reach (a lower bound on ``E``).
+
+Every method of the paper sends ``l_ref_t + Δl_t`` built from what the robot sensed. The
+ORACLE cheats: it sees the hidden ``θ_data`` of the teaching and searches ``Δl`` directly,
+
+    Δl* = argmin_Δl  E(Δl),   E(Δl) = mean_t ‖θ_data_t − θ_rep_t(l_ref + Δl)‖₂,
+
+by gradient descent (Adam) through the differentiable MJX reproduction: the same rollout,
+load-cell noise draws and limiter setting (off) as the methods' reproductions. What ALL
+loses against the ORACLE is the method's; what the ORACLE still misses is out of reach of
+any muscle-length replay through this controller (keyframe interpolation, the stiffness
+control's reaction to noise, friction).
+
+Reverse mode works here because the default arm has no constraint rows (joint limits are
+penalty torques, friction is smooth; DESIGN §7): the rollout is one ``lax.scan`` of
+smooth steps. Each keyframe is rematerialised in the backward pass (``jax.checkpoint``),
+so memory grows with ``T`` keyframe states, not ``T × 100`` physics steps. MJX's backward
+pass can give a non-finite cotangent at isolated steps although every forward value and
+every single-step Jacobian there is finite (seen on the default arm: one control tick in
+a few hundred); :func:`finite_cotangent` zeroes such cotangents at keyframe boundaries
+so one bad step does not poison the gradient of all earlier keyframes. The descent keeps
+the best iterate per teaching by its exact loss and starts from the best of the paper's
+muscle-based methods on that teaching, so the ORACLE is never worse than where it
+started; its ``E`` is then measured by the very rollout program of the methods.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from collections.abc import Callable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax import struct
+
+from mjx_musc import batching, compensation, simulate, teaching
+from mjx_musc.body import Body
+from mjx_musc.errors import ConfigError
+from mjx_musc.params import SimParams
+
+Array = jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class OracleSettings:
+  """Static settings of the ORACLE's descent (hashed by ``jit``).
+
+  Attributes:
+    steps: Adam steps per teaching (each one forward + backward rollout).
+    learning_rate_mm: Adam's step size on ``Δl``, mm (cosine-decayed to 10 % of it).
+  """
+
+  steps: int = 30
+  learning_rate_mm: float = 0.05
+
+  def __post_init__(self):
+    if self.steps < 1:
+      raise ConfigError(f"oracle.steps must be >= 1, got {self.steps}")
+    if not self.learning_rate_mm > 0:
+      raise ConfigError(f"oracle.learning_rate_mm must be > 0, got {self.learning_rate_mm}")
+
+
+@jax.custom_vjp
+def finite_cotangent(x):
+  """Identity whose backward pass replaces non-finite cotangents by 0 (see module doc)."""
+  return x
+
+
+def _fc_fwd(x):
+  return x, None
+
+
+def _fc_bwd(_, ct):
+  return (jax.tree.map(lambda c: jnp.where(jnp.isfinite(c), c, 0.0)
+                       if jnp.issubdtype(c.dtype, jnp.floating) else c, ct),)
+
+
+finite_cotangent.defvjp(_fc_fwd, _fc_bwd)
+
+
+def smooth_error(theta_data: Array, theta_rep: Array, eps: float = 1e-6) -> Array:
+  """``E`` in radians with the norm smoothed at 0 (``sqrt(‖·‖² + eps²)``) so its gradient
+  exists everywhere; ``(..., T, n_joints)`` → ``(...)``."""
+  sq = jnp.sum((theta_data - theta_rep) ** 2, axis=-1)
+  return jnp.mean(jnp.sqrt(sq + eps * eps), axis=-1)
+
+
+def reproduction_theta(model, data0, params: SimParams, scenario: simulate.Scenario,
+                       spec: simulate.RolloutSpec) -> Array:
+  """``θ_rep`` ``(T, n_joints)`` of one rollout, differentiable in reverse mode.
+
+  The same physics as :func:`mjx_musc.simulate.rollout`, one keyframe per scan step with
+  the keyframe rematerialised in the backward pass.
+  """
+  state = simulate.rollout_start(model, data0, params, scenario, spec)
+
+  @jax.checkpoint
+  def keyframe(st, k):
+    st = finite_cotangent(st)
+    st, rec = simulate.rollout_segment(model, params, scenario, st, k, 1, spec)
+    return st, rec.theta[0]
+
+  _, theta = jax.lax.scan(keyframe, state, jnp.arange(spec.n_keyframes))
+  return theta
+
+
+@struct.dataclass
+class OracleFit:
+  """The descent's outcome per teaching row ``B``.
+
+  Attributes:
+    delta_l: ``(B, T, n)`` the best ``Δl`` found, m.
+    loss: ``(B, steps)`` ``E`` of each iterate (before its update), degrees.
+    best: ``(B,)`` the lowest of ``loss``, degrees.
+  """
+
+  delta_l: Array
+  loss: Array
+  best: Array
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "settings"))
+def _fit_jit(model, data0, params: SimParams, scenarios: simulate.Scenario, theta_data: Array,
+             delta_init: Array, spec: simulate.RolloutSpec, settings: OracleSettings
+             ) -> OracleFit:
+  lr = settings.learning_rate_mm
+  opt = optax.adam(optax.cosine_decay_schedule(lr, settings.steps, alpha=0.1))
+
+  def one(p, s, th, d0_mm):
+    def loss(d_mm):  # Δl in mm: Adam's step size then reads in mm
+      s2 = s.replace(commands=s.commands + 1e-3 * d_mm)
+      return smooth_error(th, reproduction_theta(model, data0, p, s2, spec))
+
+    value_grad = jax.value_and_grad(loss)
+
+    def step(carry, _):
+      d, opt_state, best_d, best_l = carry
+      val, g = value_grad(d)
+      ok = jnp.isfinite(val)
+      better = ok & (val < best_l)
+      best_d = jnp.where(better, d, best_d)
+      best_l = jnp.where(better, val, best_l)
+      g = jnp.where(ok & jnp.isfinite(g), g, 0.0)
+      updates, opt_state = opt.update(g, opt_state)
+      d = jnp.where(ok, optax.apply_updates(d, updates), best_d)  # a NaN iterate: back off
+      return (d, opt_state, best_d, best_l), val
+
+    init = (d0_mm, opt.init(d0_mm), d0_mm, jnp.asarray(jnp.inf, d0_mm.dtype))
+    (_, _, best_d, best_l), hist = jax.lax.scan(step, init, None, length=settings.steps)
+    return OracleFit(delta_l=1e-3 * best_d, loss=jnp.rad2deg(hist), best=jnp.rad2deg(best_l))
+
+  return jax.vmap(one)(params, scenarios, theta_data, 1e3 * delta_init)
+
+
+def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, theta_data: Array,
+                delta_init: Array, *, spec: simulate.RolloutSpec, settings: OracleSettings,
+                chunk: int = 64) -> OracleFit:
+  """Search ``Δl`` per reproduction row by gradient descent on its ``E``.
+
+  Args:
+    body: the simulated body.
+    params: per-row simulated hardware (leaves ``(B, ...)``; the limiter off, as in
+      every reproduction).
+    scenarios: per-row reproduction scenarios whose ``commands`` are ``l_ref``
+      (``(B, T, n)``, m): the ORACLE sends ``commands + Δl``.
+    theta_data: ``(B, T, n_joints)`` the teachings' hidden joint angles, rad.
+    delta_init: ``(B, T, n)`` starting ``Δl``, m.
+    spec: rollout settings.
+    settings: the descent's settings.
+    chunk: rows per compiled call (memory: ``chunk × T`` keyframe states are kept).
+
+  Returns:
+    The :class:`OracleFit` (host arrays).
+  """
+  data0 = simulate.initial_data(body)
+  fn = lambda p, s, th, d: _fit_jit(body.mjx_model, data0, p, s, th, d, spec, settings)
+  b = int(np.shape(theta_data)[0])
+  return batching.map_chunks(fn, params, scenarios, jnp.asarray(theta_data, jnp.float32),
+                             jnp.asarray(delta_init, jnp.float32), chunk=min(chunk, b),
+                             host=True)
+
+
+@struct.dataclass
+class OracleResult:
+  """The ORACLE's reproductions of the first ``K`` teachings of each limiter setting.
+
+  Attributes:
+    delta_l: ``(L, K, T, n)`` its ``Δl``, m.
+    start_method: ``(L, K)`` index (into the methods) of the method whose ``Δl`` the
+      descent started from: the best muscle-based one on that teaching.
+    theta_rep: ``(L, K, T, n_joints)`` its reproductions, rad.
+    error: its ``E`` (degrees), leaves ``(L, K, ...)``, measured by the methods'
+      rollout program.
+    loss: ``(L, K, steps)`` the descent's ``E`` per iterate, degrees.
+    seconds: wall time of the descent and of the evaluation, s.
+  """
+
+  delta_l: np.ndarray
+  start_method: np.ndarray
+  theta_rep: np.ndarray
+  error: compensation.ReproductionError
+  loss: np.ndarray
+  seconds: dict[str, float]
+
+
+def oracle_reproduction(body: Body, params: SimParams, result: teaching.TeachingResult,
+                        pushes, methods: Sequence[compensation.Method], *, key: Array,
+                        spec: simulate.RolloutSpec, n_teachings: int,
+                        settings: OracleSettings, chunk: int = 64,
+                        rollout_chunk: int = 4096, muscle_mask: Array | None = None,
+                        say: Callable[[str], None] | None = None) -> OracleResult:
+  """The ORACLE on the first ``n_teachings`` teachings of a :func:`teach_and_reproduce` run.
+
+  Args:
+    body, params: the simulated body and hardware of that run.
+    result: its :class:`~mjx_musc.teaching.TeachingResult` (one parameter point).
+    pushes: its ``N`` pushes (their tree shapes and count).
+    methods: its methods (in ``result``'s order).
+    key: its noise key: the reproductions draw the same load-cell noise as the methods'.
+    spec: its rollout settings.
+    n_teachings: ``K ≤ N``.
+    settings: the descent's settings.
+    chunk: rows per compiled call of the descent.
+    rollout_chunk: rows per call of the evaluation rollouts.
+    muscle_mask: the run's mask (the starting ``Δl`` is masked like the methods'; the
+      ORACLE itself moves every muscle).
+    say: progress printer.
+
+  Raises:
+    ConfigError: ``n_teachings`` outside ``[1, N]``, or no muscle-based method to start
+      from.
+  """
+  say = say or (lambda _: None)
+  n_lim, n_teach = result.theta_rep.shape[:2]
+  if not 1 <= n_teachings <= n_teach:
+    raise ConfigError(f"oracle.n_teachings must be in [1, {n_teach}] (the run's "
+                      f"teachings), got {n_teachings}")
+  muscle_based = [i for i, m in enumerate(methods) if not m.joint_based]
+  if not muscle_based:
+    raise ConfigError("the ORACLE starts from a muscle-based method; the run has none")
+  k = n_teachings
+  sub = lambda tree: jax.tree.map(lambda x: np.asarray(x)[:, :k], tree)
+  terms = sub(result.terms)  # (L, K, T, ...)
+  delta_all = np.asarray(compensation.all_delta_l(methods, terms, muscle_mask))  # (M, L, K, T, n)
+  E = np.asarray(result.error.E)[:, :k]  # (L, K, M)
+  masked = np.where(np.isin(np.arange(len(methods)), muscle_based), E, np.inf)
+  start = np.argmin(np.where(np.isfinite(masked), masked, np.inf), axis=-1)  # (L, K)
+  delta0 = np.take_along_axis(delta_all, start[None, ..., None, None], axis=0)[0]
+  theta_data = np.asarray(result.teaching["theta"])[:, :k]  # (L, K, T, nj)
+
+  # The methods' reproduction rows for these teachings, commands l_ref (one "method").
+  points = jax.tree.map(lambda x: jnp.asarray(x)[None], params)
+  push_k = jax.tree.map(lambda x: x[:k], pushes)
+  l_ref = np.asarray(result.original.l_ref)
+  base = np.broadcast_to(l_ref, (1, n_lim * k) + l_ref.shape).astype(np.float32)
+  _, _, k_rep = jax.random.split(key, 3)  # as teaching.sweep_teach_and_reproduce
+  row_params, row_scen = teaching.reproduction_batch(result.original, points, base, push_k,
+                                                     n_lim, k_rep)
+  flat = lambda x: x.reshape((n_lim * k,) + x.shape[2:])
+
+  t0 = time.perf_counter()
+  say(f"      ORACLE: {n_lim * k} reproductions × {settings.steps} gradient steps")
+  fit = fit_delta_l(body, row_params, row_scen, flat(theta_data), flat(delta0), spec=spec,
+                    settings=settings, chunk=chunk)
+  t_fit = time.perf_counter() - t0
+
+  t0 = time.perf_counter()
+  cmd = row_scen.commands + jnp.asarray(fit.delta_l)
+  out = simulate.batch_rollout_chunks(
+      body, row_params, row_scen.replace(commands=cmd), spec, chunk=rollout_chunk,
+      keep=teaching.TEACHING_SIGNALS, outputs=("theta",))
+  theta_rep = out["theta"].reshape(theta_data.shape)
+  error = jax.tree.map(np.asarray, compensation.reproduction_error(theta_data, theta_rep))
+  unflat = lambda x: np.asarray(x).reshape((n_lim, k) + np.shape(x)[1:])
+  return OracleResult(delta_l=unflat(fit.delta_l), start_method=start, theta_rep=theta_rep,
+                      error=error, loss=unflat(fit.loss),
+                      seconds={"descent": t_fit, "evaluation": time.perf_counter() - t0})
