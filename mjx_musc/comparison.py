@@ -666,7 +666,7 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
   plotting.save_figure(oracle_figure(rows, res.loss, all_names, limiter, ok),
                        run.file("oracle.png"))
   best = {}
-  for li, on in enumerate(limiter):
+  for on in limiter:
     block = {r["method"]: r["mean_deg"] for r in rows if r["limiter"] == LIMITER_LABELS[on]}
     best_name = min(names, key=lambda n: block[n])
     best[LIMITER_LABELS[on]] = {
