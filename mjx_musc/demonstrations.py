@@ -153,10 +153,11 @@ def teach_demonstrations(
   t0 = time.perf_counter()
   lim = np.asarray([float(limiter)], np.float32)
   row_params, row_scen = teaching.teaching_batch(one_pt, points, every, lim, k_teach, k_orig)
-  out = simulate.batch_rollout_chunks(
-      body, row_params, row_scen, spec, chunk=chunk, keep=teaching.TEACHING_SIGNALS,
-      callback=lambda done, total: say(f"      demonstrations: {done}/{total} rollouts"))
   n_rows = n_c * (1 + d_max)
+  out = simulate.batch_rollout_chunks(  # a chunk pads to its size: no more than the rows
+      body, row_params, row_scen, spec, chunk=min(chunk, n_rows + 1),
+      keep=teaching.TEACHING_SIGNALS,
+      callback=lambda done, total: say(f"      demonstrations: {done}/{total} rollouts"))
   target = out["theta"][:n_c]
   demo = {k: v[n_c:n_rows] for k, v in out.items()}
   seconds["teaching"] = time.perf_counter() - t0
@@ -181,7 +182,8 @@ def teach_demonstrations(
   row_push = jax.tree.map(lambda x: jnp.repeat(x[:1], rows, axis=0), pushes)
   row_params, row_scen = teaching.reproduction_batch(one_pt, points, commands, row_push, 1, k_rep)
   rep = simulate.batch_rollout_chunks(
-      body, row_params, row_scen, spec, chunk=chunk, keep=teaching.TEACHING_SIGNALS,
+      body, row_params, row_scen, spec, chunk=min(chunk, rows * len(methods)),
+      keep=teaching.TEACHING_SIGNALS,
       outputs=("theta",),
       callback=lambda done, total: say(f"      combined reproductions: {done}/{total}"))
   seconds["reproduction"] = time.perf_counter() - t0

@@ -271,7 +271,8 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
   t0 = time.perf_counter()
   cmd = row_scen.commands + jnp.asarray(fit.delta_l)
   out = simulate.batch_rollout_chunks(
-      body, row_params, row_scen.replace(commands=cmd), spec, chunk=rollout_chunk,
+      body, row_params, row_scen.replace(commands=cmd), spec,
+      chunk=min(rollout_chunk, n_lim * k),  # a chunk pads to its size: no more than the rows
       keep=teaching.TEACHING_SIGNALS, outputs=("theta",))
   theta_rep = out["theta"].reshape(theta_data.shape)
   error = jax.tree.map(np.asarray, compensation.reproduction_error(theta_data, theta_rep))
