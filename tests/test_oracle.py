@@ -1,0 +1,200 @@
+"""The ORACLE (mjx_musc.oracle): its gradient helpers, and one comparison run with it.
+
+The comparison run is test_comparison's small protocol (4 s = 20 keyframes, 4 teachings,
+rollouts in chunks of 5, the exact body model) with the limiter off only; the ORACLE
+descends on 2 teachings for 4 steps. Its gradient program (forward + reverse rollout)
+compiles once, in the module fixture.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import types
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mjx_musc import comparison, compensation, oracle, runs
+from mjx_musc.config import ComparisonRunConfig, load_config
+from mjx_musc.errors import ConfigError
+
+START = "[0.15,0.85,0.75,0.85,0.3]"
+SMALL = ["run.jax_cache_dir=null", "experiment.n_teachings=4", "experiment.batch_size=5",
+         "experiment.motion.duration=4.0",
+         f"experiment.motion.waypoints=[{START},[0.4,0.85,0.85,0.6,0.3]]",
+         "experiment.motion.times=[1.0,3.0]", "experiment.teaching.n_pushes=1",
+         "experiment.teaching.push_duration=[3.0,4.0]"]
+ORACLE = ["experiment.body_model=exact", "experiment.oracle.enabled=true",
+          "experiment.oracle.n_teachings=2", "experiment.oracle.steps=4",
+          "experiment.oracle.batch_size=4", "experiment.limiter=[false]"]
+K, STEPS, N_KF, N_JOINTS = 2, 4, 20, 5
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+# ------------------------------------------------------------------- gradient helpers
+
+
+def test_finite_cotangent_is_identity_forward_and_zeroes_bad_cotangents():
+  x = (jnp.array([1.0, -2.0, 3.0, 4.0]), jnp.array([[0.5, 0.25]]))
+  y, vjp = jax.vjp(oracle.finite_cotangent, x)
+  for a, b in zip(jax.tree.leaves(y), jax.tree.leaves(x), strict=True):
+    np.testing.assert_array_equal(a, b)
+  ct = (jnp.array([np.nan, 2.0, np.inf, -np.inf]), jnp.array([[7.0, np.nan]]))
+  (back,) = vjp(ct)
+  np.testing.assert_array_equal(back[0], [0.0, 2.0, 0.0, 0.0])
+  np.testing.assert_array_equal(back[1], [[7.0, 0.0]])
+  # Under jit and inside a larger function: finite cotangents pass unchanged.
+  f = jax.jit(jax.grad(lambda v: jnp.sum(3.0 * oracle.finite_cotangent(v) ** 2)))
+  v = jnp.array([1.0, 2.0])
+  np.testing.assert_allclose(f(v), 6.0 * v, rtol=1e-6)
+  # A NaN produced downstream (0 · ∞ style) does not reach the input.
+  g = jax.grad(lambda v: jnp.sum(jnp.sqrt(oracle.finite_cotangent(v))))(jnp.array([0.0, 4.0]))
+  np.testing.assert_array_equal(g, [0.0, 0.25])  # d√v/dv at 0 is inf: zeroed
+
+
+def test_smooth_error_is_the_reproduction_error_in_radians():
+  rng = np.random.default_rng(0)
+  theta_data = rng.normal(0.0, 0.3, (3, 2, N_KF, N_JOINTS)).astype(np.float32)
+  theta_rep = theta_data + rng.normal(0.0, 0.05, theta_data.shape).astype(np.float32)
+  theta_rep[0, 0, :4] = theta_data[0, 0, :4]  # a few exact keyframes: the smoothed corner
+  smooth = oracle.smooth_error(jnp.asarray(theta_data), jnp.asarray(theta_rep))
+  E = compensation.reproduction_error(theta_data, theta_rep).E
+  assert smooth.shape == E.shape == (3, 2)
+  np.testing.assert_allclose(np.rad2deg(np.asarray(smooth)), np.asarray(E), atol=1e-4)
+  # Identical angles: E = 0 up to the smoothing, and a finite (zero) gradient there,
+  # where the plain norm's gradient is 0/0.
+  same = oracle.smooth_error(jnp.asarray(theta_data), jnp.asarray(theta_data))
+  np.testing.assert_allclose(np.rad2deg(np.asarray(same)), 0.0, atol=1e-4)
+  grad = jax.grad(lambda r: jnp.sum(oracle.smooth_error(jnp.asarray(theta_data), r)))(
+      jnp.asarray(theta_data))
+  assert np.isfinite(np.asarray(grad)).all()
+  np.testing.assert_allclose(np.asarray(grad), 0.0, atol=1e-6)
+  grad2 = jax.grad(lambda r: jnp.sum(oracle.smooth_error(jnp.asarray(theta_data), r)))(
+      jnp.asarray(theta_rep))
+  assert np.isfinite(np.asarray(grad2)).all() and np.abs(np.asarray(grad2)).max() > 0
+
+
+@pytest.mark.parametrize("kw, field", [({"steps": 0}, "oracle.steps"),
+                                       ({"learning_rate_mm": 0.0}, "oracle.learning_rate_mm"),
+                                       ({"learning_rate_mm": -1.0}, "oracle.learning_rate_mm")])
+def test_settings_reject_bad_values(kw, field):
+  with pytest.raises(ConfigError, match=re.escape(field)):
+    oracle.OracleSettings(**kw)
+
+
+def test_oracle_reproduction_checks_its_arguments():
+  """The guards come before any compute (a stand-in result is enough)."""
+  result = types.SimpleNamespace(theta_rep=np.zeros((1, 4, 3, N_KF, N_JOINTS)))
+  methods = compensation.get_methods(["ALL", "THETA"])
+  kw = dict(key=jax.random.PRNGKey(0), spec=None, settings=oracle.OracleSettings())
+  for k in (0, 5):
+    with pytest.raises(ConfigError, match=r"oracle\.n_teachings must be in \[1, 4\]"):
+      oracle.oracle_reproduction(None, None, result, None, methods, n_teachings=k, **kw)
+  with pytest.raises(ConfigError, match="muscle-based"):
+    oracle.oracle_reproduction(None, None, result, None, compensation.get_methods(["THETA"]),
+                               n_teachings=1, **kw)
+
+
+# --------------------------------------------------------------------- comparison run
+
+
+@pytest.fixture(scope="module")
+def oracle_run(tmp_path_factory):
+  cfg = load_config(SMALL + ORACLE + [f"run.dir={tmp_path_factory.mktemp('oracle') / 'run'}"])
+  assert isinstance(cfg, ComparisonRunConfig) and cfg.experiment.oracle.enabled
+  return comparison.run_comparison(cfg, verbose=False)
+
+
+def _csv(path):
+  with open(path) as f:
+    return list(csv.DictReader(f))
+
+
+def test_run_writes_the_oracle_files(oracle_run):
+  path = oracle_run
+  for name in ("oracle_table.csv", "oracle_paired.csv", "oracle.npz", "oracle.png",
+               runs.COMPLETE):
+    assert (path / name).is_file(), name
+  assert not (path / runs.FAILED).exists()
+  assert (path / "oracle.png").read_bytes()[:8] == PNG
+  names = list(load_config(SMALL).experiment.methods)
+  rows = _csv(path / "oracle_table.csv")
+  assert [(r["limiter"], r["method"]) for r in rows] == [("off", m) for m in names + ["ORACLE"]]
+  for r in rows:
+    assert int(r["n"]) == K and np.isfinite(float(r["mean_deg"]))
+  paired = _csv(path / "oracle_paired.csv")
+  assert [r["method"] for r in paired] == names
+  assert {r["reference"] for r in paired} == {"ORACLE"}
+
+  z = runs.load_npz(path / "oracle.npz")
+  assert list(z["methods"]) == names
+  assert z["E"].shape == (1, K) and z["E_methods"].shape == (1, K, len(names))
+  assert z["loss"].shape == (1, K, STEPS) and z["start_method"].shape == (1, K)
+  assert z["delta_l"].shape[:3] == (1, K, N_KF)
+  assert z["theta_rep"].shape == (1, K, N_KF, N_JOINTS)
+  assert z["E_series"].shape == (1, K, N_KF)
+  assert z["valid"].all()
+  # The table's ORACLE row is the mean of its per-teaching E; the methods' E are the run's.
+  np.testing.assert_allclose(float(rows[-1]["mean_deg"]), z["E"].mean(), rtol=1e-5)
+  rep = runs.load_npz(path / "reproduction.npz")
+  np.testing.assert_array_equal(z["E_methods"], rep["E"][:, :K])
+
+
+def test_oracle_beats_where_it_started(oracle_run):
+  z = runs.load_npz(oracle_run / "oracle.npz")
+  names = list(z["methods"])
+  start = z["start_method"]
+  assert all(names[i] != "THETA" for i in start.ravel())  # a muscle-based start
+  # It starts from the best muscle-based method on each teaching.
+  muscle = [i for i, n in enumerate(names) if n != "THETA"]
+  np.testing.assert_array_equal(start, np.asarray(muscle)[z["E_methods"][..., muscle].argmin(-1)])
+  e_start = np.take_along_axis(z["E_methods"], start[..., None], axis=-1)[..., 0]  # (1, K)
+  loss = z["loss"]
+  assert np.isfinite(loss).all()
+  # The first iterate is the start method's Δl: the same E (up to float rounding between
+  # the gradient program and the methods' rollout program).
+  np.testing.assert_allclose(loss[..., 0], e_start, atol=0.05)
+  assert (loss[..., -1] < loss[..., 0]).all(), loss
+  assert (z["E"] < e_start).all(), (z["E"], e_start)
+  # Its E, measured by the methods' rollout program, is its best iterate's E.
+  np.testing.assert_allclose(z["E"], loss.min(-1), atol=0.05)
+
+
+def test_metrics_summarise_the_oracle(oracle_run):
+  m = json.loads((oracle_run / "metrics.json").read_text())
+  o = m["oracle"]
+  assert o["n_teachings"] == K and o["steps"] == STEPS
+  assert set(o["seconds"]) == {"descent", "evaluation"}
+  s = o["summary"]["off"]
+  z = runs.load_npz(oracle_run / "oracle.npz")
+  assert s["oracle_mean_deg"] == pytest.approx(float(z["E"].mean()), rel=1e-5)
+  assert s["best_method"] in list(z["methods"])
+  assert s["oracle_mean_deg"] < s["best_method_mean_deg"]
+  assert 0 < s["oracle_share_of_ALL"] < 1
+  assert "oracle" in m["stage_s"]
+
+
+# ----------------------------------------------------------------------- bad configs
+
+
+@pytest.mark.parametrize("override, field", [
+    ("experiment.oracle.n_teachings=0", "experiment.oracle.n_teachings"),
+    ("experiment.oracle.n_teachings=5", "experiment.oracle.n_teachings"),
+    ("experiment.oracle.steps=0", "experiment.oracle.steps"),
+    ("experiment.oracle.learning_rate_mm=0", "experiment.oracle.learning_rate_mm"),
+    ("experiment.oracle.learning_rate_mm=-0.1", "experiment.oracle.learning_rate_mm"),
+    ("experiment.oracle.batch_size=0", "experiment.oracle.batch_size"),
+    ("experiment.methods=[THETA]", "experiment.methods"),
+])
+def test_bad_oracle_config_names_the_field(override, field):
+  with pytest.raises(ConfigError, match=re.escape(field)):
+    load_config(SMALL + ["experiment.oracle.enabled=true", override])
+
+
+def test_disabled_oracle_is_not_checked():
+  cfg = load_config(SMALL + ["experiment.oracle.n_teachings=0", "experiment.methods=[THETA]"])
+  assert not cfg.experiment.oracle.enabled
