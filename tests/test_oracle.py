@@ -158,10 +158,27 @@ def test_oracle_beats_where_it_started(oracle_run):
   # The first iterate is the start method's Δl: the same E (up to float rounding between
   # the gradient program and the methods' rollout program).
   np.testing.assert_allclose(loss[..., 0], e_start, atol=0.05)
-  assert (loss[..., -1] < loss[..., 0]).all(), loss
+  # The first Adam step (each Δl entry moves by the step size against its gradient's
+  # sign) goes downhill: the gradient through the rollout points the right way. Later
+  # iterates need not descend monotonically (E has kinks, and Adam's steps are fixed in
+  # size), so the descent keeps its best iterate, which is below the start.
+  assert (loss[..., 1] < loss[..., 0]).all(), loss
+  assert (loss.min(-1) < loss[..., 0]).all(), loss
   assert (z["E"] < e_start).all(), (z["E"], e_start)
   # Its E, measured by the methods' rollout program, is its best iterate's E.
   np.testing.assert_allclose(z["E"], loss.min(-1), atol=0.05)
+  # Its Δl is the start method's moved by Adam: most entries by some, none by more than
+  # the steps' sizes add up to (about the step size each, 0.05 mm, before the decay).
+  t = runs.load_npz(oracle_run / "teaching.npz")
+  terms = compensation.CompensationTerms(
+      delta_l_e=t["teaching_delta_l_e"][:, :K], delta_l_h=t["delta_l_h"][:, :K],
+      delta_l_s=t["delta_l_s"][:, :K], theta_est=t["theta_est"][:, :K])
+  methods = compensation.get_methods(names)
+  delta_all = np.asarray(compensation.all_delta_l(methods, terms))  # (M, 1, K, T, n)
+  delta_start = np.take_along_axis(delta_all, start[None, ..., None, None], axis=0)[0]
+  moved_mm = 1e3 * np.abs(z["delta_l"] - delta_start)
+  assert np.isfinite(moved_mm).all()
+  assert (moved_mm > 1e-4).mean() > 0.5 and moved_mm.max() < STEPS * 0.05
 
 
 def test_metrics_summarise_the_oracle(oracle_run):
