@@ -661,7 +661,7 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
   run.save_npz("oracle.npz", {
       "methods": np.asarray(names), "limiter_enabled": result.limiter_enabled,
       "valid": ok, "delta_l": res.delta_l, "start_method": res.start_method,
-      "theta_rep": res.theta_rep, "E": res.error.E, "E_series": res.error.series,
+      "kept_start": res.kept_start, "theta_rep": res.theta_rep, "E": res.error.E, "E_series": res.error.series,
       "E_methods": result.error.E[:, :k], "loss": res.loss})
   plotting.save_figure(oracle_figure(rows, res.loss, all_names, limiter, ok),
                        run.file("oracle.png"))
@@ -678,7 +678,7 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
     progress.say(f"      limiter {label}: ORACLE {b['oracle_mean_deg']:.3f} deg vs best method "
                  f"{b['best_method']} {b['best_method_mean_deg']:.3f} deg")
   return {"n_teachings": k, "steps": o.steps, "learning_rate_mm": o.learning_rate_mm,
-          "seconds": res.seconds, "table": rows, "paired_vs_ORACLE": paired, "summary": best}
+          "kept_start": int(res.kept_start.sum()), "seconds": res.seconds, "table": rows, "paired_vs_ORACLE": paired, "summary": best}
 
 
 def oracle_figure(rows: Sequence[Mapping[str, Any]], loss: np.ndarray, names: Sequence[str],

@@ -179,8 +179,11 @@ def teach_demonstrations(
 
   t0 = time.perf_counter()
   rows = len(counts) * n_c
-  row_push = jax.tree.map(lambda x: jnp.repeat(x[:1], rows, axis=0), pushes)
-  row_params, row_scen = teaching.reproduction_batch(one_pt, points, commands, row_push, 1, k_rep)
+  # Correction c is reproduced under the same load-cell noise for every D (as every method
+  # shares it), so E(D) - E(1) is paired: the counts enter as reproduction_batch's points
+  # (whose rows share their teachings' keys), the corrections as its teachings.
+  per_count = jax.tree.map(lambda x: jnp.repeat(x, len(counts), axis=0), points)
+  row_params, row_scen = teaching.reproduction_batch(one_pt, per_count, commands, pushes, 1, k_rep)
   rep = simulate.batch_rollout_chunks(
       body, row_params, row_scen, spec, chunk=min(chunk, rows * len(methods)),
       keep=teaching.TEACHING_SIGNALS,

@@ -19,9 +19,11 @@ pass can give a non-finite cotangent at isolated steps although every forward va
 every single-step Jacobian there is finite (seen on the default arm: one control tick in
 a few hundred); :func:`finite_cotangent` zeroes such cotangents at keyframe boundaries
 so one bad step does not poison the gradient of all earlier keyframes. The descent keeps
-the best iterate per teaching by its exact loss and starts from the best of the paper's
-muscle-based methods on that teaching, so the ORACLE is never worse than where it
-started; its ``E`` is then measured by the very rollout program of the methods.
+the best iterate per teaching and starts from the best of the paper's muscle-based methods
+on that teaching. Its ``E`` is measured by the very rollout program of the methods, which
+also decides between the descent's best iterate and its start (the differentiated
+program's rounding can differ from it by tenths of a degree on a sensitive teaching), so
+the ORACLE is never worse than where it started.
 """
 
 from __future__ import annotations
@@ -192,6 +194,8 @@ class OracleResult:
     delta_l: ``(L, K, T, n)`` its ``Δl``, m.
     start_method: ``(L, K)`` index (into the methods) of the method whose ``Δl`` the
       descent started from: the best muscle-based one on that teaching.
+    kept_start: ``(L, K)`` the descent found nothing better, by the methods' rollout
+      program, than its start: the ORACLE is then that method's ``Δl``.
     theta_rep: ``(L, K, T, n_joints)`` its reproductions, rad.
     error: its ``E`` (degrees), leaves ``(L, K, ...)``, measured by the methods'
       rollout program.
@@ -201,6 +205,7 @@ class OracleResult:
 
   delta_l: np.ndarray
   start_method: np.ndarray
+  kept_start: np.ndarray
   theta_rep: np.ndarray
   error: compensation.ReproductionError
   loss: np.ndarray
@@ -269,14 +274,27 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
   t_fit = time.perf_counter() - t0
 
   t0 = time.perf_counter()
-  cmd = row_scen.commands + jnp.asarray(fit.delta_l)
+  # The descent ranks its iterates by the loss of its own differentiated program, whose
+  # rounding can move a sensitive rollout by tenths of a degree of E (seen on the default
+  # arm). The methods' rollout program decides between its best iterate and its start, so
+  # the ORACLE is never worse, by the methods' own measure, than where it started.
+  rows = n_lim * k
+  twice = lambda tree: jax.tree.map(lambda x: jnp.concatenate([x, x]), tree)
+  cand = jnp.concatenate([row_scen.commands + jnp.asarray(fit.delta_l),
+                          row_scen.commands + jnp.asarray(flat(delta0), jnp.float32)])
   out = simulate.batch_rollout_chunks(
-      body, row_params, row_scen.replace(commands=cmd), spec,
-      chunk=min(rollout_chunk, n_lim * k),  # a chunk pads to its size: no more than the rows
+      body, twice(row_params), twice(row_scen).replace(commands=cand), spec,
+      chunk=min(rollout_chunk, 2 * rows),  # a chunk pads to its size: no more than the rows
       keep=teaching.TEACHING_SIGNALS, outputs=("theta",))
-  theta_rep = out["theta"].reshape(theta_data.shape)
+  theta_c = np.asarray(out["theta"]).reshape((2, rows) + np.shape(out["theta"])[1:])
+  e_c = np.asarray(compensation.reproduction_error(flat(theta_data)[None], theta_c).E)
+  kept_start = e_c[1] < e_c[0]  # (rows,); a NaN descent compares False: keep the start then
+  kept_start |= ~np.isfinite(e_c[0]) & np.isfinite(e_c[1])
+  pick = lambda a, b: np.where(kept_start.reshape((rows,) + (1,) * (np.ndim(a) - 1)), b, a)
+  delta_l = pick(np.asarray(fit.delta_l), flat(delta0))
+  theta_rep = pick(theta_c[0], theta_c[1]).reshape(theta_data.shape)
   error = jax.tree.map(np.asarray, compensation.reproduction_error(theta_data, theta_rep))
   unflat = lambda x: np.asarray(x).reshape((n_lim, k) + np.shape(x)[1:])
-  return OracleResult(delta_l=unflat(fit.delta_l), start_method=start, theta_rep=theta_rep,
-                      error=error, loss=unflat(fit.loss),
+  return OracleResult(delta_l=unflat(delta_l), start_method=start, kept_start=unflat(kept_start),
+                      theta_rep=theta_rep, error=error, loss=unflat(fit.loss),
                       seconds={"descent": t_fit, "evaluation": time.perf_counter() - t0})

@@ -204,9 +204,19 @@ def test_run_writes_the_demonstration_files(demos_run):
   err = compensation.reproduction_error(z["theta_target"][None, :, None], z["theta_rep"]).E
   np.testing.assert_allclose(err, z["E"], rtol=1e-5, atol=1e-6)
   assert not np.allclose(z["theta_demo"][:, 0], z["theta_demo"][:, 1])
-  # The demonstrations' target is the run's own teaching of the same push (limiter off).
+  # The intended correction is the teaching of the run's own push (limiter off), up to its
+  # own draw of the load-cell noise: far closer to it than any jittered demonstration.
   teach = runs.load_npz(path / "teaching.npz")["teaching_theta"]  # (L, N, T, nj)
-  np.testing.assert_allclose(z["theta_target"], teach[0, :2], atol=1e-3)
+  gap = compensation.reproduction_error(teach[0, :2], z["theta_target"]).E  # (C,) deg
+  assert (gap < 0.2 * dev.min(axis=1)).all(), (gap, dev)
+
+
+def test_reproductions_are_paired_across_demonstration_counts(demos_run):
+  """NONE sends ``l_ref`` whatever the demonstrations: with the reproduction noise of a
+  correction shared by every D (as every method shares it), its E cannot depend on D."""
+  z = runs.load_npz(demos_run / "demonstrations.npz")
+  none = list(z["methods"]).index("NONE")
+  np.testing.assert_allclose(z["E"][1, :, none], z["E"][0, :, none], atol=1e-4)
 
 
 def test_metrics_summarise_the_demonstrations(demos_run):

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_musc import comparison, compensation, oracle, runs
+from mjx_musc import comparison, compensation, oracle, runs, simulate, teaching
 from mjx_musc.config import ComparisonRunConfig, load_config
 from mjx_musc.errors import ConfigError
 
@@ -103,10 +103,27 @@ def test_oracle_reproduction_checks_its_arguments():
 
 
 @pytest.fixture(scope="module")
-def oracle_run(tmp_path_factory):
+def oracle_call(tmp_path_factory):
+  """The run, and the arguments its ORACLE stage passed to ``oracle_reproduction``."""
   cfg = load_config(SMALL + ORACLE + [f"run.dir={tmp_path_factory.mktemp('oracle') / 'run'}"])
   assert isinstance(cfg, ComparisonRunConfig) and cfg.experiment.oracle.enabled
-  return comparison.run_comparison(cfg, verbose=False)
+  calls = []
+  real = oracle.oracle_reproduction
+
+  def spy(*args, **kwargs):
+    calls.append((args, kwargs))
+    return real(*args, **kwargs)
+
+  with pytest.MonkeyPatch.context() as mp:
+    mp.setattr(oracle, "oracle_reproduction", spy)
+    path = comparison.run_comparison(cfg, verbose=False)
+  assert len(calls) == 1
+  return path, calls[0]
+
+
+@pytest.fixture(scope="module")
+def oracle_run(oracle_call):
+  return oracle_call[0]
 
 
 def _csv(path):
@@ -137,6 +154,7 @@ def test_run_writes_the_oracle_files(oracle_run):
   assert z["delta_l"].shape[:3] == (1, K, N_KF)
   assert z["theta_rep"].shape == (1, K, N_KF, N_JOINTS)
   assert z["E_series"].shape == (1, K, N_KF)
+  assert z["kept_start"].shape == (1, K) and z["kept_start"].dtype == bool
   assert z["valid"].all()
   # The table's ORACLE row is the mean of its per-teaching E; the methods' E are the run's.
   np.testing.assert_allclose(float(rows[-1]["mean_deg"]), z["E"].mean(), rtol=1e-5)
@@ -164,6 +182,7 @@ def test_oracle_beats_where_it_started(oracle_run):
   # size), so the descent keeps its best iterate, which is below the start.
   assert (loss[..., 1] < loss[..., 0]).all(), loss
   assert (loss.min(-1) < loss[..., 0]).all(), loss
+  assert not z["kept_start"].any()  # here the descent's best iterate is better
   assert (z["E"] < e_start).all(), (z["E"], e_start)
   # Its E, measured by the methods' rollout program, is its best iterate's E.
   np.testing.assert_allclose(z["E"], loss.min(-1), atol=0.05)
@@ -179,6 +198,40 @@ def test_oracle_beats_where_it_started(oracle_run):
   moved_mm = 1e3 * np.abs(z["delta_l"] - delta_start)
   assert np.isfinite(moved_mm).all()
   assert (moved_mm > 1e-4).mean() > 0.5 and moved_mm.max() < STEPS * 0.05
+
+
+def test_oracle_is_never_worse_than_its_start_on_other_teachings(oracle_call, monkeypatch):
+  """Teachings 2 and 3 of the run, reproduced with the load-cell noise of rows 0 and 1
+  (the same compiled programs: 2 rows, the same settings). The ORACLE's E must not exceed
+  the E of the Δl it starts from, both measured by the methods' rollout program with the
+  same rows and noise."""
+  _, (args, kwargs) = oracle_call
+  body, params, result, pushes, methods = args
+  order = np.array([2, 3, 0, 1])
+  sub = lambda tree: jax.tree.map(lambda x: np.asarray(x)[:, order], tree)
+  permuted = result.replace(teaching=sub(result.teaching), terms=sub(result.terms),
+                            theta_rep=np.asarray(result.theta_rep)[:, order],
+                            tension_rep=np.asarray(result.tension_rep)[:, order],
+                            error=sub(result.error))
+  fits = []
+  real_fit = oracle.fit_delta_l
+
+  def fit_spy(*a, **k):
+    fits.append(a)
+    return real_fit(*a, **k)
+
+  monkeypatch.setattr(oracle, "fit_delta_l", fit_spy)
+  res = oracle.oracle_reproduction(body, params, permuted,
+                                   jax.tree.map(lambda x: np.asarray(x)[order], pushes),
+                                   methods, **kwargs)
+  _, row_params, row_scen, theta_data, delta0 = fits[0]
+  out = simulate.batch_rollout_chunks(
+      body, row_params, row_scen.replace(commands=row_scen.commands + jnp.asarray(delta0)),
+      kwargs["spec"], chunk=kwargs["rollout_chunk"], keep=teaching.TEACHING_SIGNALS,
+      outputs=("theta",))
+  e_start = np.asarray(compensation.reproduction_error(theta_data, out["theta"]).E)
+  assert np.isfinite(res.error.E).all()
+  assert (res.error.E.ravel() <= e_start + 1e-3).all(), (res.error.E, e_start, res.loss)
 
 
 def test_metrics_summarise_the_oracle(oracle_run):

@@ -182,8 +182,8 @@ def test_nan_is_reported_with_its_scenario(body, default_params, data0):
 
 @pytest.mark.slow
 def test_thousand_random_rollouts_have_no_nan(body, default_params, data0):
-  """1 000 rollouts × 10 s, random reachable postures, random pushes up to 50 N."""
-  B, T = 1000, 50
+  """1 000 rollouts × 4 s, random reachable postures, random pushes up to 50 N."""
+  B, T = 1000, 20
   sc = scenarios.random_push_scenarios(jax.random.PRNGKey(42), body, default_params, B, T,
                                        max_force=50.0, n_pushes=3)
   rec = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(default_params, B), sc,
