@@ -39,7 +39,7 @@ realism:
   sensor_bias: 0.0
   elastic_degradation: 0.0
 run:
-  dir: /tmp/runs/demos_cpu
+  dir: /tmp/runs/demos16
   root: runs
   jax_cache_dir: ~/.cache/mjx_musc/jax
   resume: false
@@ -125,7 +125,7 @@ experiment:
     iterations: 400
     reg: 1.0e-08
   mae:
-    checkpoint: /tmp/runs/oracle_cpu/checkpoint
+    checkpoint: null
     data:
       n_scenarios: 384
       n_keyframes: 50
@@ -186,7 +186,7 @@ experiment:
     batch_size: 64
   demonstrations:
     enabled: true
-    n_corrections: 8
+    n_corrections: 16
     counts:
     - 1
     - 2
