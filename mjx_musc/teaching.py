@@ -44,6 +44,8 @@ from mjx_musc.params import SimParams, broadcast_params
 Array = jax.Array
 #: Postures per call of a body model's batched CTRL.
 CTRL_CHUNK = 1024
+#: Teaching rows per call of the compensation terms (one compiled shape for every run).
+TERMS_CHUNK = 64
 
 
 # ------------------------------------------------------------------------ the motion
@@ -340,15 +342,17 @@ def _terms_jit(h_l, h_theta, stiffness, l_data, f_data, f_ref, delta_l_e):
 
 
 def _terms(h_l, h_theta, stiffness, l_data, f_data, f_ref, delta_l_e):
-  # One compiled program per body model (its closures are static), in chunks of
-  # teachings; ``stiffness`` is one set or one per teaching row ``(B, n)``.
+  # One compiled program per body model (its closures are static), in chunks of a fixed
+  # TERMS_CHUNK teachings whatever B (padding 8 rows to 64 costs < 1 s on a CPU; a program
+  # per batch size cost a 20-30 s compile each); ``stiffness`` is one set or one per
+  # teaching row ``(B, n)``.
   f32 = lambda x: jnp.asarray(x, jnp.float32)
   b = int(l_data.shape[0])
   per_row = jax.tree.map(lambda x: jnp.broadcast_to(f32(x), (b,) + jnp.shape(x)[-1:])[:, None],
                          stiffness)  # (B, 1, n): broadcasts over keyframes
   fn = lambda k, l, f, e: _terms_jit(h_l, h_theta, k, l, f, f32(f_ref), e)
   return batching.map_chunks(fn, per_row, f32(l_data), f32(f_data), f32(delta_l_e),
-                             chunk=min(64, b))
+                             chunk=TERMS_CHUNK)
 
 
 def teaching_batch(original: Original, points: SimParams, pushes: human.PushProfile,

@@ -7,7 +7,7 @@ CPU time instead of the main job's minutes:
 * ``<out>/comparison``: the comparison experiment (``experiment=comparison``, the
   default) with a tiny MAE trained in the run (its ``checkpoint/`` is what
   ``mae_diagnostics`` loads), 4 teachings of a 4 s motion, limiter off and on, all nine
-  methods — the shapes of ``tests/test_comparison.py``;
+  methods — the shapes of the tests (``tests/small_configs.py``);
 * ``<out>/sweep``: ``experiment=sweep`` over ``controller.stiffness`` × ``f_max`` (2 × 2
   points), limiter on, 3 teachings (``E`` also over the first 2), methods ALL, NONE,
   THETA, the same motion and the comparison run's MAE (``experiment.mae.checkpoint``).
@@ -34,13 +34,13 @@ import time
 from collections.abc import Sequence
 
 START = "[0.15,0.85,0.75,0.85,0.3]"
-#: The comparison's protocol, shrunken (tests/test_comparison.py's SMALL, so the two
-#: share compiled programs through the persistent compilation cache).
+#: The comparison's protocol, shrunken. The tests take theirs from here
+#: (tests/small_configs.py), so all share compiled programs through the persistent cache.
 MOTION = ["experiment.batch_size=5", "experiment.motion.duration=4.0",
           f"experiment.motion.waypoints=[{START},[0.4,0.85,0.85,0.6,0.3]]",
           "experiment.motion.times=[1.0,3.0]", "experiment.teaching.n_pushes=1",
           "experiment.teaching.push_duration=[3.0,4.0]"]
-#: A tiny MAE (tests/test_comparison.py's TINY_MAE): seconds to train, poor on purpose.
+#: A tiny MAE (the tests' TINY_MAE): seconds to train, poor on purpose.
 TINY_MAE = ["experiment.mae.data.n_scenarios=6", "experiment.mae.data.n_keyframes=2",
             "experiment.mae.data.batch_size=3", "experiment.mae.data.keyframes_per_target=1",
             "experiment.mae.data.move_keyframes=1", "experiment.mae.data.n_pushes=2",

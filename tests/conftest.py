@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import pathlib
 
@@ -40,6 +41,18 @@ def pytest_configure(config):
 
 def pytest_collection_modifyitems(session, config, items):
   items.sort(key=lambda item: -FILE_COST.get(item.path.name, 0))  # stable within a file
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _fresh_executables_per_file():
+  """Drop this process's compiled programs after each test file (the persistent cache
+  still serves them). A worker otherwise accumulates every file's executables (8 GB
+  after eight heavy files), and jaxlib 0.10.2 on CPU then segfaulted serializing a new
+  executable into the cache, reproducibly after one such sequence of files and never
+  in a fresh process."""
+  yield
+  jax.clear_caches()
+  gc.collect()
 
 
 @pytest.fixture(scope="session")

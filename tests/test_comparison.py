@@ -20,20 +20,8 @@ import pytest
 from mjx_musc import cli, comparison, runs
 from mjx_musc.config import ComparisonRunConfig, load_config, load_run_config
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from small_configs import SMALL, TINY_MAE  # tests/ is on sys.path
 
-START = "[0.15,0.85,0.75,0.85,0.3]"
-SMALL = ["run.jax_cache_dir=null", "experiment.n_teachings=4", "experiment.batch_size=5",
-         "experiment.motion.duration=4.0",
-         f"experiment.motion.waypoints=[{START},[0.4,0.85,0.85,0.6,0.3]]",
-         "experiment.motion.times=[1.0,3.0]", "experiment.teaching.n_pushes=1",
-         "experiment.teaching.push_duration=[3.0,4.0]"]
-TINY_MAE = ["experiment.mae.data.n_scenarios=6", "experiment.mae.data.n_keyframes=2",
-            "experiment.mae.data.batch_size=3", "experiment.mae.data.keyframes_per_target=1",
-            "experiment.mae.data.move_keyframes=1", "experiment.mae.data.n_pushes=2",
-            "experiment.mae.data.split=[0.5,0.17,0.33]",
-            "experiment.mae.data.analytic_samples=256",
-            "experiment.mae.network.hidden_sizes=[32,32]", "experiment.mae.network.epochs=4",
-            "experiment.mae.network.batch_size=64", "experiment.mae.network.warmup_steps=2"]
 METHODS = ["ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"]
 FILES = ["config.yaml", "versions.json", "seed", "metrics.json", "E_table.csv", "E_table.md",
          "E_paired.csv",
@@ -127,10 +115,12 @@ def test_nonfinite_teaching_left_out_and_named(tmp_path, monkeypatch):
   """A NaN in one teaching's reproduction: that teaching leaves every method's statistics
   (paired), is named in metrics.json, and the run still completes; when every teaching
   of a limiter setting is non-finite the run fails (FAILED, no COMPLETE)."""
-  real = comparison.teaching.teach_and_reproduce
+  real, first = comparison.teaching.teach_and_reproduce, []
 
   def poisoned(*args, which=(1,), **kw):
-    res = real(*args, **kw)
+    if not first:  # both runs below have the same config and seed: simulate once
+      first.append(real(*args, **kw))
+    res = first[0]
     theta_rep = res.theta_rep.copy()
     theta_rep[0, list(which), 2] = np.nan  # limiter off, method W-ES
     error = comparison.compensation.reproduction_error(

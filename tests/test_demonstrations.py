@@ -20,13 +20,8 @@ import pytest
 from mjx_musc import comparison, compensation, demonstrations, human, runs, scenarios
 from mjx_musc.config import ComparisonRunConfig, load_config
 from mjx_musc.errors import ConfigError
+from small_configs import SMALL  # tests/ is on sys.path
 
-START = "[0.15,0.85,0.75,0.85,0.3]"
-SMALL = ["run.jax_cache_dir=null", "experiment.n_teachings=4", "experiment.batch_size=5",
-         "experiment.motion.duration=4.0",
-         f"experiment.motion.waypoints=[{START},[0.4,0.85,0.85,0.6,0.3]]",
-         "experiment.motion.times=[1.0,3.0]", "experiment.teaching.n_pushes=1",
-         "experiment.teaching.push_duration=[3.0,4.0]"]
 DEMOS = ["experiment.body_model=exact", "experiment.limiter=[false]",
          "experiment.methods=[ALL,NONE]", "experiment.demonstrations.enabled=true",
          "experiment.demonstrations.n_corrections=2", "experiment.demonstrations.counts=[1,2]",

@@ -14,14 +14,14 @@ fail saying so, they are never skipped.
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import pathlib
 from types import ModuleType
 
 import pytest
 
 from mjx_musc.config import check_override_keys
-from cli_helpers import env as cli_env  # tests/ is on sys.path
+import small_configs  # tests/ is on sys.path
+from cli_helpers import env as cli_env
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
@@ -52,11 +52,7 @@ def _need(module: str) -> ModuleType:
 
 
 def _script() -> ModuleType:
-  spec = importlib.util.spec_from_file_location("make_small_results",
-                                                NOTEBOOKS / "make_small_results.py")
-  module = importlib.util.module_from_spec(spec)
-  spec.loader.exec_module(module)
-  return module
+  return small_configs.small_results_script()
 
 
 @pytest.fixture(scope="module")

@@ -21,13 +21,8 @@ import pytest
 from mjx_musc import comparison, compensation, oracle, runs, simulate, teaching
 from mjx_musc.config import ComparisonRunConfig, load_config
 from mjx_musc.errors import ConfigError
+from small_configs import SMALL  # tests/ is on sys.path
 
-START = "[0.15,0.85,0.75,0.85,0.3]"
-SMALL = ["run.jax_cache_dir=null", "experiment.n_teachings=4", "experiment.batch_size=5",
-         "experiment.motion.duration=4.0",
-         f"experiment.motion.waypoints=[{START},[0.4,0.85,0.85,0.6,0.3]]",
-         "experiment.motion.times=[1.0,3.0]", "experiment.teaching.n_pushes=1",
-         "experiment.teaching.push_duration=[3.0,4.0]"]
 ORACLE = ["experiment.body_model=exact", "experiment.oracle.enabled=true",
           "experiment.oracle.n_teachings=2", "experiment.oracle.steps=4",
           "experiment.oracle.batch_size=4", "experiment.limiter=[false]"]
