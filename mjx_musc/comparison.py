@@ -513,8 +513,8 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
     if exp.oracle.enabled:
       with progress.stage("oracle", f"ORACLE on {exp.oracle.n_teachings} teaching(s) per "
                           f"limiter setting ({exp.oracle.steps} gradient steps)") as st:
-        metrics["oracle"] = _oracle_stage(run, cfg, setup, result, pushes, methods, k_noise,
-                                          valid, progress)
+        metrics["oracle"] = _oracle_stage(run, cfg, setup, model, result, pushes, methods,
+                                          k_noise, valid, progress)
         st.note = "oracle_table.csv, oracle_paired.csv, oracle.npz, oracle.png"
 
     if exp.demonstrations.enabled:
@@ -634,7 +634,7 @@ def _figures(run: RunDir, result: teaching.TeachingResult, body: Body, names: Se
 
 
 def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
-                  result: teaching.TeachingResult, pushes: Any,
+                  model: teaching.BodyModel, result: teaching.TeachingResult, pushes: Any,
                   methods: Sequence[compensation.Method], key: jax.Array, valid: np.ndarray,
                   progress: Progress) -> dict[str, Any]:
   """The ORACLE beside the methods on the first ``K`` teachings: tables, arrays, figure."""
@@ -643,8 +643,8 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
   names = [m.name for m in methods]
   limiter = [bool(x) for x in exp.limiter]
   res = oracle.oracle_reproduction(
-      setup.body, setup.params, result, pushes, methods, key=key, spec=setup.spec,
-      n_teachings=o.n_teachings,
+      setup.body, setup.params, result, pushes, methods, model=model, nominal=setup.nominal,
+      key=key, spec=setup.spec, n_teachings=o.n_teachings,
       settings=oracle.OracleSettings(steps=o.steps, learning_rate_mm=o.learning_rate_mm),
       chunk=o.batch_size, rollout_chunk=exp.batch_size, muscle_mask=setup.mask,
       say=progress.say)
@@ -660,7 +660,8 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
   run.write_csv("oracle_paired.csv", paired)
   run.save_npz("oracle.npz", {
       "methods": np.asarray(names), "limiter_enabled": result.limiter_enabled,
-      "valid": ok, "delta_l": res.delta_l, "start_method": res.start_method,
+      "valid": ok, "delta_l": res.delta_l, "delta_l_start": res.delta_l_start,
+      "start_method": res.start_method,
       "kept_start": res.kept_start, "theta_rep": res.theta_rep, "E": res.error.E, "E_series": res.error.series,
       "E_methods": result.error.E[:, :k], "loss": res.loss})
   plotting.save_figure(oracle_figure(rows, res.loss, all_names, limiter, ok),

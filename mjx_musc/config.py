@@ -1065,9 +1065,6 @@ def _check_oracle(e: ComparisonExperimentConfig) -> None:
   _positive("experiment.oracle.steps", o.steps)
   _positive("experiment.oracle.learning_rate_mm", o.learning_rate_mm)
   _positive("experiment.oracle.batch_size", o.batch_size)
-  if not any(m != "THETA" for m in e.methods):
-    raise ConfigError("experiment.oracle starts from a muscle-based method: list one in "
-                      "experiment.methods")
 
 
 def _check_demonstrations(e: ComparisonExperimentConfig) -> None:

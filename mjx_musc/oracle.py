@@ -18,12 +18,14 @@ so memory grows with ``T`` keyframe states, not ``T × 100`` physics steps. MJX'
 pass can give a non-finite cotangent at isolated steps although every forward value and
 every single-step Jacobian there is finite (seen on the default arm: one control tick in
 a few hundred); :func:`finite_cotangent` zeroes such cotangents at keyframe boundaries
-so one bad step does not poison the gradient of all earlier keyframes. The descent keeps
-the best iterate per teaching and starts from the best of the paper's muscle-based methods
-on that teaching. Its ``E`` is measured by the very rollout program of the methods, which
-also decides between the descent's best iterate and its start (the differentiated
-program's rounding can differ from it by tenths of a degree on a sensitive teaching), so
-the ORACLE is never worse than where it started.
+so one bad step does not poison the gradient of all earlier keyframes.
+
+The descent starts from the best of the methods on each teaching (THETA too: it also
+sends muscle lengths, ``Δl = CTRL(θ_est) − l_ref``) and keeps its best iterate. That
+iterate is measured by the very rollout program of the methods and kept only where it is
+below the start method's ``E`` as the run measured it (the differentiated program's
+rounding can differ from it by tenths of a degree on a sensitive teaching); elsewhere the
+ORACLE is that method's reproduction. So the ORACLE is never worse than the best method.
 """
 
 from __future__ import annotations
@@ -192,18 +194,20 @@ class OracleResult:
 
   Attributes:
     delta_l: ``(L, K, T, n)`` its ``Δl``, m.
-    start_method: ``(L, K)`` index (into the methods) of the method whose ``Δl`` the
-      descent started from: the best muscle-based one on that teaching.
+    delta_l_start: ``(L, K, T, n)`` the start method's ``Δl`` (commands − ``l_ref``), m.
+    start_method: ``(L, K)`` index (into the methods) of the method whose commands the
+      descent started from: the best of them on that teaching.
     kept_start: ``(L, K)`` the descent found nothing better, by the methods' rollout
-      program, than its start: the ORACLE is then that method's ``Δl``.
+      program, than its start: the ORACLE is then that method's reproduction.
     theta_rep: ``(L, K, T, n_joints)`` its reproductions, rad.
     error: its ``E`` (degrees), leaves ``(L, K, ...)``, measured by the methods'
-      rollout program.
+      rollout program (the start method's own ``E`` where ``kept_start``).
     loss: ``(L, K, steps)`` the descent's ``E`` per iterate, degrees.
     seconds: wall time of the descent and of the evaluation, s.
   """
 
   delta_l: np.ndarray
+  delta_l_start: np.ndarray
   start_method: np.ndarray
   kept_start: np.ndarray
   theta_rep: np.ndarray
@@ -213,7 +217,8 @@ class OracleResult:
 
 
 def oracle_reproduction(body: Body, params: SimParams, result: teaching.TeachingResult,
-                        pushes, methods: Sequence[compensation.Method], *, key: Array,
+                        pushes, methods: Sequence[compensation.Method], *,
+                        model: teaching.BodyModel, nominal: SimParams, key: Array,
                         spec: simulate.RolloutSpec, n_teachings: int,
                         settings: OracleSettings, chunk: int = 64,
                         rollout_chunk: int = 4096, muscle_mask: Array | None = None,
@@ -225,76 +230,78 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
     result: its :class:`~mjx_musc.teaching.TeachingResult` (one parameter point).
     pushes: its ``N`` pushes (their tree shapes and count).
     methods: its methods (in ``result``'s order).
+    model, nominal: its body model and the robot's nominal constants (the methods'
+      commands, so the descent can start from any of them).
     key: its noise key: the reproductions draw the same load-cell noise as the methods'.
     spec: its rollout settings.
     n_teachings: ``K ≤ N``.
     settings: the descent's settings.
     chunk: rows per compiled call of the descent.
     rollout_chunk: rows per call of the evaluation rollouts.
-    muscle_mask: the run's mask (the starting ``Δl`` is masked like the methods'; the
+    muscle_mask: the run's mask (the starting ``Δl`` is a method's, masked like it; the
       ORACLE itself moves every muscle).
     say: progress printer.
 
   Raises:
-    ConfigError: ``n_teachings`` outside ``[1, N]``, or no muscle-based method to start
-      from.
+    ConfigError: ``n_teachings`` outside ``[1, N]``.
   """
   say = say or (lambda _: None)
   n_lim, n_teach = result.theta_rep.shape[:2]
   if not 1 <= n_teachings <= n_teach:
     raise ConfigError(f"oracle.n_teachings must be in [1, {n_teach}] (the run's "
                       f"teachings), got {n_teachings}")
-  muscle_based = [i for i, m in enumerate(methods) if not m.joint_based]
-  if not muscle_based:
-    raise ConfigError("the ORACLE starts from a muscle-based method; the run has none")
   k = n_teachings
-  sub = lambda tree: jax.tree.map(lambda x: np.asarray(x)[:, :k], tree)
-  terms = sub(result.terms)  # (L, K, T, ...)
-  delta_all = np.asarray(compensation.all_delta_l(methods, terms, muscle_mask))  # (M, L, K, T, n)
+  rows = n_lim * k
+  flat = lambda x: np.asarray(x).reshape((rows,) + np.shape(x)[2:])
+  # Every method's commands on these teachings (THETA's too: it also sends muscle
+  # lengths), as Δl from l_ref: the descent starts from the best of them per teaching.
+  terms = jax.tree.map(lambda x: flat(np.asarray(x)[:, :k]), result.terms)  # (L·K, T, ...)
+  l_ref = np.asarray(result.original.l_ref)
+  dummy = jnp.zeros((rows,) + l_ref.shape, jnp.float32)  # shapes only: terms given
+  commands = np.asarray(teaching.reproduction_commands(
+      methods, model, nominal, result.original, dummy, dummy, dummy, muscle_mask=muscle_mask,
+      terms=terms).commands)  # (M, L·K, T, n)
   E = np.asarray(result.error.E)[:, :k]  # (L, K, M)
-  masked = np.where(np.isin(np.arange(len(methods)), muscle_based), E, np.inf)
-  start = np.argmin(np.where(np.isfinite(masked), masked, np.inf), axis=-1)  # (L, K)
-  delta0 = np.take_along_axis(delta_all, start[None, ..., None, None], axis=0)[0]
+  start = np.argmin(np.where(np.isfinite(E), E, np.inf), axis=-1)  # (L, K)
+  delta0 = commands[start.ravel(), np.arange(rows)] - l_ref  # (L·K, T, n)
   theta_data = np.asarray(result.teaching["theta"])[:, :k]  # (L, K, T, nj)
 
   # The methods' reproduction rows for these teachings, commands l_ref (one "method").
   points = jax.tree.map(lambda x: jnp.asarray(x)[None], params)
   push_k = jax.tree.map(lambda x: x[:k], pushes)
-  l_ref = np.asarray(result.original.l_ref)
-  base = np.broadcast_to(l_ref, (1, n_lim * k) + l_ref.shape).astype(np.float32)
+  base = np.broadcast_to(l_ref, (1, rows) + l_ref.shape).astype(np.float32)
   _, _, k_rep = jax.random.split(key, 3)  # as teaching.sweep_teach_and_reproduce
   row_params, row_scen = teaching.reproduction_batch(result.original, points, base, push_k,
                                                      n_lim, k_rep)
-  flat = lambda x: x.reshape((n_lim * k,) + x.shape[2:])
 
   t0 = time.perf_counter()
-  say(f"      ORACLE: {n_lim * k} reproductions × {settings.steps} gradient steps")
-  fit = fit_delta_l(body, row_params, row_scen, flat(theta_data), flat(delta0), spec=spec,
+  say(f"      ORACLE: {rows} reproductions × {settings.steps} gradient steps")
+  fit = fit_delta_l(body, row_params, row_scen, flat(theta_data), delta0, spec=spec,
                     settings=settings, chunk=chunk)
   t_fit = time.perf_counter() - t0
 
   t0 = time.perf_counter()
   # The descent ranks its iterates by the loss of its own differentiated program, whose
   # rounding can move a sensitive rollout by tenths of a degree of E (seen on the default
-  # arm). The methods' rollout program decides between its best iterate and its start, so
-  # the ORACLE is never worse, by the methods' own measure, than where it started.
-  rows = n_lim * k
-  twice = lambda tree: jax.tree.map(lambda x: jnp.concatenate([x, x]), tree)
-  cand = jnp.concatenate([row_scen.commands + jnp.asarray(fit.delta_l),
-                          row_scen.commands + jnp.asarray(flat(delta0), jnp.float32)])
+  # arm). Its best iterate is measured by the methods' rollout program and kept only if
+  # below the start method's E as the run measured it; else the ORACLE is that method's
+  # reproduction: never worse than the best of the methods.
+  cmd = row_scen.commands + jnp.asarray(fit.delta_l)
   out = simulate.batch_rollout_chunks(
-      body, twice(row_params), twice(row_scen).replace(commands=cand), spec,
-      chunk=min(rollout_chunk, 2 * rows),  # a chunk pads to its size: no more than the rows
+      body, row_params, row_scen.replace(commands=cmd), spec,
+      chunk=min(rollout_chunk, rows),  # a chunk pads to its size: no more than the rows
       keep=teaching.TEACHING_SIGNALS, outputs=("theta",))
-  theta_c = np.asarray(out["theta"]).reshape((2, rows) + np.shape(out["theta"])[1:])
-  e_c = np.asarray(compensation.reproduction_error(flat(theta_data)[None], theta_c).E)
-  kept_start = e_c[1] < e_c[0]  # (rows,); a NaN descent compares False: keep the start then
-  kept_start |= ~np.isfinite(e_c[0]) & np.isfinite(e_c[1])
+  theta_fit = np.asarray(out["theta"])  # (L·K, T, nj)
+  e_fit = np.asarray(compensation.reproduction_error(flat(theta_data), theta_fit).E)
+  e_start = np.take_along_axis(E, start[..., None], axis=-1).ravel()  # (L·K,)
+  kept_start = ~(e_fit < e_start)  # a NaN descent compares False: keep the start
+  theta_start = np.take_along_axis(np.asarray(result.theta_rep)[:, :k],
+                                   start[:, :, None, None, None], axis=2)[:, :, 0]
   pick = lambda a, b: np.where(kept_start.reshape((rows,) + (1,) * (np.ndim(a) - 1)), b, a)
-  delta_l = pick(np.asarray(fit.delta_l), flat(delta0))
-  theta_rep = pick(theta_c[0], theta_c[1]).reshape(theta_data.shape)
+  delta_l = pick(np.asarray(fit.delta_l), delta0)
+  theta_rep = pick(theta_fit, flat(theta_start)).reshape(theta_data.shape)
   error = jax.tree.map(np.asarray, compensation.reproduction_error(theta_data, theta_rep))
   unflat = lambda x: np.asarray(x).reshape((n_lim, k) + np.shape(x)[1:])
-  return OracleResult(delta_l=unflat(delta_l), start_method=start, kept_start=unflat(kept_start),
+  return OracleResult(delta_l=unflat(delta_l), delta_l_start=unflat(delta0), start_method=start, kept_start=unflat(kept_start),
                       theta_rep=theta_rep, error=error, loss=unflat(fit.loss),
                       seconds={"descent": t_fit, "evaluation": time.perf_counter() - t0})

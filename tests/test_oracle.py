@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_musc import comparison, compensation, oracle, runs, simulate, teaching
+from mjx_musc import comparison, compensation, oracle, runs
 from mjx_musc.config import ComparisonRunConfig, load_config
 from mjx_musc.errors import ConfigError
 from small_configs import SMALL  # tests/ is on sys.path
@@ -88,10 +88,8 @@ def test_oracle_reproduction_checks_its_arguments():
   kw = dict(key=jax.random.PRNGKey(0), spec=None, settings=oracle.OracleSettings())
   for k in (0, 5):
     with pytest.raises(ConfigError, match=r"oracle\.n_teachings must be in \[1, 4\]"):
-      oracle.oracle_reproduction(None, None, result, None, methods, n_teachings=k, **kw)
-  with pytest.raises(ConfigError, match="muscle-based"):
-    oracle.oracle_reproduction(None, None, result, None, compensation.get_methods(["THETA"]),
-                               n_teachings=1, **kw)
+      oracle.oracle_reproduction(None, None, result, None, methods, model=None, nominal=None,
+                                 n_teachings=k, **kw)
 
 
 # --------------------------------------------------------------------- comparison run
@@ -150,6 +148,7 @@ def test_run_writes_the_oracle_files(oracle_run):
   assert z["theta_rep"].shape == (1, K, N_KF, N_JOINTS)
   assert z["E_series"].shape == (1, K, N_KF)
   assert z["kept_start"].shape == (1, K) and z["kept_start"].dtype == bool
+  assert z["delta_l_start"].shape == z["delta_l"].shape
   assert z["valid"].all()
   # The table's ORACLE row is the mean of its per-teaching E; the methods' E are the run's.
   np.testing.assert_allclose(float(rows[-1]["mean_deg"]), z["E"].mean(), rtol=1e-5)
@@ -161,10 +160,8 @@ def test_oracle_beats_where_it_started(oracle_run):
   z = runs.load_npz(oracle_run / "oracle.npz")
   names = list(z["methods"])
   start = z["start_method"]
-  assert all(names[i] != "THETA" for i in start.ravel())  # a muscle-based start
-  # It starts from the best muscle-based method on each teaching.
-  muscle = [i for i, n in enumerate(names) if n != "THETA"]
-  np.testing.assert_array_equal(start, np.asarray(muscle)[z["E_methods"][..., muscle].argmin(-1)])
+  # It starts from the best of the methods on each teaching.
+  np.testing.assert_array_equal(start, z["E_methods"].argmin(-1))
   e_start = np.take_along_axis(z["E_methods"], start[..., None], axis=-1)[..., 0]  # (1, K)
   loss = z["loss"]
   assert np.isfinite(loss).all()
@@ -179,8 +176,10 @@ def test_oracle_beats_where_it_started(oracle_run):
   assert (loss.min(-1) < loss[..., 0]).all(), loss
   assert not z["kept_start"].any()  # here the descent's best iterate is better
   assert (z["E"] < e_start).all(), (z["E"], e_start)
-  # Its E, measured by the methods' rollout program, is its best iterate's E.
-  np.testing.assert_allclose(z["E"], loss.min(-1), atol=0.05)
+  # Its E, measured by the methods' rollout program, is its best iterate's E up to the
+  # rounding between that program and the differentiated one, which a sensitive
+  # reproduction amplifies (0.05° on this run's second teaching, > 0.2° seen elsewhere).
+  np.testing.assert_allclose(z["E"], loss.min(-1), atol=0.25)
   # Its Δl is the start method's moved by Adam: most entries by some, none by more than
   # the steps' sizes add up to (about the step size each, 0.05 mm, before the decay).
   t = runs.load_npz(oracle_run / "teaching.npz")
@@ -190,16 +189,19 @@ def test_oracle_beats_where_it_started(oracle_run):
   methods = compensation.get_methods(names)
   delta_all = np.asarray(compensation.all_delta_l(methods, terms))  # (M, 1, K, T, n)
   delta_start = np.take_along_axis(delta_all, start[None, ..., None, None], axis=0)[0]
-  moved_mm = 1e3 * np.abs(z["delta_l"] - delta_start)
+  muscle = np.asarray([not methods[i].joint_based for i in start.ravel()]).reshape(start.shape)
+  # A muscle-based start's Δl is its sum of terms (THETA's is CTRL(θ_est) − l_ref).
+  np.testing.assert_allclose(z["delta_l_start"][muscle], delta_start[muscle], atol=1e-6)
+  moved_mm = 1e3 * np.abs(z["delta_l"] - z["delta_l_start"])
   assert np.isfinite(moved_mm).all()
   assert (moved_mm > 1e-4).mean() > 0.5 and moved_mm.max() < STEPS * 0.05
 
 
-def test_oracle_is_never_worse_than_its_start_on_other_teachings(oracle_call, monkeypatch):
-  """Teachings 2 and 3 of the run, reproduced with the load-cell noise of rows 0 and 1
-  (the same compiled programs: 2 rows, the same settings). The ORACLE's E must not exceed
-  the E of the Δl it starts from, both measured by the methods' rollout program with the
-  same rows and noise."""
+def test_oracle_is_never_worse_than_the_best_method_on_other_teachings(oracle_call):
+  """Teachings 2 and 3 of the run in the place of 0 and 1 (the same compiled programs: 2
+  rows, the same settings). Per teaching, the ORACLE's E is at most the best method's E
+  as the run measured it; where its descent found nothing better it is that method's
+  reproduction itself."""
   _, (args, kwargs) = oracle_call
   body, params, result, pushes, methods = args
   order = np.array([2, 3, 0, 1])
@@ -208,25 +210,21 @@ def test_oracle_is_never_worse_than_its_start_on_other_teachings(oracle_call, mo
                             theta_rep=np.asarray(result.theta_rep)[:, order],
                             tension_rep=np.asarray(result.tension_rep)[:, order],
                             error=sub(result.error))
-  fits = []
-  real_fit = oracle.fit_delta_l
-
-  def fit_spy(*a, **k):
-    fits.append(a)
-    return real_fit(*a, **k)
-
-  monkeypatch.setattr(oracle, "fit_delta_l", fit_spy)
   res = oracle.oracle_reproduction(body, params, permuted,
                                    jax.tree.map(lambda x: np.asarray(x)[order], pushes),
                                    methods, **kwargs)
-  _, row_params, row_scen, theta_data, delta0 = fits[0]
-  out = simulate.batch_rollout_chunks(
-      body, row_params, row_scen.replace(commands=row_scen.commands + jnp.asarray(delta0)),
-      kwargs["spec"], chunk=kwargs["rollout_chunk"], keep=teaching.TEACHING_SIGNALS,
-      outputs=("theta",))
-  e_start = np.asarray(compensation.reproduction_error(theta_data, out["theta"]).E)
+  e_methods = np.asarray(permuted.error.E)[:, :K]  # (L, K, M)
+  best = e_methods.min(-1)
+  np.testing.assert_array_equal(res.start_method, e_methods.argmin(-1))
   assert np.isfinite(res.error.E).all()
-  assert (res.error.E.ravel() <= e_start + 1e-3).all(), (res.error.E, e_start, res.loss)
+  assert (res.error.E <= best + 1e-6).all(), (res.error.E, best)
+  kept = res.kept_start
+  np.testing.assert_allclose(res.error.E[kept], best[kept], rtol=1e-6)
+  n_lim = e_methods.shape[0]
+  theta_best = np.asarray(permuted.theta_rep)[:, :K][
+      np.arange(n_lim)[:, None], np.arange(K)[None], res.start_method]  # (L, K, T, nj)
+  np.testing.assert_array_equal(res.theta_rep[kept], theta_best[kept])
+  assert (res.error.E[~kept] < best[~kept]).all()
 
 
 def test_metrics_summarise_the_oracle(oracle_run):
@@ -253,7 +251,6 @@ def test_metrics_summarise_the_oracle(oracle_run):
     ("experiment.oracle.learning_rate_mm=0", "experiment.oracle.learning_rate_mm"),
     ("experiment.oracle.learning_rate_mm=-0.1", "experiment.oracle.learning_rate_mm"),
     ("experiment.oracle.batch_size=0", "experiment.oracle.batch_size"),
-    ("experiment.methods=[THETA]", "experiment.methods"),
 ])
 def test_bad_oracle_config_names_the_field(override, field):
   with pytest.raises(ConfigError, match=re.escape(field)):
