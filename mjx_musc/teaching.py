@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+import weakref
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -157,10 +158,32 @@ def _exact_ctrl(body: Body, params: SimParams, thetas: Array, *, f_min: float, r
                                                       reg=reg, iterations=iterations))(thetas)
 
 
+#: Exact body models already built, per body and settings: the same closures again, so
+#: the programs compiled for them (static under ``jit``) are reused. A second set of
+#: closures over the same body lowers to a slightly different module, which the
+#: persistent cache does not recognise: every run would recompile its terms program.
+_EXACT_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def exact_body_model(body: Body, nominal: SimParams, *, f_min: float = 20.0, reg: float = 1e-6,
                      iterations: int = 400) -> BodyModel:
   """The exact nominal body as the robot's model: ``h_l = L(θ) − g⁻¹(f)``, EST by
-  :func:`mjx_musc.body_model.analytic_h_theta`, CTRL through the analytic ``h_l``."""
+  :func:`mjx_musc.body_model.analytic_h_theta`, CTRL through the analytic ``h_l``.
+
+  The same body, constants and settings give the same model object (cached).
+  """
+  leaves = [np.asarray(x) for x in jax.tree.leaves(nominal)]
+  key = (tuple((x.dtype.str, x.shape, x.tobytes()) for x in leaves), float(f_min),
+         float(reg), int(iterations))
+  per_body = _EXACT_MODELS.setdefault(body, {})
+  if key not in per_body:
+    per_body[key] = _build_exact_body_model(body, nominal, f_min=f_min, reg=reg,
+                                            iterations=iterations)
+  return per_body[key]
+
+
+def _build_exact_body_model(body: Body, nominal: SimParams, *, f_min: float, reg: float,
+                            iterations: int) -> BodyModel:
   def ctrl(thetas: Array) -> body_model.CtrlSolution:
     fn = lambda th: _exact_ctrl(body, nominal, th, f_min=f_min, reg=reg, iterations=iterations)
     return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
