@@ -646,7 +646,8 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
       setup.body, setup.params, result, pushes, methods, model=model, nominal=setup.nominal,
       key=key, spec=setup.spec, n_teachings=o.n_teachings,
       settings=oracle.OracleSettings(steps=o.steps, learning_rate_mm=o.learning_rate_mm),
-      chunk=o.batch_size, rollout_chunk=exp.batch_size, muscle_mask=setup.mask,
+      chunk=o.batch_size, rollout_chunk=exp.batch_size, time_chunk=exp.time_chunk,
+      muscle_mask=setup.mask,
       say=progress.say)
   k = o.n_teachings
   E = np.concatenate([result.error.E[:, :k], res.error.E[..., None]], axis=-1)  # (L, K, M+1)

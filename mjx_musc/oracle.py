@@ -22,10 +22,12 @@ so one bad step does not poison the gradient of all earlier keyframes.
 
 The descent starts from the best of the methods on each teaching (THETA too: it also
 sends muscle lengths, ``Δl = CTRL(θ_est) − l_ref``) and keeps its best iterate. That
-iterate is measured by the very rollout program of the methods and kept only where it is
-below the start method's ``E`` as the run measured it (the differentiated program's
-rounding can differ from it by tenths of a degree on a sensitive teaching); elsewhere the
-ORACLE is that method's reproduction. So the ORACLE is never worse than the best method.
+iterate is measured by the methods' rollout function (:func:`simulate.batch_rollout_chunks`,
+its rows in another batch layout, so equal up to float rounding, ≈ 0.02° of ``E``) and kept
+only where it is below the start method's ``E`` as the run measured it (the
+differentiated program's rounding can differ by tenths of a degree on a sensitive
+teaching); elsewhere the ORACLE is that method's reproduction. So the ORACLE's ``E`` is
+never above the best method's.
 """
 
 from __future__ import annotations
@@ -221,7 +223,8 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
                         model: teaching.BodyModel, nominal: SimParams, key: Array,
                         spec: simulate.RolloutSpec, n_teachings: int,
                         settings: OracleSettings, chunk: int = 64,
-                        rollout_chunk: int = 4096, muscle_mask: Array | None = None,
+                        rollout_chunk: int = 4096, time_chunk: int | None = None,
+                        muscle_mask: Array | None = None,
                         say: Callable[[str], None] | None = None) -> OracleResult:
   """The ORACLE on the first ``n_teachings`` teachings of a :func:`teach_and_reproduce` run.
 
@@ -238,6 +241,8 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
     settings: the descent's settings.
     chunk: rows per compiled call of the descent.
     rollout_chunk: rows per call of the evaluation rollouts.
+    time_chunk: keyframes per call of the evaluation rollouts (the run's
+      ``experiment.time_chunk``; the descent itself rematerialises per keyframe).
     muscle_mask: the run's mask (the starting ``Δl`` is a method's, masked like it; the
       ORACLE itself moves every muscle).
     say: progress printer.
@@ -290,7 +295,7 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
   out = simulate.batch_rollout_chunks(
       body, row_params, row_scen.replace(commands=cmd), spec,
       chunk=min(rollout_chunk, rows),  # a chunk pads to its size: no more than the rows
-      keep=teaching.TEACHING_SIGNALS, outputs=("theta",))
+      time_chunk=time_chunk, keep=teaching.TEACHING_SIGNALS, outputs=("theta",))
   theta_fit = np.asarray(out["theta"])  # (L·K, T, nj)
   e_fit = np.asarray(compensation.reproduction_error(flat(theta_data), theta_fit).E)
   e_start = np.take_along_axis(E, start[..., None], axis=-1).ravel()  # (L·K,)

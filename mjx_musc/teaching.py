@@ -25,10 +25,11 @@ assumptions hold).
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
+import hashlib
 import time
-import weakref
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -158,11 +159,23 @@ def _exact_ctrl(body: Body, params: SimParams, thetas: Array, *, f_min: float, r
                                                       reg=reg, iterations=iterations))(thetas)
 
 
-#: Exact body models already built, per body and settings: the same closures again, so
-#: the programs compiled for them (static under ``jit``) are reused. A second set of
-#: closures over the same body lowers to a slightly different module, which the
-#: persistent cache does not recognise: every run would recompile its terms program.
-_EXACT_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: Exact body models already built (the last few), by the content of their body,
+#: constants and settings: the same closures again, so the programs compiled for them
+#: (static under ``jit``) are reused by every run in this process, which loads its own
+#: body. A second set of closures over an equal body lowers to a slightly different
+#: module, which the persistent cache does not recognise: each run recompiled its terms.
+_EXACT_MODELS: collections.OrderedDict = collections.OrderedDict()
+_EXACT_MODELS_KEPT = 8
+
+
+def _fingerprint(tree: Any) -> str:
+  """A digest of every array leaf of ``tree`` (dtype, shape, bytes)."""
+  h = hashlib.sha256()
+  for x in jax.tree.leaves(tree):
+    a = np.asarray(x)
+    h.update(f"{a.dtype.str}{a.shape}".encode())
+    h.update(a.tobytes())
+  return h.hexdigest()
 
 
 def exact_body_model(body: Body, nominal: SimParams, *, f_min: float = 20.0, reg: float = 1e-6,
@@ -170,16 +183,19 @@ def exact_body_model(body: Body, nominal: SimParams, *, f_min: float = 20.0, reg
   """The exact nominal body as the robot's model: ``h_l = L(θ) − g⁻¹(f)``, EST by
   :func:`mjx_musc.body_model.analytic_h_theta`, CTRL through the analytic ``h_l``.
 
-  The same body, constants and settings give the same model object (cached).
+  An equal body (spec and MJX model), constants and settings give the same model object
+  (the last few are cached).
   """
-  leaves = [np.asarray(x) for x in jax.tree.leaves(nominal)]
-  key = (tuple((x.dtype.str, x.shape, x.tobytes()) for x in leaves), float(f_min),
+  key = (body.spec, _fingerprint(body.mjx_model), _fingerprint(nominal), float(f_min),
          float(reg), int(iterations))
-  per_body = _EXACT_MODELS.setdefault(body, {})
-  if key not in per_body:
-    per_body[key] = _build_exact_body_model(body, nominal, f_min=f_min, reg=reg,
-                                            iterations=iterations)
-  return per_body[key]
+  if key in _EXACT_MODELS:
+    _EXACT_MODELS.move_to_end(key)
+  else:
+    _EXACT_MODELS[key] = _build_exact_body_model(body, nominal, f_min=f_min, reg=reg,
+                                                 iterations=iterations)
+    while len(_EXACT_MODELS) > _EXACT_MODELS_KEPT:
+      _EXACT_MODELS.popitem(last=False)
+  return _EXACT_MODELS[key]
 
 
 def _build_exact_body_model(body: Body, nominal: SimParams, *, f_min: float, reg: float,

@@ -211,7 +211,9 @@ def test_reproductions_are_paired_across_demonstration_counts(demos_run):
   correction shared by every D (as every method shares it), its E cannot depend on D."""
   z = runs.load_npz(demos_run / "demonstrations.npz")
   none = list(z["methods"]).index("NONE")
-  np.testing.assert_allclose(z["E"][1, :, none], z["E"][0, :, none], atol=1e-4)
+  # Equal up to float rounding, which a reproduction amplifies (0.03° seen on other rows
+  # of one batch); unpaired noise moved it by ~0.4°.
+  np.testing.assert_allclose(z["E"][1, :, none], z["E"][0, :, none], atol=0.05)
 
 
 def test_metrics_summarise_the_demonstrations(demos_run):

@@ -197,11 +197,14 @@ def test_oracle_beats_where_it_started(oracle_run):
   assert (moved_mm > 1e-4).mean() > 0.5 and moved_mm.max() < STEPS * 0.05
 
 
-def test_oracle_is_never_worse_than_the_best_method_on_other_teachings(oracle_call):
+def test_oracle_is_never_worse_than_the_best_method_on_other_teachings(oracle_call,
+                                                                      monkeypatch):
   """Teachings 2 and 3 of the run in the place of 0 and 1 (the same compiled programs: 2
-  rows, the same settings). Per teaching, the ORACLE's E is at most the best method's E
-  as the run measured it; where its descent found nothing better it is that method's
-  reproduction itself."""
+  rows, the same settings; their ORACLE rows draw the load-cell noise of rows 0 and 1,
+  the run's E of them was measured under their own). The descent of the second is
+  spoiled (its Δl moved 3 mm): there the ORACLE must fall back to the best method's own
+  reproduction; on the first it keeps its descent only if the methods' program puts it
+  below that method's E. Per teaching, the ORACLE's E is at most the best method's."""
   _, (args, kwargs) = oracle_call
   body, params, result, pushes, methods = args
   order = np.array([2, 3, 0, 1])
@@ -210,6 +213,13 @@ def test_oracle_is_never_worse_than_the_best_method_on_other_teachings(oracle_ca
                             theta_rep=np.asarray(result.theta_rep)[:, order],
                             tension_rep=np.asarray(result.tension_rep)[:, order],
                             error=sub(result.error))
+  real_fit = oracle.fit_delta_l
+
+  def spoiled_fit(*a, **k):
+    fit = real_fit(*a, **k)
+    return fit.replace(delta_l=_with_row(fit.delta_l, 1, 3e-3))
+
+  monkeypatch.setattr(oracle, "fit_delta_l", spoiled_fit)
   res = oracle.oracle_reproduction(body, params, permuted,
                                    jax.tree.map(lambda x: np.asarray(x)[order], pushes),
                                    methods, **kwargs)
@@ -219,12 +229,21 @@ def test_oracle_is_never_worse_than_the_best_method_on_other_teachings(oracle_ca
   assert np.isfinite(res.error.E).all()
   assert (res.error.E <= best + 1e-6).all(), (res.error.E, best)
   kept = res.kept_start
+  assert kept[0, 1], "a Δl 3 mm off must lose to the best method"
   np.testing.assert_allclose(res.error.E[kept], best[kept], rtol=1e-6)
   n_lim = e_methods.shape[0]
   theta_best = np.asarray(permuted.theta_rep)[:, :K][
       np.arange(n_lim)[:, None], np.arange(K)[None], res.start_method]  # (L, K, T, nj)
   np.testing.assert_array_equal(res.theta_rep[kept], theta_best[kept])
+  np.testing.assert_array_equal(res.delta_l[kept], res.delta_l_start[kept])
   assert (res.error.E[~kept] < best[~kept]).all()
+
+
+def _with_row(x, row: int, value: float) -> np.ndarray:
+  """``x`` with ``value`` added to every entry of ``row``."""
+  y = np.asarray(x).copy()
+  y[row] += value
+  return y
 
 
 def test_metrics_summarise_the_oracle(oracle_run):

@@ -173,3 +173,15 @@ def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
   # Δl_s = (f_data − f_ref)/K with K = 50 N/mm.
   np.testing.assert_allclose(np.asarray(terms.delta_l_s),
                              np.asarray((f_data - sol.f_ref) / 5e4), rtol=1e-5)
+
+
+def test_exact_body_model_is_shared_by_equal_bodies(body, exact_params):
+  """Every run loads its own body: an equal one (and equal constants) gets the same model,
+  so its compiled terms and CTRL programs serve the next run; other constants another."""
+  other = mm.load_body()
+  a = teaching.exact_body_model(body, exact_params)
+  assert teaching.exact_body_model(other, mm.sim_params(
+      other, realism=mm.RealismConfig(enabled=False))) is a
+  assert teaching.exact_body_model(body, exact_params, iterations=10) is not a
+  stiffer = exact_params.replace(stiffness=jax.tree.map(lambda x: 2 * x, exact_params.stiffness))
+  assert teaching.exact_body_model(body, stiffer) is not a
