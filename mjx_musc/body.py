@@ -17,6 +17,7 @@ import dataclasses
 import difflib
 import pathlib
 from importlib import resources
+from collections.abc import Sequence
 from typing import Any
 
 import mujoco
@@ -92,6 +93,7 @@ class BodySpec:
   muscle_names: tuple[str, ...]
   tendon_ids: tuple[int, ...]
   actuator_ids: tuple[int, ...]
+  ctrl_ids: tuple[int, ...]  # where each muscle actuator's control sits in ``data.ctrl``
   joint_names: tuple[str, ...]
   qpos_adr: tuple[int, ...]  # hinge/slide joints, in joint order
   dof_adr: tuple[int, ...]
@@ -143,14 +145,118 @@ def _suggest(name: str, options: list[str]) -> str:
   return f" (did you mean {', '.join(close)}?)" if close else ""
 
 
+def available(options: Sequence[str], limit: int = 10) -> str:
+  """``"a, b, c"`` — the names that exist, the first ``limit`` of them and a count."""
+  names = [o for o in options if o]
+  if not names:
+    return "none"
+  head = ", ".join(names[:limit])
+  return head + (f", … ({len(names)} in all)" if len(names) > limit else "")
+
+
+def unknown_name(field: str, kind: str, name: str, options: Sequence[str], *,
+                 where: str = "") -> ConfigError:
+  """The error for a name that is not in the model: the close matches and what exists.
+
+  ``where`` (e.g. ``" in arm.xml"``) follows the name."""
+  options = [o for o in options if o]
+  return ConfigError(f"{field}: unknown {kind} {name!r}{where}{_suggest(name, options)}; "
+                     f"the model's {kind}s: {available(options)}")
+
+
+_OBJ_COUNT = {mujoco.mjtObj.mjOBJ_SITE: "nsite", mujoco.mjtObj.mjOBJ_GEOM: "ngeom",
+              mujoco.mjtObj.mjOBJ_TENDON: "ntendon", mujoco.mjtObj.mjOBJ_JOINT: "njnt"}
+
+
+def names_of(m: mujoco.MjModel, obj: mujoco.mjtObj) -> list[str]:
+  """The names of every site, geom, tendon or joint of ``m`` ('' where unnamed)."""
+  return [mujoco.mj_id2name(m, obj, k) or "" for k in range(getattr(m, _OBJ_COUNT[obj]))]
+
+
 def _name_id(m: mujoco.MjModel, obj: mujoco.mjtObj, name: str, field: str, kind: str) -> int:
   i = mujoco.mj_name2id(m, obj, name)
   if i < 0:
-    n = {mujoco.mjtObj.mjOBJ_SITE: m.nsite, mujoco.mjtObj.mjOBJ_GEOM: m.ngeom,
-         mujoco.mjtObj.mjOBJ_TENDON: m.ntendon}[obj]
-    names = [mujoco.mj_id2name(m, obj, k) or "" for k in range(n)]
-    raise ConfigError(f"{field}: unknown {kind} {name!r}{_suggest(name, names)}")
+    raise unknown_name(field, kind, name, names_of(m, obj))
   return i
+
+
+# What each installed muscle actuator is: a plain force actuator, ``force = ctrl`` (the
+# rollout writes ``ctrl = −f``). Every field that decides the actuator's force is set here,
+# so nothing is inherited from the MJCF's ``<default>`` classes (a default ``<muscle>``
+# would otherwise give activation dynamics and no force; ``<position>`` a bias; …).
+MUSCLE_ACTUATOR_FIELDS: dict[str, Any] = {
+    "type": mujoco.mjtActuator.mjACTUATOR_GENERAL,
+    "dyntype": mujoco.mjtDyn.mjDYN_NONE, "dynprm": [1.0] + [0.0] * 9,
+    "gaintype": mujoco.mjtGain.mjGAIN_FIXED, "gainprm": [1.0] + [0.0] * 9,
+    "biastype": mujoco.mjtBias.mjBIAS_NONE, "biasprm": [0.0] * 10,
+    "actdim": 0, "actearly": 0,
+    "ctrllimited": mujoco.mjtLimited.mjLIMITED_FALSE, "ctrlrange": [0.0, 0.0],
+    "forcelimited": mujoco.mjtLimited.mjLIMITED_FALSE, "forcerange": [0.0, 0.0],
+    "actlimited": mujoco.mjtLimited.mjLIMITED_FALSE, "actrange": [0.0, 0.0],
+    "gear": [1.0, 0.0, 0.0, 0.0, 0.0, 0.0], "damping": [0.0, 0.0, 0.0], "armature": 0.0,
+    "delay": 0.0, "nsample": 0, "interp": 0, "cranklength": 0.0,
+    "lengthrange": [0.0, 0.0], "inheritrange": 0.0, "velrange": [0.0, 0.0],
+    "ffrange": [0.0, 0.0], "ctrlspec": 0, "group": 0,
+}
+
+
+def install_muscle_actuators(spec: mujoco.MjSpec, muscles: Sequence[str]) -> None:
+  """Replace the actuators on the muscle tendons by ``muscle:<name>`` force actuators
+  (:data:`MUSCLE_ACTUATOR_FIELDS`, of the world's default class)."""
+  for act in list(spec.actuators):
+    if act.trntype == mujoco.mjtTrn.mjTRN_TENDON and act.target in muscles:
+      spec.delete(act)
+  for name in muscles:
+    act = spec.add_actuator(name=f"muscle:{name}", target=name,
+                            trntype=mujoco.mjtTrn.mjTRN_TENDON)
+    act.classname = spec.default
+    for key, value in MUSCLE_ACTUATOR_FIELDS.items():
+      setattr(act, key, value)
+
+
+def check_muscle_actuators(m: mujoco.MjModel, actuator_ids: Sequence[int],
+                           path: pathlib.Path | str) -> None:
+  """Check that every muscle actuator maps ``ctrl`` to force one to one.
+
+  The compiled fields must be those of :data:`MUSCLE_ACTUATOR_FIELDS`, and one C MuJoCo
+  ``mj_forward`` with ``ctrl = −1`` on the muscle actuators must give
+  ``actuator_force = −1`` on each of them.
+
+  Raises:
+    ConfigError: naming the MJCF, the actuator and the field.
+  """
+  aid = np.asarray(actuator_ids, dtype=int)
+  name = lambda i: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, int(i))
+  expect = {
+      "dyntype": (m.actuator_dyntype, 0), "gaintype": (m.actuator_gaintype, 0),
+      "biastype": (m.actuator_biastype, 0), "ctrllimited": (m.actuator_ctrllimited, 0),
+      "forcelimited": (m.actuator_forcelimited, 0), "actlimited": (m.actuator_actlimited, 0),
+      "actnum (activation states)": (m.actuator_actnum, 0),
+      "gainprm": (m.actuator_gainprm, [1.0] + [0.0] * 9), "biasprm": (m.actuator_biasprm, 0.0),
+      "gear": (m.actuator_gear, [1.0, 0, 0, 0, 0, 0]), "damping": (m.actuator_damping, 0.0),
+      "armature": (m.actuator_armature, 0.0), "delay": (m.actuator_delay, 0.0),
+  }
+  for field, (values, want) in expect.items():
+    got = np.asarray(values)[aid]
+    ok = np.all(np.isclose(got.reshape(len(aid), -1),
+                           np.broadcast_to(np.asarray(want, float).reshape(1, -1),
+                                           (len(aid), got.reshape(len(aid), -1).shape[1]))),
+                axis=1)
+    if not ok.all():
+      i = aid[~ok][0]
+      raise ConfigError(f"body.mjcf: {path}: muscle actuator {name(i)!r} compiled with "
+                        f"{field} = {np.asarray(values)[i].tolist()} instead of {want} "
+                        "(a <default> of the MJCF?); it would not apply the tension")
+  d = mujoco.MjData(m)
+  d.ctrl[:] = 0.0
+  d.ctrl[np.asarray(m.actuator_ctrladr)[aid]] = -1.0
+  mujoco.mj_forward(m, d)
+  force = np.asarray(d.actuator_force)[aid]
+  if not np.allclose(force, -1.0, rtol=0, atol=1e-9):
+    i = aid[np.argmax(np.abs(force + 1.0))]
+    raise ConfigError(f"body.mjcf: {path}: muscle actuator {name(i)!r} gives "
+                      f"actuator_force {force[list(aid).index(i)]:g} for ctrl -1 (expected -1): "
+                      "its ctrl does not map to tension one to one")
 
 
 def _unit_table(cfg: BodyConfig, muscles: list[str]) -> dict[str, np.ndarray]:
@@ -183,7 +289,8 @@ def load_body(cfg: BodyConfig | None = None) -> Body:
 
   Raises:
     ConfigError: naming the field or file at fault (missing file, unknown or
-      non-spatial muscle, unknown site/geom, non-positive constants).
+      non-spatial muscle, unknown site/geom/joint — listing the names that exist —,
+      non-positive constants, a muscle actuator that does not apply ``ctrl`` as force).
   """
   cfg = cfg or BodyConfig()
   path = resolve_mjcf(cfg.mjcf)
@@ -204,25 +311,21 @@ def load_body(cfg: BodyConfig | None = None) -> Body:
     raise ConfigError(f"body.muscles: repeated names in {muscles}")
   for name in muscles:
     if name not in tendon_names:
-      raise ConfigError(f"body.muscles: unknown tendon {name!r} in {path}"
-                        f"{_suggest(name, tendon_names)}")
+      raise unknown_name("body.muscles", "tendon", name, tendon_names, where=f" in {path}")
     if name not in spatial:
       raise ConfigError(f"body.muscles: tendon {name!r} is not a spatial tendon "
-                        "(fixed tendons have no path length to elongate)")
+                        "(fixed tendons have no path length to elongate); the spatial "
+                        f"tendons: {available(spatial)}")
   unit = _unit_table(cfg, muscles)
 
-  # Replace actuators on muscle tendons by plain force actuators.
-  for act in list(spec.actuators):
-    if act.trntype == mujoco.mjtTrn.mjTRN_TENDON and act.target in muscles:
-      spec.delete(act)
-  for name in muscles:
-    spec.add_actuator(name=f"muscle:{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_TENDON,
-                      gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_NONE,
-                      gainprm=[1.0] + [0.0] * 9, ctrllimited=0, forcelimited=0)
+  install_muscle_actuators(spec, muscles)
   if cfg.soft_joint_limits:
     for j in spec.joints:
       j.limited = 0
   m = spec.compile()
+  actuator_ids = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"muscle:{n}")
+                       for n in muscles)
+  check_muscle_actuators(m, actuator_ids, path)
 
   scalar_joints = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
   hinge = [j for j in range(m.njnt) if int(m.jnt_type[j]) in scalar_joints]
@@ -240,8 +343,7 @@ def load_body(cfg: BodyConfig | None = None) -> Body:
     posture_range = ARM_POSTURE_RANGE if cfg.mjcf in PACKAGED_MODELS else {}
   for name in posture_range:
     if name not in joint_names:
-      raise ConfigError(f"body.posture_range: unknown joint {name!r}"
-                        f"{_suggest(name, list(joint_names))}")
+      raise unknown_name("body.posture_range", "joint", name, list(joint_names))
   low, high = [], []
   for name, (lo, hi) in zip(joint_names, ranges):
     if name in posture_range:
@@ -264,8 +366,8 @@ def load_body(cfg: BodyConfig | None = None) -> Body:
   body_spec = BodySpec(
       muscle_names=tuple(muscles),
       tendon_ids=tuple(tendon_names.index(n) for n in muscles),
-      actuator_ids=tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"muscle:{n}")
-                         for n in muscles),
+      actuator_ids=actuator_ids,
+      ctrl_ids=tuple(int(np.asarray(m.actuator_ctrladr)[a]) for a in actuator_ids),
       joint_names=joint_names,
       qpos_adr=tuple(int(m.jnt_qposadr[j]) for j in hinge),
       dof_adr=tuple(int(m.jnt_dofadr[j]) for j in hinge),

@@ -26,7 +26,7 @@ from flax import struct
 from mujoco import mjx
 
 from mjx_musc import scenarios
-from mjx_musc.body import Body
+from mjx_musc.body import Body, names_of, unknown_name
 from mjx_musc.errors import ConfigError
 
 Array = jax.Array
@@ -51,13 +51,11 @@ class IKResult:
 
 def site_ids(body: Body, sites: Sequence[str], field: str = "ik.sites") -> tuple[int, ...]:
   """Site ids of ``sites`` in ``body`` (a :class:`ConfigError` naming ``field`` if unknown)."""
-  m = body.mj_model
-  names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, i) or "" for i in range(m.nsite)]
+  names = names_of(body.mj_model, mujoco.mjtObj.mjOBJ_SITE)
   out = []
   for s in sites:
     if s not in names:
-      raise ConfigError(f"{field}: unknown site {s!r}; the model's sites include "
-                        f"{[n for n in names if n][:12]}")
+      raise unknown_name(field, "site", s, names)
     out.append(names.index(s))
   return tuple(out)
 

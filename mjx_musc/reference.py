@@ -441,7 +441,7 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
   d.qvel[:] = 0.0
   mujoco.mj_fwdPosition(m, d)
   loop.start(d.ten_length[None])
-  aid = np.asarray(body.spec.actuator_ids, dtype=int)
+  aid = np.asarray(body.spec.ctrl_ids, dtype=int)  # positions in ctrl
   out = _RecordingBuffer(1, spec)
   tpk, sub = spec.ticks_per_keyframe, spec.substeps
   site_vel = np.zeros(6)
@@ -553,7 +553,7 @@ class BatchReference:
       st[name][:] = 0.0
     bt.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
     loop.start(o["ten_length"])
-    aid = np.asarray(body.spec.actuator_ids, dtype=int)
+    aid = np.asarray(body.spec.ctrl_ids, dtype=int)  # positions in ctrl
     geoms = body.spec.contact_geom_ids
     out = _RecordingBuffer(self.nsim, spec)
     tpk, sub = spec.ticks_per_keyframe, spec.substeps

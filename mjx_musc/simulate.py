@@ -68,6 +68,22 @@ class RolloutSpec:
     return self.n_keyframes * self.ticks_per_keyframe * self.substeps
 
 
+def _nearest_periods(period: float, base: float, divides: float | None = None) -> str:
+  """The multiples of ``base`` nearest ``period`` (below and above), for an error message;
+  with ``divides``, only those that also divide it (a control period must divide the
+  keyframe period)."""
+  def ok(k: int) -> bool:
+    if divides is None:
+      return True
+    r = divides / (k * base)
+    return abs(r - round(r)) < 1e-6
+  k = max(1, int(np.floor(period / base + 1e-9)))
+  below = next((j for j in range(k, 0, -1) if ok(j)), None)
+  above = next((j for j in range(k + 1, k + 10_000) if ok(j)), None)
+  found = [j for j in (below, above) if j is not None]
+  return " or ".join(f"{j * base:.6g}" for j in found) if found else "none"
+
+
 def rollout_spec(body: Body, n_keyframes: int, controller: ControllerConfig | None = None
                  ) -> RolloutSpec:
   """The :class:`RolloutSpec` for ``body`` with the controller's periods.
@@ -83,10 +99,12 @@ def rollout_spec(body: Body, n_keyframes: int, controller: ControllerConfig | No
   tpk = c.keyframe_period / c.control_period
   if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
     raise ConfigError(f"controller.control_period ({c.control_period}) must be a multiple "
-                      f"of the MJCF timestep ({dt})")
+                      f"of the MJCF timestep ({dt}); nearest valid: "
+                      f"{_nearest_periods(c.control_period, dt, c.keyframe_period)}")
   if abs(tpk - round(tpk)) > 1e-6 or round(tpk) < 1:
     raise ConfigError(f"controller.keyframe_period ({c.keyframe_period}) must be a "
-                      f"multiple of controller.control_period ({c.control_period})")
+                      f"multiple of controller.control_period ({c.control_period}); nearest "
+                      f"valid: {_nearest_periods(c.keyframe_period, c.control_period)}")
   return RolloutSpec(body=body.spec, n_keyframes=int(n_keyframes),
                      ticks_per_keyframe=int(round(tpk)), substeps=int(round(sub)), dt=dt)
 
@@ -191,7 +209,7 @@ def physics_step(
   start of the step (the instant whose tension was applied).
   """
   b = spec.body
-  tid, aid, qadr, vadr = (np.asarray(x) for x in (b.tendon_ids, b.actuator_ids,
+  tid, aid, qadr, vadr = (np.asarray(x) for x in (b.tendon_ids, b.ctrl_ids,
                                                    b.qpos_adr, b.dof_adr))
   d = mjx.fwd_position(model, d)
   d = mjx.fwd_velocity(model, d)

@@ -61,7 +61,8 @@ def min_jerk(s: np.ndarray) -> np.ndarray:
 
 
 def scripted_motion(body: Body, waypoints: Sequence[Sequence[float]], times: Sequence[float],
-                    *, n_keyframes: int, keyframe_period: float) -> np.ndarray:
+                    *, n_keyframes: int, keyframe_period: float,
+                    field: str = "experiment.motion") -> np.ndarray:
   """Keyframed ``θ_ref`` through waypoints, minimum-jerk between successive ones.
 
   Args:
@@ -73,6 +74,7 @@ def scripted_motion(body: Body, waypoints: Sequence[Sequence[float]], times: Seq
     n_keyframes: ``T``.
     keyframe_period: s; keyframe ``k`` is at ``(k + 1) · keyframe_period`` (the end of
       its interval, :func:`mjx_musc.control.interpolate_keyframes`).
+    field: the config key of the motion, named in errors.
 
   Returns:
     ``(T, n_joints)`` joint angles, rad (float32).
@@ -85,15 +87,17 @@ def scripted_motion(body: Body, waypoints: Sequence[Sequence[float]], times: Seq
   t = np.asarray(times, dtype=np.float64)
   nj = len(body.spec.joint_names)
   if w.ndim != 2 or w.shape[1] != nj or w.shape[0] < 1:
-    raise ConfigError(f"motion.waypoints: expected a list of postures with {nj} values each "
-                      f"(joints {list(body.spec.joint_names)}), got shape {w.shape}")
+    raise ConfigError(f"{field}.waypoints: expected shape (W, {nj}), a list of W >= 1 "
+                      f"postures with one value per joint {list(body.spec.joint_names)} "
+                      f"(fractions of each joint's posture range), got shape {w.shape}")
   if t.shape != (w.shape[0],):
-    raise ConfigError(f"motion.times: expected {w.shape[0]} times (one per waypoint), got "
+    raise ConfigError(f"{field}.times: expected {w.shape[0]} times (one per waypoint), got "
                       f"{t.shape[0] if t.ndim else t}")
   if not np.all(np.isfinite(w)) or w.min() < 0 or w.max() > 1:
-    raise ConfigError("motion.waypoints: values are fractions of the posture range, in [0, 1]")
+    raise ConfigError(f"{field}.waypoints: values are fractions of the posture range of "
+                      f"the joints {list(body.spec.joint_names)}, in [0, 1]")
   if np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
-    raise ConfigError(f"motion.times must increase, got {t.tolist()}")
+    raise ConfigError(f"{field}.times must increase, got {t.tolist()}")
   lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
   frac = interpolate_waypoints(w, t, n_keyframes=n_keyframes, keyframe_period=keyframe_period)
   return (lo + frac * (hi - lo)).astype(np.float32)

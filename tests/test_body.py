@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import textwrap
 
 import jax
@@ -196,15 +197,95 @@ def test_bring_your_own_mjcf(byo_path):
   assert rec.site_pos.shape == (1, 5, 1, 3)
 
 
+# A third-party model's defaults: every actuator class an MJCF may give its tendons. Actuators
+# added without these fields set would inherit the main class's <muscle> (activation
+# dynamics: ctrl −f moves an activation clipped to [0, 1], no tension), and a class's
+# <position> or <intvelocity> (bias, integrator) where the loader picked one.
+DEFAULTS_MJCF = BYO_MJCF.replace('<option timestep="0.002"/>', """<option timestep="0.002"/>
+    <default>
+      <muscle ctrllimited="true" ctrlrange="0 1"/>
+      <default class="servo"><position kp="80" ctrlrange="-1 1" forcerange="-5 5"/></default>
+      <default class="vel"><intvelocity kp="30" actrange="-1 1"/></default>
+    </default>""").replace(
+        '<actuator><motor name="old" tendon="front" gear="1"/></actuator>',
+        """<actuator>
+      <muscle name="m_front" tendon="front"/>
+      <position name="p_back" class="servo" tendon="back"/>
+      <intvelocity name="v_front2" class="vel" tendon="front2"/>
+    </actuator>""")
+
+
+def test_muscle_actuators_ignore_the_mjcf_defaults(tmp_path):
+  p = tmp_path / "defaults.xml"
+  p.write_text(DEFAULTS_MJCF)
+  # The defaults do apply to actuators the file itself declares.
+  m0 = mujoco.MjModel.from_xml_path(str(p))
+  assert m0.na == 2 and int(m0.actuator_dyntype[0]) == int(mujoco.mjtDyn.mjDYN_MUSCLE)
+  b = mm.load_body(mm.BodyConfig(mjcf=str(p), force_site="tip", record_sites=["tip"]))
+  m = b.mj_model
+  aid = list(b.spec.actuator_ids)
+  assert m.nu == 3 and m.na == 0  # the file's three actuators replaced, no activation
+  assert [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in aid] == [
+      "muscle:front", "muscle:back", "muscle:front2"]
+  np.testing.assert_array_equal(m.actuator_dyntype[aid], int(mujoco.mjtDyn.mjDYN_NONE))
+  np.testing.assert_array_equal(m.actuator_biastype[aid], int(mujoco.mjtBias.mjBIAS_NONE))
+  np.testing.assert_array_equal(m.actuator_gainprm[aid], [[1.0] + [0.0] * 9] * 3)
+  np.testing.assert_array_equal(m.actuator_biasprm[aid], 0.0)
+  np.testing.assert_array_equal(m.actuator_ctrllimited[aid], 0)
+  np.testing.assert_array_equal(m.actuator_forcelimited[aid], 0)
+  np.testing.assert_array_equal(m.actuator_gear[aid], [[1.0, 0, 0, 0, 0, 0]] * 3)
+  # ctrl maps to force one to one, whatever the state.
+  d = mujoco.MjData(m)
+  d.ctrl[:] = [-3.0, -40.0, -250.0]
+  mujoco.mj_forward(m, d)
+  np.testing.assert_array_equal(d.actuator_force[aid], [-3.0, -40.0, -250.0])
+  # And the muscles pull: the link holds 30° for 1 s as it does without the defaults.
+  prm = mm.sim_params(b, realism=mm.RealismConfig(enabled=False))
+  sc = scenarios.hold_scenarios(b, prm, jnp.deg2rad(jnp.array([[30.0]])), 5)
+  rec = mm.batch_rollout(b.mjx_model, mm.initial_data(b), mm.broadcast_params(prm, 1), sc,
+                         mm.rollout_spec(b, 5))
+  mm.check_finite(rec)
+  assert abs(float(rec.theta[0, -1, 0]) - np.deg2rad(30.0)) < np.deg2rad(2.0)
+  assert float(np.asarray(rec.tension).max()) > 1.0  # they pull
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("actuator_dyntype", int(mujoco.mjtDyn.mjDYN_MUSCLE), r"dyntype = 4"),
+    ("actuator_gainprm", 0.5, r"gainprm"),
+    ("actuator_biastype", int(mujoco.mjtBias.mjBIAS_AFFINE), r"biastype"),
+    ("actuator_ctrllimited", 1, r"ctrllimited"),
+])
+def test_muscle_actuator_check_names_the_field(body, field, value, match):
+  m = copy.deepcopy(body.mj_model)
+  aid = list(body.spec.actuator_ids)
+  getattr(m, field)[aid[3]] = value
+  with pytest.raises(mm.ConfigError,
+                     match=rf"body.mjcf: arm.xml: muscle actuator 'muscle:{body.spec.muscle_names[3]}' .*{match}"):
+    mm.body.check_muscle_actuators(m, aid, "arm.xml")
+
+
+def test_muscle_actuator_check_runs_the_physics(body):
+  # Fields alone can pass where the force does not follow ctrl (here: actuation disabled in
+  # the option flags), so the check also runs mj_forward.
+  m = copy.deepcopy(body.mj_model)
+  aid = list(body.spec.actuator_ids)
+  m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+  with pytest.raises(mm.ConfigError, match=r"gives actuator_force 0 for ctrl -1"):
+    mm.body.check_muscle_actuators(m, aid, "arm.xml")
+
+
 @pytest.mark.parametrize("cfg, match", [
     (dict(muscles=["biceps", "bicep"]), r"body.muscles: unknown tendon 'bicep'.*biceps"),
     (dict(mjcf="/no/such/arm.xml"), r"body.mjcf: file not found: /no/such/arm.xml"),
     (dict(unit=mm.MuscleUnitConfig(grommet_k1=-1.0)), r"body.unit.grommet_k1 must be positive"),
     (dict(unit_overrides={"biceps": {"dyneema_k": 0.0}}), r"body.unit.dyneema_k.*biceps"),
     (dict(unit_overrides={"biceps": {"stiffnes": 1.0}}), r"unit_overrides.biceps: unknown field"),
-    (dict(force_site="hnd"), r"body.force_site: unknown site 'hnd'.*hand"),
-    (dict(contact_geoms=["pen2"]), r"body.contact_geoms: unknown geom"),
-    (dict(posture_range={"elbow": [0, 90]}), r"body.posture_range: unknown joint 'elbow'"),
+    (dict(force_site="hnd"), r"body.force_site: unknown site 'hnd'.*hand.*the model's sites: "
+                             r"side_ant, .*\(39 in all\)"),
+    (dict(contact_geoms=["pen2"]), r"body.contact_geoms: unknown geom.*the model's geoms: torso, "),
+    (dict(posture_range={"elbow": [0, 90]}),
+     r"body.posture_range: unknown joint 'elbow'.*joints: shoulder_flex, shoulder_abd, "
+     r"shoulder_rot, elbow_flex, forearm_rot$"),
 ])
 def test_bad_body_config(cfg, match):
   with pytest.raises(mm.ConfigError, match=match):
@@ -229,8 +310,11 @@ def test_bad_params_and_shapes(body, exact_params, data0):
     mm.sim_params(body, mm.ControllerConfig(stiffness=-5.0))
   with pytest.raises(mm.ConfigError, match=r"realism.sensor_noise_std must be >= 0"):
     mm.sim_params(body, realism=mm.RealismConfig(sensor_noise_std=-1.0))
-  with pytest.raises(mm.ConfigError, match=r"controller.control_period"):
+  with pytest.raises(mm.ConfigError, match=r"controller.control_period \(0.005\) must be a "
+                     r"multiple of the MJCF timestep \(0.002\); nearest valid: 0.004 or 0.008"):
     mm.rollout_spec(body, 2, mm.ControllerConfig(control_period=0.005))
+  with pytest.raises(mm.ConfigError, match=r"keyframe_period \(0.21\).*nearest valid: 0.208 or 0.216"):
+    mm.rollout_spec(body, 2, mm.ControllerConfig(keyframe_period=0.21))
   sc = scenarios.hold_scenarios(body, exact_params, jnp.zeros((2, 5)), 2)
   spec = mm.rollout_spec(body, 2)
   run = lambda p, s: mm.batch_rollout(body.mjx_model, data0, p, s, spec)
