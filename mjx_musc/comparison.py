@@ -68,8 +68,58 @@ def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float, float, fl
   return m, sd, m - half, m + half
 
 
+def identical_commands(methods: Sequence[compensation.Method],
+                       terms: compensation.CompensationTerms, valid: np.ndarray
+                       ) -> list[set[frozenset[str]]]:
+  """Pairs of muscle-based methods whose reproduction commands are identical.
+
+  Two methods command the same ``l_ref + Δl`` on every teaching when each term that one
+  adds and the other does not is exactly zero on every kept teaching (e.g. without the
+  limiter ``Δl_e = 0``: ALL = W-HS, W-ES = W-S, W-E = NONE).
+
+  Args:
+    methods: the ``M`` methods.
+    terms: compensation terms, leaves ``(L, N, T, ...)``.
+    valid: ``(L, N)`` teachings kept.
+
+  Returns:
+    One set of ``{name_a, name_b}`` pairs per limiter setting.
+  """
+  out = []
+  for li in range(valid.shape[0]):
+    zero = {t: not np.any(np.asarray(terms.term(t))[li, valid[li]])
+            for t in compensation.TERMS}
+    pairs = set()
+    for i, a in enumerate(methods):
+      for b in methods[i + 1:]:
+        if not (a.joint_based or b.joint_based) and all(zero[t] for t in a.terms ^ b.terms):
+          pairs.add(frozenset((a.name, b.name)))
+    out.append(pairs)
+  return out
+
+
+def tie_ranks(means: Mapping[str, float], identical: set[frozenset[str]] = frozenset(), *,
+              decimals: int = 3) -> dict[str, int]:
+  """Rank 1 = smallest mean; tied methods share the rank of the first of them.
+
+  Two methods adjacent in the order tie when their means print the same to ``decimals``
+  (the table's precision) or their commands are identical (``identical``); a NaN mean
+  ranks last.
+  """
+  order = sorted(means, key=lambda k: (np.isnan(means[k]), means[k]))
+  ranks: dict[str, int] = {}
+  for i, name in enumerate(order):
+    prev = order[i - 1] if i else None
+    tied = prev is not None and (
+        frozenset((prev, name)) in identical
+        or (np.isfinite(means[name]) and f"{means[prev]:.{decimals}f}" == f"{means[name]:.{decimals}f}"))
+    ranks[name] = ranks[prev] if tied else i + 1
+  return ranks
+
+
 def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], valid: np.ndarray,
-            *, empty_ok: bool = False) -> list[dict[str, Any]]:
+            *, empty_ok: bool = False, identical: Sequence[set[frozenset[str]]] | None = None
+            ) -> list[dict[str, Any]]:
   """Rows of the ``E`` table, one per limiter setting × method.
 
   Args:
@@ -79,11 +129,14 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
     valid: ``(L, N)`` teachings kept (finite in every method).
     empty_ok: a limiter setting without any valid teaching gives rows with ``n = 0`` and
       NaN statistics (a sweep point that failed) instead of an error.
+    identical: per limiter setting, pairs of methods with identical commands
+      (:func:`identical_commands`): tied whatever their means.
 
   Returns:
     Rows with ``limiter, method, n, mean_deg, std_deg, ci95_low_deg, ci95_high_deg,
-    median_deg, rank`` (1 = smallest mean within the limiter setting) and the ratios of
-    the mean to NONE's and THETA's (when those methods are compared).
+    median_deg, rank`` (1 = smallest mean within the limiter setting; ties share a rank,
+    :func:`tie_ranks`) and the ratios of the mean to NONE's and THETA's (when those
+    methods are compared).
   """
   rows = []
   for li, on in enumerate(limiter):
@@ -100,9 +153,9 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
       block.append({"limiter": LIMITER_LABELS[bool(on)], "method": name, "n": int(x.size),
                     "mean_deg": m, "std_deg": sd, "ci95_low_deg": lo, "ci95_high_deg": hi,
                     "median_deg": float(np.median(x)) if x.size else nan})
-    order = sorted(means, key=lambda k: (np.isnan(means[k]), means[k]))
+    ranks = tie_ranks(means, identical[li] if identical is not None else set())
     for r in block:
-      r["rank"] = order.index(r["method"]) + 1
+      r["rank"] = ranks[r["method"]]
       for ref in ("NONE", "THETA"):
         if ref in means:
           r[f"ratio_to_{ref}"] = r["mean_deg"] / means[ref] if means[ref] > 0 else float("nan")
@@ -162,9 +215,14 @@ def format_table(rows: Sequence[Mapping[str, Any]], *, markdown: bool = False) -
 
 
 def ranking(rows: Sequence[Mapping[str, Any]], limiter: str) -> str:
-  """``A > B > …`` from most to least accurate (the paper's notation)."""
-  block = sorted((r for r in rows if r["limiter"] == limiter), key=lambda r: r["mean_deg"])
-  return " > ".join(r["method"] for r in block)
+  """``A > B > …`` from most to least accurate (the paper's notation); methods that share
+  a rank (:func:`tie_ranks`) are joined by ``≈``, e.g. ``ALL ≈ W-HS > W-S > …``."""
+  block = sorted((r for r in rows if r["limiter"] == limiter),
+                 key=lambda r: (r["rank"], np.isnan(r["mean_deg"]), r["mean_deg"]))
+  out = block[0]["method"] if block else ""
+  for prev, r in zip(block, block[1:]):
+    out += (" ≈ " if r["rank"] == prev["rank"] else " > ") + r["method"]
+  return out
 
 
 # --------------------------------------------------------------------------- figures
@@ -486,7 +544,8 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
           raise NonFiniteRolloutError(np.nonzero(bad[li])[0], ["theta"],
                                       f"every teaching with the limiter "
                                       f"{LIMITER_LABELS[limiter[li]]}")
-      rows = e_table(result.error.E, names, limiter, valid)
+      rows = e_table(result.error.E, names, limiter, valid,
+                     identical=identical_commands(methods, result.terms, valid))
       run.write_csv("E_table.csv", rows)
       run.write_text("E_table.md", format_table(rows, markdown=True))
       paired = paired_table(result.error.E, names, limiter, valid)

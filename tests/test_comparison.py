@@ -17,7 +17,7 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_musc import cli, comparison, runs
+from mjx_musc import cli, comparison, compensation, runs
 from mjx_musc.config import ComparisonRunConfig, load_config, load_run_config
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from small_configs import SMALL, TINY_MAE  # tests/ is on sys.path
@@ -152,6 +152,32 @@ def test_mean_ci_is_the_student_t_interval():
   half = 3.182446305284263 * sd / 2.0  # t_{0.975, 3}
   assert lo == pytest.approx(m - half) and hi == pytest.approx(m + half)
   assert np.isnan(comparison.mean_ci(np.array([2.0]))[2:]).all()
+
+
+def test_rankings_mark_ties():
+  # Same mean to the printed precision (1.0004 vs 1.0001), and two methods that differ only
+  # in a term that is zero everywhere: identical commands, tied even where rounding in
+  # another batch position moved their means apart.
+  E = np.array([[[1.0004, 1.0001, 2.0, 2.01, 3.0]] * 2])  # (L=1, N=2, M=5)
+  names = ["ALL", "W-HS", "W-ES", "W-S", "NONE"]
+  methods = compensation.get_methods(names)
+  zeros = np.zeros((1, 2, 3, 4))
+  terms = compensation.CompensationTerms(delta_l_e=zeros, delta_l_h=zeros + 1e-4,
+                                         delta_l_s=zeros + 2e-4, theta_est=zeros[..., :2])
+  valid = np.ones((1, 2), bool)
+  identical = comparison.identical_commands(methods, terms, valid)
+  assert identical == [{frozenset({"ALL", "W-HS"}), frozenset({"W-ES", "W-S"})}]
+  rows = comparison.e_table(E, names, [False], valid, identical=identical)
+  assert [r["rank"] for r in rows] == [1, 1, 3, 3, 5]
+  assert comparison.ranking(rows, "off") == "W-HS ≈ ALL > W-ES ≈ W-S > NONE"
+  # Without the command pairs, only the printed means decide.
+  rows = comparison.e_table(E, names, [False], valid)
+  assert comparison.ranking(rows, "off") == "W-HS ≈ ALL > W-ES > W-S > NONE"
+  # A term that is nonzero on a kept teaching separates them; one on a dropped one does not.
+  terms = terms.replace(delta_l_e=zeros.copy())
+  terms.delta_l_e[0, 1, 0, 0] = 1e-6
+  assert comparison.identical_commands(methods, terms, valid) == [set()]
+  assert comparison.identical_commands(methods, terms, np.array([[True, False]])) == identical
 
 
 def test_e_table_ranks_and_ratios_and_leaves_out_nonfinite():
