@@ -26,7 +26,7 @@ from mjx_musc.body import Body, BodyConfig, BodySpec, MuscleUnitConfig, load_bod
 from mjx_musc.control import (LimiterParams, StiffnessControlParams, interpolate_keyframes,
                               motor_target, paper_limiter_params, stiffness_compensation,
                               tension_limiter)
-from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError, PhysicsSanityError
 from mjx_musc.ik import IKResult, check_reachable, solve_ik
 from mjx_musc.human import (ImpedanceHand, PushProfile, constant_push, hand_force, no_hand,
                             no_push, push_force, sample_push_profile)
@@ -56,6 +56,7 @@ __all__ = [
     "MuscleUnitConfig",
     "MuscleUnitParams",
     "NonFiniteRolloutError",
+    "PhysicsSanityError",
     "PushProfile",
     "RealismConfig",
     "RealismParams",

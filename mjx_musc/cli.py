@@ -28,7 +28,7 @@ directory holds a different run (a changed command) stops with a config error::
 
 Bad configs end with a one-paragraph message naming the key and exit status 2 (Hydra's
 own composition errors, e.g. an unknown config-group option, exit with 1); a non-finite
-rollout exits with 3 (such a job also ends a local ``-m`` sweep). Hydra writes nothing
+rollout, or a body that fails the physics check (:mod:`mjx_musc.sanity`), exits with 3 (such a job also ends a local ``-m`` sweep). Hydra writes nothing
 into the working directory: outputs go to the run directory (a sweep's ``multirun.yaml``
 to ``hydra.sweep.dir``; submitit's logs to ``hydra.sweep.dir/.submitit``).
 """
@@ -42,7 +42,7 @@ import hydra
 from omegaconf import DictConfig
 
 from mjx_musc.config import CONFIG_DIR, check_override_keys
-from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError, PhysicsSanityError
 
 
 def _report(kind: str, e: BaseException, status: int) -> None:
@@ -72,6 +72,8 @@ def _app(cfg: DictConfig) -> None:
     _report("config error", e, 2)
   except NonFiniteRolloutError as e:
     _report("simulation failed", e, 3)
+  except PhysicsSanityError as e:
+    _report("physics check failed", e, 3)
 
 
 def main() -> None:

@@ -37,8 +37,8 @@ import numpy as np
 import scipy.stats
 from matplotlib.figure import Figure
 
-from mjx_musc import (compensation, demonstrations, mae, oracle, plotting, scenarios,
-                      simulate, teaching)
+from mjx_musc import (compensation, demonstrations, mae, oracle, plotting, sanity,
+                      scenarios, simulate, teaching)
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import ComparisonRunConfig, parse_config, to_yaml, validate_comparison
 from mjx_musc.demo import Progress, enable_compilation_cache
@@ -354,6 +354,16 @@ def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
   return bad, where
 
 
+def physics_reports(result: teaching.TeachingResult, body: Body) -> list[dict[str, Any]]:
+  """The physics check (:mod:`mjx_musc.sanity`) of the original motion (against
+  ``θ_ref``) and of the teachings' tensions; a ``P`` axis of sweep points is pooled."""
+  limit = body.unit["motor_tension_limit"]
+  return [sanity.physics_sanity(result.original_tension, limit, what="original motion",
+                                theta=result.original_theta,
+                                theta_target=result.original.theta_ref),
+          sanity.physics_sanity(result.teaching["tension"], limit, what="teachings")]
+
+
 @dataclasses.dataclass(frozen=True)
 class Setup:
   """What a comparison (or sweep) run loads before its run directory exists.
@@ -530,6 +540,9 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
                              # compiles included
                              "physics_steps_per_s": steps / max(run_s, 1e-9)}
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
+      sanity.record_sanity(physics_reports(result, body), metrics=metrics, say=progress.say,
+                           mjcf=cfg.body.mjcf,
+                           save=lambda m: run.write_json("metrics.json", m))
 
     with progress.stage("table", "E table, per-teaching E, arrays") as st:
       bad, excluded = nonfinite_teachings(result, names)

@@ -32,7 +32,7 @@ import jax
 import mujoco
 import numpy as np
 
-from mjx_musc import plotting, scenarios, simulate
+from mjx_musc import plotting, sanity, scenarios, simulate
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import DemoConfig, DemoExperimentConfig, parse_config, to_yaml, validate_demo
 from mjx_musc.params import SimParams, broadcast_params, sim_params
@@ -55,10 +55,15 @@ class Progress:
     self.total, self.verbose, self.index = total, verbose, 0
     self.stream = stream
     self.seconds: dict[str, float] = {}
+    self._open = False  # a stage's line waits for its time
 
   def say(self, text: str) -> None:
     if self.verbose:
-      print(text, file=self.stream or sys.stdout, flush=True)
+      out = self.stream or sys.stdout
+      if self._open:  # a line said inside a stage goes below the stage's title
+        print(file=out)
+        self._open = False
+      print(text, file=out, flush=True)
 
   @contextlib.contextmanager
   def stage(self, key: str, title: str) -> Iterator[_Stage]:
@@ -66,19 +71,24 @@ class Progress:
     out = self.stream or sys.stdout
     if self.verbose:
       print(f"[{self.index}/{self.total}] {title} ...", end="", file=out, flush=True)
+      self._open = True
     st = _Stage()
     t0 = time.perf_counter()
     try:
       yield st
     except BaseException:
       if self.verbose:
-        print(" failed", file=out, flush=True)
+        print(" failed" if self._open else f"      [{self.index}/{self.total}] failed",
+              file=out, flush=True)
+        self._open = False
       raise
     st.seconds = time.perf_counter() - t0
     self.seconds[key] = st.seconds
     if self.verbose:
-      print(f" {st.seconds:.1f} s" + (f"  ({st.note})" if st.note else ""), file=out,
+      lead = "" if self._open else f"      [{self.index}/{self.total}] done in"
+      print(f"{lead} {st.seconds:.1f} s" + (f"  ({st.note})" if st.note else ""), file=out,
             flush=True)
+      self._open = False
 
 
 def enable_compilation_cache(path: str | pathlib.Path) -> None:
@@ -295,6 +305,12 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
           "aggregate": _aggregate(rows),
           "scenarios": rows,
       }
+      sanity.record_sanity(
+          [sanity.physics_sanity(rec.tension, body.unit["motor_tension_limit"],
+                                 what="held postures", theta=rec.theta,
+                                 theta_target=theta_ref[:, None, :])],
+          metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
+          save=lambda m: run.write_json("metrics.json", m))
       run.write_json("metrics.json", metrics)
       run.write_csv("summary.csv", rows)
       st.note = "recording.npz, scenarios.npz, metrics.json, summary.csv"

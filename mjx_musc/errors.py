@@ -19,3 +19,8 @@ class NonFiniteRolloutError(FloatingPointError):
     where = f" in {context}" if context else ""
     super().__init__(f"non-finite values{where}: {len(self.scenarios)} scenario(s) "
                      f"[{shown}] in signals {sorted(set(self.signals))}")
+
+
+class PhysicsSanityError(RuntimeError):
+  """The simulated body does nothing meaningful (muscles without force, tensions at the
+  motor limit, an arm that does not follow its commands): :mod:`mjx_musc.sanity`."""

@@ -42,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import datasets, human, mae, plotting, scenarios, simulate
+from mjx_musc import datasets, human, mae, plotting, sanity, scenarios, simulate
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import (MAECtrlConfig, MAEDataConfig, MAERunConfig, parse_config, to_yaml,
                              validate_mae)
@@ -293,6 +293,11 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
         "realism": ds.metadata["realism"]}
     st.note = (f"{len(ds)} samples; train/val/test {len(train_ds)}/{len(val_ds)}/"
                f"{len(test_ds)}; data_*.npz")
+    # No posture targets here (the data's postures are what the MAE learns): tensions only.
+    sanity.record_sanity(
+        [sanity.physics_sanity(ds.f, body.unit["motor_tension_limit"], what="MAE data")],
+        metrics=metrics, say=progress.say, mjcf=body.config.mjcf,
+        save=lambda m: run.write_json("metrics.json", m))
 
   analytic = _analytic_training_samples(body, data.analytic_samples, seed + 1)
   fit_ds = train_ds if analytic is None else datasets.concatenate([train_ds, analytic])

@@ -47,10 +47,11 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import compensation, plotting, runs, simulate, teaching
+from mjx_musc import compensation, plotting, runs, sanity, simulate, teaching
 from mjx_musc.body import Body
 from mjx_musc.comparison import (LIMITER_LABELS, _stage_count, body_model_for, e_table,
-                                 load_setup, nonfinite_teachings, teaching_pushes)
+                                 load_setup, nonfinite_teachings, physics_reports,
+                                 teaching_pushes)
 from mjx_musc.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
                              validate_sweep)
 from mjx_musc.demo import Progress, enable_compilation_cache
@@ -325,6 +326,9 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
                              "rollout_programs_compiled":
                                  simulate.rollout_programs_compiled() - compiled0}
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
+      sanity.record_sanity(physics_reports(result, setup.body), metrics=metrics,
+                           say=progress.say, mjcf=cfg.body.mjcf,
+                           save=lambda m: run.write_json("metrics.json", m))
 
     with progress.stage("table", "sweep table, per-teaching E") as st:
       valid, excluded = valid_teachings(result, names, limiter)

@@ -478,6 +478,7 @@ class TeachingResult:
       ``l_data``, ``f`` = ``f_data``, ``theta`` = ``θ_data``).
     original_theta: ``(L, T, n_joints)`` the original motion without force (teaching
       commands, the limiter setting of ``L``), rad.
+    original_tension: ``(L, T, n)`` its true tensions, N.
     terms: compensation terms, leaves ``(L, N, T, ...)``.
     theta_rep: ``(L, N, M, T, n_joints)`` reproductions, rad.
     tension_rep: ``(L, N, M, T, n)`` true tensions in reproduction, N.
@@ -489,6 +490,7 @@ class TeachingResult:
   limiter_enabled: np.ndarray
   teaching: dict[str, np.ndarray]
   original_theta: np.ndarray
+  original_tension: np.ndarray
   terms: compensation.CompensationTerms
   theta_rep: np.ndarray
   tension_rep: np.ndarray
@@ -538,6 +540,7 @@ def teach_and_reproduce(
   first = lambda tree: jax.tree.map(lambda x: x[0], tree)
   return res.replace(original=res.original.replace(l_ref=res.original.l_ref[0]),
                      teaching=first(res.teaching), original_theta=res.original_theta[0],
+                     original_tension=res.original_tension[0],
                      terms=first(res.terms), theta_rep=res.theta_rep[0],
                      tension_rep=res.tension_rep[0], error=first(res.error))
 
@@ -624,6 +627,7 @@ def sweep_teach_and_reproduce(
       original=original, limiter_enabled=lim,
       teaching={k: shape(v, n_pt, n_lim, n_teach) for k, v in teach.items()},
       original_theta=shape(orig["theta"], n_pt, n_lim),
+      original_tension=shape(orig["tension"], n_pt, n_lim),
       terms=jax.tree.map(lambda x: shape(np.asarray(x), n_pt, n_lim, n_teach), terms),
       theta_rep=theta_rep, tension_rep=shape(out["tension"], n_pt, n_lim, n_teach, n_meth),
       error=jax.tree.map(np.asarray, error), seconds=seconds)
