@@ -25,6 +25,10 @@ run:
   #   mjx-musc -m experiment.seed=0,1,2 hydra.sweep.dir=runs/multirun/s1 run.resume=true
   # (only once no job of that sweep is still running).
   resume: false
+  # What a failed physics check does (mjx_musc.sanity: muscles without force, tensions at
+  # the motor limit, an arm that neither holds nor follows its commands): fail stops the
+  # run (exit 3, FAILED); warn prints it, keeps it in metrics.json and goes on.
+  physics_check: fail
 
 hydra:
   # The run directory is made by mjx_musc.runs, not by Hydra: Hydra writes nothing to

@@ -173,10 +173,22 @@ def names_of(m: mujoco.MjModel, obj: mujoco.mjtObj) -> list[str]:
   return [mujoco.mj_id2name(m, obj, k) or "" for k in range(getattr(m, _OBJ_COUNT[obj]))]
 
 
+def site_names_for_people(m: mujoco.MjModel) -> list[str]:
+  """Every site's name, those no tendon passes through first (a hand, a fingertip, a pen
+  tip: where a human pushes or a path is recorded), then the tendons' via points."""
+  names = names_of(m, mujoco.mjtObj.mjOBJ_SITE)
+  on_tendon = {int(i) for i in np.asarray(m.wrap_objid)[
+      np.asarray(m.wrap_type) == int(mujoco.mjtWrap.mjWRAP_SITE)]}
+  return ([n for i, n in enumerate(names) if i not in on_tendon]
+          + [n for i, n in enumerate(names) if i in on_tendon])
+
+
 def _name_id(m: mujoco.MjModel, obj: mujoco.mjtObj, name: str, field: str, kind: str) -> int:
   i = mujoco.mj_name2id(m, obj, name)
   if i < 0:
-    raise unknown_name(field, kind, name, names_of(m, obj))
+    options = (site_names_for_people(m) if obj == mujoco.mjtObj.mjOBJ_SITE
+               else names_of(m, obj))
+    raise unknown_name(field, kind, name, options)
   return i
 
 

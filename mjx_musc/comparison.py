@@ -458,7 +458,8 @@ def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress
   if loaded is None:
     loaded, trained, _ = train_body_model(run, setup.body, setup.params, exp.mae.data,
                                           exp.mae.network, cfg.controller, seed=exp.seed,
-                                          progress=progress)
+                                          progress=progress,
+                                          physics_check=cfg.run.physics_check)
     metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
   else:
     metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
@@ -541,7 +542,7 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
                              "physics_steps_per_s": steps / max(run_s, 1e-9)}
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
       sanity.record_sanity(physics_reports(result, body), metrics=metrics, say=progress.say,
-                           mjcf=cfg.body.mjcf,
+                           mjcf=cfg.body.mjcf, fail=cfg.run.physics_check == "fail",
                            save=lambda m: run.write_json("metrics.json", m))
 
     with progress.stage("table", "E table, per-teaching E, arrays") as st:

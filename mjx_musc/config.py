@@ -99,12 +99,16 @@ class RunDirConfig:
       is the same run (its ``config.yaml`` equals this one outside ``run``; another run
       there is an error), a partial one is emptied and run again
       (:func:`mjx_musc.runs.completed_run`, :func:`mjx_musc.runs.prepare_run_dir`).
+    physics_check: ``fail`` (a run whose physics check fails stops, exit 3:
+      :mod:`mjx_musc.sanity`) or ``warn`` (it goes on, the failure printed and in
+      ``metrics.json``; e.g. a deliberately poor body model in a plumbing test).
   """
 
   dir: str | None = None
   root: str = "runs"
   jax_cache_dir: str | None = None
   resume: bool = False
+  physics_check: str = "fail"
 
 
 @dataclasses.dataclass
@@ -951,6 +955,9 @@ def _check_common(cfg: _RunConfigBase) -> None:
     raise ConfigError("run.root must not be empty")
   if cfg.run.dir is not None and not cfg.run.dir:
     raise ConfigError("run.dir must be null or a path, got ''")
+  if cfg.run.physics_check not in ("fail", "warn"):
+    raise ConfigError(f"run.physics_check must be 'fail' or 'warn', got "
+                      f"{cfg.run.physics_check!r}")
 
 
 def _range_pair(where: str, pair: Sequence[float], *, strict_low: bool) -> None:

@@ -310,7 +310,8 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
                                  what="held postures", theta=rec.theta,
                                  theta_target=theta_ref[:, None, :])],
           metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
-          save=lambda m: run.write_json("metrics.json", m))
+          save=lambda m: run.write_json("metrics.json", m),
+          fail=cfg.run.physics_check == "fail")
       run.write_json("metrics.json", metrics)
       run.write_csv("summary.csv", rows)
       st.note = "recording.npz, scenarios.npz, metrics.json, summary.csv"

@@ -26,7 +26,7 @@ from flax import struct
 from mujoco import mjx
 
 from mjx_musc import scenarios
-from mjx_musc.body import Body, names_of, unknown_name
+from mjx_musc.body import Body, names_of, site_names_for_people, unknown_name
 from mjx_musc.errors import ConfigError
 
 Array = jax.Array
@@ -55,7 +55,7 @@ def site_ids(body: Body, sites: Sequence[str], field: str = "ik.sites") -> tuple
   out = []
   for s in sites:
     if s not in names:
-      raise unknown_name(field, "site", s, names)
+      raise unknown_name(field, "site", s, site_names_for_people(body.mj_model))
     out.append(names.index(s))
   return tuple(out)
 

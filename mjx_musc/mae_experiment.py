@@ -263,7 +263,7 @@ def _collect(body: Body, params: SimParams, d: MAEDataConfig, controller: Contro
 
 def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataConfig,
                      network: mae.MAEConfig, controller: ControllerConfig, *, seed: int,
-                     progress: Progress
+                     progress: Progress, physics_check: str = "fail"
                      ) -> tuple[mae.MAEModel, dict[str, Any], tuple[datasets.Dataset, ...]]:
   """Stages *collect*, *train* and *evaluate* of the MAE experiment, into ``run``.
 
@@ -297,7 +297,7 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
     sanity.record_sanity(
         [sanity.physics_sanity(ds.f, body.unit["motor_tension_limit"], what="MAE data")],
         metrics=metrics, say=progress.say, mjcf=body.config.mjcf,
-        save=lambda m: run.write_json("metrics.json", m))
+        save=lambda m: run.write_json("metrics.json", m), fail=physics_check == "fail")
 
   analytic = _analytic_training_samples(body, data.analytic_samples, seed + 1)
   fit_ds = train_ds if analytic is None else datasets.concatenate([train_ds, analytic])
@@ -368,7 +368,7 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
 
     model, trained, (train_ds, _, test_ds) = train_body_model(
         run, body, params, exp.data, exp.network, cfg.controller, seed=exp.seed,
-        progress=progress)
+        progress=progress, physics_check=cfg.run.physics_check)
     metrics.update(trained)
 
     nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))

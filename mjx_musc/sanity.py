@@ -163,23 +163,32 @@ def check_sanity(reports: Sequence[dict[str, Any]], mjcf: str) -> None:
   """
   failed = [r for r in reports if r["failures"]]
   if failed:
-    why = "; ".join(f"{r['what']}: {', '.join(r['failures'])}" for r in failed)
     raise PhysicsSanityError(
-        f"the simulated body does not behave ({why}). Nothing was tabulated. Check the "
-        f"MJCF {mjcf} (muscle tendons, masses, joint ranges), body.unit and the "
-        "controller; `mjx-musc experiment=demo` on the same body shows the muscles' "
-        "tensions and the posture errors")
+        f"the simulated body does not behave ({_why(failed)}). Nothing was tabulated. "
+        f"Check the MJCF {mjcf} (muscle tendons, masses, joint ranges), body.unit, the "
+        "controller and the body model (an MAE whose CTRL misses its targets drives the "
+        "original motion astray: its EST/CTRL errors are in metrics.json); `mjx-musc "
+        "experiment=demo` on the same body shows the muscles' tensions and posture errors; "
+        "run.physics_check=warn goes on regardless")
+
+
+def _why(failed: Sequence[dict[str, Any]]) -> str:
+  return "; ".join(f"{r['what']}: {', '.join(r['failures'])}" for r in failed)
 
 
 def record_sanity(reports: Sequence[dict[str, Any]], *, metrics: dict[str, Any],
                   say: Callable[[str], None], mjcf: str,
-                  save: Callable[[dict[str, Any]], Any]) -> None:
-  """Print the reports, add them to ``metrics["physics_check"]``, and where one failed
-  save ``metrics`` (the run's ``metrics.json``, for inspection) and raise
-  :class:`PhysicsSanityError`."""
+                  save: Callable[[dict[str, Any]], Any], fail: bool = True) -> None:
+  """Print the reports and add them to ``metrics["physics_check"]``; where one failed and
+  ``fail`` (``run.physics_check=fail``), save ``metrics`` (the run's ``metrics.json``, for
+  inspection) and raise :class:`PhysicsSanityError`, else say so and go on."""
   metrics.setdefault("physics_check", []).extend(reports)
   for r in reports:
     say("      " + format_sanity(r))
-  if any(r["failures"] for r in reports):
+  failed = [r for r in reports if r["failures"]]
+  if failed and fail:
     save(metrics)
     check_sanity(reports, mjcf)
+  elif failed:
+    say(f"      WARNING: the physics check failed ({_why(failed)}); going on "
+        "(run.physics_check=warn): the results below may be meaningless")

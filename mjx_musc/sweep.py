@@ -328,7 +328,8 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
       sanity.record_sanity(physics_reports(result, setup.body), metrics=metrics,
                            say=progress.say, mjcf=cfg.body.mjcf,
-                           save=lambda m: run.write_json("metrics.json", m))
+                           save=lambda m: run.write_json("metrics.json", m),
+                           fail=cfg.run.physics_check == "fail")
 
     with progress.stage("table", "sweep table, per-teaching E") as st:
       valid, excluded = valid_teachings(result, names, limiter)

@@ -762,7 +762,8 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
                                  theta=res.theta[:, 0], theta_target=res.original.theta_ref),
            sanity.physics_sanity(res.tension[:, 1], limit, what="teachings")],
           metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
-          save=lambda m: run.write_json("metrics.json", m))
+          save=lambda m: run.write_json("metrics.json", m),
+          fail=cfg.run.physics_check == "fail")
 
     with progress.stage("table", "task metrics, tables, arrays") as st:
       bad, excluded = nonfinite_variations(res)

@@ -40,8 +40,10 @@ MOTION = ["experiment.batch_size=5", "experiment.motion.duration=4.0",
           f"experiment.motion.waypoints=[{START},[0.4,0.85,0.85,0.6,0.3]]",
           "experiment.motion.times=[1.0,3.0]", "experiment.teaching.n_pushes=1",
           "experiment.teaching.push_duration=[3.0,4.0]"]
-#: A tiny MAE (the tests' TINY_MAE): seconds to train, poor on purpose.
-TINY_MAE = ["experiment.mae.data.n_scenarios=6", "experiment.mae.data.n_keyframes=2",
+#: A tiny MAE (the tests' TINY_MAE): seconds to train, poor on purpose — so poor that its
+#: CTRL drives the original motion some 77° from θ_ref (default arm, 2026-12-17), which the
+#: physics check calls meaningless: it warns instead of stopping these plumbing runs.
+TINY_MAE = ["run.physics_check=warn", "experiment.mae.data.n_scenarios=6", "experiment.mae.data.n_keyframes=2",
             "experiment.mae.data.batch_size=3", "experiment.mae.data.keyframes_per_target=1",
             "experiment.mae.data.move_keyframes=1", "experiment.mae.data.n_pushes=2",
             "experiment.mae.data.split=[0.5,0.17,0.33]",

@@ -150,7 +150,8 @@ def test_demo_holds_postures_with_sane_tensions(tmp_path):
 
 def test_wrong_site_names_the_assets_sites():
   """The default ``force_site: hand`` does not exist here: the error names the field,
-  the name, and sites that do exist; a near miss gets the right one suggested."""
+  the name, and sites that do exist (those on no tendon first); a near miss gets the right
+  one suggested."""
   sites = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, i)
            for m in [mujoco.MjModel.from_xml_path(str(ASSET))] for i in range(m.nsite)}
   assert {"wrist", "fingertip"} <= sites and "hand" not in sites
@@ -160,6 +161,8 @@ def test_wrong_site_names_the_assets_sites():
   assert msg.startswith("body.force_site: unknown site 'hand'")
   listed = msg.split("the model's sites: ")[1].split(", … (")[0].split(", ")
   assert listed and set(listed) <= sites
+  # The sites no tendon passes through come first: where a human could push.
+  assert {"wrist", "fingertip"} <= set(listed) and not listed[0].startswith(("o_", "i_"))
   assert f"({len(sites)} in all)" in msg
   with pytest.raises(ConfigError, match=r"body.force_site: unknown site 'finger_tip' "
                                         r"\(did you mean fingertip\?\)"):

@@ -109,3 +109,24 @@ def test_the_silent_wrong_physics_ends_the_run(tmp_path, monkeypatch, capsys):
   assert not (run / "summary.csv").exists()  # never a table
   report = json.loads((run / "metrics.json").read_text())["physics_check"][0]
   assert report["failures"] and report["what"] == "held postures"
+  # run.physics_check=warn goes on (same shapes: no new compile) and keeps the verdict.
+  monkeypatch.setattr(sys, "argv", sys.argv[:-3] + ["run.dir=warned", "run.physics_check=warn"]
+                      + sys.argv[-2:])
+  cli.main()
+  out = capsys.readouterr().out
+  assert "WARNING: the physics check failed (held postures: " in out and "max f N" in out
+  assert runs.is_complete(tmp_path / "warned")
+  kept = json.loads((tmp_path / "warned" / "metrics.json").read_text())["physics_check"]
+  assert kept[0]["failures"] == report["failures"]
+
+
+def test_bad_physics_check_setting(tmp_path, monkeypatch, capsys):
+  monkeypatch.chdir(tmp_path)
+  monkeypatch.setattr(sys, "argv", ["mjx-musc", "experiment=demo", "run.physics_check=maybe",
+                                    "hydra/job_logging=none", "hydra/hydra_logging=none"])
+  with pytest.raises(SystemExit) as info:
+    cli.main()
+  assert info.value.code == 2
+  err = capsys.readouterr().err
+  assert "run.physics_check must be 'fail' or 'warn', got 'maybe'" in err
+  assert not list(tmp_path.rglob(runs.COMPLETE))
