@@ -187,14 +187,19 @@ def test_bring_your_own_mjcf(byo_path):
   m = b.mj_model
   assert m.nu == 3 and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "old") < 0
   assert b.unit["grommet_k1"].tolist() == [1.5e4, 2.0e4, 1.5e4]
-  # It simulates: hold the link at 30° for 1 s.
+  rec = _hold_the_link_at_30_degrees(b)  # it simulates
+  assert rec.site_pos.shape == (1, 5, 1, 3)
+
+
+def _hold_the_link_at_30_degrees(b: mm.Body) -> mm.Recording:
+  """1 s holding the one-joint link at 30°; asserts it gets there within 2°."""
   p = mm.sim_params(b, realism=mm.RealismConfig(enabled=False))
   sc = scenarios.hold_scenarios(b, p, jnp.deg2rad(jnp.array([[30.0]])), 5)
   rec = mm.batch_rollout(b.mjx_model, mm.initial_data(b), mm.broadcast_params(p, 1), sc,
                          mm.rollout_spec(b, 5))
   mm.check_finite(rec)
   assert abs(float(rec.theta[0, -1, 0]) - np.deg2rad(30.0)) < np.deg2rad(2.0)
-  assert rec.site_pos.shape == (1, 5, 1, 3)
+  return rec
 
 
 # A third-party model's defaults: every actuator class an MJCF may give its tendons. Actuators
@@ -240,13 +245,8 @@ def test_muscle_actuators_ignore_the_mjcf_defaults(tmp_path):
   mujoco.mj_forward(m, d)
   np.testing.assert_array_equal(d.actuator_force[aid], [-3.0, -40.0, -250.0])
   # And the muscles pull: the link holds 30° for 1 s as it does without the defaults.
-  prm = mm.sim_params(b, realism=mm.RealismConfig(enabled=False))
-  sc = scenarios.hold_scenarios(b, prm, jnp.deg2rad(jnp.array([[30.0]])), 5)
-  rec = mm.batch_rollout(b.mjx_model, mm.initial_data(b), mm.broadcast_params(prm, 1), sc,
-                         mm.rollout_spec(b, 5))
-  mm.check_finite(rec)
-  assert abs(float(rec.theta[0, -1, 0]) - np.deg2rad(30.0)) < np.deg2rad(2.0)
-  assert float(np.asarray(rec.tension).max()) > 1.0  # they pull
+  rec = _hold_the_link_at_30_degrees(b)
+  assert float(np.asarray(rec.tension).max()) > 1.0
 
 
 @pytest.mark.parametrize("field, value, match", [
