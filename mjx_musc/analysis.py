@@ -357,13 +357,15 @@ def teaching_joint_angles_figure(run: ComparisonRun, teaching: int, limiter: str
 
 def teaching_summary(run: ComparisonRun, teaching: int) -> list[dict[str, Any]]:
   """One teaching's rows of ``E_per_teaching.csv`` (limiter × method: ``E_deg``, the
-  per-joint ``E``, the largest push, how far the teaching moved the arm), ranked."""
+  per-joint ``E``, the largest push, how far the teaching moved the arm), ranked (ties
+  share a rank: :func:`mjx_musc.comparison.tie_ranks`)."""
   k = _check_teaching(run, teaching)
   rows = select(run.per_teaching, teaching=k)
   for label in run.limiter_labels:
-    block = sorted((r for r in rows if r["limiter"] == label), key=lambda r: r["E_deg"])
-    for rank, r in enumerate(block, 1):
-      r["rank"] = rank
+    block = [r for r in rows if r["limiter"] == label]
+    ranks = comparison.tie_ranks({r["method"]: r["E_deg"] for r in block})
+    for r in block:
+      r["rank"] = ranks[r["method"]]  # ties (the same E to 3 decimals) share a rank
   return rows
 
 

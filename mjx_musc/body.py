@@ -174,11 +174,13 @@ def names_of(m: mujoco.MjModel, obj: mujoco.mjtObj) -> list[str]:
 
 
 def site_names_for_people(m: mujoco.MjModel) -> list[str]:
-  """Every site's name, those no tendon passes through first (a hand, a fingertip, a pen
-  tip: where a human pushes or a path is recorded), then the tendons' via points."""
+  """Every site's name, those no tendon uses first (a hand, a fingertip, a pen tip: where
+  a human pushes or a path is recorded), then the tendons' via points and side sites."""
   names = names_of(m, mujoco.mjtObj.mjOBJ_SITE)
-  on_tendon = {int(i) for i in np.asarray(m.wrap_objid)[
-      np.asarray(m.wrap_type) == int(mujoco.mjtWrap.mjWRAP_SITE)]}
+  kind = np.asarray(m.wrap_type)
+  geom_wrap = (kind == int(mujoco.mjtWrap.mjWRAP_SPHERE)) | (kind == int(mujoco.mjtWrap.mjWRAP_CYLINDER))
+  on_tendon = ({int(i) for i in np.asarray(m.wrap_objid)[kind == int(mujoco.mjtWrap.mjWRAP_SITE)]}
+               | {int(i) for i in np.asarray(m.wrap_prm)[geom_wrap] if i >= 0})  # side sites
   return ([n for i, n in enumerate(names) if i not in on_tendon]
           + [n for i, n in enumerate(names) if i in on_tendon])
 

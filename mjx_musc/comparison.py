@@ -29,7 +29,7 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import jax
@@ -98,22 +98,38 @@ def identical_commands(methods: Sequence[compensation.Method],
   return out
 
 
-def tie_ranks(means: Mapping[str, float], identical: set[frozenset[str]] = frozenset(), *,
+def tie_ranks(means: Mapping[str, float], identical: Collection[frozenset[str]] = (), *,
               decimals: int = 3) -> dict[str, int]:
-  """Rank 1 = smallest mean; tied methods share the rank of the first of them.
+  """Rank 1 = smallest mean; tied methods share the rank of the best of them.
 
-  Two methods adjacent in the order tie when their means print the same to ``decimals``
-  (the table's precision) or their commands are identical (``identical``); a NaN mean
-  ranks last.
+  Methods tie when their commands are identical (``identical``, whatever rounding did to
+  their means) or when they are adjacent in the order with means that print the same to
+  ``decimals`` (the table's precision); ties are transitive (groups). A NaN mean ranks
+  last.
   """
   order = sorted(means, key=lambda k: (np.isnan(means[k]), means[k]))
+  group = {name: {name} for name in order}
+
+  def join(a: str, b: str) -> None:
+    merged = group[a] | group[b]
+    for name in merged:
+      group[name] = merged
+
+  for pair in identical:
+    a, b = tuple(pair)
+    if a in group and b in group:
+      join(a, b)
+  for prev, name in zip(order, order[1:]):
+    if np.isfinite(means[name]) and f"{means[prev]:.{decimals}f}" == f"{means[name]:.{decimals}f}":
+      join(prev, name)
   ranks: dict[str, int] = {}
-  for i, name in enumerate(order):
-    prev = order[i - 1] if i else None
-    tied = prev is not None and (
-        frozenset((prev, name)) in identical
-        or (np.isfinite(means[name]) and f"{means[prev]:.{decimals}f}" == f"{means[name]:.{decimals}f}"))
-    ranks[name] = ranks[prev] if tied else i + 1
+  best = lambda g: min(order.index(n) for n in g)
+  groups = sorted({frozenset(g) for g in group.values()}, key=best)
+  rank = 1
+  for g in groups:
+    for name in g:
+      ranks[name] = rank
+    rank += len(g)
   return ranks
 
 
@@ -219,6 +235,7 @@ def ranking(rows: Sequence[Mapping[str, Any]], limiter: str) -> str:
   a rank (:func:`tie_ranks`) are joined by ``≈``, e.g. ``ALL ≈ W-HS > W-S > …``."""
   block = sorted((r for r in rows if r["limiter"] == limiter),
                  key=lambda r: (r["rank"], np.isnan(r["mean_deg"]), r["mean_deg"]))
+  # Members of a group share its rank and stand together (groups are ranked by their best).
   out = block[0]["method"] if block else ""
   for prev, r in zip(block, block[1:]):
     out += (" ≈ " if r["rank"] == prev["rank"] else " > ") + r["method"]
@@ -354,14 +371,21 @@ def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
   return bad, where
 
 
-def physics_reports(result: teaching.TeachingResult, body: Body) -> list[dict[str, Any]]:
-  """The physics check (:mod:`mjx_musc.sanity`) of the original motion (against
-  ``θ_ref``) and of the teachings' tensions; a ``P`` axis of sweep points is pooled."""
-  limit = body.unit["motor_tension_limit"]
-  return [sanity.physics_sanity(result.original_tension, limit, what="original motion",
-                                theta=result.original_theta,
-                                theta_target=result.original.theta_ref),
-          sanity.physics_sanity(result.teaching["tension"], limit, what="teachings")]
+def physics_reports(body: Body, *, original_tension: np.ndarray, original_theta: np.ndarray,
+                    theta_ref: np.ndarray, teaching_tension: np.ndarray
+                    ) -> list[dict[str, Any]]:
+  """The physics check (:mod:`mjx_musc.sanity`) of a protocol run: the original motion
+  against ``θ_ref`` and the teachings' tensions.
+
+  Args:
+    original_tension: ``(..., T, n)`` N; original_theta: ``(..., T, n_joints)`` rad.
+    theta_ref: ``(T, n_joints)`` rad; teaching_tension: ``(..., T, n)`` N.
+  """
+  limit, names = body.unit["motor_tension_limit"], body.spec.muscle_names
+  return [sanity.physics_sanity(original_tension, limit, what="original motion",
+                                theta=original_theta, theta_target=theta_ref,
+                                muscle_names=names),
+          sanity.physics_sanity(teaching_tension, limit, what="teachings", muscle_names=names)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -459,7 +483,9 @@ def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress
     loaded, trained, _ = train_body_model(run, setup.body, setup.params, exp.mae.data,
                                           exp.mae.network, cfg.controller, seed=exp.seed,
                                           progress=progress,
-                                          physics_check=cfg.run.physics_check)
+                                          physics_check=cfg.run.physics_check,
+                                          save_failed=lambda m: run.write_json(
+                                              "metrics.json", {**metrics, "mae": m}))
     metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
   else:
     metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
@@ -541,7 +567,10 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
                              # compiles included
                              "physics_steps_per_s": steps / max(run_s, 1e-9)}
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
-      sanity.record_sanity(physics_reports(result, body), metrics=metrics, say=progress.say,
+      sanity.record_sanity(physics_reports(
+          body, original_tension=result.original_tension, original_theta=result.original_theta,
+          theta_ref=result.original.theta_ref, teaching_tension=result.teaching["tension"]),
+                           metrics=metrics, say=progress.say,
                            mjcf=cfg.body.mjcf, fail=cfg.run.physics_check == "fail",
                            save=lambda m: run.write_json("metrics.json", m))
 

@@ -306,9 +306,12 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
           "scenarios": rows,
       }
       sanity.record_sanity(
-          [sanity.physics_sanity(rec.tension, body.unit["motor_tension_limit"],
-                                 what="held postures", theta=rec.theta,
-                                 theta_target=theta_ref[:, None, :])],
+          [sanity.physics_sanity(
+              rec.tension, body.unit["motor_tension_limit"], what="held postures",
+              theta=rec.theta, theta_target=theta_ref[:, None, :],
+              # A push's deflection is what the demo shows, not a posture error.
+              posture_samples=np.linalg.norm(np.asarray(rec.external_force), axis=-1) < 0.5,
+              muscle_names=body.spec.muscle_names)],
           metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
           save=lambda m: run.write_json("metrics.json", m),
           fail=cfg.run.physics_check == "fail")

@@ -34,7 +34,7 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import jax
@@ -263,18 +263,23 @@ def _collect(body: Body, params: SimParams, d: MAEDataConfig, controller: Contro
 
 def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataConfig,
                      network: mae.MAEConfig, controller: ControllerConfig, *, seed: int,
-                     progress: Progress, physics_check: str = "fail"
+                     progress: Progress, physics_check: str = "fail",
+                     save_failed: Callable[[dict[str, Any]], Any] | None = None
                      ) -> tuple[mae.MAEModel, dict[str, Any], tuple[datasets.Dataset, ...]]:
   """Stages *collect*, *train* and *evaluate* of the MAE experiment, into ``run``.
 
   Collects rollouts of the simulated arm (``params``), splits them by rollout into
   ``data_{train,val,test}.npz``, trains the MAE on the training rollouts plus
   ``data.analytic_samples`` nominal-model samples (``checkpoint/``, ``loss_curves.*``)
-  and measures EST / ``h_l`` / ``h_f`` on the test rollouts.
+  and measures EST / ``h_l`` / ``h_f`` on the test rollouts. The collected data's
+  tensions go through the physics check (:mod:`mjx_musc.sanity`): with
+  ``physics_check="fail"`` a failure raises :class:`~mjx_musc.errors.PhysicsSanityError`
+  after ``save_failed`` wrote the metrics so far (the caller's ``metrics.json``; default:
+  these metrics alone).
 
   Returns:
     ``(model, metrics, (train, val, test))`` with ``metrics`` keys ``data``,
-    ``training``, ``test``.
+    ``physics_check``, ``training``, ``test``.
   """
   metrics: dict[str, Any] = {}
   with progress.stage("collect", f"collecting {data.n_scenarios} rollouts") as st:
@@ -296,8 +301,8 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
     # No posture targets here (the data's postures are what the MAE learns): tensions only.
     sanity.record_sanity(
         [sanity.physics_sanity(ds.f, body.unit["motor_tension_limit"], what="MAE data")],
-        metrics=metrics, say=progress.say, mjcf=body.config.mjcf,
-        save=lambda m: run.write_json("metrics.json", m), fail=physics_check == "fail")
+        metrics=metrics, say=progress.say, mjcf=body.config.mjcf, fail=physics_check == "fail",
+        save=save_failed or (lambda m: run.write_json("metrics.json", m)))
 
   analytic = _analytic_training_samples(body, data.analytic_samples, seed + 1)
   fit_ds = train_ds if analytic is None else datasets.concatenate([train_ds, analytic])
@@ -368,7 +373,8 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
 
     model, trained, (train_ds, _, test_ds) = train_body_model(
         run, body, params, exp.data, exp.network, cfg.controller, seed=exp.seed,
-        progress=progress, physics_check=cfg.run.physics_check)
+        progress=progress, physics_check=cfg.run.physics_check,
+        save_failed=lambda m: run.write_json("metrics.json", {**metrics, **m}))
     metrics.update(trained)
 
     nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))

@@ -10,17 +10,19 @@ run directory marked ``FAILED``, never a table) where they are meaningless.
 Measured over ``S`` samples (rollouts × keyframes):
 
 * ``at_limit_fraction``: share of (sample, muscle) tensions ``f ≥ 0.98 f_lim`` (the
-  motor's tension limit, where it back-drives);
+  motor's tension limit, where it back-drives), and the largest share of one muscle
+  (``muscle_at_limit_max_fraction``, ``muscle_at_limit_max``);
 * ``slack_fraction``: share of (sample, muscle) tensions ``f < 1 N``;
 * ``posture_error_mean_deg`` / ``_max_deg``: ``‖θ − θ_target‖₂`` over joints, where a
-  target exists (the original motion's ``θ_ref``, the held posture);
+  target exists (the original motion's ``θ_ref``, the held posture), over the samples
+  judged (``posture_samples``: the demo's without a push);
 * ``following_r2``: how much of the targets' spread the arm follows, the coefficient of
   determination ``R² = 1 − Σ‖θ − θ_target‖² / Σ‖θ_target − mean(θ_target)‖²`` over samples
   (1: on target; ≤ 0: the commands do not move the arm where they point; NaN where the
   targets do not vary).
 
 Thresholds (:class:`SanityThresholds`): the run fails when most tensions are at the
-limit (> 50 %), when the muscles produce (almost) no force (> 95 % slack), when the
+limit (> 50 %) or one muscle is at the limit in most samples (> 50 %), when the muscles produce (almost) no force (> 95 % slack), when the
 arm is more than 20° off its targets on average, or when it does not follow its commands
 at all (``R² < 0`` with a mean posture error above 10°); it warns (printed, in
 ``metrics.json``) above 5 % at the limit, 50 % slack, or a mean posture error of 5°.
@@ -46,6 +48,9 @@ class SanityThresholds:
 
   Attributes:
     fail_at_limit: largest share of tensions at the motor limit.
+    fail_muscle_at_limit: largest share of samples one muscle may spend at the limit
+      (antagonists go slack, so a broken model's pinned muscles are a minority of all
+      tensions).
     fail_slack: largest share of slack tensions.
     fail_posture_error_deg: largest mean posture error, degrees (the arm neither holds
       nor follows its commands; a working arm is a few degrees off).
@@ -58,6 +63,7 @@ class SanityThresholds:
   """
 
   fail_at_limit: float = 0.5
+  fail_muscle_at_limit: float = 0.5
   fail_slack: float = 0.95
   fail_posture_error_deg: float = 20.0
   fail_following_r2: float = 0.0
@@ -69,6 +75,8 @@ class SanityThresholds:
 
 def physics_sanity(tension: np.ndarray, motor_limit: np.ndarray | float, *, what: str,
                    theta: np.ndarray | None = None, theta_target: np.ndarray | None = None,
+                   posture_samples: np.ndarray | None = None,
+                   muscle_names: Sequence[str] | None = None,
                    thresholds: SanityThresholds = SanityThresholds()) -> dict[str, Any]:
   """The sanity report of one set of rollouts.
 
@@ -78,6 +86,10 @@ def physics_sanity(tension: np.ndarray, motor_limit: np.ndarray | float, *, what
     what: which rollouts these are (named in messages).
     theta: ``(..., n_joints)`` joint angles, rad, or ``None``.
     theta_target: the targets of ``theta``, broadcastable to it, rad.
+    posture_samples: ``theta.shape[:-1]`` booleans: the samples whose posture is judged
+      (e.g. those without a push: a push's deflection is the experiment, not an error);
+      ``None``: all.
+    muscle_names: ``(n,)`` names for the messages.
     thresholds: where to fail and warn.
 
   Returns:
@@ -95,12 +107,20 @@ def physics_sanity(tension: np.ndarray, motor_limit: np.ndarray | float, *, what
   warnings: list[str] = []
   failures: list[str] = []
   if f.size:
-    at_limit = float(np.mean(f >= AT_LIMIT_SHARE_OF_LIMIT * lim))
+    pinned = f >= AT_LIMIT_SHARE_OF_LIMIT * lim
+    at_limit = float(np.mean(pinned))
+    per_muscle = pinned.mean(0)
     slack = float(np.mean(f < SLACK_TENSION_N))
-    out.update(at_limit_fraction=at_limit, slack_fraction=slack)
+    worst = int(np.argmax(per_muscle))
+    out.update(at_limit_fraction=at_limit, slack_fraction=slack,
+               muscle_at_limit_max_fraction=float(per_muscle[worst]),
+               muscle_at_limit_max=muscle_names[worst] if muscle_names else worst)
     if at_limit > t.fail_at_limit:
       failures.append(f"{at_limit:.0%} of the tensions sit at the motor limit "
                       f"(> {t.fail_at_limit:.0%})")
+    elif per_muscle[worst] > t.fail_muscle_at_limit:
+      failures.append(f"muscle {out['muscle_at_limit_max']} sits at the motor limit in "
+                      f"{per_muscle[worst]:.0%} of the samples (> {t.fail_muscle_at_limit:.0%})")
     elif at_limit > t.warn_at_limit:
       warnings.append(f"{at_limit:.1%} of the tensions at the motor limit")
     if slack > t.fail_slack:
@@ -113,6 +133,9 @@ def physics_sanity(tension: np.ndarray, motor_limit: np.ndarray | float, *, what
     tg = np.broadcast_to(np.asarray(theta_target, np.float64), th.shape)
     th, tg = th.reshape(-1, th.shape[-1]), tg.reshape(-1, th.shape[-1])
     ok = np.isfinite(th).all(-1) & np.isfinite(tg).all(-1)
+    if posture_samples is not None:
+      ok &= np.asarray(posture_samples, bool).reshape(-1)
+    out["posture_samples"] = int(ok.sum())
     th, tg = th[ok], tg[ok]
     if th.size:
       err = np.linalg.norm(th - tg, axis=-1)
@@ -191,4 +214,32 @@ def record_sanity(reports: Sequence[dict[str, Any]], *, metrics: dict[str, Any],
     check_sanity(reports, mjcf)
   elif failed:
     say(f"      WARNING: the physics check failed ({_why(failed)}); going on "
+        "(run.physics_check=warn): the results below may be meaningless")
+
+
+def record_point_sanity(point_reports: Sequence[Sequence[dict[str, Any]]], *,
+                        metrics: dict[str, Any], say: Callable[[str], None], mjcf: str,
+                        save: Callable[[dict[str, Any]], Any], fail: bool = True) -> None:
+  """:func:`record_sanity` for a sweep: one list of reports per point.
+
+  A point may be extreme on purpose (a limiter below the motion's tensions, a strong
+  degradation), so a failing point is named (printed; ``metrics["physics_check_points"]``)
+  and the sweep goes on; it stops, as :func:`record_sanity` does, only when every point
+  fails. ``metrics["physics_check"]`` holds the first point's reports."""
+  failing = [(p, [r for r in reps if r["failures"]]) for p, reps in enumerate(point_reports)]
+  failing = [(p, f) for p, f in failing if f]
+  metrics["physics_check"] = list(point_reports[0]) if point_reports else []
+  metrics["physics_check_points"] = [{"point": p, "failures": _why(f)} for p, f in failing]
+  say(f"      physics check of {len(point_reports)} point(s): "
+      + (f"{len(failing)} failed" if failing else "all ok"))
+  for p, f in failing[:10]:
+    say(f"      WARNING: point {p}: {_why(f)}")
+  if failing and len(failing) == len(point_reports):
+    if fail:
+      save(metrics)
+      raise PhysicsSanityError(f"every sweep point fails the physics check (point 0: "
+                               f"{_why(failing[0][1])}); nothing was tabulated. Check the "
+                               f"MJCF {mjcf}, body.unit, the controller and the body model; "
+                               "run.physics_check=warn goes on regardless")
+    say("      WARNING: every point failed the physics check; going on "
         "(run.physics_check=warn): the results below may be meaningless")

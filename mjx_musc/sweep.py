@@ -326,10 +326,15 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
                              "rollout_programs_compiled":
                                  simulate.rollout_programs_compiled() - compiled0}
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
-      sanity.record_sanity(physics_reports(result, setup.body), metrics=metrics,
-                           say=progress.say, mjcf=cfg.body.mjcf,
-                           save=lambda m: run.write_json("metrics.json", m),
-                           fail=cfg.run.physics_check == "fail")
+      sanity.record_point_sanity(
+          [physics_reports(setup.body, original_tension=result.original_tension[p],
+                           original_theta=result.original_theta[p],
+                           theta_ref=result.original.theta_ref,
+                           teaching_tension=result.teaching["tension"][p])
+           for p in range(len(points))],
+          metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
+          save=lambda m: run.write_json("metrics.json", m),
+          fail=cfg.run.physics_check == "fail")
 
     with progress.stage("table", "sweep table, per-teaching E") as st:
       valid, excluded = valid_teachings(result, names, limiter)
@@ -371,11 +376,15 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
     run.write_json("metrics.json", metrics)
 
   if verbose:
-    best = {}
+    best: dict[str, dict[str, int]] = {}
+    winners: dict[tuple[str, int], list[str]] = {}
     for r in rows:
       if r["n_teachings"] == exp.n_teachings and r["rank"] == 1:
-        best.setdefault(r["limiter"], {}).setdefault(r["method"], 0)
-        best[r["limiter"]][r["method"]] += 1
+        winners.setdefault((r["limiter"], r["point"]), []).append(r["method"])
+    for (label, _), group in winners.items():  # tied winners count once, as a group
+      key = " ≈ ".join(group)
+      best.setdefault(label, {}).setdefault(key, 0)
+      best[label][key] += 1
     print()
     for label, wins in best.items():
       print(f"limiter {label}: most accurate method per point: "

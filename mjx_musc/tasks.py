@@ -43,7 +43,8 @@ from matplotlib.patches import Rectangle
 
 from mjx_musc import compensation, human, ik, mae, plotting, sanity, simulate, teaching
 from mjx_musc.body import Body, load_body, without_contacts
-from mjx_musc.comparison import body_model_for, load_checkpoint, mean_ci, muscle_mask
+from mjx_musc.comparison import (body_model_for, load_checkpoint, mean_ci, muscle_mask,
+                                 physics_reports)
 from mjx_musc.config import TaskRunConfig, parse_config, to_yaml, validate_task
 from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
@@ -756,11 +757,10 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
       metrics["rollouts"] = {"seconds": res.seconds, "rollouts": n_roll, "physics_steps": steps,
                              "physics_steps_per_s": steps / max(run_s, 1e-9)}
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in res.seconds.items())
-      limit = setup.body.unit["motor_tension_limit"]
       sanity.record_sanity(
-          [sanity.physics_sanity(res.tension[:, 0], limit, what="original motion",
-                                 theta=res.theta[:, 0], theta_target=res.original.theta_ref),
-           sanity.physics_sanity(res.tension[:, 1], limit, what="teachings")],
+          physics_reports(setup.body, original_tension=res.tension[:, 0],
+                          original_theta=res.theta[:, 0], theta_ref=res.original.theta_ref,
+                          teaching_tension=res.tension[:, 1]),
           metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
           save=lambda m: run.write_json("metrics.json", m),
           fail=cfg.run.physics_check == "fail")

@@ -83,13 +83,17 @@ def scripted_motion(body: Body, waypoints: Sequence[Sequence[float]], times: Seq
     ConfigError: for waypoints of the wrong length or outside ``[0, 1]``, or times that
       do not increase.
   """
-  w = np.asarray(waypoints, dtype=np.float64)
-  t = np.asarray(times, dtype=np.float64)
   nj = len(body.spec.joint_names)
+  expected = (f"{field}.waypoints: expected shape (W, {nj}), a list of W >= 1 postures with "
+              f"one value per joint {list(body.spec.joint_names)} (fractions of each "
+              "joint's posture range), got")
+  try:
+    w = np.asarray(waypoints, dtype=np.float64)
+  except (TypeError, ValueError):  # ragged lists, non-numbers
+    raise ConfigError(f"{expected} {waypoints!r}") from None
+  t = np.asarray(times, dtype=np.float64)
   if w.ndim != 2 or w.shape[1] != nj or w.shape[0] < 1:
-    raise ConfigError(f"{field}.waypoints: expected shape (W, {nj}), a list of W >= 1 "
-                      f"postures with one value per joint {list(body.spec.joint_names)} "
-                      f"(fractions of each joint's posture range), got shape {w.shape}")
+    raise ConfigError(f"{expected} shape {w.shape}")
   if t.shape != (w.shape[0],):
     raise ConfigError(f"{field}.times: expected {w.shape[0]} times (one per waypoint), got "
                       f"{t.shape[0] if t.ndim else t}")

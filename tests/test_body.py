@@ -281,7 +281,7 @@ def test_muscle_actuator_check_runs_the_physics(body):
     (dict(unit_overrides={"biceps": {"dyneema_k": 0.0}}), r"body.unit.dyneema_k.*biceps"),
     (dict(unit_overrides={"biceps": {"stiffnes": 1.0}}), r"unit_overrides.biceps: unknown field"),
     (dict(force_site="hnd"), r"body.force_site: unknown site 'hnd'.*hand.*the model's sites: "
-                             r"side_ant, .*, hand, pen_tip, .*\(39 in all\)"),
+                             r"side_front_low, hand, pen_tip, side_ant, .*\(39 in all\)"),
     (dict(contact_geoms=["pen2"]), r"body.contact_geoms: unknown geom.*the model's geoms: torso, "),
     (dict(posture_range={"elbow": [0, 90]}),
      r"body.posture_range: unknown joint 'elbow'.*joints: shoulder_flex, shoulder_abd, "

@@ -173,6 +173,17 @@ def test_rankings_mark_ties():
   # Without the command pairs, only the printed means decide.
   rows = comparison.e_table(E, names, [False], valid)
   assert comparison.ranking(rows, "off") == "W-HS ≈ ALL > W-ES > W-S > NONE"
+  # Identical commands tie even with another method between them (rounding): one group,
+  # ranked by its best member.
+  ranks = comparison.tie_ranks({"ALL": 1.0, "W-HE": 1.2, "W-HS": 1.4, "NONE": 2.0},
+                               {frozenset({"ALL", "W-HS"})})
+  assert ranks == {"ALL": 1, "W-HS": 1, "W-HE": 3, "NONE": 4}
+  rows = [{"limiter": "off", "method": m, "mean_deg": v, "rank": ranks[m]}
+          for m, v in {"ALL": 1.0, "W-HE": 1.2, "W-HS": 1.4, "NONE": 2.0}.items()]
+  assert comparison.ranking(rows, "off") == "ALL ≈ W-HS > W-HE > NONE"
+  # Print-equal chains are one group; NaN ranks last.
+  assert comparison.tie_ranks({"a": 1.0001, "b": 1.0003, "c": 1.0004, "d": float("nan")}) == {
+      "a": 1, "b": 1, "c": 1, "d": 4}
   # A term that is nonzero on a kept teaching separates them; one on a dropped one does not.
   terms = terms.replace(delta_l_e=zeros.copy())
   terms.delta_l_e[0, 1, 0, 0] = 1e-6

@@ -69,6 +69,42 @@ def test_an_arm_that_does_not_follow_fails_and_one_that_lags_warns():
   assert r["following_r2"] < 0 and r["failures"] == []
 
 
+def test_one_pinned_muscle_fails_and_push_samples_are_not_judged():
+  f = np.full((40, 3), 100.0)
+  f[:30, 1] = 600.0  # 75 % of one muscle's samples, 25 % of all tensions
+  r = sanity.physics_sanity(f, LIMIT, what="x", muscle_names=["a", "b", "c"])
+  assert r["at_limit_fraction"] == 0.25 and r["muscle_at_limit_max"] == "b"
+  assert r["failures"] == ["muscle b sits at the motor limit in 75% of the samples (> 50%)"]
+  # A push's deflection: judged only where no push acts.
+  tg = _targets()
+  th = tg.copy()
+  th[:30] += 1.0  # 57° off while pushed
+  quiet = np.arange(40) >= 30
+  r = sanity.physics_sanity(np.full((40, 3), 100.0), LIMIT, what="x", theta=th,
+                            theta_target=tg, posture_samples=quiet)
+  assert r["posture_samples"] == 10 and r["posture_error_max_deg"] == 0.0
+  assert r["failures"] == [] and r["warnings"] == []
+
+
+def test_a_sweep_stops_only_when_every_point_fails():
+  ok = sanity.physics_sanity(np.full((8, 3), 100.0), LIMIT, what="original motion")
+  bad = sanity.physics_sanity(np.zeros((8, 3)), LIMIT, what="original motion")
+  said, saved = [], []
+  metrics: dict = {}
+  sanity.record_point_sanity([[ok], [bad], [ok]], metrics=metrics, say=said.append, mjcf="m",
+                             save=saved.append)
+  assert not saved and metrics["physics_check"] == [ok]
+  assert [d["point"] for d in metrics["physics_check_points"]] == [1]
+  assert "1 failed" in said[0] and said[1].startswith("      WARNING: point 1: original motion")
+  with pytest.raises(mm.PhysicsSanityError, match=r"every sweep point fails"):
+    sanity.record_point_sanity([[bad], [bad]], metrics={}, say=said.append, mjcf="m",
+                               save=saved.append)
+  assert len(saved) == 1
+  sanity.record_point_sanity([[bad], [bad]], metrics={}, say=said.append, mjcf="m",
+                             save=saved.append, fail=False)
+  assert "every point failed the physics check; going on" in said[-1]
+
+
 def test_thresholds_and_nonfinite_samples():
   f = np.full((100, 1), 100.0)
   f[:10] = 600.0  # 10 % at the limit: a warning
@@ -80,9 +116,10 @@ def test_thresholds_and_nonfinite_samples():
 
 
 def test_the_silent_wrong_physics_ends_the_run(tmp_path, monkeypatch, capsys):
-  """The issue's case: a <default> muscle class inherited by the installed actuators (the
-  old loader set gain and bias only). Their ctrl moves an activation, nothing pulls; the
-  demo used to complete with 40–120° errors. Now it ends with exit 3, FAILED, no table."""
+  """A user's case: a <default> muscle class inherited by the installed actuators (the old
+  loader set gain and bias only). Their ctrl moves an activation, nothing pulls; the demo
+  completed (reported: 43–123° joint errors, tensions pinned at 600 N). Now it ends with
+  exit 3, FAILED, no table."""
   old_fields = {k: body_lib.MUSCLE_ACTUATOR_FIELDS[k]
                 for k in ("gaintype", "gainprm", "biastype", "ctrllimited", "forcelimited")}
   monkeypatch.setattr(body_lib, "MUSCLE_ACTUATOR_FIELDS", old_fields)
@@ -100,8 +137,10 @@ def test_the_silent_wrong_physics_ends_the_run(tmp_path, monkeypatch, capsys):
     cli.main()
   assert info.value.code == 3
   captured = capsys.readouterr()
+  # Measured (2026-12-17): muscle 'front' pinned in 60 % of the samples, 36° mean error.
   assert re.search(r"mjx-musc: physics check failed: the simulated body does not behave "
-                   r"\(held postures: .*(motor limit|no force|does not follow|off its targets)", captured.err)
+                   r"\(held postures: muscle front sits at the motor limit in \d+% of the "
+                   r"samples \(> 50%\), the arm is [\d.]+° off its targets on average", captured.err)
   assert "marked FAILED" in captured.err and "Traceback" not in captured.err
   assert "physics check (held postures" in captured.out and "FAILED" in captured.out
   run = tmp_path / "run"

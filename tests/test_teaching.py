@@ -35,14 +35,21 @@ def test_scripted_motion_hits_waypoints_and_holds(body):
   assert np.all(np.diff(frac[:, 0]) >= -1e-7)               # monotone between waypoints
 
 
-@pytest.mark.parametrize("w, t, field", [
-    ([[0.5] * 4], [0.0], "motion.waypoints"),
-    ([[0.5] * 5, [1.2] * 5], [0.0, 1.0], "motion.waypoints"),
-    ([[0.5] * 5, [0.5] * 5], [1.0, 1.0], "motion.times"),
-    ([[0.5] * 5, [0.5] * 5], [0.0], "motion.times"),
+JOINTS = r"\['shoulder_flex', 'shoulder_abd', 'shoulder_rot', 'elbow_flex', 'forearm_rot'\]"
+
+
+@pytest.mark.parametrize("w, t, match", [
+    ([[0.5] * 4], [0.0], rf"^experiment.motion.waypoints: expected shape \(W, 5\), a list of "
+                         rf"W >= 1 postures with one value per joint {JOINTS}.*got shape \(1, 4\)"),
+    ([[0.5] * 5, [0.5]], [0.0, 1.0], r"^experiment.motion.waypoints: expected shape \(W, 5\).*"
+                                     r"got \[\[0.5, 0.5, 0.5, 0.5, 0.5\], \[0.5\]\]"),  # ragged
+    ([[0.5] * 5, [1.2] * 5], [0.0, 1.0], rf"^experiment.motion.waypoints: values are fractions "
+                                         rf"of the posture range of the joints {JOINTS}"),
+    ([[0.5] * 5, [0.5] * 5], [1.0, 1.0], r"^experiment.motion.times must increase"),
+    ([[0.5] * 5, [0.5] * 5], [0.0], r"^experiment.motion.times: expected 2 times"),
 ])
-def test_scripted_motion_rejects_bad_waypoints(body, w, t, field):
-  with pytest.raises(ConfigError, match=field):
+def test_scripted_motion_rejects_bad_waypoints(body, w, t, match):
+  with pytest.raises(ConfigError, match=match):
     teaching.scripted_motion(body, w, t, n_keyframes=5, keyframe_period=0.2)
 
 
