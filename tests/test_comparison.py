@@ -85,8 +85,10 @@ def test_mae_run_writes_everything(mae_run):
 
 
 def test_loads_a_trained_checkpoint(mae_run, tmp_path):
+  # The tiny MAE fails the physics check (TINY_MAE): its checkpoint warns too.
   path = _run(tmp_path, "again", [f"experiment.mae.checkpoint={mae_run / 'checkpoint'}",
-                                  "experiment.methods=[ALL,THETA]", "experiment.limiter=[true]"])
+                                  "experiment.methods=[ALL,THETA]", "experiment.limiter=[true]",
+                                  "run.physics_check=warn"])
   assert not (path / "checkpoint").exists()
   rows = _table(path)
   assert [(r["limiter"], r["method"]) for r in rows] == [("on", "ALL"), ("on", "THETA")]
