@@ -194,19 +194,40 @@ def test_thousand_random_rollouts_have_no_nan(body, default_params, data0):
 
 
 def test_time_chunks_give_the_same_rollout(body, default_params):
-  """A horizon run in segments of 2 keyframes (state carried) = the whole horizon."""
+  """A horizon run in segments of 2 keyframes (state carried) = the whole horizon, up to
+  float rounding (the segments are other XLA programs than the whole horizon)."""
+  # Key 3 with the limiter on at 150 N: row 1 relaxes by Δl_e ≈ 4–19 mm, nonzero at both
+  # segment boundaries, so its carry is checked too (rows 0 and 2 stay below f_max).
+  # Key 5, used before, holds row 2's shoulder where MJX's float32 sphere wrap of the
+  # infraspinatus jumps by ≈15 µm from step to step (and for one step by 12 cm; C MuJoCo
+  # in float64 is smooth there): its tension at keyframe 2 moved by 0.16–0.73 N in chunks
+  # of 1 or 8 instead of 4 or in segments of 1–3 keyframes, by 158 N with XLA on one
+  # thread. Along key 3's rows MJX's tendon lengths stay within 1.4 µm of C MuJoCo's.
+  # Rounding spread of key 3's rows (2026-12-17, 2-core AMD EPYC; max over the pairs of
+  # 10 runs: the whole horizon in chunks of 1, 4 and 8, segments of 1, 2 and 3 keyframes,
+  # XLA_FLAGS=--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1 and
+  # --xla_cpu_enable_fast_math=false; a row's place in its chunk changes nothing):
+  # θ 4.4e-6 rad, f and tension 9.2e-3 N, Δl_e 5.3e-8 m; the tolerances are 11×, 11× and
+  # 19× that.
+  # A state not carried across segments moves some signal far more (measured on these
+  # rows): the tension the load cell reads next recomputed without its damping term,
+  # θ by 2.8e-4 rad and Δl_e by 8.9e-6 m; Δl_e, l or q̇ reset, θ by > 0.04 rad; noise
+  # drawn by the segment's own tick, f by 4.8 N.
   B, T = 3, 5
-  sc = scenarios.random_push_scenarios(jax.random.PRNGKey(5), body, default_params, B, T,
+  sc = scenarios.random_push_scenarios(jax.random.PRNGKey(3), body, default_params, B, T,
                                        max_force=40.0)
   spec = mm.rollout_spec(body, T)
-  pb = mm.broadcast_params(default_params, B)
+  p = default_params.replace(limiter=mm.paper_limiter_params(body.n_muscles, f_max=150.0))
+  pb = mm.broadcast_params(p, B)
   keep = ("theta", "f", "delta_l_e", "tension")
   whole = mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=keep)
   parts = mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=keep,
                                            time_chunk=2)
+  # The limiter holds row 1 relaxed across both boundaries (after keyframes 1 and 3).
+  assert (whole["delta_l_e"][1, [1, 3]].max(axis=-1) > 1e-3).all()
+  atol = {"theta": 5e-5, "f": 0.1, "tension": 0.1, "delta_l_e": 1e-6}  # rad, N, N, m
   for k in keep:
     assert whole[k].shape == (B, T) + whole[k].shape[2:]
-    np.testing.assert_allclose(parts[k], whole[k], rtol=1e-4,
-                               atol=1e-4 * max(1.0, np.abs(whole[k]).max()))
+    np.testing.assert_allclose(parts[k], whole[k], rtol=0, atol=atol[k], err_msg=k)
   with pytest.raises(mm.ConfigError, match="keep: unknown"):
     mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=("nope",))
