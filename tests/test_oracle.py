@@ -165,21 +165,40 @@ def test_oracle_beats_where_it_started(oracle_run):
   e_start = np.take_along_axis(z["E_methods"], start[..., None], axis=-1)[..., 0]  # (1, K)
   loss = z["loss"]
   assert np.isfinite(loss).all()
-  # The first iterate is the start method's Δl: the same E (up to float rounding between
-  # the gradient program and the methods' rollout program).
-  np.testing.assert_allclose(loss[..., 0], e_start, atol=0.05)
-  # The first Adam step (each Δl entry moves by the step size against its gradient's
-  # sign) goes downhill: the gradient through the rollout points the right way. Later
-  # iterates need not descend monotonically (E has kinks, and Adam's steps are fixed in
-  # size), so the descent keeps its best iterate, which is below the start.
-  assert (loss[..., 1] < loss[..., 0]).all(), loss
+  # The first iterate is the start method's Δl: the same E up to float rounding between
+  # the gradient program and the methods' rollout program, which a sensitive reproduction
+  # amplifies. Measured (2026-12-17, 2-core AMD EPYC CPU; this run, and it rerun with the
+  # descent in chunks of 1, the rollouts in chunks of 4, and XLA on one thread:
+  # XLA_FLAGS=--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1):
+  # teaching 0 within 8.9e-6°, teaching 1 by 2e-5°, 0.25°, 0.04° and 0.12°. So: teaching
+  # 0 tight (1e-4°, 11×), which a systematic difference between the programs (noise
+  # draws, limiter, commands) would break; every teaching within 0.75° (3×).
+  np.testing.assert_allclose(loss[..., 0, 0], e_start[..., 0], atol=1e-4)
+  np.testing.assert_allclose(loss[..., 0], e_start, atol=0.75)
+  # The descent keeps its best iterate (OracleFit.best is loss.min), and a gradient that
+  # points downhill finds one below the start within the steps (a zero or wrong-signed
+  # gradient does not; measured gains 0.064–0.35° in the four runs above). Not asserted:
+  # that the first step descends. Adam's first step moves every entry by the step size
+  # against its gradient's sign, which need not descend: on teaching 1 of this run it goes
+  # uphill (0.4467° → 0.4522°; the best iterate 0.3387°).
   assert (loss.min(-1) < loss[..., 0]).all(), loss
-  assert not z["kept_start"].any()  # here the descent's best iterate is better
-  assert (z["E"] < e_start).all(), (z["E"], e_start)
-  # Its E, measured by the methods' rollout program, is its best iterate's E up to the
-  # rounding between that program and the differentiated one, which a sensitive
-  # reproduction amplifies (0.05° on this run's second teaching, > 0.2° seen elsewhere).
-  np.testing.assert_allclose(z["E"], loss.min(-1), atol=0.25)
+  # What oracle_reproduction guarantees: the best iterate, measured again by the methods'
+  # rollout program, replaces the start only where that puts it below the start method's
+  # E; elsewhere (kept_start) the ORACLE is that method's own reproduction. Whether the
+  # descent's gain survives the other program's rounding is not guaranteed (with the
+  # rollouts in chunks of 4, teaching 1 kept its start), so neither is E < the start's E.
+  kept = z["kept_start"]
+  assert (z["E"] <= e_start).all(), (z["E"], e_start)
+  assert (z["E"][~kept] < e_start[~kept]).all(), (z["E"], e_start)
+  np.testing.assert_allclose(z["E"][kept], e_start[kept], rtol=1e-6)
+  np.testing.assert_array_equal(z["delta_l"][kept], z["delta_l_start"][kept])
+  assert int(json.loads((oracle_run / "metrics.json").read_text())["oracle"]["kept_start"]) \
+      == int(kept.sum())
+  # Its E is the smaller of the start's E and the best iterate's measured by the methods'
+  # program, so it is the descent's best loss up to the difference between the two
+  # programs' E of one Δl, kept start or not: measured up to 0.056° here (the four runs
+  # above), up to 0.25° for the first iterate; 0.75° as above.
+  np.testing.assert_allclose(z["E"], loss.min(-1), atol=0.75)
   # Its Δl is the start method's moved by Adam: most entries by some, none by more than
   # the steps' sizes add up to (about the step size each, 0.05 mm, before the decay).
   t = runs.load_npz(oracle_run / "teaching.npz")
@@ -193,8 +212,11 @@ def test_oracle_beats_where_it_started(oracle_run):
   # A muscle-based start's Δl is its sum of terms (THETA's is CTRL(θ_est) − l_ref).
   np.testing.assert_allclose(z["delta_l_start"][muscle], delta_start[muscle], atol=1e-6)
   moved_mm = 1e3 * np.abs(z["delta_l"] - z["delta_l_start"])
-  assert np.isfinite(moved_mm).all()
-  assert (moved_mm > 1e-4).mean() > 0.5 and moved_mm.max() < STEPS * 0.05
+  assert np.isfinite(moved_mm).all() and moved_mm.max() < STEPS * 0.05
+  # Where the descent's iterate is the ORACLE (not its first: loss.min < loss[0] above),
+  # most entries moved (measured: 80–95 % of them by > 1e-4 mm, in the four runs above).
+  if (~kept).any():
+    assert (moved_mm[~kept] > 1e-4).mean() > 0.5
 
 
 def test_oracle_is_never_worse_than_the_best_method_on_other_teachings(oracle_call,
@@ -255,8 +277,12 @@ def test_metrics_summarise_the_oracle(oracle_run):
   z = runs.load_npz(oracle_run / "oracle.npz")
   assert s["oracle_mean_deg"] == pytest.approx(float(z["E"].mean()), rel=1e-5)
   assert s["best_method"] in list(z["methods"])
-  assert s["oracle_mean_deg"] < s["best_method_mean_deg"]
-  assert 0 < s["oracle_share_of_ALL"] < 1
+  # Per teaching the ORACLE's E is at most its best method's, so its mean is at most the
+  # best method's mean (below it where a descent was kept), and at most ALL's.
+  assert s["oracle_mean_deg"] <= s["best_method_mean_deg"]
+  if not z["kept_start"].all():
+    assert s["oracle_mean_deg"] < s["best_method_mean_deg"]
+  assert 0 < s["oracle_share_of_ALL"] <= 1
   assert "oracle" in m["stage_s"]
 
 
