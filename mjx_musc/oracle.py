@@ -23,7 +23,8 @@ so one bad step does not poison the gradient of all earlier keyframes.
 The descent starts from the best of the methods on each teaching (THETA too: it also
 sends muscle lengths, ``Δl = CTRL(θ_est) − l_ref``) and keeps its best iterate. That
 iterate is measured by the methods' rollout function (:func:`simulate.batch_rollout_chunks`,
-its rows in another batch layout, so equal up to float rounding, ≈ 0.02° of ``E``) and kept
+its rows in another batch layout, so equal up to float rounding: up to 0.06° of ``E`` on
+the tests' small run, 0.25° on its most sensitive teaching's first iterate, 2026-12-17) and kept
 only where it is below the start method's ``E`` as the run measured it (the
 differentiated program's rounding can differ by tenths of a degree on a sensitive
 teaching); elsewhere the ORACLE is that method's reproduction. So the ORACLE's ``E`` is
