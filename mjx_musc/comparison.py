@@ -29,7 +29,7 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 import time
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import jax
@@ -45,6 +45,7 @@ from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.mae_experiment import train_body_model
 from mjx_musc.params import RealismConfig, SimParams, sim_params
+from mjx_musc.ranking import identical_commands, tie_ranks
 from mjx_musc.runs import RunDir, completed_run
 
 LIMITER_LABELS = {False: "off", True: "on"}
@@ -66,71 +67,6 @@ def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float, float, fl
   sd = float(x.std(ddof=1))
   half = float(scipy.stats.t.ppf(0.5 + level / 2, x.size - 1)) * sd / np.sqrt(x.size)
   return m, sd, m - half, m + half
-
-
-def identical_commands(methods: Sequence[compensation.Method],
-                       terms: compensation.CompensationTerms, valid: np.ndarray
-                       ) -> list[set[frozenset[str]]]:
-  """Pairs of muscle-based methods whose reproduction commands are identical.
-
-  Two methods command the same ``l_ref + Δl`` on every teaching when each term that one
-  adds and the other does not is exactly zero on every kept teaching (e.g. without the
-  limiter ``Δl_e = 0``: ALL = W-HS, W-ES = W-S, W-E = NONE).
-
-  Args:
-    methods: the ``M`` methods.
-    terms: compensation terms, leaves ``(L, N, T, ...)``.
-    valid: ``(L, N)`` teachings kept.
-
-  Returns:
-    One set of ``{name_a, name_b}`` pairs per limiter setting.
-  """
-  out = []
-  for li in range(valid.shape[0]):
-    zero = {t: not np.any(np.asarray(terms.term(t))[li, valid[li]])
-            for t in compensation.TERMS}
-    pairs = set()
-    for i, a in enumerate(methods):
-      for b in methods[i + 1:]:
-        if not (a.joint_based or b.joint_based) and all(zero[t] for t in a.terms ^ b.terms):
-          pairs.add(frozenset((a.name, b.name)))
-    out.append(pairs)
-  return out
-
-
-def tie_ranks(means: Mapping[str, float], identical: Collection[frozenset[str]] = (), *,
-              decimals: int = 3) -> dict[str, int]:
-  """Rank 1 = smallest mean; tied methods share the rank of the best of them.
-
-  Methods tie when their commands are identical (``identical``, whatever rounding did to
-  their means) or when they are adjacent in the order with means that print the same to
-  ``decimals`` (the table's precision); ties are transitive (groups). A NaN mean ranks
-  last.
-  """
-  order = sorted(means, key=lambda k: (np.isnan(means[k]), means[k]))
-  group = {name: {name} for name in order}
-
-  def join(a: str, b: str) -> None:
-    merged = group[a] | group[b]
-    for name in merged:
-      group[name] = merged
-
-  for pair in identical:
-    a, b = tuple(pair)
-    if a in group and b in group:
-      join(a, b)
-  for prev, name in zip(order, order[1:]):
-    if np.isfinite(means[name]) and f"{means[prev]:.{decimals}f}" == f"{means[name]:.{decimals}f}":
-      join(prev, name)
-  ranks: dict[str, int] = {}
-  best = lambda g: min(order.index(n) for n in g)
-  groups = sorted({frozenset(g) for g in group.values()}, key=best)
-  rank = 1
-  for g in groups:
-    for name in g:
-      ranks[name] = rank
-    rank += len(g)
-  return ranks
 
 
 def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], valid: np.ndarray,
