@@ -64,8 +64,9 @@ def run_overrides(out: str | os.PathLike) -> dict[str, list[str]]:
   its MAE checkpoint)."""
   out = pathlib.Path(out).expanduser().resolve()
   cmp_dir = out / "comparison"
+  # The sweep loads the comparison's tiny MAE, so it warns too (TINY_MAE's first entry).
   return {"comparison": COMPARISON + [f"run.dir={cmp_dir}", "run.resume=true"],
-          "sweep": SWEEP + [f"experiment.mae.checkpoint={cmp_dir / 'checkpoint'}",
+          "sweep": SWEEP + [TINY_MAE[0], f"experiment.mae.checkpoint={cmp_dir / 'checkpoint'}",
                             f"run.dir={out / 'sweep'}", "run.resume=true"]}
 
 
