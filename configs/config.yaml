@@ -10,6 +10,12 @@ defaults:
   # Hydra logs to the terminal only: no <job>.log file in the working directory.
   - override hydra/job_logging: quiet
 
+# The engine of every forward rollout: mjx (MuJoCo MJX under JAX: the GPU path), c (C
+# MuJoCo stepped on every CPU core, the same muscle law in NumPy; equal to mjx within the
+# tolerances of tests/test_reference.py) or auto: c where JAX runs on the CPU, else mjx.
+# Gradients (ORACLE, the MAE's tension solve) always run in JAX.
+backend: auto
+
 run:
   # null: a fresh runs/<experiment.name>/<timestamp>; a given directory must not hold a
   # completed run (its COMPLETE marker), else the run stops before writing anything.

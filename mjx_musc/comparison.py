@@ -37,7 +37,7 @@ import numpy as np
 import scipy.stats
 from matplotlib.figure import Figure
 
-from mjx_musc import (compensation, demonstrations, mae, oracle, plotting, sanity,
+from mjx_musc import (compensation, demonstrations, mae, oracle, plotting, rollouts, sanity,
                       scenarios, simulate, teaching)
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import ComparisonRunConfig, parse_config, to_yaml, validate_comparison
@@ -421,7 +421,8 @@ def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress
                                           progress=progress,
                                           physics_check=cfg.run.physics_check,
                                           save_failed=lambda m: run.write_json(
-                                              "metrics.json", {**metrics, "mae": m}))
+                                              "metrics.json", {**metrics, "mae": m}),
+                                          backend=rollouts.resolve_backend(cfg.backend))
     metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
   else:
     metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
@@ -469,10 +470,11 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
   methods = compensation.get_methods(exp.methods)
   names = [m.name for m in methods]
   limiter = [bool(x) for x in exp.limiter]
+  backend = rollouts.resolve_backend(cfg.backend)
   progress.say(f"mjx-musc {exp.name}: {exp.n_teachings} teachings × {len(limiter)} limiter "
                f"setting(s) × {len(methods)} methods, {exp.motion.duration:g} s motion, "
                f"body model {exp.body_model}, on {jax.default_backend()} "
-               f"({jax.devices()[0].device_kind})")
+               f"({jax.devices()[0].device_kind}), {backend} rollouts")
   with progress.stage("load", "loading body, parameters and the original motion") as st:
     setup = load_setup(cfg)
     body, params, nominal, spec = setup.body, setup.params, setup.nominal, setup.spec
@@ -482,7 +484,8 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
                       resume=cfg.run.resume)
   progress.say(f"      run directory: {run.path}")
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
-                             "device": jax.devices()[0].device_kind}
+                             "device": jax.devices()[0].device_kind,
+                             "rollout_backend": backend}
   with run:
     run.write_metadata(to_yaml(cfg), exp.seed, overrides)
     model = body_model_for(run, cfg, setup, progress, metrics)
@@ -495,7 +498,8 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
       result = teaching.teach_and_reproduce(
           body, params, nominal, model, setup.theta_ref, pushes, methods,
           limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
-          muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say)
+          muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say,
+          backend=backend)
       steps = n_roll * spec.physics_steps
       run_s = result.seconds["teaching"] + result.seconds["reproduction"]
       metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
@@ -685,8 +689,7 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
       key=key, spec=setup.spec, n_teachings=o.n_teachings,
       settings=oracle.OracleSettings(steps=o.steps, learning_rate_mm=o.learning_rate_mm),
       chunk=o.batch_size, rollout_chunk=exp.batch_size, time_chunk=exp.time_chunk,
-      muscle_mask=setup.mask,
-      say=progress.say)
+      muscle_mask=setup.mask, say=progress.say, backend=rollouts.resolve_backend(cfg.backend))
   k = o.n_teachings
   E = np.concatenate([result.error.E[:, :k], res.error.E[..., None]], axis=-1)  # (L, K, M+1)
   ok = valid[:, :k] & np.isfinite(res.error.E)
@@ -765,7 +768,7 @@ def _demonstrations_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
       limiter=d.limiter, key=jax.random.fold_in(key, 1), spec=setup.spec,
       force_jitter=d.force_jitter, direction_jitter_deg=d.direction_jitter_deg,
       timing_jitter=d.timing_jitter, chunk=exp.batch_size, muscle_mask=setup.mask,
-      say=progress.say)
+      say=progress.say, backend=rollouts.resolve_backend(cfg.backend))
   E = res.error.E  # (Q, C, M)
   ok = np.isfinite(E).all(axis=(0, 2))  # (C,): a correction counts in every D or none
   if not ok.any():

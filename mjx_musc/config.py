@@ -37,7 +37,7 @@ from omegaconf.errors import OmegaConfBaseException
 from mjx_musc.body import BodyConfig
 from mjx_musc.errors import ConfigError
 from mjx_musc.mae import MAEConfig
-from mjx_musc.params import ControllerConfig, RealismConfig
+from mjx_musc.params import BACKEND_CHOICES, ControllerConfig, RealismConfig
 
 T = TypeVar("T")
 
@@ -119,6 +119,9 @@ class _RunConfigBase:
   controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
   realism: RealismConfig = dataclasses.field(default_factory=RealismConfig)
   run: RunDirConfig = dataclasses.field(default_factory=RunDirConfig)
+  #: The engine of every forward rollout (:mod:`mjx_musc.rollouts`): ``mjx``, ``c`` (C
+  #: MuJoCo on every CPU core) or ``auto`` (``c`` where JAX runs on the CPU, else ``mjx``).
+  backend: str = "auto"
 
 
 @dataclasses.dataclass
@@ -955,6 +958,9 @@ def _check_common(cfg: _RunConfigBase) -> None:
     raise ConfigError("run.root must not be empty")
   if cfg.run.dir is not None and not cfg.run.dir:
     raise ConfigError("run.dir must be null or a path, got ''")
+  if cfg.backend not in BACKEND_CHOICES:
+    raise ConfigError(f"backend must be one of {', '.join(BACKEND_CHOICES)}, got "
+                      f"{cfg.backend!r}")
   if cfg.run.physics_check not in ("fail", "warn"):
     raise ConfigError(f"run.physics_check must be 'fail' or 'warn', got "
                       f"{cfg.run.physics_check!r}")

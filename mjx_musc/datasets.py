@@ -51,7 +51,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_musc import batching, body_model, human, muscle, runs, scenarios, simulate
+from mjx_musc import batching, body_model, human, muscle, rollouts, runs, scenarios, simulate
 from mjx_musc.body import Body
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.params import ControllerConfig, SimParams, broadcast_params, validate_params
@@ -191,6 +191,7 @@ def collect(
     controller: ControllerConfig | None = None,
     verbose: bool = True,
     callback: Callable[[dict[str, Any]], None] | None = None,
+    backend: str = "mjx",
 ) -> Dataset:
   """Gather ``(θ, f, l)`` from random keyframed motions with pushes (module docstring).
 
@@ -223,6 +224,7 @@ def collect(
     verbose: print one line per chunk.
     callback: called after every chunk with a dict ``chunk``, ``n_chunks``,
       ``scenarios_done``, ``samples``, ``rejected``, ``elapsed_s``.
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
 
   Returns:
     The :class:`Dataset`.
@@ -241,9 +243,8 @@ def collect(
   n_targets = -(-n_keyframes // keyframes_per_target)
   seg, weight, offset = segment_schedule(n_keyframes, keyframes_per_target, move_keyframes)
   keep_k = (seg == 0) | (offset >= drop_after_change)
-  batch = min(batch_size, n_scenarios)
+  batch = min(rollouts.chunk_for(backend, batch_size), n_scenarios)
   n_chunks = -(-n_scenarios // batch)
-  data0 = simulate.initial_data(body)
   pb = broadcast_params(params, batch)
   base = jax.random.PRNGKey(seed)
   nj = len(body.spec.qpos_adr)
@@ -284,7 +285,8 @@ def collect(
         l0=l0[:, 0], commands=commands, push=pushes,
         hand=jax.vmap(lambda _: human.no_hand(n_keyframes))(jnp.arange(batch)),
         key=ks[:, 5], delta_l_e0=jnp.zeros_like(l0[:, 0]))
-    rec = jax.device_get(simulate.batch_rollout(body.mjx_model, data0, pb, scen, spec))
+    rec = rollouts.recording(rollouts.batch_rollout_chunks(
+        body, pb, scen, spec, chunk=batch, keep=rollouts.ALL_SIGNALS, backend=backend))
     real = np.arange(batch) < (n_scenarios - c * batch)
     bad, signals = simulate.find_nonfinite(rec)
     ok = real.copy()

@@ -32,7 +32,7 @@ import jax
 import mujoco
 import numpy as np
 
-from mjx_musc import plotting, sanity, scenarios, simulate
+from mjx_musc import plotting, rollouts, sanity, scenarios, simulate
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import DemoConfig, DemoExperimentConfig, parse_config, to_yaml, validate_demo
 from mjx_musc.params import SimParams, broadcast_params, sim_params
@@ -110,14 +110,22 @@ def build_scenarios(body: Body, params: SimParams, spec: RolloutSpec,
       bandwidth=exp.push_bandwidth, f_min=exp.f_min, keyframe_period=spec.keyframe_period)
 
 
-def simulate_batch(body: Body, params: SimParams, scen: Scenario, spec: RolloutSpec
-                   ) -> tuple[Recording, dict[str, float]]:
+def simulate_batch(body: Body, params: SimParams, scen: Scenario, spec: RolloutSpec, *,
+                   backend: str = "mjx") -> tuple[Recording, dict[str, float]]:
   """Compile (ahead of time, timed apart) and run the batched rollout.
+
+  With ``backend="c"`` (:mod:`mjx_musc.rollouts`) nothing compiles: ``compile_s`` is 0.
 
   Returns:
     The recording (on the host, NumPy leaves) and ``{"compile_s", "run_s"}``.
   """
   batch = int(np.shape(scen.qpos0)[0])
+  if backend != "mjx":
+    t0 = time.perf_counter()
+    rec = rollouts.recording(rollouts.batch_rollout_chunks(
+        body, broadcast_params(params, batch), scen, spec, chunk=batch,
+        keep=rollouts.ALL_SIGNALS, backend=backend))
+    return rec, {"compile_s": 0.0, "run_s": time.perf_counter() - t0}
   data0 = simulate.initial_data(body)
   pb = broadcast_params(params, batch)
   t0 = time.perf_counter()
@@ -248,9 +256,10 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
   if cfg.run.jax_cache_dir:
     enable_compilation_cache(cfg.run.jax_cache_dir)
   progress = Progress(N_STAGES, verbose)
+  backend = rollouts.resolve_backend(cfg.backend)
   progress.say(f"mjx-musc {exp.name}: {exp.n_scenarios} scenarios × "
                f"{exp.n_keyframes * cfg.controller.keyframe_period:g} s on "
-               f"{jax.default_backend()} ({jax.devices()[0].device_kind})")
+               f"{jax.default_backend()} ({jax.devices()[0].device_kind}), {backend} rollouts")
 
   with progress.stage("load", "loading body and parameters") as st:
     body = load_body(cfg.body)
@@ -268,8 +277,9 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
       scen = build_scenarios(body, params, spec, exp)
       scen = jax.block_until_ready(scen)
 
-    with progress.stage("rollout", "compiling and running the batched rollout") as st:
-      rec, timing = simulate_batch(body, params, scen, spec)
+    with progress.stage("rollout", "compiling and running the batched rollout"
+                        if backend == "mjx" else "running the batched rollout (C MuJoCo)") as st:
+      rec, timing = simulate_batch(body, params, scen, spec, backend=backend)
       steps = exp.n_scenarios * spec.physics_steps
       rate = steps / timing["run_s"] if timing["run_s"] > 0 else math.inf
       st.note = (f"compile {timing['compile_s']:.1f} s, run {timing['run_s']:.2f} s: "
@@ -288,6 +298,7 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
       rows = scenario_metrics(body, rec, theta_ref, hand_rest)
       metrics = {
           "experiment": exp.name,
+          "rollout_backend": backend,
           "n_scenarios": exp.n_scenarios,
           "n_keyframes": exp.n_keyframes,
           "duration_s": spec.duration,

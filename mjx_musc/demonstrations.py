@@ -25,7 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from mjx_musc import compensation, human, simulate, teaching
+from mjx_musc import compensation, human, rollouts, simulate, teaching
 from mjx_musc.body import Body
 from mjx_musc.params import SimParams
 
@@ -122,7 +122,7 @@ def teach_demonstrations(
     methods: Sequence[compensation.Method], *, counts: Sequence[int], limiter: bool,
     key: Array, spec: simulate.RolloutSpec, force_jitter: float, direction_jitter_deg: float,
     timing_jitter: float, chunk: int = 4096, muscle_mask: Array | None = None,
-    say: Callable[[str], None] | None = None) -> DemonstrationsResult:
+    say: Callable[[str], None] | None = None, backend: str = "mjx") -> DemonstrationsResult:
   """Teach ``C`` corrections ``max(counts)`` times each, reproduce from combined data.
 
   Args:
@@ -138,6 +138,7 @@ def teach_demonstrations(
     chunk: rollouts per compiled call.
     muscle_mask: muscles compensated (1) or left out (0).
     say: progress printer.
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
   """
   say = say or (lambda _: None)
   seconds: dict[str, float] = {}
@@ -154,9 +155,9 @@ def teach_demonstrations(
   lim = np.asarray([float(limiter)], np.float32)
   row_params, row_scen = teaching.teaching_batch(one_pt, points, every, lim, k_teach, k_orig)
   n_rows = n_c * (1 + d_max)
-  out = simulate.batch_rollout_chunks(  # a chunk pads to its size: no more than the rows
+  out = rollouts.batch_rollout_chunks(  # a chunk pads to its size: no more than the rows
       body, row_params, row_scen, spec, chunk=min(chunk, n_rows + 1),
-      keep=teaching.TEACHING_SIGNALS,
+      keep=teaching.TEACHING_SIGNALS, backend=backend,
       callback=lambda done, total: say(f"      demonstrations: {done}/{total} rollouts"))
   target = out["theta"][:n_c]
   demo = {k: v[n_c:n_rows] for k, v in out.items()}
@@ -184,9 +185,9 @@ def teach_demonstrations(
   # (whose rows share their teachings' keys), the corrections as its teachings.
   per_count = jax.tree.map(lambda x: jnp.repeat(x, len(counts), axis=0), points)
   row_params, row_scen = teaching.reproduction_batch(one_pt, per_count, commands, pushes, 1, k_rep)
-  rep = simulate.batch_rollout_chunks(
+  rep = rollouts.batch_rollout_chunks(
       body, row_params, row_scen, spec, chunk=min(chunk, rows * len(methods)),
-      keep=teaching.TEACHING_SIGNALS,
+      keep=teaching.TEACHING_SIGNALS, backend=backend,
       outputs=("theta",),
       callback=lambda done, total: say(f"      combined reproductions: {done}/{total}"))
   seconds["reproduction"] = time.perf_counter() - t0

@@ -42,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import datasets, human, mae, plotting, sanity, scenarios, simulate
+from mjx_musc import datasets, human, mae, plotting, rollouts, sanity, scenarios, simulate
 from mjx_musc.body import Body, load_body
 from mjx_musc.config import (MAECtrlConfig, MAEDataConfig, MAERunConfig, parse_config, to_yaml,
                              validate_mae)
@@ -84,7 +84,7 @@ def closed_loop_scenarios(body: Body, params: SimParams, l_ref: np.ndarray,
 
 def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
                      nominal: SimParams, ctrl_cfg: MAECtrlConfig, *, seed: int,
-                     controller: ControllerConfig | None = None
+                     controller: ControllerConfig | None = None, backend: str = "mjx"
                      ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, np.ndarray]]:
   """Send CTRL's ``l_ref`` for random ``θ_ref`` to the simulated arm and let it settle.
 
@@ -97,6 +97,7 @@ def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
     ctrl_cfg: targets, solve constants, move and settle keyframes.
     seed: targets and start postures.
     controller: control and keyframe periods (default :class:`ControllerConfig`).
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
 
   Returns:
     ``(summary, rows, arrays)``: the summary statistics (degrees, N, fractions), one
@@ -117,7 +118,7 @@ def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
                                settle_keyframes=c.settle_keyframes, f_min=c.f_min,
                                seed=int(jax.random.randint(k_noise, (), 0, 2**31 - 1)))
   spec = simulate.rollout_spec(body, c.move_keyframes + c.settle_keyframes, controller)
-  rec, timing = simulate_batch(body, params, scen, spec)
+  rec, timing = simulate_batch(body, params, scen, spec, backend=backend)
   simulate.check_finite(rec, context="the closed-loop CTRL rollout")
   theta_ref = np.asarray(theta_ref)
   theta = np.asarray(rec.theta)[:, -1]
@@ -248,14 +249,14 @@ def _short(ev: Mapping[str, Any]) -> str:
 
 
 def _collect(body: Body, params: SimParams, d: MAEDataConfig, controller: ControllerConfig, *,
-             n_scenarios: int, n_keyframes: int, seed: int, progress: Progress
-             ) -> datasets.Dataset:
+             n_scenarios: int, n_keyframes: int, seed: int, progress: Progress,
+             backend: str) -> datasets.Dataset:
   return datasets.collect(
       body, params, n_scenarios=n_scenarios, n_keyframes=n_keyframes, seed=seed,
       batch_size=d.batch_size, keyframes_per_target=d.keyframes_per_target,
       move_keyframes=d.move_keyframes, f_min_range=tuple(d.f_min_range),
       max_force=d.max_force, no_force_fraction=d.no_force_fraction, n_pushes=d.n_pushes,
-      controller=controller, verbose=False,
+      controller=controller, verbose=False, backend=backend,
       callback=lambda info: progress.say(
           f"      chunk {info['chunk']}/{info['n_chunks']}: {info['scenarios_done']} "
           f"rollouts, {info['samples']} samples, {info['elapsed_s']:.1f} s"))
@@ -264,7 +265,8 @@ def _collect(body: Body, params: SimParams, d: MAEDataConfig, controller: Contro
 def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataConfig,
                      network: mae.MAEConfig, controller: ControllerConfig, *, seed: int,
                      progress: Progress, physics_check: str = "fail",
-                     save_failed: Callable[[dict[str, Any]], Any] | None = None
+                     save_failed: Callable[[dict[str, Any]], Any] | None = None,
+                     backend: str = "mjx"
                      ) -> tuple[mae.MAEModel, dict[str, Any], tuple[datasets.Dataset, ...]]:
   """Stages *collect*, *train* and *evaluate* of the MAE experiment, into ``run``.
 
@@ -275,7 +277,7 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
   tensions go through the physics check (:mod:`mjx_musc.sanity`): with
   ``physics_check="fail"`` a failure raises :class:`~mjx_musc.errors.PhysicsSanityError`
   after ``save_failed`` wrote the metrics so far (the caller's ``metrics.json``; default:
-  these metrics alone).
+  these metrics alone). The rollouts run on ``backend`` (:mod:`mjx_musc.rollouts`).
 
   Returns:
     ``(model, metrics, (train, val, test))`` with ``metrics`` keys ``data``,
@@ -284,7 +286,8 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
   metrics: dict[str, Any] = {}
   with progress.stage("collect", f"collecting {data.n_scenarios} rollouts") as st:
     ds = _collect(body, params, data, controller, n_scenarios=data.n_scenarios,
-                  n_keyframes=data.n_keyframes, seed=seed, progress=progress)
+                  n_keyframes=data.n_keyframes, seed=seed, progress=progress,
+                  backend=backend)
     train_ds, val_ds, test_ds = datasets.split(ds, tuple(data.split), seed=seed)
     for name, part in (("train", train_ds), ("val", val_ds), ("test", test_ds)):
       datasets.save_dataset(run.file(f"data_{name}.npz"), part)
@@ -355,9 +358,10 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
     enable_compilation_cache(cfg.run.jax_cache_dir)
   n_stages = N_STAGES - (0 if exp.online.enabled else 1)
   progress = Progress(n_stages, verbose)
+  backend = rollouts.resolve_backend(cfg.backend)
   progress.say(f"mjx-musc {exp.name}: MAE from {exp.data.n_scenarios} rollouts × "
                f"{exp.data.n_keyframes * cfg.controller.keyframe_period:g} s on "
-               f"{jax.default_backend()} ({jax.devices()[0].device_kind})")
+               f"{jax.default_backend()} ({jax.devices()[0].device_kind}), {backend} rollouts")
   with progress.stage("load", "loading body and parameters") as st:
     body = load_body(cfg.body)
     params = sim_params(body, cfg.controller, cfg.realism)
@@ -367,20 +371,22 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
                       resume=cfg.run.resume)
   progress.say(f"      run directory: {run.path}")
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
-                             "device": jax.devices()[0].device_kind}
+                             "device": jax.devices()[0].device_kind,
+                             "rollout_backend": backend}
   with run:
     run.write_metadata(to_yaml(cfg), exp.seed, overrides)
 
     model, trained, (train_ds, _, test_ds) = train_body_model(
         run, body, params, exp.data, exp.network, cfg.controller, seed=exp.seed,
         progress=progress, physics_check=cfg.run.physics_check,
-        save_failed=lambda m: run.write_json("metrics.json", {**metrics, **m}))
+        save_failed=lambda m: run.write_json("metrics.json", {**metrics, **m}), backend=backend)
     metrics.update(trained)
 
     nominal = sim_params(body, cfg.controller, RealismConfig(enabled=False))
     with progress.stage("ctrl", f"CTRL closed loop on {exp.ctrl.n_postures} targets") as st:
       summary, rows, arrays = closed_loop_ctrl(model, body, params, nominal, exp.ctrl,
-                                               seed=exp.seed + 2, controller=cfg.controller)
+                                               seed=exp.seed + 2, controller=cfg.controller,
+                                               backend=backend)
       metrics["ctrl"] = summary
       run.write_csv("ctrl.csv", rows)
       run.save_npz("ctrl.npz", arrays)
@@ -404,7 +410,7 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
       with progress.stage("online", f"online update after {o.elastic_degradation:.0%} "
                           "elastic degradation") as st:
         metrics["online"] = _online_stage(run, body, cfg, model, train_ds, test_ds,
-                                           metrics["test"], nominal, progress)
+                                           metrics["test"], nominal, progress, backend)
         b, a = metrics["online"]["before"], metrics["online"]["after"]
         st.note = (f"EST {b['est_mean_deg']:.2f}° → {a['est_mean_deg']:.2f}°, h_l "
                    f"{b['h_l_mean_mm']:.3f} → {a['h_l_mean_mm']:.3f} mm, CTRL "
@@ -433,8 +439,8 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
 
 def _online_stage(run: RunDir, body: Body, cfg: MAERunConfig, model: mae.MAEModel,
                   replay: datasets.Dataset, nominal_test: datasets.Dataset,
-                  nominal_before: Mapping[str, Any], nominal: SimParams, progress: Progress
-                  ) -> dict[str, Any]:
+                  nominal_before: Mapping[str, Any], nominal: SimParams, progress: Progress,
+                  backend: str) -> dict[str, Any]:
   """Degrade the elastic elements, gather rollouts, update the MAE; before/after numbers."""
   exp, o = cfg.experiment, cfg.experiment.online
   # The elements degrade whatever the realism switch says (with realism off the knob
@@ -444,13 +450,15 @@ def _online_stage(run: RunDir, body: Body, cfg: MAERunConfig, model: mae.MAEMode
       stiffness_scale=jnp.full_like(params.muscle.stiffness_scale,
                                     1.0 - o.elastic_degradation)))
   new = _collect(body, degraded, exp.data, cfg.controller, n_scenarios=o.n_scenarios,
-                 n_keyframes=o.n_keyframes, seed=exp.seed + 3, progress=progress)
+                 n_keyframes=o.n_keyframes, seed=exp.seed + 3, progress=progress,
+                 backend=backend)
   update_ds, test_ds = datasets.split(new, (0.5, 0.5), seed=exp.seed + 3)
   datasets.save_dataset(run.file("data_online_update.npz"), update_ds)
   datasets.save_dataset(run.file("data_online_test.npz"), test_ds)
   before = mae.evaluate(model, test_ds)
   ctrl_before, _, _ = closed_loop_ctrl(model, body, degraded, nominal, exp.ctrl,
-                                       seed=exp.seed + 4, controller=cfg.controller)
+                                       seed=exp.seed + 4, controller=cfg.controller,
+                                       backend=backend)
   t0 = time.perf_counter()
   updated, history = mae.online_update(
       model, update_ds, replay, steps=o.steps, replay_fraction=o.replay_fraction,
@@ -459,7 +467,8 @@ def _online_stage(run: RunDir, body: Body, cfg: MAERunConfig, model: mae.MAEMode
   update_s = time.perf_counter() - t0
   after = mae.evaluate(updated, test_ds)
   ctrl_after, _, _ = closed_loop_ctrl(updated, body, degraded, nominal, exp.ctrl,
-                                      seed=exp.seed + 4, controller=cfg.controller)
+                                      seed=exp.seed + 4, controller=cfg.controller,
+                                      backend=backend)
   mae.save_mae(run.file("checkpoint_online"), updated)
   run.write_csv("online_curve.csv", history)
   plotting.save_figure(online_figure(history), run.file("online_curve.png"))

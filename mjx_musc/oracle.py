@@ -22,7 +22,7 @@ so one bad step does not poison the gradient of all earlier keyframes.
 
 The descent starts from the best of the methods on each teaching (THETA too: it also
 sends muscle lengths, ``Δl = CTRL(θ_est) − l_ref``) and keeps its best iterate. That
-iterate is measured by the methods' rollout function (:func:`simulate.batch_rollout_chunks`,
+iterate is measured by the methods' rollout function (:func:`rollouts.batch_rollout_chunks`,
 its rows in another batch layout, so equal up to float rounding: up to 0.06° of ``E`` on
 the tests' small run, 0.25° on its most sensitive teaching's first iterate, 2026-12-17) and kept
 only where it is below the start method's ``E`` as the run measured it (the
@@ -44,7 +44,7 @@ import numpy as np
 import optax
 from flax import struct
 
-from mjx_musc import batching, compensation, simulate, teaching
+from mjx_musc import batching, compensation, rollouts, simulate, teaching
 from mjx_musc.body import Body
 from mjx_musc.errors import ConfigError
 from mjx_musc.params import SimParams
@@ -226,7 +226,8 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
                         settings: OracleSettings, chunk: int = 64,
                         rollout_chunk: int = 4096, time_chunk: int | None = None,
                         muscle_mask: Array | None = None,
-                        say: Callable[[str], None] | None = None) -> OracleResult:
+                        say: Callable[[str], None] | None = None,
+                        backend: str = "mjx") -> OracleResult:
   """The ORACLE on the first ``n_teachings`` teachings of a :func:`teach_and_reproduce` run.
 
   Args:
@@ -247,6 +248,8 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
     muscle_mask: the run's mask (the starting ``Δl`` is a method's, masked like it; the
       ORACLE itself moves every muscle).
     say: progress printer.
+    backend: the engine of the evaluation rollouts (the run's: ``"mjx"`` or ``"c"``); the
+      descent is differentiated, so it always runs in MJX.
 
   Raises:
     ConfigError: ``n_teachings`` outside ``[1, N]``.
@@ -293,8 +296,8 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
   # below the start method's E as the run measured it; else the ORACLE is that method's
   # reproduction: never worse than the best of the methods.
   cmd = row_scen.commands + jnp.asarray(fit.delta_l)
-  out = simulate.batch_rollout_chunks(
-      body, row_params, row_scen.replace(commands=cmd), spec,
+  out = rollouts.batch_rollout_chunks(
+      body, row_params, row_scen.replace(commands=cmd), spec, backend=backend,
       chunk=min(rollout_chunk, rows),  # a chunk pads to its size: no more than the rows
       time_chunk=time_chunk, keep=teaching.TEACHING_SIGNALS, outputs=("theta",))
   theta_fit = np.asarray(out["theta"])  # (L·K, T, nj)

@@ -24,6 +24,14 @@ from mjx_musc.realism import RealismParams
 Array = jax.Array
 
 
+#: The engines a forward rollout runs on (:mod:`mjx_musc.rollouts`): MJX (JAX, any device)
+#: or C MuJoCo (CPU threads).
+ROLLOUT_BACKENDS = ("mjx", "c")
+#: What the ``backend`` config key accepts: ``auto`` is ``c`` where JAX runs on the CPU,
+#: ``mjx`` elsewhere.
+BACKEND_CHOICES = ROLLOUT_BACKENDS + ("auto",)
+
+
 @dataclasses.dataclass
 class LimiterConfig:
   """Muscle tension limiter (paper eq. 3); constants in the paper's mm/N."""

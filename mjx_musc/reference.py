@@ -34,6 +34,7 @@ Example::
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 from typing import Any
@@ -238,17 +239,21 @@ def interpolate_keyframes(keyframes: np.ndarray, tick: int, ticks_per_keyframe: 
   return prev + w * (keyframes[:, k] - prev)
 
 
-@functools.partial(jax.jit, static_argnames=("n",))
-def _jax_noise(keys: jax.Array, tick: jax.Array, n: int) -> jax.Array:
-  """The MJX rollout's load-cell noise ``N(0, 1)`` at control tick ``tick``, ``(B, n)``."""
-  return jax.vmap(lambda k: jax.random.normal(jax.random.fold_in(k, tick), (n,),
-                                              dtype=jnp.float32))(keys)
+@functools.partial(jax.jit, static_argnames=("n", "count"))
+def _jax_noise(keys: jax.Array, first_tick: jax.Array, n: int, count: int) -> jax.Array:
+  """The MJX rollout's load-cell noise ``N(0, 1)`` at control ticks ``first_tick …
+  first_tick + count − 1``, ``(count, B, n)`` (one call per block of ticks: a call per
+  tick costs more than the physics of a small batch)."""
+  one = lambda k, tick: jax.random.normal(jax.random.fold_in(k, tick), (n,), dtype=jnp.float32)
+  ticks = first_tick + jnp.arange(count, dtype=first_tick.dtype)
+  return jax.vmap(lambda t: jax.vmap(lambda k: one(k, t))(keys))(ticks)
 
 
 class _Noise:
   """Load-cell noise source for ``B`` simulations."""
 
-  def __init__(self, mode: str, keys: np.ndarray, n: int, std: np.ndarray, seed: int):
+  def __init__(self, mode: str, keys: np.ndarray, n: int, std: np.ndarray, seed: int,
+               block: int = 25):
     if mode not in NOISE_MODES:
       raise ConfigError(f"noise: {mode!r} is not one of {NOISE_MODES}")
     self.mode, self.n = mode, n
@@ -258,12 +263,18 @@ class _Noise:
       self.keys = jax.device_put(jnp.asarray(keys), cpu)
     self.rng = np.random.default_rng(seed)
     self.zeros = np.zeros((keys.shape[0], n))
+    self.block, self.first, self.drawn = int(block), None, None
 
   def __call__(self, tick: int) -> np.ndarray:
     if self.off:
       return self.zeros
     if self.mode == "jax":
-      return np.asarray(_jax_noise(self.keys, np.int32(tick), self.n), dtype=np.float64)
+      first = tick - tick % self.block
+      if first != self.first:
+        self.first = first
+        self.drawn = np.asarray(_jax_noise(self.keys, np.int32(first), self.n, self.block),
+                                dtype=np.float64)
+      return self.drawn[tick - first]
     return self.rng.standard_normal((self.zeros.shape[0], self.n))
 
 
@@ -386,14 +397,36 @@ class _RecordingBuffer:
     return Recording(**fields)
 
 
-def _check_spec(body: Body, spec: RolloutSpec) -> None:
+def check_c_support(body: Body, spec: RolloutSpec) -> None:
+  """Raise :class:`ConfigError` naming what the C rollouts cannot step as MJX does.
+
+  The MJX rollout (:func:`mjx_musc.simulate.physics_step`) integrates with explicit Euler
+  whatever the MJCF says, so the C path, which steps the MJCF's own integrator, refuses
+  any other rather than silently giving another trajectory.
+  """
   if spec.body != body.spec:
     raise ConfigError("spec: RolloutSpec was made for another body")
   if abs(spec.dt - float(body.mj_model.opt.timestep)) > 1e-12:
     raise ConfigError(f"spec.dt ({spec.dt}) differs from the MJCF timestep "
                       f"({body.mj_model.opt.timestep})")
-  if int(body.mj_model.opt.integrator) != int(mujoco.mjtIntegrator.mjINT_EULER):
-    raise ConfigError("reference rollouts need the Euler integrator (as MJX's physics_step)")
+  integrator = int(body.mj_model.opt.integrator)
+  if integrator != int(mujoco.mjtIntegrator.mjINT_EULER):
+    name = mujoco.mjtIntegrator(integrator).name.removeprefix("mjINT_")
+    raise ConfigError(f"backend=c: the MJCF {body.config.mjcf!r} uses the {name} integrator; "
+                      "the C rollouts step Euler only, as the MJX rollout does (set "
+                      '<option integrator="Euler"/> in the MJCF, or backend=mjx)')
+
+
+def c_model(body: Body) -> mujoco.MjModel:
+  """A copy of ``body.mj_model`` for the C rollouts: auto-reset off.
+
+  C MuJoCo resets a simulation whose state turns non-finite (``mjWARN_BADQACC``); MJX
+  lets the NaN through. With the reset off, a diverging rollout records NaN on both
+  backends, and the caller reports its scenario instead of averaging a restarted arm.
+  """
+  m = copy.deepcopy(body.mj_model)
+  m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+  return m
 
 
 def _batched_scenarios(scenarios: Scenario, batch: int | None) -> Any:
@@ -430,15 +463,20 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
   Returns:
     :class:`~mjx_musc.simulate.Recording` of float64 NumPy arrays with leading axis ``T``.
   """
-  _check_spec(body, spec)
-  m = body.mj_model
+  check_c_support(body, spec)
+  m = c_model(body)
   scen = _batched_scenarios(scenario, None)
   law = NumpyLaw.from_params(_batched_params(params, 1), spec)
   loop = _Loop(body.spec, law, scen, spec, _Noise(noise, scen.key, body.n_muscles,
-                                                  law.sensor_noise_std, seed))
+                                                  law.sensor_noise_std, seed,
+                                                  spec.ticks_per_keyframe))
   d = mujoco.MjData(m)
   d.qpos[:] = scen.qpos0[0]
   d.qvel[:] = 0.0
+  if scen.mocap_pos is not None:  # the scene's objects where this scenario puts them
+    d.mocap_pos[:] = scen.mocap_pos[0]
+  if scen.mocap_quat is not None:
+    d.mocap_quat[:] = scen.mocap_quat[0]
   mujoco.mj_fwdPosition(m, d)
   loop.start(d.ten_length[None])
   aid = np.asarray(body.spec.ctrl_ids, dtype=int)  # positions in ctrl
@@ -508,10 +546,15 @@ class BatchReference:
     if nsim < 1:
       raise ConfigError(f"nsim must be >= 1, got {nsim}")
     self.body, self.nsim, self.noise, self.seed = body, int(nsim), noise, seed
-    self.batch = mj_batch.Batch(body.mj_model, self.nsim, nthread=nthread, persistent=True)
+    self.model = c_model(body)
+    self.batch = mj_batch.Batch(self.model, self.nsim, nthread=nthread, persistent=True)
     bd = self.batch.bind
+    mocap = ("mocap_pos", "mocap_quat") if self.model.nmocap else ()
     self._state = {name: bd(name) for name in
-                   ("time", "qpos", "qvel", "ctrl", "qfrc_applied", "xfrc_applied")}
+                   ("time", "qpos", "qvel", "ctrl", "qfrc_applied", "xfrc_applied") + mocap}
+    ids = np.where(self.model.body_mocapid >= 0)[0]
+    ids = ids[np.argsort(self.model.body_mocapid[ids])]  # in mocap order
+    self._mocap0 = (self.model.body_pos[ids].copy(), self.model.body_quat[ids].copy())
     self._out = {name: bd(name) for name in
                  ("ten_length", "ten_velocity", "site_xpos", "xipos", "cvel", "subtree_com")}
 
@@ -521,7 +564,7 @@ class BatchReference:
 
   def _site_velocity(self, loop: _Loop) -> np.ndarray:
     """World linear velocity of the force site from ``cvel`` (as ``mj_objectVelocity``)."""
-    root = int(self.body.mj_model.body_rootid[loop.fbody])
+    root = int(self.model.body_rootid[loop.fbody])
     cvel = self._out["cvel"][:, loop.fbody]
     offset = self._out["site_xpos"][:, loop.fsite] - self._out["subtree_com"][:, root]
     return cvel[:, 3:] - np.cross(offset, cvel[:, :3])
@@ -539,11 +582,12 @@ class BatchReference:
       :class:`~mjx_musc.simulate.Recording` of float64 NumPy arrays ``(B, T, ...)``.
     """
     body, bt = self.body, self.batch
-    _check_spec(body, spec)
+    check_c_support(body, spec)
     scen = _batched_scenarios(scenarios, self.nsim)
     law = NumpyLaw.from_params(_batched_params(params, self.nsim), spec)
     loop = _Loop(body.spec, law, scen, spec, _Noise(self.noise, scen.key, body.n_muscles,
-                                                    law.sensor_noise_std, self.seed))
+                                                    law.sensor_noise_std, self.seed,
+                                                    spec.ticks_per_keyframe))
     st, o = self._state, self._out
     bt.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
     st["qpos"][:] = scen.qpos0
@@ -551,6 +595,9 @@ class BatchReference:
     st["time"][:] = 0.0
     for name in ("ctrl", "qfrc_applied", "xfrc_applied"):
       st[name][:] = 0.0
+    if self.model.nmocap:  # the scenario's object poses, else the model's
+      st["mocap_pos"][:] = self._mocap0[0] if scen.mocap_pos is None else scen.mocap_pos
+      st["mocap_quat"][:] = self._mocap0[1] if scen.mocap_quat is None else scen.mocap_quat
     bt.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
     loop.start(o["ten_length"])
     aid = np.asarray(body.spec.ctrl_ids, dtype=int)  # positions in ctrl
@@ -558,7 +605,7 @@ class BatchReference:
     out = _RecordingBuffer(self.nsim, spec)
     tpk, sub = spec.ticks_per_keyframe, spec.substeps
     contact = np.zeros((self.nsim, len(geoms)))
-    d = mujoco.MjData(body.mj_model) if geoms else None  # to read contacts into
+    d = mujoco.MjData(self.model) if geoms else None  # to read contacts into
     ctrl_view, qfrc_view = st["ctrl"], st["qfrc_applied"]
     xfrc_body = st["xfrc_applied"][:, loop.fbody]
     for k in range(spec.n_keyframes):
@@ -577,7 +624,7 @@ class BatchReference:
             bt.step(stage=mujoco.mjtStage.mjSTAGE_NONE)
             for i in range(self.nsim):
               bt.get_data(i, d)
-              contact[i] = _contact_forces(body.mj_model, d, geoms)
+              contact[i] = _contact_forces(self.model, d, geoms)
             bt.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
           else:
             bt.step(stage=mujoco.mjtStage.mjSTAGE_VEL)

@@ -476,6 +476,33 @@ def rollout_programs_compiled() -> int:
                                        _rollout_start_jit, _rollout_segment_jit))
 
 
+def check_chunked_request(body: Body, params: SimParams, scenarios: Scenario,
+                          spec: RolloutSpec, *, chunk: int, keep: Sequence[str],
+                          outputs: Sequence[str] | None
+                          ) -> tuple[int, tuple[str, ...], tuple[str, ...]]:
+  """The input checks of :func:`batch_rollout_chunks` (shared by every backend).
+
+  Returns:
+    ``(B, keep, outputs)`` with ``outputs`` defaulting to ``keep``.
+
+  Raises:
+    ConfigError: naming the bad field, signal or chunk.
+  """
+  batch = validate_scenarios(scenarios, spec, int(body.mj_model.nq))
+  validate_params(params, spec.body.n_muscles, int(body.mj_model.nv), batch)
+  keep = tuple(keep)
+  outputs = keep if outputs is None else tuple(outputs)
+  unknown = [k for k in keep + outputs if k not in Recording.__dataclass_fields__]
+  if unknown:
+    raise ConfigError(f"keep: unknown recording signal(s) {unknown}; valid: "
+                      f"{list(Recording.__dataclass_fields__)}")
+  if set(outputs) - set(keep):
+    raise ConfigError(f"outputs {sorted(set(outputs) - set(keep))} are not in keep {keep}")
+  if chunk < 1:
+    raise ConfigError(f"chunk must be >= 1, got {chunk}")
+  return batch, keep, outputs
+
+
 def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
                          spec: RolloutSpec, *, chunk: int,
                          keep: Sequence[str] = ("theta",),
@@ -513,18 +540,8 @@ def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
   Raises:
     ConfigError: for inputs of the wrong shape or a bad ``chunk``/``time_chunk``.
   """
-  batch = validate_scenarios(scenarios, spec, int(body.mj_model.nq))
-  validate_params(params, spec.body.n_muscles, int(body.mj_model.nv), batch)
-  keep = tuple(keep)
-  outputs = keep if outputs is None else tuple(outputs)
-  unknown = [k for k in keep + outputs if k not in Recording.__dataclass_fields__]
-  if unknown:
-    raise ConfigError(f"keep: unknown recording signal(s) {unknown}; valid: "
-                      f"{list(Recording.__dataclass_fields__)}")
-  if set(outputs) - set(keep):
-    raise ConfigError(f"outputs {sorted(set(outputs) - set(keep))} are not in keep {keep}")
-  if chunk < 1:
-    raise ConfigError(f"chunk must be >= 1, got {chunk}")
+  batch, keep, outputs = check_chunked_request(body, params, scenarios, spec, chunk=chunk,
+                                               keep=keep, outputs=outputs)
   T = spec.n_keyframes
   seg = T if time_chunk is None else int(time_chunk)
   if seg < 1:

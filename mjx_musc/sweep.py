@@ -47,7 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import compensation, plotting, runs, sanity, simulate, teaching
+from mjx_musc import compensation, plotting, rollouts, runs, sanity, simulate, teaching
 from mjx_musc.body import Body
 from mjx_musc.comparison import (LIMITER_LABELS, _stage_count, body_model_for, e_table,
                                  load_setup, nonfinite_teachings, physics_reports,
@@ -285,12 +285,13 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
   axes = sweep_axes(exp.axes)
   points = sweep_points(axes, grid=exp.grid)
   counts = teaching_counts(exp.n_teachings, exp.teachings)
+  backend = rollouts.resolve_backend(cfg.backend)
   shape = " × ".join(f"{k} [{len(v)}]" for k, v in axes.items())
   progress.say(f"mjx-musc {exp.name}: {len(points)} points ({shape}"
                f"{'' if exp.grid else ', zipped'}) × "
                f"{exp.n_teachings} teachings × {len(limiter)} limiter setting(s) × "
                f"{len(methods)} methods, on {jax.default_backend()} "
-               f"({jax.devices()[0].device_kind})")
+               f"({jax.devices()[0].device_kind}), {backend} rollouts")
   with progress.stage("load", "loading body, parameters, points and the motion") as st:
     setup = load_setup(cfg)
     hw, nominal = point_params(setup.body, cfg, points)
@@ -301,6 +302,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
   progress.say(f"      run directory: {run.path}")
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
                              "device": jax.devices()[0].device_kind,
+                             "rollout_backend": backend,
                              "devices": jax.local_device_count(), "points": len(points),
                              "axes": axes, "grid": exp.grid}
   with run:
@@ -317,7 +319,8 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
       result = teaching.sweep_teach_and_reproduce(
           setup.body, hw, nominal, model, setup.theta_ref, pushes, methods,
           limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
-          muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say)
+          muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say,
+          backend=backend)
       steps = n_roll * spec.physics_steps
       run_s = result.seconds["teaching"] + result.seconds["reproduction"]
       metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,

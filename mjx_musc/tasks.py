@@ -41,7 +41,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from mjx_musc import compensation, human, ik, mae, plotting, sanity, simulate, teaching
+from mjx_musc import compensation, human, ik, mae, plotting, rollouts, sanity, simulate, teaching
 from mjx_musc.body import Body, load_body, without_contacts
 from mjx_musc.comparison import (body_model_for, load_checkpoint, mean_ci, muscle_mask,
                                  physics_reports)
@@ -354,7 +354,8 @@ def _scenarios(original: teaching.Original, commands: np.ndarray, keys: np.ndarr
 
 
 def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyModel,
-                             var: Variations, *, say: Any = None) -> TaskResult:
+                             var: Variations, *, say: Any = None, backend: str = "mjx"
+                             ) -> TaskResult:
   """Original, teaching and every method's reproduction for each variation.
 
   Args:
@@ -363,6 +364,7 @@ def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyMod
     model: the robot's body model.
     var: the variations (:func:`draw_variations`).
     say: progress printer.
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
   """
   say = say or (lambda _: None)
   body, spec = setup.body, setup.spec
@@ -388,8 +390,9 @@ def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyMod
                     cat(none, hands), np.concatenate([var.object_pos] * 2),
                     np.concatenate([var.object_yaw] * 2), setup.mocap, n_mocap, data_mocap)
   params = teaching.with_limiter(setup.params, jnp.full((2 * v,), float(exp.limiter)))
-  out = simulate.batch_rollout_chunks(body, params, scen, spec, chunk=chunk, keep=TASK_SIGNALS,
-                                      callback=progress("original and teaching"))
+  out = rollouts.batch_rollout_chunks(body, params, scen, spec, chunk=chunk, keep=TASK_SIGNALS,
+                                      callback=progress("original and teaching"),
+                                      backend=backend)
   seconds["teaching"] = time.perf_counter() - t0
 
   t0 = time.perf_counter()
@@ -417,10 +420,10 @@ def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyMod
                         np.repeat(var.object_yaw, n_meth, axis=0), setup.mocap, n_mocap,
                         data_mocap)
   rep_params = teaching.with_limiter(setup.params, jnp.zeros(rows))
-  rep = simulate.batch_rollout_chunks(
+  rep = rollouts.batch_rollout_chunks(
       body, rep_params, rep_scen, spec, chunk=chunk, keep=TASK_SIGNALS,
       outputs=("theta", "site_pos", "contact_force", "tension", "external_force"),
-      callback=progress("reproduction"))
+      callback=progress("reproduction"), backend=backend)
   seconds["reproduction"] = time.perf_counter() - t0
 
   per = lambda key: np.concatenate([out[key].reshape((2, v) + out[key].shape[1:]).swapaxes(0, 1),
@@ -724,12 +727,13 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
   if cfg.run.jax_cache_dir:
     enable_compilation_cache(cfg.run.jax_cache_dir)
   train = exp.body_model == "mae" and exp.mae.checkpoint is None
+  backend = rollouts.resolve_backend(cfg.backend)
   progress = Progress(5 + (3 if train else 0), verbose)
   n_meth = len(exp.methods) + len(exp.masked_methods)
   progress.say(f"mjx-musc {exp.name} ({exp.kind}): {exp.n_variations} variations × "
                f"{n_meth} reproductions, limiter {'on' if exp.limiter else 'off'} in teaching, "
                f"body model {exp.body_model}, on {jax.default_backend()} "
-               f"({jax.devices()[0].device_kind})")
+               f"({jax.devices()[0].device_kind}), {backend} rollouts")
   with progress.stage("load", "loading the scene and planning the path by IK") as st:
     setup = load_task(cfg)
     st.note = setup.note
@@ -740,6 +744,7 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
   metrics: dict[str, Any] = {"experiment": exp.name, "kind": exp.kind,
                              "backend": jax.default_backend(),
                              "device": jax.devices()[0].device_kind,
+                             "rollout_backend": backend,
                              "ik_max_miss_mm": 1e3 * float(np.max(setup.ik.error[:, 0]))}
   with run:
     run.write_metadata(to_yaml(cfg), exp.seed, overrides)
@@ -751,7 +756,7 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
     with progress.stage("teach", f"original, teaching and reproductions ({n_roll} rollouts "
                         f"of {exp.path.duration:g} s with contacts)") as st:
       var = draw_variations(exp, setup)
-      res = teach_and_reproduce_task(exp, setup, model, var, say=progress.say)
+      res = teach_and_reproduce_task(exp, setup, model, var, say=progress.say, backend=backend)
       steps = n_roll * setup.spec.physics_steps
       run_s = res.seconds["teaching"] + res.seconds["reproduction"]
       metrics["rollouts"] = {"seconds": res.seconds, "rollouts": n_roll, "physics_steps": steps,

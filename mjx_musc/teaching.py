@@ -38,7 +38,8 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from mjx_musc import batching, body_model, compensation, control, human, scenarios, simulate
+from mjx_musc import (batching, body_model, compensation, control, human, rollouts, scenarios,
+                      simulate)
 from mjx_musc.body import Body
 from mjx_musc.errors import ConfigError
 from mjx_musc.params import SimParams, broadcast_params
@@ -508,7 +509,7 @@ def teach_and_reproduce(
     limiter_enabled: Sequence[bool] = (False, True), key: Array,
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
     devices: Sequence[jax.Device] | None = None, time_chunk: int | None = None,
-    say: Callable[[str], None] | None = None) -> TeachingResult:
+    say: Callable[[str], None] | None = None, backend: str = "mjx") -> TeachingResult:
   """The whole protocol for ``N`` teachings × limiter settings × methods.
 
   Args:
@@ -532,6 +533,7 @@ def teach_and_reproduce(
     time_chunk: keyframes per rollout segment (``None``: the whole horizon at once;
       :func:`mjx_musc.simulate.batch_rollout_chunks`): device memory independent of ``T``.
     say: progress printer.
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
 
   Returns:
     The :class:`TeachingResult`.
@@ -540,7 +542,8 @@ def teach_and_reproduce(
   res = sweep_teach_and_reproduce(
       body, one(params), one(nominal), model, theta_ref, pushes, methods,
       limiter_enabled=limiter_enabled, key=key, spec=spec, chunk=chunk,
-      muscle_mask=muscle_mask, devices=devices, time_chunk=time_chunk, say=say)
+      muscle_mask=muscle_mask, devices=devices, time_chunk=time_chunk, say=say,
+      backend=backend)
   first = lambda tree: jax.tree.map(lambda x: x[0], tree)
   return res.replace(original=res.original.replace(l_ref=res.original.l_ref[0]),
                      teaching=first(res.teaching), original_theta=res.original_theta[0],
@@ -555,7 +558,7 @@ def sweep_teach_and_reproduce(
     limiter_enabled: Sequence[bool] = (False, True), key: Array,
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
     devices: Sequence[jax.Device] | None = None, time_chunk: int | None = None,
-    say: Callable[[str], None] | None = None) -> TeachingResult:
+    say: Callable[[str], None] | None = None, backend: str = "mjx") -> TeachingResult:
   """:func:`teach_and_reproduce` at ``P`` parameter points in one batch.
 
   Every point replays the same original motion with the same ``N`` pushes and the same
@@ -598,9 +601,9 @@ def sweep_teach_and_reproduce(
   t0 = time.perf_counter()
   per_point = n_lim * n_teach
   row_params, row_scen = teaching_batch(original, points, pushes, lim, k_teach, k_orig)
-  out = simulate.batch_rollout_chunks(
+  out = rollouts.batch_rollout_chunks(
       body, row_params, row_scen, spec, chunk=chunk, keep=TEACHING_SIGNALS, devices=devices,
-      time_chunk=time_chunk, callback=progress("original and teaching"))
+      time_chunk=time_chunk, callback=progress("original and teaching"), backend=backend)
   teach = {k: v[:n_pt * per_point] for k, v in out.items()}
   orig = {k: v[n_pt * per_point:] for k, v in out.items()}
   seconds["teaching"] = time.perf_counter() - t0
@@ -616,11 +619,11 @@ def sweep_teach_and_reproduce(
 
   t0 = time.perf_counter()
   row_params, row_scen = reproduction_batch(original, points, commands, pushes, n_lim, k_rep)
-  out = simulate.batch_rollout_chunks(
+  out = rollouts.batch_rollout_chunks(
       # The teachings' program (same signals computed), so one rollout program serves all.
       body, row_params, row_scen, spec, chunk=chunk, keep=TEACHING_SIGNALS,
       outputs=("theta", "tension"), devices=devices, time_chunk=time_chunk,
-      callback=progress("reproduction"))
+      callback=progress("reproduction"), backend=backend)
   seconds["reproduction"] = time.perf_counter() - t0
 
   shape = lambda x, *lead: x.reshape(lead + x.shape[1:])
