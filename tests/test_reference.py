@@ -34,14 +34,28 @@ failed, e.g., on the arm of commit 3a75e04, whose ``pronator_quadratus`` inserti
 on the ``wrist_wrap`` cylinder: its path length jumped between wrapping and not from
 step to step (θ moved by ~3e-3 rad under the perturbation, and MJX and C by up to
 0.3 rad). Both implementations take the time of step ``i`` as ``i·dt`` (not a float32
-running sum), so force windows open on the same step. Left out of the MJX comparison on
-purpose: an engaged tension limiter: paper eq. 3 jumps from ``Δl_e`` to ``C_gain·d`` when ``f`` crosses ``f_max``
-upward, so 0.02 N in a reading near ``f_max`` changes ``Δl_e`` by millimetres (the
-C-only batch-vs-single test includes it).
+running sum), so force windows open on the same step.
+
+The limiter is compared on (case 5) but not engaged (``f_max`` above every tension, so
+its branch runs and ``Δl_e`` stays 0); an engaged limiter is C-only (the last posture,
+in the batch-vs-single test). Where ``f`` re-crosses ``f_max`` upward with ``Δl_e > 0``,
+paper eq. 3 jumps from ``Δl_e`` to ``C_gain·d``, so 0.02 N in a reading moves ``Δl_e``
+by millimetres and no two float implementations agree: posture 1 under a (20, 10, −20) N
+push with ``f_max`` 60, 80, 120 N gave max |θ_MJX − θ_C| of 0.37, 0.05, 0.06 rad over
+1 s; with ``f_max`` 100 N 5e-6 rad in one batch and 1.3e-3 rad (12 N of tension) with
+another row's noise draw (2026-12-17). With the limiter not engaged, posture 1 under
+that push and this row's noise diverged in MJX between 0.2 and 0.4 s (θ by 0.21 rad,
+300 N of tension) where C moves 5e-11 rad under a 1e-9 force perturbation and MJX's
+path lengths at its own keyframe postures equal C's: a transient of the float32
+sphere-wrap defect (docs/model.md, Rollouts); case 5 holds posture 2 instead. The C backend of the protocol
+(:mod:`mjx_musc.rollouts`, ``backend=c``) is this reference, float32 at the end, and is
+held to the same tolerances here and in the box and whiteboard scenes.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -50,18 +64,23 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import human, reference, scenarios
+from mjx_musc import human, reference, rollouts, scenarios
 
 T = 5  # keyframes: 1 s
 POSTURES_DEG = [[30, 20, 0, 60, 0], [60, 30, 10, 90, 20], [80, 40, -20, 100, -30],
-                [45, 30, 0, 90, 20], [45, 15, 0, 70, 0]]
+                [45, 30, 0, 90, 20], [60, 30, 10, 90, 20], [45, 15, 0, 70, 0]]
 CASES = ["push30_exact", "push30_realism_no_noise", "wobbly_push_realism_noise",
-         "hand_realism_no_noise"]
-N_MJX = len(CASES)  # the last posture (limiter) is C-only
+         "hand_realism_no_noise", "limiter_on_below_f_max_realism_noise"]
+N_MJX = len(CASES)  # the last posture (limiter engaged) is C-only
 
 SENSITIVITY = 1e-5  # rad: C's own response to a 1e-9 relative force perturbation
 TOL = dict(theta=2e-4, qvel=1e-2, tension=0.25, f=0.25, l=5e-6, tendon_length=1e-5,
            site_pos=5e-5, external_force=5e-3, delta_l_e=1e-9)
+
+
+def tolerances(i: int) -> dict[str, float]:
+  """The tolerances of case ``i`` (the same for every compared case)."""
+  return TOL
 
 
 def _hand_site(body: mm.Body, theta_deg: list[float]) -> np.ndarray:
@@ -73,21 +92,25 @@ def _hand_site(body: mm.Body, theta_deg: list[float]) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def cases(body):
-  """Scenarios, per-scenario params and the C reference of each (rows 0–3: MJX cases,
-  row 4: limiter engaged by a 60 N push, C only)."""
+  """Scenarios, per-scenario params and the C reference of each (rows 0–4: MJX cases,
+  row 4 with the limiter on but f_max above every tension; row 5: limiter engaged by a
+  60 N push, C only)."""
   exact = mm.sim_params(body, realism=mm.RealismConfig(enabled=False))
   quiet = mm.sim_params(body, realism=mm.RealismConfig(sensor_noise_std=0.0))
   noisy = mm.sim_params(body)  # default realism: friction and 1 N load-cell noise
+  limiter_on = mm.sim_params(body, controller=mm.ControllerConfig(
+      limiter=mm.LimiterConfig(enabled=True, f_max=1000.0)))
   limited = mm.sim_params(body, controller=mm.ControllerConfig(
       limiter=mm.LimiterConfig(enabled=True, f_max=100.0)),
       realism=mm.RealismConfig(sensor_noise_std=0.0))
-  plist = [exact, quiet, noisy, quiet, limited]
+  plist = [exact, quiet, noisy, quiet, limiter_on, limited]
   pushes = [human.constant_push(jnp.array([0.0, 0.0, -30.0]), 0.1, 0.6),
             human.constant_push(jnp.array([20.0, 10.0, -20.0]), 0.0, 0.8),
             human.sample_push_profile(jax.random.PRNGKey(10), horizon=1.0, max_force=30.0,
                                       n_pushes=1, n_wobble=1, duration=(0.6, 0.9),
                                       bandwidth=3.0, wobble_fraction=0.5),
             human.no_push(),
+            human.constant_push(jnp.array([20.0, 10.0, -20.0]), 0.0, 0.8),
             human.constant_push(jnp.array([0.0, 0.0, -60.0]), 0.1, 0.8)]
   push = jax.tree.map(lambda *x: jnp.stack(x), *pushes)
   th = jnp.deg2rad(jnp.asarray(POSTURES_DEG, dtype=jnp.float32))
@@ -129,16 +152,16 @@ def test_reference_rollout_shapes(cases, body):
   assert 25.0 < np.abs(rec.external_force).max() <= 30.01
   assert 50.0 < rec.tension.max() < 400.0
   # The limiter case engages the limiter.
-  assert cases["refs"][4].delta_l_e.max() > 1e-3
+  assert cases["refs"][5].delta_l_e.max() > 1e-3
 
 
 @pytest.mark.parametrize("i", range(N_MJX), ids=CASES)
 def test_mjx_matches_c_reference(mjx_rec, cases, i):
   """max |x_MJX − x_C| over 1 s below the module docstring's tolerances."""
-  ref = cases["refs"][i]
+  ref, tol = cases["refs"][i], tolerances(i)
   errors = {name: float(np.abs(getattr(mjx_rec, name)[i] - getattr(ref, name)).max())
-            for name in TOL}
-  bad = {k: (v, TOL[k]) for k, v in errors.items() if not v <= TOL[k]}
+            for name in tol}
+  bad = {k: (v, tol[k]) for k, v in errors.items() if not v <= tol[k]}
   assert not bad, f"{CASES[i]}: (error, tolerance) {bad}; all errors {errors}"
 
 
@@ -274,3 +297,90 @@ def test_contact_scene_matches():
   assert np.abs(rec.theta[0] - single.theta).max() < TOL["theta"]
   assert np.abs(rec.contact_force[0] - single.contact_force).max() < 0.25
   assert np.abs(rec.tension[0] - single.tension).max() < TOL["tension"]
+  # The protocol's C backend is this reference.
+  c = rollouts.batch_rollout_chunks(box, mm.broadcast_params(params, 1), sc, spec, chunk=1,
+                                    keep=rollouts.ALL_SIGNALS, backend="c")
+  _within(c, rec, 0, {**TOL, "contact_force": 0.25}, "box scene")
+
+
+# ----------------------------------------------------------------------------------------
+# The protocol's C backend (mjx_musc.rollouts, backend=c) against MJX.
+
+
+def _within(rec_c: dict, rec_mjx, row: int, tol: dict[str, float], what: str) -> None:
+  errors = {k: float(np.abs(rec_c[k][row] - np.asarray(getattr(rec_mjx, k))[row]).max())
+            for k in tol}
+  bad = {k: (v, tol[k]) for k, v in errors.items() if not v <= tol[k]}
+  assert not bad, f"{what}: (error, tolerance) {bad}; all errors {errors}"
+
+
+@pytest.fixture(scope="module")
+def c_backend_rec(body, cases):
+  return rollouts.batch_rollout_chunks(body, cases["params"], cases["scenarios"],
+                                       cases["spec"], chunk=2, keep=rollouts.ALL_SIGNALS,
+                                       backend="c")
+
+
+@pytest.mark.parametrize("i", range(N_MJX), ids=CASES)
+def test_c_backend_equals_mjx(mjx_rec, c_backend_rec, i):
+  """Every signal the protocol records, ``backend=c`` (chunks of 2, so the rows cross a
+  batch boundary) vs MJX, within the module's tolerances; float32 as MJX's."""
+  assert set(c_backend_rec) == set(mm.Recording.__dataclass_fields__)
+  assert all(v.dtype == np.float32 for v in c_backend_rec.values())
+  _within(c_backend_rec, mjx_rec, i, tolerances(i), CASES[i])
+
+
+def test_c_backend_refuses_what_it_cannot_step(body, cases):
+  """A non-Euler integrator (which MJX's rollout would replace by Euler) is an error
+  naming it; an unknown backend is an error naming the choices."""
+  m = copy.deepcopy(body.mj_model)
+  m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+  rk4 = dataclasses.replace(body, mj_model=m)
+  args = (cases["params"], cases["scenarios"], cases["spec"])
+  with pytest.raises(mm.ConfigError, match="backend=c: the MJCF 'arm' uses the RK4 integrator"):
+    rollouts.batch_rollout_chunks(rk4, *args, chunk=8, backend="c")
+  with pytest.raises(mm.ConfigError, match="backend: 'gpu' is not one of mjx, c"):
+    rollouts.batch_rollout_chunks(body, *args, chunk=8, backend="gpu")
+  assert rollouts.resolve_backend("auto", platform="cpu") == "c"
+  assert rollouts.resolve_backend("auto", platform="gpu") == "mjx"
+
+
+def test_c_backend_reports_a_diverging_scenario(body, cases):
+  """A NaN push drives one row non-finite: C MuJoCo's auto-reset is off, so the row
+  records NaN (as MJX's would) and is named, never silently restarted."""
+  sc = cases["scenarios"]
+  sc = sc.replace(push=sc.push.replace(mean_force=sc.push.mean_force.at[1].set(jnp.nan)))
+  out = rollouts.batch_rollout_chunks(body, cases["params"], sc, cases["spec"], chunk=8,
+                                      keep=rollouts.ALL_SIGNALS, backend="c")
+  rows, signals = mm.find_nonfinite(rollouts.recording(out))
+  assert rows.tolist() == [1] and "theta" in signals
+  assert np.isfinite(np.delete(out["theta"], 1, axis=0)).all()
+
+
+#: Whiteboard scene (pen pressed ~140 N into the board): MJX's float32 contact solve vs C
+#: (whose trajectory moves by 1e-11 rad under a 1e-9 force perturbation and not at all
+#: with a 1e4× tighter solver) differ by up to 2.9e-4 rad θ, 0.26 N tension, 0.14 mm at
+#: the sites, 0.04 N contact force over 1 s (2026-12-17, this CPU): above the free-motion
+#: tolerances in θ (1.4×), sites and path lengths, so the scene has its own, ≥ 3× those.
+TOL_WHITEBOARD = {**TOL, "theta": 1e-3, "tension": 0.75, "f": 0.75, "l": 2e-5,
+                  "tendon_length": 4e-5, "site_pos": 5e-4, "contact_force": 0.25}
+
+
+def test_whiteboard_scene_backends_agree():
+  """The pen held against the whiteboard (contact in every keyframe), default realism:
+  no push, 10 N into the board, 10 N sideways; C backend vs MJX, contact forces too."""
+  board = mm.load_body(mm.BodyConfig(mjcf="arm_whiteboard", contact_geoms=["whiteboard"],
+                                     record_sites=["hand", "pen_tip"]))
+  params = mm.broadcast_params(mm.sim_params(board), 3)
+  th = jnp.deg2rad(jnp.asarray([[16.6, 13.96, 4.41, 76.84, -5.0]] * 3, jnp.float32))
+  push = jax.tree.map(lambda *x: jnp.stack(x), human.no_push(),
+                      human.constant_push(jnp.array([10.0, 0.0, 0.0]), 0.0, 1.0),
+                      human.constant_push(jnp.array([0.0, 10.0, 0.0]), 0.0, 1.0))
+  sc = scenarios.hold_scenarios(board, mm.sim_params(board), th, T, pushes=push, seed=3)
+  spec = mm.rollout_spec(board, T)
+  c = rollouts.batch_rollout_chunks(board, params, sc, spec, chunk=3,
+                                    keep=rollouts.ALL_SIGNALS, backend="c")
+  rec = mm.batch_rollout(board.mjx_model, mm.initial_data(board), params, sc, spec)
+  assert c["contact_force"].min() > 100.0  # pressed into the board throughout
+  for i in range(3):
+    _within(c, rec, i, TOL_WHITEBOARD, f"whiteboard row {i}")
