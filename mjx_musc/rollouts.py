@@ -21,6 +21,7 @@ or TPU — the measured choice (``docs/benchmarks.md``, "CPU backend").
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
 
 import jax
@@ -66,14 +67,24 @@ def chunk_for(backend: str, chunk: int) -> int:
 
 def c_batch(body: Body, nsim: int) -> reference.BatchReference:
   """The cached :class:`~mjx_musc.reference.BatchReference` of ``nsim`` simulations of
-  ``body`` on every CPU (allocating one takes ~0.1 s per 1 000 simulations)."""
+  ``body`` on every usable CPU (allocating one takes ~0.1 s per 1 000 simulations)."""
   key = (id(body.mj_model), int(nsim))
   ref = _BATCHES.get(key)
   if ref is None or ref.body is not body:
     while len(_BATCHES) >= _MAX_BATCHES:
       _BATCHES.pop(next(iter(_BATCHES)))
-    ref = _BATCHES[key] = reference.BatchReference(body, int(nsim), noise="jax")
+    ref = _BATCHES[key] = reference.BatchReference(body, int(nsim), nthread=usable_cpus(),
+                                                   noise="jax")
   return ref
+
+
+def usable_cpus() -> int:
+  """The CPUs this process may run on (its affinity: a Slurm allocation or ``taskset``,
+  not the whole node's ``os.cpu_count()``)."""
+  try:
+    return len(os.sched_getaffinity(0))
+  except (AttributeError, OSError):  # no affinity API (macOS)
+    return os.cpu_count() or 1
 
 
 def _c_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario, spec: RolloutSpec,

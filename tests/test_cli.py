@@ -64,7 +64,8 @@ def test_demo_smoke_in_process(tmp_path, capsys):
   assert path == tmp_path / "run"
   _check_run_dir(path)
   out = capsys.readouterr().out
-  for stage in ["[1/5] loading", "[2/5] building", "[3/5] compiling", "[4/5] saving",
+  for stage in ["[1/5] loading", "[2/5] building", "[3/5] running the batched rollout (C "
+                "MuJoCo)", "c rollouts", "[4/5] saving",
                 "[5/5] plotting", "steps/s", "max f N", "done in"]:
     assert stage in out, stage
   # The completed run is never overwritten; it fails before touching anything.
@@ -84,7 +85,7 @@ def _fake_scenarios(body, params, spec, exp) -> Scenario:
                   delta_l_e0=np.zeros((b, n)))
 
 
-def _nan_rollout(body, params, scen, spec):
+def _nan_rollout(body, params, scen, spec, **_):
   b, t = np.shape(scen.qpos0)[0], spec.n_keyframes
   n, nj, ns = body.n_muscles, len(body.spec.joint_names), len(body.spec.record_site_ids)
   z = lambda *s: np.zeros((b, t) + s, np.float32)

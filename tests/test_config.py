@@ -88,6 +88,7 @@ def test_omegaconf_nodes_and_missing_values():
     ("experiment.max_force=-5", r"experiment\.max_force must be >= 0"),
     ("experiment.push_duration=[2.0,1.0]", r"experiment\.push_duration"),
     ("experiment.name=a/b", r"experiment\.name"),
+    ("backend=gpu", r"backend must be one of mjx, c, auto, got 'gpu'"),
     ("+experiment.n_scenarioz=3", r"experiment\.n_scenarioz: unknown key; did you mean "
      r"'n_scenarios'"),
 ])

@@ -2,8 +2,8 @@
 results equal to separate comparison runs of the same points, the tidy table, figures and
 bad axes.
 
-Shapes: the exact body model, a 1 s motion (5 keyframes), 2 teachings with the limiter
-on, methods ALL and NONE, rollouts in chunks of 3 (the comparison's whole batch, so the
+Shapes: MJX rollouts (``backend=mjx``), the exact body model, a 1 s motion (5 keyframes),
+2 teachings with the limiter on, methods ALL and NONE, rollouts in chunks of 3 (the comparison's whole batch, so the
 sweep and the separate runs go through the same compiled program).
 """
 
@@ -20,7 +20,9 @@ from mjx_musc.config import SweepRunConfig, load_config
 from mjx_musc.errors import ConfigError
 
 START = "[0.15,0.85,0.75,0.85,0.3]"
-BASE = ["run.jax_cache_dir=null", "experiment.n_teachings=2", "experiment.teachings=[1]",
+# backend=mjx: what this file checks (one compiled program) is MJX's; on a CPU the
+# default (auto) would step C MuJoCo, which compiles no rollout program.
+BASE = ["backend=mjx", "run.jax_cache_dir=null", "experiment.n_teachings=2", "experiment.teachings=[1]",
         "experiment.motion.duration=1.0", f"experiment.motion.waypoints=[{START}]",
         "experiment.motion.times=[0.0]", "experiment.teaching.n_pushes=1",
         "experiment.teaching.push_duration=[0.5,1.0]", "experiment.teaching.max_force=30",

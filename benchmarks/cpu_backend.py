@@ -1,0 +1,225 @@
+#!/usr/bin/env python
+"""The main job and the rollouts on a CPU with ``backend=mjx`` against ``backend=c``.
+
+Two measurements, on this machine, in one run (``docs/benchmarks.md``, "CPU backend"):
+
+1. **The main job** (``mjx-musc`` with the embedded default config: MAE trained in the
+   run, the nine-method comparison) as a user runs it, each a fresh ``mjx-musc``
+   process: ``backend=mjx`` with an empty JAX compilation cache (a user's first run),
+   then again with that cache warm; the same for ``backend=c`` (whose MAE training,
+   tension solve and compensation still compile in JAX). Wall seconds of the process,
+   ``metrics.json``'s stage seconds, and the E table of each: per method and limiter
+   setting, ``mean E(c) − mean E(mjx)``. A third MJX run with another
+   ``experiment.batch_size`` (another batch layout of the same rollouts, so other float32
+   rounding) gives the spread MJX has against itself.
+2. **Rollout throughput** of :func:`mjx_musc.rollouts.batch_rollout_chunks` (the protocol's
+   function: default realism, load-cell noise drawn as the protocol draws it) for both
+   backends at batch 64 … 1024, in a process pinned (``os.sched_setaffinity``) to 1, 2 and
+   all CPUs. MJX is compiled before it is timed (compile seconds reported apart).
+
+Usage::
+
+  python benchmarks/cpu_backend.py --json docs/benchmarks/cpu_backend.json
+  python benchmarks/cpu_backend.py --no-main-job --batches 64 --json /tmp/steps.json
+  python benchmarks/cpu_backend.py --main-overrides experiment.n_teachings=4 ...  # shrunken
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from common import cpu_name, package_versions, write_results  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+  p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+  p.add_argument("--no-main-job", action="store_true", help="skip the main-job runs")
+  p.add_argument("--no-layout-check", action="store_true",
+                 help="skip the MJX run with another batch layout")
+  p.add_argument("--layout-batch-size", type=int, default=16,
+                 help="experiment.batch_size of the MJX layout check (default 16)")
+  p.add_argument("--main-overrides", nargs="*", default=[],
+                 help="extra overrides of every main-job run (e.g. a shrunken config)")
+  p.add_argument("--no-steps", action="store_true", help="skip the throughput part")
+  p.add_argument("--batches", type=int, nargs="+", default=[64, 256, 1024])
+  p.add_argument("--keyframes", type=int, default=5, help="keyframes per rollout (0.2 s)")
+  p.add_argument("--cores", type=int, nargs="+", default=None,
+                 help="CPU counts of the throughput part (default: 1, 2 and all)")
+  p.add_argument("--repeats", type=int, default=2)
+  p.add_argument("--json", type=str, default=None, help="write the results here")
+  p.add_argument("--worker", type=str, default=None, help=argparse.SUPPRESS)
+  return p.parse_args(argv)
+
+
+# ------------------------------------------------------------------ the main job
+
+
+def _e_table(run_dir: pathlib.Path) -> dict[str, float]:
+  with open(run_dir / "E_table.csv") as f:
+    return {f"{r['limiter']}/{r['method']}": float(r["mean_deg"]) for r in csv.DictReader(f)}
+
+
+def main_job(name: str, backend: str, cache: pathlib.Path, out: pathlib.Path,
+             extra: list[str]) -> dict[str, Any]:
+  """One ``mjx-musc`` process; its wall seconds, stage seconds and E table."""
+  run_dir = out / name
+  cmd = [sys.executable, "-m", "mjx_musc.cli", f"backend={backend}", f"run.dir={run_dir}",
+         f"run.jax_cache_dir={cache}", *extra,
+         "hydra/job_logging=none", "hydra/hydra_logging=none"]
+  print(f"$ {' '.join(cmd[1:])}", flush=True)
+  t0 = time.perf_counter()
+  proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
+                        env={**os.environ, "JAX_PLATFORMS": "cpu"})
+  wall = time.perf_counter() - t0
+  (out / f"{name}.log").write_text(proc.stdout + proc.stderr)
+  if proc.returncode:
+    raise RuntimeError(f"{name}: exit {proc.returncode}; see {out / name}.log:\n"
+                       + proc.stderr[-3000:])
+  metrics = json.loads((run_dir / "metrics.json").read_text())
+  res = {"name": name, "backend": backend, "wall_s": wall, "total_s": metrics["total_s"],
+         "stage_s": metrics["stage_s"], "teaching_s": metrics["teaching"]["seconds"],
+         "E": _e_table(run_dir), "rollout_backend": metrics.get("rollout_backend")}
+  print(f"  {name}: {wall:.1f} s wall ({metrics['total_s']:.1f} s in the run); stages "
+        + ", ".join(f"{k} {v:.1f}" for k, v in metrics["stage_s"].items()), flush=True)
+  return res
+
+
+def _diff(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+  return {k: a[k] - b[k] for k in a}
+
+
+def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]:
+  runs = {}
+  extra = list(args.main_overrides)
+  for backend in ("mjx", "c"):
+    cache = out / f"jax_cache_{backend}"  # empty: the user's first run
+    runs[f"{backend}_cold"] = main_job(f"{backend}_cold", backend, cache, out, extra)
+    runs[f"{backend}_warm"] = main_job(f"{backend}_warm", backend, cache, out, extra)
+  if not args.no_layout_check:
+    runs["mjx_layout"] = main_job(
+        "mjx_layout", "mjx", out / "jax_cache_mjx", out,
+        extra + [f"experiment.batch_size={args.layout_batch_size}"])
+  d_c = _diff(runs["c_cold"]["E"], runs["mjx_cold"]["E"])
+  res = {"runs": runs,
+         "main_job_seconds_mjx": runs["mjx_cold"]["wall_s"],
+         "main_job_seconds_c": runs["c_cold"]["wall_s"],
+         "main_job_seconds_mjx_warm": runs["mjx_warm"]["wall_s"],
+         "main_job_seconds_c_warm": runs["c_warm"]["wall_s"],
+         "ratio_cold": runs["mjx_cold"]["wall_s"] / runs["c_cold"]["wall_s"],
+         "ratio_warm": runs["mjx_warm"]["wall_s"] / runs["c_warm"]["wall_s"],
+         "E_c_minus_mjx_deg": d_c,
+         "E_c_minus_mjx_max_abs_deg": max(abs(v) for v in d_c.values()),
+         "E_mjx_warm_minus_cold_max_abs_deg": max(
+             abs(v) for v in _diff(runs["mjx_warm"]["E"], runs["mjx_cold"]["E"]).values())}
+  if "mjx_layout" in runs:
+    d_l = _diff(runs["mjx_layout"]["E"], runs["mjx_cold"]["E"])
+    res["E_mjx_layout_minus_mjx_deg"] = d_l
+    res["E_mjx_layout_minus_mjx_max_abs_deg"] = max(abs(v) for v in d_l.values())
+  print(f"main job: mjx {res['main_job_seconds_mjx']:.1f} s cold / "
+        f"{res['main_job_seconds_mjx_warm']:.1f} s warm; c {res['main_job_seconds_c']:.1f} s "
+        f"cold / {res['main_job_seconds_c_warm']:.1f} s warm; ratio {res['ratio_cold']:.2f} "
+        f"cold, {res['ratio_warm']:.2f} warm")
+  print(f"max |E(c) − E(mjx)| over methods × limiter: {res['E_c_minus_mjx_max_abs_deg']:.4f}°"
+        + (f"; max |E(mjx, batch {args.layout_batch_size}) − E(mjx)|: "
+           f"{res['E_mjx_layout_minus_mjx_max_abs_deg']:.4f}°" if "mjx_layout" in runs else ""))
+  return res
+
+
+# ------------------------------------------------------------------ throughput
+
+
+def steps_worker(args: argparse.Namespace) -> dict[str, Any]:
+  """In this (pinned) process: steps/s of both backends at every batch."""
+  import jax
+
+  import mjx_musc as mm
+  from mjx_musc import rollouts, scenarios
+
+  body = mm.load_body()
+  params = mm.sim_params(body)
+  spec = mm.rollout_spec(body, args.keyframes)
+  n = max(args.batches)
+  scen = scenarios.random_push_scenarios(jax.random.PRNGKey(0), body, params, n,
+                                         args.keyframes, max_force=50.0)
+  rows = []
+  for backend in ("mjx", "c"):
+    for b in args.batches:
+      sc = jax.tree.map(lambda x: x[:b], scen)
+      pb = mm.broadcast_params(params, b)
+      run = lambda: rollouts.batch_rollout_chunks(body, pb, sc, spec, chunk=b,
+                                                  keep=("theta",), backend=backend)
+      t0 = time.perf_counter()
+      run()  # MJX: the compile; C: the Batch allocation and the noise program
+      first = time.perf_counter() - t0
+      walls = []
+      for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        run()
+        walls.append(time.perf_counter() - t0)
+      wall = min(walls)
+      rows.append({"backend": backend, "batch": b, "cpus": rollouts.usable_cpus(),
+                   "first_call_s": first, "wall_s": wall,
+                   "steps_per_s": b * spec.physics_steps / wall})
+      print(f"  {backend:>3} batch {b:>5} on {rollouts.usable_cpus()} CPU(s): "
+            f"{rows[-1]['steps_per_s']:.3g} steps/s (first call {first:.1f} s)", flush=True)
+  return {"rows": rows, "physics_steps": spec.physics_steps}
+
+
+def run_steps(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]:
+  all_cpus = sorted(os.sched_getaffinity(0))
+  cores = args.cores or sorted({1, 2, len(all_cpus)} & set(range(1, len(all_cpus) + 1)))
+  rows = []
+  for k in cores:
+    path = out / f"steps_{k}.json"
+    cmd = [sys.executable, __file__, "--worker", str(path), "--batches",
+           *map(str, args.batches), "--keyframes", str(args.keyframes),
+           "--repeats", str(args.repeats)]
+    print(f"throughput on {k} CPU(s): {all_cpus[:k]}", flush=True)
+    # XLA and mujoco.batch size their thread pools from the affinity set at start.
+    subprocess.run(cmd, check=True, cwd=ROOT, env={**os.environ, "JAX_PLATFORMS": "cpu"},
+                   preexec_fn=lambda k=k: os.sched_setaffinity(0, all_cpus[:k]))
+    rows += json.loads(path.read_text())["rows"]
+  best = lambda be: max((r for r in rows if r["backend"] == be and r["cpus"] == max(cores)),
+                        key=lambda r: r["steps_per_s"])
+  res = {"rows": rows, "best_mjx": best("mjx"), "best_c": best("c"),
+         "steps_ratio_c_over_mjx": best("c")["steps_per_s"] / best("mjx")["steps_per_s"]}
+  print(f"best on {max(cores)} CPUs: c {res['best_c']['steps_per_s']:.3g} steps/s (batch "
+        f"{res['best_c']['batch']}), mjx {res['best_mjx']['steps_per_s']:.3g} (batch "
+        f"{res['best_mjx']['batch']}): c/mjx {res['steps_ratio_c_over_mjx']:.2f}")
+  return res
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+  args = parse_args(argv)
+  if args.worker:
+    pathlib.Path(args.worker).write_text(json.dumps(steps_worker(args)))
+    return {}
+  out = pathlib.Path(tempfile.mkdtemp(prefix="cpu_backend_"))
+  print(f"CPU: {cpu_name()}, {len(os.sched_getaffinity(0))} usable CPUs; work in {out}")
+  results: dict[str, Any] = {
+      "meta": {"cpu": cpu_name(), "cpus": len(os.sched_getaffinity(0)),
+               "versions": package_versions(), "argv": sys.argv[1:] if argv is None else argv,
+               "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "work_dir": str(out)}}
+  if not args.no_main_job:
+    results.update(run_main_jobs(args, out))
+  if not args.no_steps:
+    results["throughput"] = run_steps(args, out)
+  if args.json:
+    write_results(args.json, results)
+  return results
+
+
+if __name__ == "__main__":
+  main()
