@@ -53,6 +53,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   p.add_argument("--main-overrides", nargs="*", default=[],
                  help="extra overrides of every main-job run (e.g. a shrunken config)")
   p.add_argument("--no-steps", action="store_true", help="skip the throughput part")
+  p.add_argument("--work-dir", type=str, default=None,
+                 help="directory of the runs (default: a fresh temporary one); a run whose "
+                      "result is there already is read, not rerun (resume a benchmark)")
   p.add_argument("--batches", type=int, nargs="+", default=[64, 256, 1024])
   p.add_argument("--keyframes", type=int, default=5, help="keyframes per rollout (0.2 s)")
   p.add_argument("--cores", type=int, nargs="+", default=None,
@@ -73,7 +76,12 @@ def _e_table(run_dir: pathlib.Path) -> dict[str, float]:
 
 def main_job(name: str, backend: str, cache: pathlib.Path, out: pathlib.Path,
              extra: list[str]) -> dict[str, Any]:
-  """One ``mjx-musc`` process; its wall seconds, stage seconds and E table."""
+  """One ``mjx-musc`` process; its wall seconds, stage seconds and E table (read from
+  ``<out>/<name>.json`` when an earlier invocation measured it)."""
+  done = out / f"{name}.json"
+  if done.is_file():
+    print(f"  {name}: measured earlier ({done})", flush=True)
+    return json.loads(done.read_text())
   run_dir = out / name
   cmd = [sys.executable, "-m", "mjx_musc.cli", f"backend={backend}", f"run.dir={run_dir}",
          f"run.jax_cache_dir={cache}", *extra,
@@ -91,9 +99,28 @@ def main_job(name: str, backend: str, cache: pathlib.Path, out: pathlib.Path,
   res = {"name": name, "backend": backend, "wall_s": wall, "total_s": metrics["total_s"],
          "stage_s": metrics["stage_s"], "teaching_s": metrics["teaching"]["seconds"],
          "E": _e_table(run_dir), "rollout_backend": metrics.get("rollout_backend")}
+  done.write_text(json.dumps(res))
   print(f"  {name}: {wall:.1f} s wall ({metrics['total_s']:.1f} s in the run); stages "
         + ", ".join(f"{k} {v:.1f}" for k, v in metrics["stage_s"].items()), flush=True)
   return res
+
+
+def divergence(a: pathlib.Path, b: pathlib.Path) -> dict[str, Any]:
+  """Where two runs of the same MAE and teachings part: per limiter setting and teaching,
+  max over time of |θ_data(a) − θ_data(b)| and of |E(a) − E(b)| over methods (deg)."""
+  import numpy as np
+
+  from mjx_musc import runs
+
+  ta, tb = runs.load_npz(a / "teaching.npz"), runs.load_npz(b / "teaching.npz")
+  ra, rb = runs.load_npz(a / "reproduction.npz"), runs.load_npz(b / "reproduction.npz")
+  d_theta = np.rad2deg(np.abs(ta["teaching_theta"] - tb["teaching_theta"])).max(axis=(2, 3))
+  d_orig = float(np.rad2deg(np.abs(ta["original_theta"] - tb["original_theta"])).max())
+  d_e = np.abs(ra["E"] - rb["E"]).max(axis=2)  # (L, N)
+  return {"original_theta_max_deg": d_orig,
+          "teaching_theta_max_deg": d_theta.tolist(), "teaching_E_max_deg": d_e.tolist(),
+          "teachings_E_over_0.02_deg": [int((x > 0.02).sum()) for x in d_e],
+          "teachings": int(d_e.shape[1])}
 
 
 def _diff(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
@@ -111,7 +138,14 @@ def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]
     runs["mjx_layout"] = main_job(
         "mjx_layout", "mjx", out / "jax_cache_mjx", out,
         extra + [f"experiment.batch_size={args.layout_batch_size}"])
+  # Each backend's run trains its own MAE on its own rollouts, so the E tables above differ
+  # by the MAE too. With the MJX run's checkpoint both load one MAE: rollouts only.
+  ckpt = [f"experiment.mae.checkpoint={out / 'mjx_cold' / 'checkpoint'}"]
+  for backend in ("mjx", "c"):
+    runs[f"{backend}_same_mae"] = main_job(f"{backend}_same_mae", backend,
+                                           out / f"jax_cache_{backend}", out, extra + ckpt)
   d_c = _diff(runs["c_cold"]["E"], runs["mjx_cold"]["E"])
+  d_same = _diff(runs["c_same_mae"]["E"], runs["mjx_same_mae"]["E"])
   res = {"runs": runs,
          "main_job_seconds_mjx": runs["mjx_cold"]["wall_s"],
          "main_job_seconds_c": runs["c_cold"]["wall_s"],
@@ -120,6 +154,9 @@ def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]
          "ratio_cold": runs["mjx_cold"]["wall_s"] / runs["c_cold"]["wall_s"],
          "ratio_warm": runs["mjx_warm"]["wall_s"] / runs["c_warm"]["wall_s"],
          "E_c_minus_mjx_deg": d_c,
+         "E_c_minus_mjx_same_mae_deg": d_same,
+         "E_c_minus_mjx_same_mae_max_abs_deg": max(abs(v) for v in d_same.values()),
+         "same_mae_divergence": divergence(out / "c_same_mae", out / "mjx_same_mae"),
          "E_c_minus_mjx_max_abs_deg": max(abs(v) for v in d_c.values()),
          "E_mjx_warm_minus_cold_max_abs_deg": max(
              abs(v) for v in _diff(runs["mjx_warm"]["E"], runs["mjx_cold"]["E"]).values())}
@@ -131,7 +168,8 @@ def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]
         f"{res['main_job_seconds_mjx_warm']:.1f} s warm; c {res['main_job_seconds_c']:.1f} s "
         f"cold / {res['main_job_seconds_c_warm']:.1f} s warm; ratio {res['ratio_cold']:.2f} "
         f"cold, {res['ratio_warm']:.2f} warm")
-  print(f"max |E(c) − E(mjx)| over methods × limiter: {res['E_c_minus_mjx_max_abs_deg']:.4f}°"
+  print(f"max |E(c) − E(mjx)|, one MAE: {res['E_c_minus_mjx_same_mae_max_abs_deg']:.4f}°")
+  print(f"max |E(c) − E(mjx)|, each its own MAE: {res['E_c_minus_mjx_max_abs_deg']:.4f}°"
         + (f"; max |E(mjx, batch {args.layout_batch_size}) − E(mjx)|: "
            f"{res['E_mjx_layout_minus_mjx_max_abs_deg']:.4f}°" if "mjx_layout" in runs else ""))
   return res
@@ -183,6 +221,9 @@ def run_steps(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]:
   rows = []
   for k in cores:
     path = out / f"steps_{k}.json"
+    if path.is_file():  # measured by an earlier invocation
+      rows += json.loads(path.read_text())["rows"]
+      continue
     cmd = [sys.executable, __file__, "--worker", str(path), "--batches",
            *map(str, args.batches), "--keyframes", str(args.keyframes),
            "--repeats", str(args.repeats)]
@@ -206,7 +247,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   if args.worker:
     pathlib.Path(args.worker).write_text(json.dumps(steps_worker(args)))
     return {}
-  out = pathlib.Path(tempfile.mkdtemp(prefix="cpu_backend_"))
+  out = (pathlib.Path(args.work_dir) if args.work_dir
+         else pathlib.Path(tempfile.mkdtemp(prefix="cpu_backend_")))
+  out.mkdir(parents=True, exist_ok=True)
   print(f"CPU: {cpu_name()}, {len(os.sched_getaffinity(0))} usable CPUs; work in {out}")
   results: dict[str, Any] = {
       "meta": {"cpu": cpu_name(), "cpus": len(os.sched_getaffinity(0)),

@@ -21,10 +21,12 @@ or TPU — the measured choice (``docs/benchmarks.md``, "CPU backend").
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Callable, Sequence
 
 import jax
+import mujoco
 import numpy as np
 
 from mjx_musc import reference, simulate
@@ -87,6 +89,19 @@ def usable_cpus() -> int:
     return os.cpu_count() or 1
 
 
+@contextlib.contextmanager
+def _mujoco_warnings_kept(into: list[str]):
+  """C MuJoCo's warnings (a diverging simulation's "Nan, Inf or huge value in QACC")
+  go into ``into`` instead of a ``MUJOCO_LOG.TXT`` in the working directory: the
+  scenario is reported by its NaN, as on MJX, and the run writes nothing it did not say."""
+  previous = mujoco.get_mju_user_warning()
+  mujoco.set_mju_user_warning(into.append)
+  try:
+    yield
+  finally:
+    mujoco.set_mju_user_warning(previous)
+
+
 def _c_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario, spec: RolloutSpec,
                       *, batch: int, chunk: int, outputs: tuple[str, ...],
                       callback: Callable[[int, int], None] | None) -> dict[str, np.ndarray]:
@@ -94,10 +109,12 @@ def _c_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario, spec: 
   params = jax.tree.map(np.asarray, jax.device_get(params))
   scenarios = jax.tree.map(np.asarray, jax.device_get(scenarios))
   parts: list[dict[str, np.ndarray]] = []
+  warnings: list[str] = []
   for start in range(0, batch, chunk):
     rows = slice(start, min(start + chunk, batch))
     take = lambda tree: jax.tree.map(lambda x: x[rows], tree)
-    rec = c_batch(body, rows.stop - rows.start).rollout(take(params), take(scenarios), spec)
+    with _mujoco_warnings_kept(warnings):
+      rec = c_batch(body, rows.stop - rows.start).rollout(take(params), take(scenarios), spec)
     parts.append({k: getattr(rec, k).astype(np.float32) for k in outputs})
     if callback is not None:
       callback(rows.stop, batch)

@@ -345,9 +345,11 @@ def test_c_backend_refuses_what_it_cannot_step(body, cases):
   assert rollouts.resolve_backend("auto", platform="gpu") == "mjx"
 
 
-def test_c_backend_reports_a_diverging_scenario(body, cases):
+def test_c_backend_reports_a_diverging_scenario(body, cases, tmp_path, monkeypatch):
   """A NaN push drives one row non-finite: C MuJoCo's auto-reset is off, so the row
-  records NaN (as MJX's would) and is named, never silently restarted."""
+  records NaN (as MJX's would) and is named, never silently restarted; MuJoCo's warning
+  about it writes no MUJOCO_LOG.TXT into the working directory."""
+  monkeypatch.chdir(tmp_path)
   sc = cases["scenarios"]
   sc = sc.replace(push=sc.push.replace(mean_force=sc.push.mean_force.at[1].set(jnp.nan)))
   out = rollouts.batch_rollout_chunks(body, cases["params"], sc, cases["spec"], chunk=8,
@@ -355,6 +357,7 @@ def test_c_backend_reports_a_diverging_scenario(body, cases):
   rows, signals = mm.find_nonfinite(rollouts.recording(out))
   assert rows.tolist() == [1] and "theta" in signals
   assert np.isfinite(np.delete(out["theta"], 1, axis=0)).all()
+  assert not list(tmp_path.iterdir())
 
 
 #: Whiteboard scene (pen pressed ~140 N into the board): MJX's float32 contact solve vs C
