@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import datasets, simulate
+from mjx_musc import datasets
 from mjx_musc.datasets import Dataset
 
 # Chunks of 3 scenarios × 2 keyframes with 2 pushes: the rollout shapes of
@@ -50,17 +50,18 @@ def test_collect_shapes_and_metadata(small, body):
 
 
 def test_collect_rejects_nonfinite_rollouts(body, default_params, monkeypatch):
-  real = simulate.batch_rollout
+  real = datasets.rollouts.batch_rollout_chunks
   calls = []
 
   def poisoned(*args, **kw):
-    rec = real(*args, **kw)
+    out = real(*args, **kw)
     calls.append(1)
     if len(calls) == 2:  # chunk 2 = scenarios 3, 4, 5: poison scenario 4
-      rec = rec.replace(l=rec.l.at[1, 0, 0].set(np.nan))
-    return rec
+      out["l"] = out["l"].copy()
+      out["l"][1, 0, 0] = np.nan
+    return out
 
-  monkeypatch.setattr(datasets.simulate, "batch_rollout", poisoned)
+  monkeypatch.setattr(datasets.rollouts, "batch_rollout_chunks", poisoned)
   ds = datasets.collect(body, default_params, seed=3, max_reject_fraction=0.1, **SMALL)
   assert ds.metadata["rejected_scenarios"] == [4]
   assert 4 not in ds.scenario and len(ds) == 11 * 2
