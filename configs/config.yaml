@@ -6,6 +6,9 @@ defaults:
   - controller: default
   - realism: default
   - experiment: comparison
+  # body_model=mae_pushes|mae_no_pushes|exact: presets of experiment.body_model and the
+  # MAE's training data (configs/body_model/), e.g. the regime study's jobs
+  - body_model: null
   - _self_
   # Hydra logs to the terminal only: no <job>.log file in the working directory.
   - override hydra/job_logging: quiet

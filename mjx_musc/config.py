@@ -865,8 +865,9 @@ def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
     if not _OVERRIDE_KEY.fullmatch(key) or key.startswith("hydra.") or key == "hydra":
       continue
     parts = key.split(".")
-    if len(parts) == 1 and parts[0] in groups:
-      continue  # a config-group choice
+    if len(parts) == 1 and (parts[0] in groups or (CONFIG_DIR / parts[0]).is_dir()):
+      _check_group_choice(parts[0], arg.split("=", 1)[1])
+      continue  # a config-group choice (also presets such as body_model=exact)
     tp: Any = cls
     for i, part in enumerate(parts):
       while _is_union(tp):
@@ -881,6 +882,20 @@ def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
         raise ConfigError(f"{where}: unknown key{_suggest(part, names)} (valid keys of "
                           f"{parent}: {', '.join(names)})")
       tp = hints[part]
+
+
+def _check_group_choice(group: str, value: str) -> None:
+  """``group=option`` (or a multirun list ``a,b``) names YAML files of ``configs/<group>/``;
+  Hydra's own message for a missing one spans many lines and exits 1."""
+  folder = CONFIG_DIR / group
+  if not folder.is_dir() or any(c in value for c in "[]{}()'\"$"):
+    return  # a group outside configs/ (--config-dir) or an expression: Hydra decides
+  options = sorted(p.stem for p in folder.glob("*.yaml"))
+  for option in value.split(","):
+    option = option.strip()
+    if option and option != "null" and option not in options:
+      raise ConfigError(f"{group}={option}: no such option{_suggest(option, options)} "
+                        f"(options in configs/{group}/: {', '.join(options)})")
 
 
 def default_experiment() -> str:
@@ -903,13 +918,22 @@ def _chosen_kind(args: Sequence[str]) -> str | None:
   for arg in args:
     if arg.startswith("experiment="):
       option = arg.split("=", 1)[1]
-  path = CONFIG_DIR / "experiment" / f"{option}.yaml"
-  if not path.is_file():
-    return None
-  try:
-    kind = OmegaConf.load(path).get("kind", "demo")
-  except (OSError, OmegaConfBaseException):
-    return None
+  for _ in range(8):  # a preset (e.g. regime) takes its kind from its defaults' experiment
+    path = CONFIG_DIR / "experiment" / f"{option}.yaml"
+    if not path.is_file():
+      return None
+    try:
+      node = OmegaConf.load(path)
+    except (OSError, OmegaConfBaseException):
+      return None
+    if "kind" in node:
+      break
+    parents = [d for d in node.get("defaults", []) if isinstance(d, str) and d != "_self_"
+               and (CONFIG_DIR / "experiment" / f"{d}.yaml").is_file()]
+    if not parents:
+      break
+    option = parents[0]
+  kind = node.get("kind", "demo")
   return kind if kind in SCHEMAS else None
 
 
