@@ -2,7 +2,7 @@
 """End-to-end throughput of the paper-scale ablation: N teachings × methods × limiter settings.
 
 What is timed is the comparison experiment's protocol
-(:func:`mjx_musc.teaching.teach_and_reproduce`, DESIGN §5) on the main job's setup
+(:func:`mjx_musc.teaching.teach_and_reproduce`, docs/design.md §5) on the main job's setup
 (:func:`mjx_musc.comparison.load_setup` of the composed ``configs/``, so the motion, the
 simulated hardware and the pushes are exactly the ``mjx-musc`` defaults unless overridden):
 the original motion by CTRL, ``N`` teachings under random pushes with the tension limiter

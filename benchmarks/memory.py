@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Device memory of the rollout programs against the horizon T and the batch B (DESIGN §7).
+"""Device memory of the rollout programs against the horizon T and the batch B (docs/design.md §7).
 
 For every ``(T, B)`` of the grid two programs of :mod:`mjx_musc.simulate` are lowered and
 compiled ahead of time (nothing runs): inputs are ``jax.ShapeDtypeStruct`` trees, so no

@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Physics steps/s of closed-loop batched rollouts: MJX on the JAX device vs C MuJoCo.
 
-Both run the same muscle-unit law and low-level controller (DESIGN §2–3) on random push
+Both run the same muscle-unit law and low-level controller (docs/design.md §2–3) on random push
 scenarios (:func:`mjx_musc.scenarios.random_push_scenarios`, default realism):
 
 * MJX: :func:`mjx_musc.batch_rollout` (one jitted ``vmap(scan)``) for each batch size on

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Latency and throughput of CTRL's tension solve through the MAE (DESIGN §4).
+"""Latency and throughput of CTRL's tension solve through the MAE (docs/design.md §4).
 
 One solve is what the robot runs every control period for a target posture ``θ_ref``
 (:func:`mjx_musc.body_model.ctrl_solution` with the MAE's ``h_l``): the gravity torque

@@ -7,7 +7,7 @@ force actuator per muscle (``gain 1``, unlimited), through which
 
 Joint ranges can be applied as smooth penalty torques in JAX instead of MuJoCo limit
 constraints (``soft_joint_limits``): MJX then builds no constraint rows, which is about
-2× faster (DESIGN §7) and keeps reverse-mode gradients available.
+2× faster (docs/design.md §7) and keeps reverse-mode gradients available.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The exact (analytic) body model and the tension solve of CTRL.
 
-The nominal body gives ``h_l(θ, f) = L(θ) − g⁻¹(f)`` exactly (DESIGN §4: ``h_1(θ) = L(θ)``
+The nominal body gives ``h_l(θ, f) = L(θ) − g⁻¹(f)`` exactly (docs/design.md §4: ``h_1(θ) = L(θ)``
 and the hardware elongation ``h_2(θ, f) = −g⁻¹(f) ≤ 0``), the muscle Jacobian
 ``G = ∂h_l/∂θ = ∂L/∂θ`` and the gravity-compensation torque ``τ(θ)`` by MJX inverse
 dynamics at rest. The learned MAE (:mod:`mjx_musc.mae`) provides the same ``h_l``

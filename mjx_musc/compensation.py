@@ -1,4 +1,4 @@
-"""Muscle-based compensation of a taught motion (paper §III-C, DESIGN §5).
+"""Muscle-based compensation of a taught motion (paper §III-C, docs/design.md §5).
 
 After a teaching (the original commands replayed while a human pushes), the robot
 reproduces the modified motion by sending ``l_ref_t + Δl_t`` with ``Δl_t`` built from

@@ -1,4 +1,4 @@
-"""Sensor data sets for the Musculoskeletal AutoEncoder (DESIGN §4), from batched rollouts.
+"""Sensor data sets for the Musculoskeletal AutoEncoder (docs/design.md §4), from batched rollouts.
 
 :func:`collect` runs random keyframed motions of the body in MJX and records, at keyframe
 rate, the triple the MAE relates:

@@ -1,4 +1,4 @@
-"""Musculoskeletal AutoEncoder (MAE, paper §II-B; DESIGN §4) in Flax.
+"""Musculoskeletal AutoEncoder (MAE, paper §II-B; docs/design.md §4) in Flax.
 
 One network relates joint angles ``θ``, muscle tensions ``f`` and muscle lengths ``l``.
 Each modality is normalised per feature, ``z = (x − μ)/σ`` (:class:`Normalizer`, fitted

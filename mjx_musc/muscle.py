@@ -1,6 +1,6 @@
 """Muscle unit: a motor winding Dyneema in series with a nonlinear elastic element.
 
-Per muscle ``i`` (DESIGN §2): the encoder measures the motor-side length ``l_i``; the
+Per muscle ``i`` (docs/design.md §2): the encoder measures the motor-side length ``l_i``; the
 tendon path length ``L_i(θ)`` comes from MJX (``Data.ten_length``); the elongation of the
 hardware is ``e_i = L_i(θ) − l_i`` and the tension is ``f_i = g_i(e_i) ≥ 0`` (zero when
 slack). All quantities are SI (m, N, s).

@@ -12,7 +12,7 @@ any muscle-length replay through this controller (keyframe interpolation, the st
 control's reaction to noise, friction).
 
 Reverse mode works here because the default arm has no constraint rows (joint limits are
-penalty torques, friction is smooth; DESIGN §7): the rollout is one ``lax.scan`` of
+penalty torques, friction is smooth; docs/design.md §7): the rollout is one ``lax.scan`` of
 smooth steps. Each keyframe is rematerialised in the backward pass (``jax.checkpoint``),
 so memory grows with ``T`` keyframe states, not ``T × 100`` physics steps. MJX's backward
 pass can give a non-finite cotangent at isolated steps although every forward value and

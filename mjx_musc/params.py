@@ -64,7 +64,7 @@ class ControllerConfig:
 
 @dataclasses.dataclass
 class RealismConfig:
-  """Realism knobs (DESIGN §2); moderate defaults, all off with ``enabled=False``.
+  """Realism knobs (docs/design.md §2); moderate defaults, all off with ``enabled=False``.
 
   Attributes:
     enabled: master switch; ``False`` zeroes friction, noise, bias and degradation.

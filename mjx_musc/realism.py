@@ -1,9 +1,9 @@
-"""Error sources the learned body model cannot see (DESIGN §2), as traced parameters.
+"""Error sources the learned body model cannot see (docs/design.md §2), as traced parameters.
 
 * Friction / hysteresis: smooth Coulomb friction ``−μ·tanh(v/v_s)`` at every joint and
   along every muscle path (sheath friction: the skeleton feels ``f + μ_t·tanh(dL/dt/v_s)``
   while the load cell reads ``f``). Computed in JAX rather than with MuJoCo's
-  ``frictionloss`` constraint, which halves MJX throughput (DESIGN §7).
+  ``frictionloss`` constraint, which halves MJX throughput (docs/design.md §7).
 * Load-cell noise and bias: ``f_measured = f + bias + σ·N(0, 1)`` every control period.
 * Elastic-element degradation: :attr:`MuscleUnitParams.stiffness_scale` ``= 1 − degradation``.
 

@@ -1,6 +1,6 @@
 """The muscle-unit law and low-level controller stepped in C MuJoCo with a NumPy controller.
 
-Two uses (DESIGN §6 "physics against C MuJoCo", §7 "the fair CPU baseline"):
+Two uses (docs/design.md §6 "physics against C MuJoCo", §7 "the fair CPU baseline"):
 
 * :func:`reference_rollout`: one scenario, one ``mujoco.MjData``, stepped with
   ``mj_step1`` → muscle units and controller in NumPy (float64) → ``mj_step2``. It

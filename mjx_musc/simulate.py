@@ -300,7 +300,7 @@ def rollout_segment(model: mjx.Model, params: SimParams, scenario: Scenario,
 
   A whole rollout is :func:`rollout_start` then one segment of ``spec.n_keyframes``;
   consecutive segments give the same trajectory (time, commands and noise are indexed
-  by the global keyframe), so long horizons run in bounded memory (DESIGN §7).
+  by the global keyframe), so long horizons run in bounded memory (docs/design.md §7).
 
   Returns:
     The state after the segment and its :class:`Recording` (leading axis

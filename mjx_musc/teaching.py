@@ -1,6 +1,6 @@
 """Motion modification by human teaching: original, teaching, reproduction (paper §III).
 
-The protocol (DESIGN §5), with keyframes every ``keyframe_period`` (0.2 s):
+The protocol (docs/design.md §5), with keyframes every ``keyframe_period`` (0.2 s):
 
 1. **original**: target joint angles ``θ_ref_t`` (:func:`scripted_motion`); the robot's
    body model gives ``l_ref_t, f_ref_t`` by CTRL (:func:`plan_original`);
