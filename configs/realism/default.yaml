@@ -1,4 +1,4 @@
-# Error sources the body model cannot see (DESIGN §2), moderate levels;
+# Error sources the body model cannot see (docs/design.md §2), moderate levels;
 # schema mjx_musc.params.RealismConfig.
 enabled: true
 joint_friction: 0.05            # N*m, smooth Coulomb at every joint
