@@ -194,9 +194,11 @@ class ComparisonRun:
     path: the run directory.
     config: its :class:`~mjx_musc.config.ComparisonRunConfig` (``config.yaml``).
     metrics: ``metrics.json``.
-    table: ``E_table.csv`` rows (limiter × method: ``n``, ``mean_deg``, CIs, rank, ...).
+    table: ``E_table.csv`` rows (limiter × method: ``n``, ``mean_deg``, CIs, median,
+      rank, ratios to NONE / THETA with their bootstrap CIs, ...).
     paired: ``E_paired.csv`` rows (each method minus ALL), empty without ALL.
-    per_teaching: ``E_per_teaching.csv`` rows (limiter × teaching × method).
+    per_teaching: ``E_per_teaching.csv`` rows (limiter × teaching × method: ``E_deg``,
+      the teaching's magnitude ``deviation_deg``, ...).
     teaching: ``teaching.npz``: ``theta_ref (T, J)``, ``l_ref``/``f_ref (T, n)``,
       ``original_theta (L, T, J)``, ``teaching_<signal> (L, N, T, ...)`` (``theta``,
       ``l``, ``f``, ``tension``, ``delta_l_e``, ``external_force``), ``delta_l_h``,
@@ -308,14 +310,16 @@ def _check_teaching(run: ComparisonRun, k: int) -> int:
 
 def comparison_figures(run: ComparisonRun, teaching: int | None = None
                        ) -> dict[str, Figure]:
-  """The run's four figures, redrawn from its saved arrays (as the run drew them).
+  """The run's five figures, redrawn from its saved arrays (as the run drew them).
 
   ``E_bars`` (mean ``E`` per method with 95 % CIs, limiter off and on),
   ``error_series_mean`` (``|θ_data − θ_rep|`` over time, mean and 25–75 % band over the
   tabulated teachings), ``error_series_teaching`` and ``teaching_joint_angles`` (one
   teaching: ``teaching``, default the run's ``experiment.plot_teaching``; the joint angles
-  with the last limiter setting and the ALL, NONE, THETA reproductions), by
-  :mod:`mjx_musc.comparison`'s figure functions.
+  with the last limiter setting and the ALL, NONE, THETA reproductions),
+  ``E_vs_deviation`` (``E`` against the teaching's magnitude ``D`` with the fits
+  ``E = a + b·D``, recomputed from the arrays, so runs from before ``deviation_fit``
+  draw it too), by :mod:`mjx_musc.comparison`'s figure functions.
   """
   k = _check_teaching(run, run.config.experiment.plot_teaching if teaching is None
                       else teaching)
@@ -324,6 +328,7 @@ def comparison_figures(run: ComparisonRun, teaching: int | None = None
   counts = "/".join(str(int(v.sum())) for v in valid)
   li = len(limiter) - 1
   show = [m for m in ("ALL", "NONE", "THETA") if m in names]
+  D = comparison.deviation_deg(run.teaching["teaching_theta"], run.teaching["original_theta"])
   return {
       "E_bars": comparison.e_bars_figure(run.table, names, limiter, counts),
       "error_series_mean": comparison.error_series_figure(
@@ -334,6 +339,9 @@ def comparison_figures(run: ComparisonRun, teaching: int | None = None
           series[:, k], names, limiter, period, band=False,
           title=f"|θ_data − θ_rep| per method, teaching {k}"),
       "teaching_joint_angles": teaching_joint_angles_figure(run, k, li, methods=show),
+      "E_vs_deviation": comparison.deviation_figure(
+          run.reproduction["E"], D, names, limiter, valid,
+          comparison.deviation_fits(run.reproduction["E"], D, names, limiter, valid)),
   }
 
 

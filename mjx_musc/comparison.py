@@ -10,14 +10,17 @@
 3. teach and reproduce (:func:`mjx_musc.teaching.teach_and_reproduce`): the original
    14 s motion by CTRL, ``N`` teachings under random pushes with the limiter off and on,
    the compensation terms, and every method's reproduction without force;
-4. the ``E`` table — mean, standard deviation and 95 % confidence interval (Student t)
-   over teachings per method × limiter — as ``E_table.csv``, ``E_table.md`` and on the
-   terminal; paired differences to ALL over the same teachings (``E_paired.csv``);
-   per-teaching ``E`` in ``E_per_teaching.csv``; arrays in ``teaching.npz`` and
-   ``reproduction.npz``;
+4. the ``E`` table — mean, standard deviation and 95 % confidence interval (Student t),
+   median, rank (tie-aware: :mod:`mjx_musc.ranking`) and the ratios ``E_m/E_NONE`` and
+   ``E_m/E_THETA`` with paired bootstrap 95 % CIs over teachings per method × limiter —
+   as ``E_table.csv``, ``E_table.md`` and on the terminal; paired differences to ALL
+   over the same teachings (``E_paired.csv``); per-teaching ``E`` and the teaching's
+   magnitude ``D`` (``deviation_deg``: mean over keyframes of ``‖θ_data − θ_orig‖₂``) in
+   ``E_per_teaching.csv``, and per method the fit ``E = a + b·D`` in ``metrics.json``
+   (``deviation_fit``); arrays in ``teaching.npz`` and ``reproduction.npz``;
 5. figures: ``|θ_data − θ_rep|`` over time per method for one teaching and as the mean
    with a band over teachings, ``E`` bars with CIs (limiter off and on), the joint angles
-   of one teaching.
+   of one teaching, ``E`` against ``D`` with the fits (``E_vs_deviation.png``).
 
 A teaching whose rollouts hold NaN/inf (in teaching, or in any method's reproduction)
 is left out of every method's statistics — paired, so the methods stay comparable — and
@@ -34,7 +37,6 @@ from typing import Any
 
 import jax
 import numpy as np
-import scipy.stats
 from matplotlib.figure import Figure
 
 from mjx_musc import (compensation, demonstrations, mae, oracle, plotting, rollouts, sanity,
@@ -45,8 +47,9 @@ from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.mae_experiment import train_body_model
 from mjx_musc.params import RealismConfig, SimParams, sim_params
-from mjx_musc.ranking import identical_commands, tie_ranks
+from mjx_musc.ranking import identical_commands, mean_order, tie_ranks
 from mjx_musc.runs import RunDir, completed_run
+from mjx_musc.stats import linear_fit, mean_ci, paired_ci_includes_zero, paired_ratio_ci
 
 LIMITER_LABELS = {False: "off", True: "on"}
 
@@ -54,24 +57,9 @@ LIMITER_LABELS = {False: "off", True: "on"}
 # -------------------------------------------------------------------------- statistics
 
 
-def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float, float, float]:
-  """``(mean, std, ci_low, ci_high)`` of a sample: Student-t interval of the mean.
-
-  ``std`` is the sample standard deviation (``ddof = 1``); with one value ``std`` and
-  the interval are NaN (undefined).
-  """
-  x = np.asarray(x, np.float64)
-  m = float(x.mean())
-  if x.size < 2:
-    return m, float("nan"), float("nan"), float("nan")
-  sd = float(x.std(ddof=1))
-  half = float(scipy.stats.t.ppf(0.5 + level / 2, x.size - 1)) * sd / np.sqrt(x.size)
-  return m, sd, m - half, m + half
-
-
 def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], valid: np.ndarray,
-            *, empty_ok: bool = False, identical: Sequence[set[frozenset[str]]] | None = None
-            ) -> list[dict[str, Any]]:
+            *, empty_ok: bool = False, identical: Sequence[set[frozenset[str]]] | None = None,
+            n_resamples: int = 2000, seed: int = 0) -> list[dict[str, Any]]:
   """Rows of the ``E`` table, one per limiter setting × method.
 
   Args:
@@ -83,34 +71,52 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
       NaN statistics (a sweep point that failed) instead of an error.
     identical: per limiter setting, pairs of methods with identical commands
       (:func:`identical_commands`): tied whatever their means.
+    n_resamples, seed: of the paired bootstrap of the ratios
+      (:func:`mjx_musc.stats.paired_ratio_ci`; the same resampled teachings for every
+      method).
 
   Returns:
     Rows with ``limiter, method, n, mean_deg, std_deg, ci95_low_deg, ci95_high_deg,
-    median_deg, rank`` (1 = smallest mean within the limiter setting; ties share a rank,
-    :func:`tie_ranks`) and the ratios of the mean to NONE's and THETA's (when those
-    methods are compared).
+    median_deg, rank`` and, when NONE / THETA are compared, ``ratio_to_NONE,
+    ratio_none_lo, ratio_none_hi, ratio_to_THETA, ratio_theta_lo, ratio_theta_hi``: the
+    ratio of the means and its paired bootstrap 95 % interval over the kept teachings.
+    ``rank``: 1 = smallest mean within the limiter setting; ties share a rank
+    (:func:`tie_ranks`: identical commands, means equal to 3 decimals, or adjacent
+    methods whose paired difference's Student-t 95 % CI includes 0, as in
+    :func:`paired_table`).
   """
   rows = []
+  methods = list(methods)
   for li, on in enumerate(limiter):
     keep = valid[li]
+    X = np.asarray(E[li, keep], np.float64)  # (n, M)
+    if X.shape[0] == 0 and not empty_ok:
+      raise ConfigError("no finite teaching left to tabulate")
     means = {}
     block = []
     for mi, name in enumerate(methods):
-      x = E[li, keep, mi]
-      if x.size == 0 and not empty_ok:
-        raise ConfigError("no finite teaching left to tabulate")
+      x = X[:, mi]
       nan = float("nan")
       m, sd, lo, hi = mean_ci(x) if x.size else (nan, nan, nan, nan)
       means[name] = m
       block.append({"limiter": LIMITER_LABELS[bool(on)], "method": name, "n": int(x.size),
                     "mean_deg": m, "std_deg": sd, "ci95_low_deg": lo, "ci95_high_deg": hi,
                     "median_deg": float(np.median(x)) if x.size else nan})
-    ranks = tie_ranks(means, identical[li] if identical is not None else set())
-    for r in block:
+    # Adjacent methods (in the order of means) whose paired difference is not resolved.
+    order = mean_order(means)
+    indistinct = {frozenset((a, b)) for a, b in zip(order, order[1:])
+                  if paired_ci_includes_zero(X[:, methods.index(a)], X[:, methods.index(b)])}
+    ranks = tie_ranks(means, identical[li] if identical is not None else set(),
+                      indistinct=indistinct)
+    cis = {ref: paired_ratio_ci(X, X[:, methods.index(ref)], n_resamples=n_resamples,
+                                seed=seed)
+           for ref in ("NONE", "THETA") if ref in means}
+    for mi, r in enumerate(block):
       r["rank"] = ranks[r["method"]]
-      for ref in ("NONE", "THETA"):
-        if ref in means:
-          r[f"ratio_to_{ref}"] = r["mean_deg"] / means[ref] if means[ref] > 0 else float("nan")
+      for ref, (lo, hi) in cis.items():
+        r[f"ratio_to_{ref}"] = r["mean_deg"] / means[ref] if means[ref] > 0 else float("nan")
+        r[f"ratio_{ref.lower()}_lo"] = float(lo[mi])
+        r[f"ratio_{ref.lower()}_hi"] = float(hi[mi])
     rows += block
   return rows
 
@@ -146,15 +152,59 @@ def paired_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool],
   return rows
 
 
+def deviation_deg(theta_data: np.ndarray, original_theta: np.ndarray) -> np.ndarray:
+  """The teaching's magnitude ``D``: mean over keyframes of ``‖θ_data − θ_orig‖₂``, deg.
+
+  Args:
+    theta_data: ``(L, N, T, n_joints)`` the teachings, rad.
+    original_theta: ``(L, T, n_joints)`` the original motion (same limiter setting), rad.
+
+  Returns:
+    ``(L, N)`` degrees.
+  """
+  diff = np.asarray(theta_data, np.float64) - np.asarray(original_theta, np.float64)[:, None]
+  return np.rad2deg(np.linalg.norm(diff, axis=-1)).mean(-1)
+
+
+def deviation_fits(E: np.ndarray, D: np.ndarray, methods: Sequence[str],
+                   limiter: Sequence[bool], valid: np.ndarray) -> dict[str, dict[str, Any]]:
+  """Per limiter setting and method, ``E = a + b·D`` over the kept teachings: ordinary
+  least squares with Student-t 95 % intervals of ``a`` and ``b``
+  (:func:`mjx_musc.stats.linear_fit`).
+
+  Args:
+    E: ``(L, N, M)`` degrees; D: ``(L, N)`` degrees (:func:`deviation_deg`).
+    valid: ``(L, N)`` teachings kept.
+
+  Returns:
+    ``{limiter label: {method: {"a", "a_ci95", "b", "b_ci95", "n", "r2"}}}``.
+  """
+  return {LIMITER_LABELS[bool(on)]: {name: linear_fit(D[li, valid[li]], E[li, valid[li], mi])
+                                     for mi, name in enumerate(methods)}
+          for li, on in enumerate(limiter)}
+
+
+def ratio_cell(r: Mapping[str, Any], ref: str) -> str:
+  """``0.70 [0.62, 0.80]``: a row's ratio to ``ref`` with its bootstrap CI (``—`` where
+  ``ref`` was not compared; the bare ratio where the CI is undefined)."""
+  if f"ratio_to_{ref}" not in r:
+    return "—"
+  lo, hi = r.get(f"ratio_{ref.lower()}_lo", np.nan), r.get(f"ratio_{ref.lower()}_hi", np.nan)
+  ci = f" [{lo:.2f}, {hi:.2f}]" if np.isfinite(lo) and np.isfinite(hi) else ""
+  return f"{r[f'ratio_to_{ref}']:.2f}{ci}"
+
+
 def format_table(rows: Sequence[Mapping[str, Any]], *, markdown: bool = False) -> str:
-  """The ``E`` table as aligned text (terminal) or a Markdown table."""
-  head = ["limiter", "method", "n", "E mean °", "std °", "95% CI °", "rank", "/NONE", "/THETA"]
+  """The ``E`` table as aligned text (terminal) or a Markdown table: mean, median, std,
+  95 % CI, rank, and the ratios to NONE and THETA with their paired bootstrap CIs."""
+  head = ["limiter", "method", "n", "E mean °", "median °", "std °", "95% CI °", "rank",
+          "/NONE [95% CI]", "/THETA [95% CI]"]
 
   def cells(r: Mapping[str, Any]) -> list[str]:
-    ratio = lambda k: f"{r[k]:.2f}" if k in r else "—"
     return [r["limiter"], r["method"], str(r["n"]), f"{r['mean_deg']:.3f}",
-            f"{r['std_deg']:.3f}", f"[{r['ci95_low_deg']:.3f}, {r['ci95_high_deg']:.3f}]",
-            str(r["rank"]), ratio("ratio_to_NONE"), ratio("ratio_to_THETA")]
+            f"{r['median_deg']:.3f}", f"{r['std_deg']:.3f}",
+            f"[{r['ci95_low_deg']:.3f}, {r['ci95_high_deg']:.3f}]", str(r["rank"]),
+            ratio_cell(r, "NONE"), ratio_cell(r, "THETA")]
 
   body = [cells(r) for r in rows]
   if markdown:
@@ -168,7 +218,9 @@ def format_table(rows: Sequence[Mapping[str, Any]], *, markdown: bool = False) -
 
 def ranking(rows: Sequence[Mapping[str, Any]], limiter: str) -> str:
   """``A > B > …`` from most to least accurate (the paper's notation); methods that share
-  a rank (:func:`tie_ranks`) are joined by ``≈``, e.g. ``ALL ≈ W-HS > W-S > …``."""
+  a rank (:func:`tie_ranks`: identical commands, means equal to the table's precision, or
+  adjacent methods whose paired difference's 95 % CI includes 0) are joined by ``≈``,
+  e.g. ``ALL ≈ W-HS > W-S > …``."""
   block = sorted((r for r in rows if r["limiter"] == limiter),
                  key=lambda r: (r["rank"], np.isnan(r["mean_deg"]), r["mean_deg"]))
   # Members of a group share its rank and stand together (groups are ranked by their best).
@@ -235,6 +287,48 @@ def e_bars_figure(rows: Sequence[Mapping[str, Any]], methods: Sequence[str],
     ax.grid(alpha=0.3, axis="y")
   axes[0].set_ylabel("E = mean_t |θ_data − θ_rep| (deg)")
   fig.suptitle(f"reproduction error over {n_teachings} teachings (95 % CI)")
+  return fig
+
+
+#: Methods drawn in colour, with their fitted lines, in :func:`deviation_figure` (own
+#: colours: the method palette's grey for NONE would read as "other methods").
+DEVIATION_HIGHLIGHT = {"ALL": "C0", "THETA": "C1", "NONE": "C3", "W-H": "C2", "W-S": "C4"}
+
+
+def deviation_figure(E: np.ndarray, D: np.ndarray, methods: Sequence[str],
+                     limiter: Sequence[bool], valid: np.ndarray,
+                     fits: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> Figure:
+  """``E`` against the teaching's magnitude ``D`` per teaching, a panel per limiter
+  setting: :data:`DEVIATION_HIGHLIGHT` in colour with their fitted ``E = a + b·D``
+  (:func:`deviation_fits`), the other methods grey.
+
+  Args:
+    E: ``(L, N, M)`` degrees; D: ``(L, N)`` degrees; valid: ``(L, N)`` teachings kept.
+  """
+  fig = Figure(figsize=(5.0 * len(limiter), 4.0), layout="constrained")
+  axes = np.atleast_1d(fig.subplots(1, len(limiter), sharey=True))
+  for li, on in enumerate(limiter):
+    label, ax, keep = LIMITER_LABELS[bool(on)], axes[li], valid[li]
+    d = D[li, keep]
+    grey = [mi for mi, m in enumerate(methods) if m not in DEVIATION_HIGHLIGHT]
+    for k, mi in enumerate(grey):
+      ax.scatter(d, E[li, keep, mi], s=6, color="0.75", lw=0,
+                 label="other methods" if k == 0 else None)
+    xs = np.linspace(d.min(), d.max(), 2) if d.size else np.zeros(0)
+    for mi, name in enumerate(methods):
+      if name not in DEVIATION_HIGHLIGHT:
+        continue
+      f = fits[label][name]
+      color = DEVIATION_HIGHLIGHT[name]
+      ax.scatter(d, E[li, keep, mi], s=16, color=color, lw=0, alpha=0.8)
+      ax.plot(xs, f["a"] + f["b"] * xs, color=color, lw=1.4,
+              label=f"{name}: {f['a']:.2f} + {f['b']:.3f}·D")
+    ax.set_xlabel("D = mean_t ‖θ_data − θ_orig‖ (deg)")
+    ax.set_title(f"limiter {label}, {int(keep.sum())} teachings", fontsize="medium")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="x-small")
+  axes[0].set_ylabel("E (deg)")
+  fig.suptitle("E against the teaching's magnitude D (OLS fits)")
   return fig
 
 
@@ -534,13 +628,16 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
       paired = paired_table(result.error.E, names, limiter, valid)
       if paired:
         run.write_csv("E_paired.csv", paired)
+      dev = deviation_deg(result.teaching["theta"], result.original_theta)  # (L, N)
       run.write_csv("E_per_teaching.csv", _per_teaching_rows(result, body, names, limiter,
-                                                             valid))
+                                                             valid, dev))
       _save_arrays(run, result, body, names, limiter, valid)
       metrics["table"] = rows
       metrics["paired_vs_ALL"] = paired
       metrics["ranking"] = {LIMITER_LABELS[on]: ranking(rows, LIMITER_LABELS[on])
                             for on in limiter}
+      metrics["deviation_fit"] = fits = deviation_fits(result.error.E, dev, names, limiter,
+                                                       valid)
       metrics["excluded_teachings"] = excluded
       metrics["diagnostics"] = _diagnostics(result, names, limiter, valid)
       st.note = ("E_table.csv, E_table.md, E_paired.csv, E_per_teaching.csv, teaching.npz, "
@@ -549,8 +646,10 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
     with progress.stage("plot", "figures") as st:
       _figures(run, result, body, names, limiter, rows, exp.plot_teaching,
                cfg.controller.keyframe_period, valid)
+      plotting.save_figure(deviation_figure(result.error.E, dev, names, limiter, valid, fits),
+                           run.file("E_vs_deviation.png"))
       st.note = ("error_series_teaching.png, error_series_mean.png, E_bars.png, "
-                 "teaching_joint_angles.png")
+                 "teaching_joint_angles.png, E_vs_deviation.png")
 
     if exp.oracle.enabled:
       with progress.stage("oracle", f"ORACLE on {exp.oracle.n_teachings} teaching(s) per "
@@ -575,7 +674,8 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
   if verbose:
     print()
     print(f"E = mean over keyframes of ||θ_data − θ_rep||₂ over joints (deg); "
-          f"{exp.n_teachings} teachings, 95 % CI (Student t):")
+          f"{exp.n_teachings} teachings, 95 % CI (Student t); ratios of the means with "
+          f"paired bootstrap 95 % CIs:")
     print(format_table(rows), end="")
     for on in limiter:
       label = LIMITER_LABELS[on]
@@ -585,10 +685,12 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
 
 
 def _per_teaching_rows(result: teaching.TeachingResult, body: Body, names: Sequence[str],
-                       limiter: Sequence[bool], valid: np.ndarray) -> list[dict[str, Any]]:
+                       limiter: Sequence[bool], valid: np.ndarray, dev: np.ndarray
+                       ) -> list[dict[str, Any]]:
+  """Rows of ``E_per_teaching.csv``; ``dev``: ``(L, N)`` the teachings' ``D``, deg
+  (:func:`deviation_deg`), as ``deviation_deg`` and, for older notebooks, under its first
+  name ``teaching_deviation_deg``."""
   push = np.linalg.norm(result.teaching["external_force"], axis=-1).max(-1)  # (L, N)
-  dev = np.rad2deg(np.linalg.norm(result.teaching["theta"] - result.original_theta[:, None],
-                                  axis=-1)).mean(-1)  # (L, N)
   joints = body.spec.joint_names
   rows = []
   for li, on in enumerate(limiter):
@@ -596,7 +698,8 @@ def _per_teaching_rows(result: teaching.TeachingResult, body: Body, names: Seque
       for mi, name in enumerate(names):
         row = {"limiter": LIMITER_LABELS[bool(on)], "teaching": n, "method": name,
                "E_deg": float(result.error.E[li, n, mi]), "finite": bool(valid[li, n]),
-               "max_push_n": float(push[li, n]), "teaching_deviation_deg": float(dev[li, n])}
+               "max_push_n": float(push[li, n]), "deviation_deg": float(dev[li, n]),
+               "teaching_deviation_deg": float(dev[li, n])}
         row.update({f"E_{j}_deg": float(result.error.per_joint[li, n, mi, k])
                     for k, j in enumerate(joints)})
         rows.append(row)

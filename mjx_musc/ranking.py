@@ -1,8 +1,16 @@
 """Ties in the comparison's rankings: which methods share a rank.
 
-Two methods tie when their commands are identical (:func:`identical_commands`) or their
-mean ``E`` prints the same to the table's precision (:func:`tie_ranks`); rankings then
-read ``ALL ≈ W-HS > …`` (:func:`mjx_musc.comparison.ranking`).
+Two methods tie when
+
+* their commands are identical (:func:`identical_commands`), whatever their means;
+* they are adjacent in the order of mean ``E`` and their means print the same to the
+  table's precision; or
+* they are adjacent in that order and the 95 % Student-t interval of their paired
+  difference ``E_a − E_b`` over the same teachings includes 0 (the data do not tell them
+  apart; :func:`mjx_musc.stats.paired_ci_includes_zero`).
+
+Ties are transitive (a chain of ties is one group, ranked by its best member). Rankings
+then read ``ALL ≈ W-HS > …`` (:func:`mjx_musc.comparison.ranking`).
 """
 
 from __future__ import annotations
@@ -44,16 +52,23 @@ def identical_commands(methods: Sequence[compensation.Method],
   return out
 
 
+def mean_order(means: Mapping[str, float]) -> list[str]:
+  """The names from smallest to largest mean, NaN last (the order ties are read in)."""
+  return sorted(means, key=lambda k: (np.isnan(means[k]), means[k]))
+
+
 def tie_ranks(means: Mapping[str, float], identical: Collection[frozenset[str]] = (), *,
-              decimals: int = 3) -> dict[str, int]:
+              decimals: int = 3, indistinct: Collection[frozenset[str]] = ()
+              ) -> dict[str, int]:
   """Rank 1 = smallest mean; tied methods share the rank of the best of them.
 
   Methods tie when their commands are identical (``identical``, whatever rounding did to
-  their means) or when they are adjacent in the order with means that print the same to
-  ``decimals`` (the table's precision); ties are transitive (groups). A NaN mean ranks
-  last.
+  their means), or when they are adjacent in the order (:func:`mean_order`) and either
+  their means print the same to ``decimals`` (the table's precision) or the pair is in
+  ``indistinct`` (pairs whose paired difference's CI includes 0; pairs that are not
+  adjacent are ignored). Ties are transitive (groups). A NaN mean ranks last.
   """
-  order = sorted(means, key=lambda k: (np.isnan(means[k]), means[k]))
+  order = mean_order(means)
   group = {name: {name} for name in order}
 
   def join(a: str, b: str) -> None:
@@ -66,7 +81,10 @@ def tie_ranks(means: Mapping[str, float], identical: Collection[frozenset[str]] 
     if a in group and b in group:
       join(a, b)
   for prev, name in zip(order, order[1:]):
-    if np.isfinite(means[name]) and f"{means[prev]:.{decimals}f}" == f"{means[name]:.{decimals}f}":
+    if not np.isfinite(means[name]):
+      continue
+    if (f"{means[prev]:.{decimals}f}" == f"{means[name]:.{decimals}f}"
+        or frozenset((prev, name)) in indistinct):
       join(prev, name)
   ranks: dict[str, int] = {}
   best = lambda g: min(order.index(n) for n in g)

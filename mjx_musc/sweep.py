@@ -20,7 +20,8 @@ Stages:
 2. the body model, once (trained on the base config, loaded, or exact);
 3. teach and reproduce at every point (same pushes and noise draws everywhere);
 4. ``sweep.csv``: one tidy long-format row per point × number of teachings × limiter ×
-   method (the axes' values, ``n``, mean, std, 95 % CI, median, rank, ratios);
+   method (the axes' values, ``n``, mean, std, 95 % CI, median, rank with the
+   comparison's ties, ratios to NONE / THETA with paired bootstrap 95 % CIs);
    ``sweep_points.csv`` (point → values, left-out teachings); ``E.npz`` (``E`` and
    per-joint ``E`` of every teaching, no pickle);
 5. figures ``E_vs_<axis>.png``: ``E`` against each axis per method (other axes at the
@@ -57,6 +58,7 @@ from mjx_musc.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
 from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.params import RealismConfig, SimParams, sim_params
+from mjx_musc.ranking import identical_commands
 from mjx_musc.runs import RunDir, completed_run
 
 # ------------------------------------------------------------------------ the points
@@ -167,7 +169,9 @@ def teaching_counts(n_teachings: int, subsets: Sequence[int]) -> list[int]:
 
 def sweep_table(E: np.ndarray, valid: np.ndarray, methods: Sequence[str],
                 limiter: Sequence[bool], points: Sequence[Mapping[str, float]],
-                counts: Sequence[int]) -> list[dict[str, Any]]:
+                counts: Sequence[int],
+                identical: Sequence[Sequence[set[frozenset[str]]]] | None = None
+                ) -> list[dict[str, Any]]:
   """The tidy long-format table: one row per point × number of teachings × limiter ×
   method.
 
@@ -177,16 +181,23 @@ def sweep_table(E: np.ndarray, valid: np.ndarray, methods: Sequence[str],
     methods, limiter: names and settings of the ``M`` and ``L`` axes.
     points: ``P`` dicts of axis values.
     counts: numbers of teachings ``n``: statistics over the first ``n``.
+    identical: per point and limiter setting, the pairs of methods with identical
+      commands over the point's kept teachings
+      (:func:`mjx_musc.ranking.identical_commands`; then identical on every prefix too).
 
   Returns:
-    Rows ``point, <axis keys...>, n_teachings, limiter, method, n, mean_deg, std_deg,
-    ci95_low_deg, ci95_high_deg, median_deg, rank, ratio_to_NONE, ratio_to_THETA`` (``n``:
-    the teachings left after non-finite ones are dropped).
+    Rows ``point, <axis keys...>, n_teachings`` and the columns of
+    :func:`mjx_musc.comparison.e_table` (``limiter, method, n, mean_deg, std_deg,
+    ci95_low_deg, ci95_high_deg, median_deg, rank, ratio_to_NONE, ratio_none_lo,
+    ratio_none_hi, ratio_to_THETA, ratio_theta_lo, ratio_theta_hi``; ``n``: the
+    teachings left after non-finite ones are dropped; ``rank`` with the comparison's
+    tie rule).
   """
   rows = []
   for p, values in enumerate(points):
     for n in counts:
-      block = e_table(E[p][:, :n], methods, limiter, valid[p][:, :n], empty_ok=True)
+      block = e_table(E[p][:, :n], methods, limiter, valid[p][:, :n], empty_ok=True,
+                      identical=None if identical is None else identical[p])
       rows += [{"point": p, **values, "n_teachings": n, **r} for r in block]
   return rows
 
@@ -344,7 +355,9 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
       if excluded:
         progress.say(f"      WARNING: {len(excluded)} teaching(s)/point(s) with NaN/inf left "
                      f"out of the statistics: {excluded[:5]}")
-      rows = sweep_table(result.error.E, valid, names, limiter, points, counts)
+      identical = [identical_commands(methods, jax.tree.map(lambda x: x[p], result.terms),
+                                      valid[p]) for p in range(len(points))]
+      rows = sweep_table(result.error.E, valid, names, limiter, points, counts, identical)
       run.write_csv("sweep.csv", rows)
       n_valid = valid.sum(axis=(1, 2))
       run.write_csv("sweep_points.csv", [

@@ -43,13 +43,14 @@ from matplotlib.patches import Rectangle
 
 from mjx_musc import compensation, human, ik, mae, plotting, rollouts, sanity, simulate, teaching
 from mjx_musc.body import Body, load_body, without_contacts
-from mjx_musc.comparison import (body_model_for, load_checkpoint, mean_ci, muscle_mask,
-                                 physics_reports)
+from mjx_musc.comparison import (body_model_for, load_checkpoint, muscle_mask, physics_reports,
+                                 ratio_cell)
 from mjx_musc.config import TaskRunConfig, parse_config, to_yaml, validate_task
 from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.params import RealismConfig, SimParams, sim_params
 from mjx_musc.runs import RunDir, completed_run
+from mjx_musc.stats import mean_ci, paired_ratio_ci
 
 Array = jax.Array
 #: Signals the task's rollout program computes (teaching data, joints, sites, contacts).
@@ -525,10 +526,35 @@ def nonfinite_variations(res: TaskResult) -> tuple[np.ndarray, list[dict[str, An
   return bad, where
 
 
-def task_table(metrics: Mapping[str, np.ndarray], names: Sequence[str], valid: np.ndarray
-               ) -> list[dict[str, Any]]:
-  """Long table: one row per (row name, metric) with ``n`` (defined values over the
-  valid variations), mean, std and Student-t 95 % CI."""
+#: Metrics whose ratio to NONE's / THETA's is a comparison of sizes (task_table's ratios;
+#: a fitted circle's radius is not: its target is the guide's).
+RATIO_METRICS = ("contact_fraction", "mean_normal_force_n", "path_error_mm", "E_deg",
+                 "trace_distance_mm", "circularity_error")
+#: The references of the ratios.
+RATIO_REFERENCES = ("NONE", "THETA")
+
+
+def task_table(metrics: Mapping[str, np.ndarray], names: Sequence[str], valid: np.ndarray,
+               *, n_resamples: int = 2000, seed: int = 0) -> list[dict[str, Any]]:
+  """Long table: one row per (row name, metric).
+
+  Args:
+    metrics: ``{metric: (V, R)}`` (:func:`task_metrics`).
+    names: the ``R`` row names.
+    valid: ``(V,)`` variations kept.
+    n_resamples, seed: of the ratios' paired bootstrap
+      (:func:`mjx_musc.stats.paired_ratio_ci`).
+
+  Returns:
+    Rows ``row, metric, n`` (defined values over the valid variations), ``n_valid``,
+    ``mean, std, ci95_low, ci95_high`` (Student t), ``median`` and, for each reference
+    of :data:`RATIO_REFERENCES` among the rows, ``ratio_to_<REF>, ratio_<ref>_lo,
+    ratio_<ref>_hi``: the ratio of the means over the variations where both rows are
+    defined and its paired bootstrap 95 % interval (NaN for metrics not in
+    :data:`RATIO_METRICS`).
+  """
+  refs = [r for r in RATIO_REFERENCES if r in names]
+  nan = float("nan")
   rows = []
   for j, name in enumerate(names):
     for key, x in metrics.items():
@@ -537,11 +563,23 @@ def task_table(metrics: Mapping[str, np.ndarray], names: Sequence[str], valid: n
       if not vals.size:
         if key == "E_deg" and name in ROLES:
           continue
-        m = sd = lo = hi = float("nan")
+        m = sd = lo = hi = med = nan
       else:
         m, sd, lo, hi = mean_ci(vals)
-      rows.append({"row": name, "metric": key, "n": int(vals.size), "n_valid": int(valid.sum()),
-                   "mean": m, "std": sd, "ci95_low": lo, "ci95_high": hi})
+        med = float(np.median(vals))
+      row = {"row": name, "metric": key, "n": int(vals.size), "n_valid": int(valid.sum()),
+             "mean": m, "std": sd, "ci95_low": lo, "ci95_high": hi, "median": med}
+      for ref in refs:
+        k = list(names).index(ref)
+        both = valid & np.isfinite(x[:, j]) & np.isfinite(x[:, k])  # paired variations
+        a, b = x[both, j], x[both, k]
+        ratio = rlo = rhi = nan
+        if key in RATIO_METRICS and a.size and b.mean() > 0:
+          ratio = float(a.mean() / b.mean())
+          rlo, rhi = paired_ratio_ci(a, b, n_resamples=n_resamples, seed=seed)
+        row |= {f"ratio_to_{ref}": ratio, f"ratio_{ref.lower()}_lo": rlo,
+                f"ratio_{ref.lower()}_hi": rhi}
+      rows.append(row)
   return rows
 
 
@@ -568,8 +606,10 @@ def paired_table(metrics: Mapping[str, np.ndarray], names: Sequence[str], valid:
 
 
 def format_task_table(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], *,
-                      markdown: bool = False) -> str:
-  """Rows × metrics as ``mean [95 % CI]`` (terminal text or Markdown)."""
+                      markdown: bool = False, stat: str = "mean") -> str:
+  """Rows × metrics as terminal text or Markdown: ``stat`` ``"mean"`` gives
+  ``mean [95 % CI]``, ``"median"`` the median, ``"NONE"`` / ``"THETA"`` the ratio to that
+  row with its paired bootstrap CI (``0.70 [0.62, 0.80]``)."""
   by = {(r["row"], r["metric"]): r for r in rows}
   names = list(dict.fromkeys(r["row"] for r in rows))
 
@@ -577,9 +617,13 @@ def format_task_table(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str],
     r = by.get((name, key))
     if r is None or not np.isfinite(r["mean"]):
       return "—" if r is None else f"n/a (n={r['n']})"
+    short = f" (n={r['n']})" if r["n"] < r["n_valid"] else ""
+    if stat == "median":
+      return f"{r['median']:.3g}{short}"
+    if stat in RATIO_REFERENCES:
+      return ratio_cell(r, stat) if np.isfinite(r.get(f"ratio_to_{stat}", np.nan)) else "—"
     ci = (f" [{r['ci95_low']:.3g}, {r['ci95_high']:.3g}]" if np.isfinite(r["ci95_low"])
           else "")
-    short = f" (n={r['n']})" if r["n"] < r["n_valid"] else ""
     return f"{r['mean']:.3g}{ci}{short}"
 
   head = ["row"] + list(metrics)
@@ -590,6 +634,19 @@ def format_task_table(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str],
   widths = [max(len(h), *(len(c[i]) for c in body)) for i, h in enumerate(head)]
   fmt = lambda c: "  ".join(x.ljust(w) for x, w in zip(c, widths))
   return "\n".join([fmt(head)] + [fmt(c) for c in body]) + "\n"
+
+
+def task_table_markdown(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str]) -> str:
+  """``task_table.md``: mean [95 % CI], median, and the ratios to NONE and THETA (paired
+  over variations, bootstrap 95 % CI) of the metrics where a ratio makes sense."""
+  names = {r["row"] for r in rows}
+  ratios = [k for k in metrics if k in RATIO_METRICS]
+  parts = [("mean [95 % CI] over variations", "mean", list(metrics)),
+           ("median over variations", "median", list(metrics))]
+  parts += [(f"ratio to {ref}'s mean (paired variations) [95 % bootstrap CI]", ref, ratios)
+            for ref in RATIO_REFERENCES if ref in names]
+  return "\n".join(f"{title}:\n\n{format_task_table(rows, keys, markdown=True, stat=stat)}"
+                   for title, stat, keys in parts)
 
 
 # ------------------------------------------------------------------------ figures
@@ -704,7 +761,8 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
   """Run a task experiment (module docstring) and write a complete run directory.
 
   Outputs: ``config.yaml``, ``task_table.csv``/``.md`` (row × metric, mean and 95 % CI
-  over variations), ``task_paired.csv`` (each row − ALL over the same variations),
+  over variations, median, ratios to NONE and THETA with paired bootstrap 95 % CIs:
+  :func:`task_table`), ``task_paired.csv`` (each row − ALL over the same variations),
   ``task_per_variation.csv``, ``task.npz`` (no pickle), the task's figure
   (``wiping.png`` / ``drawing.png``), ``task_bars.png``, the rendered sequence
   (``video/``, or a message in ``metrics.json`` where no OpenGL backend exists),
@@ -783,7 +841,7 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
       paired = paired_table(values, res.names, valid)
       run.write_csv("task_table.csv", rows)
       order = _metric_order(exp.kind)
-      run.write_text("task_table.md", format_task_table(rows, order, markdown=True))
+      run.write_text("task_table.md", task_table_markdown(rows, order))
       if paired:
         run.write_csv("task_paired.csv", paired)
       run.write_csv("task_per_variation.csv",
@@ -899,3 +957,4 @@ def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mappi
         lines.append(f"  {p['row']} − ALL: {p['mean_diff']:.3g} mm [{p['ci95_low']:.3g}, "
                      f"{p['ci95_high']:.3g}] (paired, n={p['n']})")
   return {"lines": lines, **out}
+

@@ -192,7 +192,7 @@ def test_comparison_figures_draw_the_saved_numbers(cmp_run):
   run = analysis.load_comparison(cmp_run)
   figs = analysis.comparison_figures(run)
   assert list(figs) == ["E_bars", "error_series_mean", "error_series_teaching",
-                        "teaching_joint_angles"]
+                        "teaching_joint_angles", "E_vs_deviation"]
   assert all(isinstance(f, Figure) for f in figs.values())
   # The bars are the table's means, limiter off then on.
   for ax, label in zip(figs["E_bars"].axes, ["off", "on"]):
@@ -204,6 +204,10 @@ def test_comparison_figures_draw_the_saved_numbers(cmp_run):
   np.testing.assert_allclose(line.get_ydata(), run.reproduction["E_series"][0, 1, 0])
   assert "teaching 1" in figs["teaching_joint_angles"].get_suptitle()
   assert "teaching 2" in analysis.comparison_figures(run, 2)["teaching_joint_angles"].get_suptitle()
+  # E against the teaching's magnitude D (from the saved arrays): limiter off and on.
+  D = comparison.deviation_deg(run.teaching["teaching_theta"], run.teaching["original_theta"])
+  off = figs["E_vs_deviation"].axes[0]
+  np.testing.assert_allclose(off.collections[0].get_offsets()[:, 0], D[0], rtol=1e-6)
   with pytest.raises(ValueError, match="out of range"):
     analysis.comparison_figures(run, N)
 

@@ -17,7 +17,7 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_musc import cli, comparison, compensation, runs
+from mjx_musc import cli, comparison, compensation, runs, stats
 from mjx_musc.config import ComparisonRunConfig, load_config, load_run_config
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from small_configs import SMALL, TINY_MAE  # tests/ is on sys.path
@@ -26,7 +26,8 @@ METHODS = ["ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"]
 FILES = ["config.yaml", "versions.json", "seed", "metrics.json", "E_table.csv", "E_table.md",
          "E_paired.csv",
          "E_per_teaching.csv", "teaching.npz", "reproduction.npz", "error_series_teaching.png",
-         "error_series_mean.png", "E_bars.png", "teaching_joint_angles.png", runs.COMPLETE]
+         "error_series_mean.png", "E_bars.png", "teaching_joint_angles.png",
+         "E_vs_deviation.png", runs.COMPLETE]
 
 
 def _run(tmp_path, name, extra=()):
@@ -64,11 +65,25 @@ def test_mae_run_writes_everything(mae_run):
   for r in rows:
     lo, mean, hi = (float(r[k]) for k in ("ci95_low_deg", "mean_deg", "ci95_high_deg"))
     assert int(r["n"]) == 4 and lo <= mean <= hi and np.isfinite(mean)
+    assert np.isfinite(float(r["median_deg"]))
+    for ref in ("NONE", "THETA"):  # the point ratio inside its paired bootstrap CI
+      rlo, ratio, rhi = (float(r[k]) for k in (f"ratio_{ref.lower()}_lo", f"ratio_to_{ref}",
+                                               f"ratio_{ref.lower()}_hi"))
+      assert rlo <= ratio <= rhi, (r["method"], ref, rlo, ratio, rhi)
+      if r["method"] == ref:
+        assert rlo == rhi == 1.0
   md = (path / "E_table.md").read_text()
   assert md.startswith("| limiter | method |") and md.count("\n") == 2 + len(rows)
+  assert "median °" in md and "/NONE [95% CI]" in md
   with open(path / "E_per_teaching.csv") as f:
     per = list(csv.DictReader(f))
   assert len(per) == 2 * 4 * len(METHODS)
+  with np.load(path / "teaching.npz", allow_pickle=False) as z:
+    D = comparison.deviation_deg(z["teaching_theta"], z["original_theta"])  # (L, N)
+  assert D.shape == (2, 4) and (D > 0).all()
+  for r in per:
+    li = ["off", "on"].index(r["limiter"])
+    assert float(r["deviation_deg"]) == pytest.approx(D[li, int(r["teaching"])], rel=1e-5)
   with np.load(path / "reproduction.npz", allow_pickle=False) as z:
     assert z["theta_rep"].shape == (2, 4, len(METHODS), 20, 5)
     assert z["E"].shape == (2, 4, len(METHODS))
@@ -80,6 +95,13 @@ def test_mae_run_writes_everything(mae_run):
   metrics = json.loads((path / "metrics.json").read_text())
   assert metrics["excluded_teachings"] == []
   assert set(metrics["ranking"]) == {"off", "on"}
+  fits = metrics["deviation_fit"]  # E = a + b·D per limiter setting and method
+  assert set(fits) == {"off", "on"} and set(fits["off"]) == set(METHODS)
+  for label in ("off", "on"):
+    for m in METHODS:
+      f = fits[label][m]
+      assert f["n"] == 4 and set(f) == {"a", "a_ci95", "b", "b_ci95", "n", "r2"}
+      assert f["b_ci95"][0] <= f["b"] <= f["b_ci95"][1] and 0 <= f["r2"] <= 1
   assert metrics["mae"]["training"]["epochs"] == 4
   assert isinstance(load_run_config(path), ComparisonRunConfig)
 
@@ -156,6 +178,87 @@ def test_mean_ci_is_the_student_t_interval():
   assert np.isnan(comparison.mean_ci(np.array([2.0]))[2:]).all()
 
 
+def test_paired_ratio_ci_known_answers():
+  rng = np.random.default_rng(3)
+  ref = rng.uniform(1.0, 3.0, 20)
+  # E_m = c·E_ref on every teaching: every resample's ratio is c.
+  lo, hi = stats.paired_ratio_ci(0.7 * ref, ref)
+  assert lo == pytest.approx(0.7, rel=1e-12) and hi == pytest.approx(0.7, rel=1e-12)
+  assert stats.paired_ratio_ci(ref, ref) == (1.0, 1.0)  # a method against itself
+  # Against a brute-force loop over the same seed's index matrix.
+  other = ref * rng.uniform(0.5, 1.5, 20)
+  idx = np.random.default_rng(7).integers(0, 20, size=(2000, 20))
+  loop = [np.mean(other[i]) / np.mean(ref[i]) for i in idx]
+  want = np.percentile(loop, [2.5, 97.5])
+  got = stats.paired_ratio_ci(other, ref, n_resamples=2000, seed=7)
+  np.testing.assert_allclose(got, want, rtol=1e-12)
+  assert stats.paired_ratio_ci(other, ref, seed=7) == got  # deterministic for a seed
+  assert stats.paired_ratio_ci(other, ref, seed=8) != got
+  assert got[0] < other.mean() / ref.mean() < got[1]
+  # Several methods at once: the same resampled teachings, column by column.
+  lo, hi = stats.paired_ratio_ci(np.c_[other, ref, 2 * ref], ref, seed=7)
+  np.testing.assert_allclose(lo, [got[0], 1.0, 2.0], rtol=1e-12)
+  np.testing.assert_allclose(hi, [got[1], 1.0, 2.0], rtol=1e-12)
+  # Undefined: one teaching, or a resample with a zero reference mean.
+  assert np.isnan(stats.paired_ratio_ci(ref[:1], ref[:1])).all()
+  assert np.isnan(stats.paired_ratio_ci(ref[:3], np.array([0.0, 0.0, 1.0]))).all()
+
+
+def test_linear_fit_is_ols_with_t_intervals():
+  x = np.arange(6.0)
+  f = stats.linear_fit(x, 2.0 + 0.5 * x)
+  assert f["a"] == pytest.approx(2.0) and f["b"] == pytest.approx(0.5) and f["r2"] == 1.0
+  assert f["b_ci95"] == pytest.approx([0.5, 0.5]) and f["n"] == 6
+  y = 1.0 + 2.0 * x + np.array([0.3, -0.2, 0.1, -0.4, 0.2, 0.0])
+  f = stats.linear_fit(x, y)
+  b, a = np.polyfit(x, y, 1)
+  assert f["a"] == pytest.approx(a) and f["b"] == pytest.approx(b)
+  se_b = np.sqrt(np.sum((y - a - b * x) ** 2) / 4 / np.sum((x - x.mean()) ** 2))
+  half = 2.7764451051977987 * se_b  # t_{0.975, 4}
+  assert f["b_ci95"] == pytest.approx([b - half, b + half])
+  assert np.isnan(stats.linear_fit(x[:2], y[:2])["b_ci95"]).all()  # two points: no CI
+  assert np.isnan(stats.linear_fit(np.ones(4), y[:4])["b"])  # constant D: no slope
+
+
+def test_e_table_ratio_cis_on_a_hand_made_table():
+  ref = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
+  E = np.stack([0.5 * ref, ref, 2.0 * ref], -1)[None]  # (L=1, N=5, M=3)
+  rows = comparison.e_table(E, ["ALL", "NONE", "THETA"], [True], np.ones((1, 5), bool))
+  by = {r["method"]: r for r in rows}
+  for m, c in (("ALL", 0.5), ("NONE", 1.0), ("THETA", 2.0)):
+    r = by[m]
+    assert r["ratio_to_NONE"] == pytest.approx(c) and r["median_deg"] == pytest.approx(3 * c)
+    assert r["ratio_none_lo"] == pytest.approx(c) and r["ratio_none_hi"] == pytest.approx(c)
+    assert r["ratio_theta_lo"] == pytest.approx(c / 2) == r["ratio_theta_hi"]
+  assert by["NONE"]["ratio_none_lo"] == by["NONE"]["ratio_none_hi"] == 1.0
+  text = comparison.format_table(rows)
+  assert "0.50 [0.50, 0.50]" in text and "median" in text.splitlines()[0]
+
+
+def test_rankings_tie_pairs_the_paired_ci_does_not_separate():
+  rng = np.random.default_rng(0)
+  base = rng.uniform(2.0, 4.0, 12)
+  noise = rng.normal(0.0, 0.3, 12)
+  # W-H − ALL: paired differences of mean ≈ 0.02 with spread 0.3 (CI includes 0);
+  # W-S − W-H: +1 on every teaching with little spread (separated).
+  E = np.stack([base, base + 0.02 + noise - noise.mean(), base + 1.0 + 0.01 * noise,
+                base + 2.0], -1)[None]
+  names = ["ALL", "W-H", "W-S", "NONE"]
+  valid = np.ones((1, 12), bool)
+  d = E[0, :, 1] - E[0, :, 0]
+  assert comparison.mean_ci(d)[2] < 0 < comparison.mean_ci(d)[3]
+  rows = comparison.e_table(E, names, [False], valid)
+  assert [r["rank"] for r in rows] == [1, 1, 3, 4]
+  assert comparison.ranking(rows, "off") == "ALL ≈ W-H > W-S > NONE"
+  # The same means with teachings that vary together: now separated.
+  E2 = np.stack([base, base + 0.02, base + 1.0, base + 2.0], -1)[None]
+  assert comparison.ranking(comparison.e_table(E2, names, [False], valid), "off") == (
+      "ALL > W-H > W-S > NONE")
+  # A tie is read only between neighbours in the order of means.
+  assert comparison.tie_ranks({"a": 1.0, "b": 2.0, "c": 3.0},
+                              indistinct={frozenset({"a", "c"})}) == {"a": 1, "b": 2, "c": 3}
+
+
 def test_rankings_mark_ties():
   # Same mean to the printed precision (1.0004 vs 1.0001), and two methods that differ only
   # in a term that is zero everywhere: identical commands, tied even where rounding in
@@ -172,7 +275,8 @@ def test_rankings_mark_ties():
   rows = comparison.e_table(E, names, [False], valid, identical=identical)
   assert [r["rank"] for r in rows] == [1, 1, 3, 3, 5]
   assert comparison.ranking(rows, "off") == "W-HS ≈ ALL > W-ES ≈ W-S > NONE"
-  # Without the command pairs, only the printed means decide.
+  # Without the command pairs, only the printed means decide (the teachings are equal, so
+  # every paired difference is constant and its CI excludes 0).
   rows = comparison.e_table(E, names, [False], valid)
   assert comparison.ranking(rows, "off") == "W-HS ≈ ALL > W-ES > W-S > NONE"
   # Identical commands tie even with another method between them (rounding): one group,

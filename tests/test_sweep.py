@@ -73,10 +73,15 @@ def test_sweep_writes_a_tidy_table_and_figures(grid_run):
   assert len(rows) == 64 * 2 * 1 * 2
   keys = {"point", "controller.limiter.f_max", "controller.stiffness",
           "experiment.teaching.force_scale", "n_teachings", "limiter", "method", "n",
-          "mean_deg", "ci95_low_deg", "ci95_high_deg", "rank"}
+          "mean_deg", "ci95_low_deg", "ci95_high_deg", "median_deg", "rank", "ratio_to_NONE",
+          "ratio_none_lo", "ratio_none_hi"}
   assert keys <= set(rows[0])
+  assert "ratio_to_THETA" not in rows[0]  # THETA not swept here
   full = [r for r in rows if r["n_teachings"] == "2"]
   assert all(r["n"] == "2" and np.isfinite(float(r["mean_deg"])) for r in full)
+  for r in full:  # NONE against itself [1, 1]; ALL's point ratio inside its CI
+    lo, ratio, hi = (float(r[k]) for k in ("ratio_none_lo", "ratio_to_NONE", "ratio_none_hi"))
+    assert lo <= ratio <= hi and (r["method"] != "NONE" or lo == hi == 1.0)
   points = {(r["controller.limiter.f_max"], r["controller.stiffness"],
              r["experiment.teaching.force_scale"]) for r in rows}
   assert len(points) == 64
@@ -108,6 +113,27 @@ def test_sweep_points_equal_separate_runs(grid_run, tmp_path, point):
   single = runs.load_npz(path / "reproduction.npz")
   E = runs.load_npz(grid_run / "E.npz")["E"][point]  # (L, N, M)
   np.testing.assert_allclose(single["E"], E, rtol=0, atol=1e-6)
+
+
+def test_sweep_table_ratio_cis_and_ties():
+  """The sweep's rows are the comparison's e_table per point: ratio CIs, and ranks with its
+  tie rule (identical commands; a paired CI that includes 0)."""
+  ref = np.array([1.0, 2.0, 3.0, 4.0])
+  noise = np.array([0.3, -0.3, -0.3, 0.3])
+  E = np.stack([np.stack([0.5 * ref, 0.5 * ref + 0.01 + noise, ref], -1),   # point 0
+                np.stack([0.5 * ref, 0.6 * ref, ref], -1)])[:, None]        # point 1
+  valid = np.ones(E.shape[:3], bool)
+  names = ["ALL", "W-HS", "NONE"]
+  points = [{"controller.stiffness": 5e4}, {"controller.stiffness": 1e5}]
+  rows = sweep.sweep_table(E, valid, names, [True], points, [4])
+  rank = {(r["point"], r["method"]): r["rank"] for r in rows}
+  assert [rank[(0, m)] for m in names] == [1, 1, 3]  # paired CI of W-HS − ALL includes 0
+  assert [rank[(1, m)] for m in names] == [1, 2, 3]  # 0.1·E apart on every teaching
+  r = next(r for r in rows if r["point"] == 1 and r["method"] == "W-HS")
+  assert r["ratio_none_lo"] == pytest.approx(0.6) == r["ratio_none_hi"]
+  same = [[{frozenset({"ALL", "W-HS"})}], [{frozenset({"ALL", "W-HS"})}]]
+  rows = sweep.sweep_table(E, valid, names, [True], points, [4], identical=same)
+  assert {r["rank"] for r in rows if r["method"] in ("ALL", "W-HS")} == {1}
 
 
 def test_bad_axes_are_config_errors(tmp_path):

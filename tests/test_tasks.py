@@ -51,6 +51,15 @@ def _check_run(path, kind, rows):
       assert int(r["n"]) == 2 and np.isfinite(float(r["mean"])), (row, metric, r)
   for row in rows[2:]:
     assert np.isfinite(float(table[(row, "E_deg")]["mean"]))
+    # Median and the paired bootstrap ratios to NONE and THETA (each against itself [1, 1]).
+    r = table[(row, "E_deg")]
+    assert np.isfinite(float(r["median"]))
+    for ref in ("NONE", "THETA"):
+      lo, ratio, hi = (float(r[k]) for k in (f"ratio_{ref.lower()}_lo", f"ratio_to_{ref}",
+                                             f"ratio_{ref.lower()}_hi"))
+      assert lo <= ratio <= hi and (row != ref or lo == hi == 1.0)
+  md = (path / "task_table.md").read_text()
+  assert "median over variations" in md and "ratio to NONE's mean" in md
   metrics = json.loads((path / "metrics.json").read_text())
   video = metrics["video"]
   if video["rendered"]:  # an OpenGL backend exists (MUJOCO_GL=egl/osmesa)
@@ -117,6 +126,28 @@ def test_task_metrics_on_known_shapes():
                              g.radius, atol=1e-12)
   np.testing.assert_allclose(p[1], p[3], atol=1e-12)  # a whole turn
   np.testing.assert_allclose(p[0], p[1])
+
+
+def test_task_table_median_and_paired_ratio_cis():
+  names = ["original", "teaching", "ALL", "NONE", "THETA"]
+  none = np.array([1.0, 2.0, 4.0, np.nan])  # undefined in variation 3
+  path = np.stack([none, 0 * none, 0.5 * none, none, 2 * none], -1)  # (V=4, R=5)
+  radius = np.full((4, 5), 40.0)
+  E = np.c_[np.full((4, 2), np.nan), np.ones((4, 3))]
+  valid = np.array([True, True, True, True])
+  rows = tasks.task_table({"path_error_mm": path, "circle_radius_mm": radius, "E_deg": E},
+                          names, valid)
+  by = {(r["row"], r["metric"]): r for r in rows}
+  r = by[("ALL", "path_error_mm")]
+  assert r["n"] == 3 and r["median"] == 1.0  # over the defined values
+  assert r["ratio_to_NONE"] == pytest.approx(0.5) and r["ratio_to_THETA"] == pytest.approx(0.25)
+  assert r["ratio_none_lo"] == pytest.approx(0.5) and r["ratio_none_hi"] == pytest.approx(0.5)
+  assert by[("NONE", "path_error_mm")]["ratio_none_lo"] == 1.0
+  assert by[("teaching", "path_error_mm")]["ratio_none_hi"] == 0.0
+  assert np.isnan(by[("ALL", "circle_radius_mm")]["ratio_to_NONE"])  # no ratio for a radius
+  assert ("original", "E_deg") not in by
+  md = tasks.task_table_markdown(rows, ["path_error_mm", "circle_radius_mm"])
+  assert "0.50 [0.50, 0.50]" in md and "circle_radius_mm" not in md.split("ratio to")[1]
 
 
 @pytest.mark.parametrize("override, message", [
