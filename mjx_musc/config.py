@@ -564,10 +564,14 @@ class VariationConfig:
 
   Attributes:
     position: half-widths of the uniform offset of the object's position (x, y, z), m.
+    position_center: the mean of that offset (x, y, z), m, world axes like ``position``
+      (where the object stands on average minus its nominal pose: a systematic pose or
+      body-model error the plan does not know; ``[0, 0, 0]``: centred on the plan).
     yaw_deg: half-width of the uniform rotation of the object about the vertical, deg.
   """
 
   position: list[float] = dataclasses.field(default_factory=lambda: [0.015, 0.01, 0.01])
+  position_center: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
   yaw_deg: float = 2.0
 
 
@@ -1288,6 +1292,7 @@ def validate_task(cfg: TaskRunConfig) -> TaskRunConfig:
   if len(v.position) != 3 or any(x < 0 for x in v.position):
     raise ConfigError(f"experiment.variation.position: 3 half-widths >= 0 (m), got "
                       f"{v.position}")
+  _vector("experiment.variation.position_center", v.position_center)
   _nonneg("experiment.variation.yaw_deg", v.yaw_deg)
   vid = e.video
   _positive("experiment.video.width", vid.width)

@@ -258,7 +258,12 @@ class Variations:
 
 def draw_variations(exp: Any, setup: TaskSetup) -> Variations:
   """The ``n_variations`` draws of ``experiment.seed`` (variation ``i`` is the same for
-  every ``n_variations``: keys are split per variation)."""
+  every ``n_variations``: keys are split per variation).
+
+  The object's position is uniform in ``position_center ± position`` (world axes) about
+  its nominal one: the centre shifts every variation by the same offset, so the same
+  uniform draws with a non-zero centre are the default scene moved (e.g. the box farther
+  than planned)."""
   n = exp.n_variations
   per = jax.random.split(jax.random.PRNGKey(exp.seed), n)
   u = np.asarray(jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(k, 0), (6,)))(per),
@@ -266,9 +271,10 @@ def draw_variations(exp: Any, setup: TaskSetup) -> Variations:
   keys = np.asarray(jax.vmap(lambda j: jax.vmap(
       lambda k: jax.random.fold_in(k, 1 + j))(per))(jnp.arange(3)))
   half = np.asarray(exp.variation.position)
+  center = np.asarray(exp.variation.position_center, np.float64)
   span = lambda pair, x: pair[0] + x * (pair[1] - pair[0])
   return Variations(
-      object_pos=setup.object_pos + (2 * u[:, :3] - 1) * half,
+      object_pos=setup.object_pos + center + (2 * u[:, :3] - 1) * half,
       object_yaw=setup.object_yaw + np.deg2rad(exp.variation.yaw_deg) * (2 * u[:, 3] - 1),
       stiffness=span(exp.guide.stiffness, u[:, 4]), depth=span(exp.guide.depth, u[:, 5]),
       keys=keys)
@@ -916,7 +922,8 @@ def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mappi
 
   Wiping also splits the variations by the paper's situation — the original leaving the
   face (contact on less than half of the stroke) — and gives each row's mean contact
-  fraction, normal force and path error in both groups (``split``).
+  fraction, normal force and path error in both groups (``split``), and the paper's
+  failure case with intervals (:func:`_wiping_misses`).
   """
   get = lambda row, key: next((r for r in rows if r["row"] == row and r["metric"] == key), None)
   fmt = lambda r, unit="": (f"{r['mean']:.3g}{unit} [{r['ci95_low']:.3g}, {r['ci95_high']:.3g}]"
@@ -945,6 +952,9 @@ def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mappi
                         for name in ("original", "teaching", "ALL", "NONE", "THETA")
                         if name in block)
       lines.append(f"{label}, {block['n']} variations: contact {shown}")
+    misses, more = _wiping_misses(values, names, valid, off)
+    out |= misses
+    lines += more
   else:
     for name in ("ALL", "ALL-mask", "NONE", "THETA", "original"):
       r = get(name, "trace_distance_mm")
@@ -958,3 +968,70 @@ def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mappi
                      f"{p['ci95_high']:.3g}] (paired, n={p['n']})")
   return {"lines": lines, **out}
 
+
+#: The rows of the wiping failure case's table and its paired differences ``a − b``.
+MISS_ROWS = ("original", "teaching", "ALL", "NONE", "THETA")
+MISS_PAIRS = (("ALL", "NONE"), ("ALL", "THETA"), ("THETA", "NONE"))
+MISS_METRICS = ("contact_fraction", "mean_normal_force_n", "path_error_mm", "E_deg")
+
+
+def _wiping_misses(values: Mapping[str, np.ndarray], names: Sequence[str], valid: np.ndarray,
+                   miss: np.ndarray) -> tuple[dict[str, Any], list[str]]:
+  """The paper's failure case: the variations where the original misses the face.
+
+  Args:
+    values: ``{metric: (V, R)}`` (:func:`task_metrics`).
+    names: the ``R`` row names.
+    valid: ``(V,)`` finite variations.
+    miss: ``(V,)`` valid variations whose original touched less than half the stroke.
+
+  Returns:
+    ``({n_variations, n_valid, original_misses_share, original_misses, original_touches},
+    lines)``: ``original_misses`` holds each row's (all rows) mean and Student-t 95 % CI
+    (:func:`task_table` over those variations) of :data:`MISS_METRICS` under ``rows`` and
+    the paired differences :data:`MISS_PAIRS` (:func:`paired_table`) under ``paired``;
+    ``original_touches`` the original's path error where it keeps contact (the rest);
+    ``original_misses.teaching_touches`` counts the misses where the teaching has contact
+    (>= 0.5: the teacher reached the face).
+  """
+  keys = [k for k in MISS_METRICS if k in values]
+  sub = {k: values[k] for k in keys}
+  n_valid = int(valid.sum())
+  touch = valid & ~miss
+  cell = lambda r: {k: r[k] for k in ("n", "mean", "ci95_low", "ci95_high")}
+  table = {(r["row"], r["metric"]): r for r in task_table(sub, names, miss)}
+  rows = {name: {k: cell(table[(name, k)]) for k in keys if (name, k) in table}
+          for name in names}
+  diffs = {(p["row"], p["reference"], p["metric"]): p
+           for ref in dict.fromkeys(b for _, b in MISS_PAIRS)
+           for p in paired_table(sub, names, miss, reference=ref)}
+  paired = [diffs[(a, b, k)] for a, b in MISS_PAIRS for k in keys if (a, b, k) in diffs]
+  # The failure case is taught only where the teacher got the hand onto the face.
+  teaching_touches = int((miss & (values["contact_fraction"][:, list(names).index("teaching")]
+                                  >= 0.5)).sum())
+  j = list(names).index("original")
+  on = next(r for r in task_table({"path_error_mm": values["path_error_mm"][:, j:j + 1]},
+                                  ["original"], touch))
+  out = {"n_variations": int(len(valid)), "n_valid": n_valid,
+         "original_misses_share": float(miss.sum() / max(n_valid, 1)),
+         "original_misses": {"n": int(miss.sum()), "teaching_touches": teaching_touches,
+                             "rows": rows, "paired": paired},
+         "original_touches": {"n": int(touch.sum()), "path_error_mm": cell(on)}}
+  ci = lambda r, of: (f"{r['mean']:.3g} [{r['ci95_low']:.3g}, {r['ci95_high']:.3g}]"
+                      + (f" (n={r['n']})" if r["n"] < of else ""))
+  lines = [f"original misses the face (contact < 0.5) in {int(miss.sum())} of {n_valid} "
+           f"variations (share {out['original_misses_share']:.2f}; the teaching touches in "
+           f"{teaching_touches} of them); where the original touches ({int(touch.sum())}): "
+           f"path error {ci(on, touch.sum()) if touch.any() else '—'} mm"]
+  if miss.any():
+    for k in keys:
+      lines.append(f"  where the original misses, {k}: " + ", ".join(
+          f"{name} {ci(rows[name][k], miss.sum())}" for name in MISS_ROWS
+          if k in rows.get(name, {}) and np.isfinite(rows[name][k]["mean"])))
+    for a, b in MISS_PAIRS:
+      got = [p for p in paired if p["row"] == a and p["reference"] == b]
+      if got:
+        lines.append(f"  {a} − {b} (paired, n={got[0]['n']}): " + ", ".join(
+            f"{p['metric']} {p['mean_diff']:+.3g} [{p['ci95_low']:.3g}, {p['ci95_high']:.3g}]"
+            for p in got))
+  return out, lines

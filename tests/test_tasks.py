@@ -8,12 +8,13 @@ from __future__ import annotations
 import csv
 import json
 import sys
+import types
 
 import numpy as np
 import pytest
 
 from mjx_musc import cli, runs, tasks
-from mjx_musc.config import load_config
+from mjx_musc.config import load_config, validate_task
 from mjx_musc.errors import ConfigError
 
 COMMON = ["run.jax_cache_dir=null", "experiment.body_model=exact", "experiment.n_variations=2",
@@ -150,6 +151,55 @@ def test_task_table_median_and_paired_ratio_cis():
   assert "0.50 [0.50, 0.50]" in md and "circle_radius_mm" not in md.split("ratio to")[1]
 
 
+def test_position_center_shifts_the_same_draws():
+  """``variation.position_center`` moves every variation's box by the same offset (the
+  uniform draws are kept), so the mean offset is the centre; wiping_miss is that scene."""
+  setup = types.SimpleNamespace(object_pos=np.array([0.42, 0.02, 0.85]), object_yaw=0.0)
+  base = load_config(["experiment=wiping", "experiment.n_variations=64"]).experiment
+  miss = load_config(["experiment=wiping_miss"]).experiment
+  assert miss.n_variations == 64 and miss.variation.position == base.variation.position
+  center = np.asarray(miss.variation.position_center)
+  assert center[0] > 0 and not center[1:].any()  # the box farther than planned
+  a, b = tasks.draw_variations(base, setup), tasks.draw_variations(miss, setup)
+  np.testing.assert_allclose(b.object_pos - a.object_pos, np.broadcast_to(center, (64, 3)),
+                             atol=1e-12)
+  np.testing.assert_array_equal(b.object_yaw, a.object_yaw)
+  np.testing.assert_array_equal(b.depth, a.depth)
+  half = np.asarray(base.variation.position)
+  offset = a.object_pos - setup.object_pos
+  assert (np.abs(offset) <= half + 1e-12).all()
+  assert (np.abs(offset.mean(0)) < half / 4).all()  # centred on the plan by default
+  assert (np.abs((b.object_pos - setup.object_pos).mean(0) - center) < half / 4).all()
+  with pytest.raises(ConfigError, match=r"^experiment\.variation\.position_center must be 3 "
+                     r"finite numbers"):
+    validate_task(load_config(["experiment=wiping",
+                               "experiment.variation.position_center=[0.02,0.0]"]))
+
+
+def test_wiping_misses_summary_on_known_values():
+  names = ["original", "teaching", "ALL", "NONE", "THETA"]
+  c = np.array([[0.2, 1.0, 0.3, 0.2, 0.8], [0.0, 1.0, 0.5, 0.0, 0.6],
+                [0.9, 1.0, 0.7, 0.9, 1.0], [0.4, 1.0, 0.1, 0.4, 0.9]])  # (V=4, R=5)
+  values = {"contact_fraction": c, "mean_normal_force_n": 10 * c, "path_error_mm": 1 + c}
+  valid = np.array([True, True, True, False])  # variation 3: non-finite, left out
+  miss = valid & (c[:, 0] < 0.5)
+  out, lines = tasks._wiping_misses(values, names, valid, miss)
+  assert out["n_variations"] == 4 and out["n_valid"] == 3
+  assert out["original_misses_share"] == pytest.approx(2 / 3)
+  assert out["original_misses"]["teaching_touches"] == 2
+  rows = out["original_misses"]["rows"]
+  assert rows["ALL"]["contact_fraction"]["mean"] == pytest.approx(0.4)
+  assert rows["ALL"]["contact_fraction"]["n"] == 2
+  paired = {(p["row"], p["reference"], p["metric"]): p for p in out["original_misses"]["paired"]}
+  assert list(dict.fromkeys((p["row"], p["reference"]) for p in paired.values())) == [
+      ("ALL", "NONE"), ("ALL", "THETA"), ("THETA", "NONE")]
+  d = paired[("ALL", "THETA", "contact_fraction")]
+  assert d["mean_diff"] == pytest.approx(-0.3) and d["ci95_low"] < -0.3 < d["ci95_high"]
+  touch = out["original_touches"]
+  assert touch["n"] == 1 and touch["path_error_mm"]["mean"] == pytest.approx(1.9)
+  assert lines[0].startswith("original misses the face (contact < 0.5) in 2 of 3")
+
+
 @pytest.mark.parametrize("override, message", [
     ("experiment.object=shelf", r"experiment.object: the scene 'arm_box' has no body 'shelf'"),
     ("experiment.object=torso", r"experiment.object: body 'torso' of 'arm_box' is not a mocap"),
@@ -179,6 +229,7 @@ def test_unreachable_path_is_an_error_not_a_clip():
     ("experiment.video.methods=[ALL-mask]", "experiment.video.methods"),
     ("experiment.path.times=[0.0,1.0]", "experiment.path.times"),
     ("experiment.ik.weights=[1.0,1.0]", "experiment.ik.weights"),
+    ("experiment.variation.position_center=[0.02,0.0]", "experiment.variation.position_center"),
 ])
 def test_cli_bad_task_overrides(override, field, tmp_path, monkeypatch, capsys):
   monkeypatch.chdir(tmp_path)

@@ -61,6 +61,7 @@ guide:                 # the teacher presses the hand onto the vertical face
   start_angle_deg: -135.0
 variation:
   position: [0.015, 0.01, 0.01]  # m, half-widths of the box's uniform offset
+  position_center: [0.0, 0.0, 0.0]  # m, its mean (world axes; +x: the box farther)
   yaw_deg: 2.0                   # deg, half-width about the vertical
 video:
   enabled: true        # skipped with a message where no OpenGL backend is available

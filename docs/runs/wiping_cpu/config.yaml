@@ -40,15 +40,17 @@ realism:
   sensor_bias: 0.0
   elastic_degradation: 0.0
 run:
-  dir: /tmp/w32b
+  dir: docs/runs/wiping_cpu
   root: runs
-  jax_cache_dir: /tmp/jc
+  jax_cache_dir: ~/.cache/mjx_musc/jax
   resume: false
+  physics_check: fail
+backend: auto
 experiment:
   kind: wiping
-  name: wiping
+  name: wiping_miss
   seed: 0
-  n_variations: 32
+  n_variations: 64
   methods:
   - ALL
   - W-HS
@@ -158,6 +160,10 @@ experiment:
     - 0.015
     - 0.01
     - 0.01
+    position_center:
+    - 0.016
+    - 0.0
+    - 0.0
     yaw_deg: 2.0
   video:
     enabled: true
@@ -176,7 +182,7 @@ experiment:
     iterations: 400
     reg: 1.0e-08
   mae:
-    checkpoint: /tmp/wcpu/checkpoint
+    checkpoint: null
     data:
       n_scenarios: 384
       n_keyframes: 50

@@ -1,4 +1,2 @@
-- experiment=wiping
-- experiment.n_variations=32
-- experiment.mae.checkpoint=/tmp/wcpu/checkpoint
-- run.dir=/tmp/w32b
+- experiment=wiping_miss
+- run.dir=docs/runs/wiping_cpu
