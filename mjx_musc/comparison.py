@@ -156,13 +156,15 @@ def deviation_deg(theta_data: np.ndarray, original_theta: np.ndarray) -> np.ndar
   """The teaching's magnitude ``D``: mean over keyframes of ``‖θ_data − θ_orig‖₂``, deg.
 
   Args:
-    theta_data: ``(L, N, T, n_joints)`` the teachings, rad.
-    original_theta: ``(L, T, n_joints)`` the original motion (same limiter setting), rad.
+    theta_data: ``(..., L, N, T, n_joints)`` the teachings, rad (a sweep: ``P`` first).
+    original_theta: ``(..., L, T, n_joints)`` the original motion (same limiter setting),
+      rad.
 
   Returns:
-    ``(L, N)`` degrees.
+    ``(..., L, N)`` degrees.
   """
-  diff = np.asarray(theta_data, np.float64) - np.asarray(original_theta, np.float64)[:, None]
+  diff = (np.asarray(theta_data, np.float64)
+          - np.asarray(original_theta, np.float64)[..., None, :, :])
   return np.rad2deg(np.linalg.norm(diff, axis=-1)).mean(-1)
 
 
@@ -497,6 +499,21 @@ def teaching_pushes(exp: Any) -> tuple[Any, jax.Array]:
       n_pushes=t.n_pushes, duration=tuple(map(float, t.push_duration)),
       bandwidth=float(t.push_bandwidth))
   return pushes, k_noise
+
+
+def body_model_label(exp: Any) -> str:
+  """What the robot's body model is, for tables that put several side by side (the
+  ``body_model`` column of a sweep): ``exact``, ``mae: checkpoint <path>`` or the MAE
+  trained in the run with its training pushes, e.g. ``mae: pushes <= 160 N`` or
+  ``mae: no pushes`` (``experiment.mae.data.no_force_fraction = 1``)."""
+  if exp.body_model == "exact":
+    return "exact"
+  if exp.mae.checkpoint is not None:
+    return f"mae: checkpoint {exp.mae.checkpoint}"
+  d = exp.mae.data
+  if d.no_force_fraction >= 1 or d.max_force == 0:
+    return "mae: no pushes"
+  return f"mae: pushes <= {d.max_force:g} N"
 
 
 def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress: Progress,

@@ -50,7 +50,8 @@ from matplotlib.figure import Figure
 
 from mjx_musc import compensation, plotting, rollouts, runs, sanity, simulate, teaching
 from mjx_musc.body import Body
-from mjx_musc.comparison import (LIMITER_LABELS, _stage_count, body_model_for, e_table,
+from mjx_musc.comparison import (LIMITER_LABELS, _stage_count, body_model_for, body_model_label,
+                                 deviation_deg, e_table,
                                  load_setup, nonfinite_teachings, physics_reports,
                                  teaching_pushes)
 from mjx_musc.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
@@ -319,6 +320,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
   with run:
     run.write_metadata(to_yaml(cfg), exp.seed, overrides)
     model = body_model_for(run, cfg, setup, progress, metrics)
+    metrics["body_model"] = body_model_label(exp)
     spec = setup.spec
     per_point = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
     n_roll = len(points) * per_point
@@ -358,6 +360,13 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
       identical = [identical_commands(methods, jax.tree.map(lambda x: x[p], result.terms),
                                       valid[p]) for p in range(len(points))]
       rows = sweep_table(result.error.E, valid, names, limiter, points, counts, identical)
+      deviation = deviation_deg(result.teaching["theta"], result.original_theta)
+      label_index = {LIMITER_LABELS[on]: li for li, on in enumerate(limiter)}
+      for r in rows:  # the regime study's x axis (mean D) and its job axis (body model)
+        keep = valid[r["point"], label_index[r["limiter"]], :r["n_teachings"]]
+        d = deviation[r["point"], label_index[r["limiter"]], :r["n_teachings"]][keep]
+        r["deviation_deg"] = float(d.mean()) if d.size else float("nan")
+        r["body_model"] = metrics["body_model"]
       run.write_csv("sweep.csv", rows)
       n_valid = valid.sum(axis=(1, 2))
       run.write_csv("sweep_points.csv", [
@@ -368,7 +377,8 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
           "E": result.error.E, "E_per_joint": result.error.per_joint, "valid": valid,
           "axis_names": np.asarray(list(axes)),
           "point_values": np.asarray([[pt[k] for k in axes] for pt in points]),
-          "methods": np.asarray(names), "limiter": np.asarray(limiter)})
+          "methods": np.asarray(names), "limiter": np.asarray(limiter),
+          "deviation_deg": deviation})
       metrics["excluded"] = excluded
       st.note = "sweep.csv, sweep_points.csv, E.npz"
 

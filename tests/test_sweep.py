@@ -74,7 +74,7 @@ def test_sweep_writes_a_tidy_table_and_figures(grid_run):
   keys = {"point", "controller.limiter.f_max", "controller.stiffness",
           "experiment.teaching.force_scale", "n_teachings", "limiter", "method", "n",
           "mean_deg", "ci95_low_deg", "ci95_high_deg", "median_deg", "rank", "ratio_to_NONE",
-          "ratio_none_lo", "ratio_none_hi"}
+          "ratio_none_lo", "ratio_none_hi", "deviation_deg", "body_model"}
   assert keys <= set(rows[0])
   assert "ratio_to_THETA" not in rows[0]  # THETA not swept here
   full = [r for r in rows if r["n_teachings"] == "2"]
@@ -87,6 +87,13 @@ def test_sweep_writes_a_tidy_table_and_figures(grid_run):
   assert len(points) == 64
   arrays = runs.load_npz(grid_run / "E.npz")
   assert arrays["E"].shape == (64, 1, 2, 2) and arrays["valid"].all()
+  # D per teaching in E.npz; sweep.csv holds its mean over the row's teachings.
+  assert arrays["deviation_deg"].shape == (64, 1, 2)
+  for r in full[:4]:
+    d = arrays["deviation_deg"][int(r["point"]), 0]
+    assert float(r["deviation_deg"]) == pytest.approx(d.mean(), rel=1e-5)  # CSV: 6 digits
+  assert {r["body_model"] for r in rows} == {json.loads(
+      (grid_run / "metrics.json").read_text())["body_model"]}
   # The number-of-teachings axis is the prefix of the same teachings.
   one = {(r["point"], r["method"]): float(r["mean_deg"]) for r in rows if r["n_teachings"] == "1"}
   for (p, m), v in one.items():
