@@ -22,6 +22,7 @@ from mjx_musc.config import (
   experiment_kind,
   load_config,
   parse_config,
+  sweep_axes,
   to_dataclass,
   to_yaml,
 )
@@ -123,6 +124,28 @@ def test_override_keys_checked_with_suggestions():
     check_override_keys(["realsm.enabled=false"])
 
 
+def test_presets_and_their_group_choices():
+  # experiment=regime takes its kind (sweep) from its defaults: its keys are checked too
+  check_override_keys(["experiment=regime", "experiment.n_teachings=8",
+                       "body_model=exact", "-m", "body_model=mae_pushes,mae_no_pushes,exact"])
+  with pytest.raises(ConfigError, match=r"^experiment\.n_teachingz: unknown key"):
+    check_override_keys(["experiment=regime", "experiment.n_teachingz=8"])
+  with pytest.raises(ConfigError, match=r"^body_model=mae_pushe: no such option; did you mean "
+                     r"'mae_pushes'"):
+    check_override_keys(["body_model=exact,mae_pushe"])
+  with pytest.raises(ConfigError, match=r"^body=arm_bx: no such option.*arm_box"):
+    check_override_keys(["body=arm_bx"])
+  cfg = load_config(["experiment=regime", "body_model=mae_no_pushes"])
+  assert cfg.experiment.kind == "sweep" and cfg.experiment.name == "regime"
+  assert cfg.experiment.body_model == "mae"
+  assert cfg.experiment.mae.data.no_force_fraction == 1.0
+  assert sweep_axes(cfg.experiment.axes) == {  # the sweep's default axes replaced, not merged
+      "controller.stiffness": [5e4, 1e4],
+      "experiment.teaching.force_scale": [0.0, 0.5, 1.0, 2.0, 4.0]}
+  assert load_config(["body_model=mae_pushes"]).experiment.mae.data.max_force == 160.0
+  assert load_config(["body_model=exact"]).experiment.body_model == "exact"
+
+
 def _keys(tp: typing.Any) -> dict[str, typing.Any]:
   """Nested key tree of a dataclass schema (free-form mappings are leaves)."""
   hints = typing.get_type_hints(tp)
@@ -137,7 +160,8 @@ def _raw_keys(node: typing.Any, schema: dict[str, typing.Any]) -> dict[str, typi
 
 @pytest.mark.parametrize("overrides", [
     [], ["body=arm_box"], ["body=arm_whiteboard"], ["realism=off"], ["controller=limiter"],
-    ["experiment=mae"], ["experiment=demo"], ["experiment=comparison"], ["experiment=sweep"]])
+    ["experiment=mae"], ["experiment=demo"], ["experiment=comparison"], ["experiment=sweep"],
+    ["experiment=regime"]])
 def test_every_yaml_lists_every_schema_key(overrides):
   """Plain ``key=value`` overrides need the key in the YAML (Hydra's struct mode)."""
   raw = compose(overrides)
