@@ -39,10 +39,12 @@ realism:
   sensor_bias: 0.0
   elastic_degradation: 0.0
 run:
-  dir: /tmp/cpu_main
+  dir: /tmp/cmp_new
   root: runs
-  jax_cache_dir: /tmp/jaxcache_cpu
+  jax_cache_dir: ~/.cache/mjx_musc/jax
   resume: false
+  physics_check: fail
+backend: auto
 experiment:
   kind: comparison
   name: comparison
@@ -178,3 +180,25 @@ experiment:
       given_weight: 0.1
       online_learning_rate: 0.0003
       seed: 0
+  oracle:
+    enabled: false
+    n_teachings: 4
+    steps: 30
+    learning_rate_mm: 0.05
+    batch_size: 64
+  demonstrations:
+    enabled: false
+    n_corrections: 8
+    counts:
+    - 1
+    - 2
+    - 4
+    - 8
+    methods:
+    - ALL
+    - NONE
+    - THETA
+    limiter: false
+    force_jitter: 0.15
+    direction_jitter_deg: 10.0
+    timing_jitter: 0.1

@@ -1,0 +1,1 @@
+- run.dir=/tmp/cmp_new
