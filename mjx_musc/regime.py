@@ -148,7 +148,7 @@ def regime_figure(rows: Sequence[Mapping[str, Any]]) -> Figure:
   """``E_ALL/E_THETA``, ``E_ALL/E_NONE`` and ``E_W-H − E_W-S`` against the mean teaching
   deviation ``D``: columns the three quantities, rows limiter off and on; one line per
   body model × ``K`` (points ordered by force scale), 95 % intervals as error bars, the
-  paper's values dashed."""
+  paper's values dotted; ratios on a log scale."""
   fig = Figure(figsize=(13, 7), layout="constrained")
   axes = fig.subplots(2, 3, sharex=True, squeeze=False)
   fig.suptitle("Regime study: the paper's ratios against the teaching magnitude D")
@@ -176,8 +176,9 @@ def regime_figure(rows: Sequence[Mapping[str, Any]]) -> Figure:
       if ref is not None:
         ax.axhline(ref, color="k", ls=":", lw=1,
                    label="paper" if key == "all_theta" else None)
-      if key != "wh_minus_ws":
+      if key != "wh_minus_ws":  # log: at D ≈ 0 NONE's E is the noise floor, ratios reach ~50
         ax.axhline(1.0, color="0.6", lw=0.8)
+        ax.set_yscale("log")
       ax.set_title(f"{title}, limiter {label}")
       if li == 1:
         ax.set_xlabel("mean teaching deviation D (°)")
