@@ -29,7 +29,8 @@ from mjx_musc.errors import ConfigError
 PACKAGED_MODELS = ("arm", "arm_box", "arm_whiteboard")
 
 # Postures (degrees) the default arm holds against gravity with every tension within
-# 20–300 N (checked by tests/test_arm_model.py); used for random reachable postures.
+# 20–400 N (checked by tests/test_body.py::test_reachable_postures_are_holdable); used for
+# random reachable postures.
 ARM_POSTURE_RANGE = {
     "shoulder_flex": [-10.0, 80.0], "shoulder_abd": [0.0, 45.0],
     "shoulder_rot": [-35.0, 35.0], "elbow_flex": [10.0, 115.0],
