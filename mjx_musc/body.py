@@ -25,6 +25,7 @@ import numpy as np
 from mujoco import mjx
 
 from mjx_musc.errors import ConfigError
+from mjx_musc.schema import to_dataclass
 
 PACKAGED_MODELS = ("arm", "arm_box", "arm_whiteboard")
 
@@ -417,5 +418,13 @@ def as_config(obj: Any) -> BodyConfig:
   """A :class:`BodyConfig` from a dataclass, dict or OmegaConf node."""
   if isinstance(obj, BodyConfig):
     return obj
-  from mjx_musc.config import to_dataclass  # local: avoids an import cycle
   return to_dataclass(BodyConfig, obj, "body")
+
+
+def mocap_poses(body: Body) -> tuple[np.ndarray, np.ndarray]:
+  """The model's ``(n_mocap, 3)`` positions and ``(n_mocap, 4)`` orientations of its mocap
+  bodies, in mocap-id order (as ``mjData.mocap_pos/quat``)."""
+  m = body.mj_model
+  ids = np.nonzero(m.body_mocapid >= 0)[0]
+  ids = ids[np.argsort(m.body_mocapid[ids])]
+  return np.array(m.body_pos[ids], np.float64), np.array(m.body_quat[ids], np.float64)

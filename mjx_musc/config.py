@@ -22,20 +22,19 @@ From a notebook::
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import pathlib
 import re
-import types
 import typing
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal, TypeVar
 
 import numpy as np
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from mjx_musc.body import BodyConfig
 from mjx_musc.errors import ConfigError
+from mjx_musc.schema import is_union, plain, suggest, to_dataclass
 from mjx_musc.mae import MAEConfig
 from mjx_musc.params import BACKEND_CHOICES, ControllerConfig, RealismConfig
 
@@ -686,156 +685,6 @@ RUNNERS: dict[str, str] = {"demo": "mjx_musc.demo:run_demo",
                            "drawing": "mjx_musc.tasks:run_task"}
 
 
-def _join(prefix: str, key: Any) -> str:
-  return f"{prefix}.{key}" if prefix else str(key)
-
-
-def _suggest(name: str, options: Sequence[str]) -> str:
-  close = difflib.get_close_matches(str(name), list(options), n=3, cutoff=0.6)
-  return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-
-
-def _type_name(tp: Any) -> str:
-  if tp is type(None):
-    return "null"
-  if isinstance(tp, type) and not typing.get_args(tp):
-    return tp.__name__
-  return str(tp).replace("typing.", "")
-
-
-def _is_union(tp: Any) -> bool:
-  return typing.get_origin(tp) in (typing.Union, types.UnionType)
-
-
-def _plain(node: Any, where: str) -> Any:
-  """OmegaConf containers → resolved Python containers (errors name the key)."""
-  if isinstance(node, (DictConfig, ListConfig)):
-    try:
-      return OmegaConf.to_container(node, resolve=True, throw_on_missing=True)
-    except OmegaConfBaseException as e:
-      key = getattr(e, "full_key", None) or where or "config"
-      msg = str(e).splitlines()[0] if str(e) else type(e).__name__
-      raise ConfigError(f"{key}: {msg}") from None
-  return node
-
-
-def _convert(tp: Any, value: Any, where: str) -> Any:
-  """Check ``value`` against the type hint ``tp`` and convert it (lists, dicts, nesting)."""
-  value = _plain(value, where)
-  if tp is Any:
-    return value
-  if _is_union(tp):
-    args = typing.get_args(tp)
-    if value is None:
-      if type(None) in args:
-        return None
-      raise ConfigError(f"{where}: must not be null (expected {_type_name(tp)})")
-    options = [a for a in args if a is not type(None)]
-    errors = []
-    for option in options:
-      try:
-        return _convert(option, value, where)
-      except ConfigError as e:
-        errors.append(e)
-    if len(options) == 1:
-      raise errors[0]
-    raise ConfigError(f"{where}: expected {_type_name(tp)}, got "
-                      f"{type(value).__name__} {value!r}")
-  if value is None:
-    raise ConfigError(f"{where}: must not be null (expected {_type_name(tp)})")
-  if dataclasses.is_dataclass(tp):
-    return to_dataclass(tp, value, where)
-  origin, args = typing.get_origin(tp), typing.get_args(tp)
-  if origin is typing.Literal:
-    if value not in args:
-      raise ConfigError(f"{where}: must be one of {list(args)}, got {value!r}"
-                        f"{_suggest(str(value), [str(a) for a in args])}")
-    return value
-  if origin in (list, Sequence, tuple):
-    if not isinstance(value, (list, tuple)):
-      raise ConfigError(f"{where}: expected a list ({_type_name(tp)}), got "
-                        f"{type(value).__name__} {value!r}")
-    if origin is tuple and args and not (len(args) == 2 and args[1] is Ellipsis):
-      if len(value) != len(args):
-        raise ConfigError(f"{where}: expected {len(args)} items, got {len(value)}")
-      return tuple(_convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
-    item = args[0] if args else Any
-    out = [_convert(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
-    return tuple(out) if origin is tuple else out
-  if origin in (dict, Mapping):
-    if not isinstance(value, Mapping):
-      raise ConfigError(f"{where}: expected a mapping ({_type_name(tp)}), got "
-                        f"{type(value).__name__} {value!r}")
-    kt, vt = args if args else (Any, Any)
-    return {_convert(kt, k, where): _convert(vt, v, _join(where, k)) for k, v in value.items()}
-  if tp is bool:
-    if not isinstance(value, bool):
-      raise ConfigError(f"{where}: expected a bool (true/false), got "
-                        f"{type(value).__name__} {value!r}")
-    return value
-  if tp is int:
-    if isinstance(value, bool) or not isinstance(value, int):
-      raise ConfigError(f"{where}: expected an int, got {type(value).__name__} {value!r}")
-    return value
-  if tp is float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-      raise ConfigError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
-    return float(value)
-  if tp is str:
-    if not isinstance(value, str):
-      raise ConfigError(f"{where}: expected a string, got {type(value).__name__} {value!r}")
-    return value
-  if isinstance(tp, type):
-    if not isinstance(value, tp):
-      raise ConfigError(f"{where}: expected {_type_name(tp)}, got "
-                        f"{type(value).__name__} {value!r}")
-    return value
-  raise ConfigError(f"{where}: unsupported schema type {tp!r}")  # a schema bug
-
-
-def to_dataclass(cls: type[T], node: Any, prefix: str = "") -> T:
-  """Convert a dict / OmegaConf node into the (nested) dataclass ``cls``, strictly.
-
-  Keys missing from ``node`` take the dataclass defaults; interpolations are resolved.
-
-  Args:
-    cls: a dataclass type whose fields carry type hints (``int``, ``float``, ``bool``,
-      ``str``, ``X | None``, ``list[X]``, ``tuple[X, ...]``, ``dict[str, X]``,
-      ``Literal[...]``, nested dataclasses).
-    node: a mapping, an OmegaConf ``DictConfig``, an instance of ``cls`` (returned as
-      is), or ``None`` (all defaults).
-    prefix: dotted key of ``node`` in the whole config, used in messages (``"body"``).
-
-  Returns:
-    An instance of ``cls``.
-
-  Raises:
-    ConfigError: naming the full dotted key of an unknown key (with the closest valid
-      key), a value of the wrong type, or a missing mandatory value.
-  """
-  if isinstance(node, cls):
-    return node
-  if node is None:
-    node = {}
-  node = _plain(node, prefix)
-  if dataclasses.is_dataclass(node) and not isinstance(node, type):
-    node = dataclasses.asdict(node)
-  if not isinstance(node, Mapping):
-    raise ConfigError(f"{prefix or 'config'}: expected a mapping ({cls.__name__}), got "
-                      f"{type(node).__name__} {node!r}")
-  fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-  hints = typing.get_type_hints(cls)
-  for key in node:
-    if key not in fields:
-      raise ConfigError(f"{_join(prefix, key)}: unknown key{_suggest(str(key), list(fields))}"
-                        f" (valid keys of {prefix or 'the config'}: {', '.join(fields)})")
-  kwargs = {name: _convert(hints[name], node[name], _join(prefix, name)) for name in node}
-  try:
-    return cls(**kwargs)
-  except ConfigError as e:  # a dataclass that validates itself (e.g. MAEConfig)
-    raise ConfigError(f"{prefix}: {e}" if prefix else str(e)) from None
-
-
 _OVERRIDE_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
 
 
@@ -874,7 +723,7 @@ def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
       continue  # a config-group choice (also presets such as body_model=exact)
     tp: Any = cls
     for i, part in enumerate(parts):
-      while _is_union(tp):
+      while is_union(tp):
         tp = next(a for a in typing.get_args(tp) if a is not type(None))
       if not dataclasses.is_dataclass(tp):
         break  # inside a free-form mapping or a scalar: Hydra decides
@@ -883,7 +732,7 @@ def check_override_keys(args: Sequence[str], cls: type | None = None) -> None:
       if part not in names:
         where = ".".join(parts[: i + 1])
         parent = ".".join(parts[:i]) or "the config"
-        raise ConfigError(f"{where}: unknown key{_suggest(part, names)} (valid keys of "
+        raise ConfigError(f"{where}: unknown key{suggest(part, names)} (valid keys of "
                           f"{parent}: {', '.join(names)})")
       tp = hints[part]
 
@@ -898,7 +747,7 @@ def _check_group_choice(group: str, value: str) -> None:
   for option in value.split(","):
     option = option.strip()
     if option and option != "null" and option not in options:
-      raise ConfigError(f"{group}={option}: no such option{_suggest(option, options)} "
+      raise ConfigError(f"{group}={option}: no such option{suggest(option, options)} "
                         f"(options in configs/{group}/: {', '.join(options)})")
 
 
@@ -1144,7 +993,7 @@ def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes") -> dict
       continue
     path = where.removeprefix("experiment.axes.")
     if path not in SWEEP_AXES:
-      raise ConfigError(f"{where}: not a sweepable parameter{_suggest(path, SWEEP_AXES)}; "
+      raise ConfigError(f"{where}: not a sweepable parameter{suggest(path, SWEEP_AXES)}; "
                         f"axes vmapped in one program are {list(SWEEP_AXES)} (keys that "
                         "change shapes or the body model, e.g. experiment.n_teachings or "
                         "experiment.mae.network.hidden_sizes, are Hydra multirun jobs: "
@@ -1327,12 +1176,12 @@ def experiment_kind(node: Any) -> str:
   """
   if dataclasses.is_dataclass(node) and not isinstance(node, type):
     return node.experiment.kind
-  node = _plain(node, "") if node is not None else {}
+  node = plain(node, "") if node is not None else {}
   exp = node.get("experiment", {}) if isinstance(node, Mapping) else {}
   kind = exp.get("kind", "comparison") if isinstance(exp, Mapping) else "comparison"
   if kind not in SCHEMAS:
     raise ConfigError(f"experiment.kind: must be one of {list(SCHEMAS)}, got {kind!r}"
-                      f"{_suggest(str(kind), list(SCHEMAS))}")
+                      f"{suggest(str(kind), list(SCHEMAS))}")
   return kind
 
 
@@ -1348,7 +1197,7 @@ def parse_config(node: Any) -> RunConfig:
 
 def to_yaml(cfg: Any) -> str:
   """YAML text of a config dataclass (every field, resolved)."""
-  data = dataclasses.asdict(cfg) if dataclasses.is_dataclass(cfg) else _plain(cfg, "")
+  data = dataclasses.asdict(cfg) if dataclasses.is_dataclass(cfg) else plain(cfg, "")
   return OmegaConf.to_yaml(OmegaConf.create(data))
 
 

@@ -45,7 +45,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from mjx_musc.body import Body, BodySpec
+from mjx_musc.body import Body, BodySpec, mocap_poses
 from mjx_musc.errors import ConfigError
 from mjx_musc.params import SimParams
 from mjx_musc.simulate import Recording, RolloutSpec, Scenario
@@ -552,9 +552,7 @@ class BatchReference:
     mocap = ("mocap_pos", "mocap_quat") if self.model.nmocap else ()
     self._state = {name: bd(name) for name in
                    ("time", "qpos", "qvel", "ctrl", "qfrc_applied", "xfrc_applied") + mocap}
-    ids = np.where(self.model.body_mocapid >= 0)[0]
-    ids = ids[np.argsort(self.model.body_mocapid[ids])]  # in mocap order
-    self._mocap0 = (self.model.body_pos[ids].copy(), self.model.body_quat[ids].copy())
+    self._mocap0 = mocap_poses(body)  # the model's own object poses, in mocap order
     self._out = {name: bd(name) for name in
                  ("ten_length", "ten_velocity", "site_xpos", "xipos", "cvel", "subtree_com")}
 

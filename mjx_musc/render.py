@@ -22,7 +22,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mjx_musc.body import Body
+from mjx_musc.body import Body, mocap_poses
+from mjx_musc.frames import yaw_quat
 
 
 class RenderUnavailable(RuntimeError):
@@ -159,8 +160,6 @@ def task_video(directory: pathlib.Path, exp: Any, setup: Any, var: Any, res: Any
   i = vid.variation
   panels = ["original", "teaching"] + list(vid.methods)
   body = setup.body
-  from mjx_musc.tasks import mocap_poses, yaw_quat
-
   mocap_pos, mocap_quat = mocap_poses(body)
   mocap_pos[setup.mocap] = var.object_pos[i]
   mocap_quat[setup.mocap] = yaw_quat(var.object_yaw[i])

@@ -42,12 +42,13 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from mjx_musc import compensation, human, ik, mae, plotting, rollouts, sanity, simulate, teaching
-from mjx_musc.body import Body, load_body, without_contacts
+from mjx_musc.body import Body, load_body, mocap_poses, without_contacts
 from mjx_musc.comparison import (body_model_for, load_checkpoint, muscle_mask, physics_reports,
                                  ratio_cell)
 from mjx_musc.config import TaskRunConfig, parse_config, to_yaml, validate_task
 from mjx_musc.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.frames import quat_yaw, to_world, yaw_matrix, yaw_quat
 from mjx_musc.params import RealismConfig, SimParams, sim_params
 from mjx_musc.runs import RunDir, completed_run
 from mjx_musc.stats import mean_ci, paired_ratio_ci
@@ -57,35 +58,6 @@ Array = jax.Array
 TASK_SIGNALS = teaching.TEACHING_SIGNALS + ("site_pos", "contact_force")
 #: Rows before the methods' reproductions.
 ROLES = ("original", "teaching")
-
-
-# ---------------------------------------------------------------------- geometry
-
-
-def yaw_matrix(yaw: np.ndarray) -> np.ndarray:
-  """``(..., 3, 3)`` rotations about the vertical by ``yaw`` rad."""
-  c, s = np.cos(yaw), np.sin(yaw)
-  z, o = np.zeros_like(c), np.ones_like(c)
-  return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
-                   np.stack([z, z, o], -1)], -2)
-
-
-def yaw_quat(yaw: np.ndarray) -> np.ndarray:
-  """``(..., 4)`` unit quaternions (w, x, y, z) of rotations about the vertical."""
-  yaw = np.asarray(yaw, np.float64)
-  z = np.zeros_like(yaw)
-  return np.stack([np.cos(yaw / 2), z, z, np.sin(yaw / 2)], -1)
-
-
-def quat_yaw(quat: np.ndarray) -> float:
-  """Rotation about the vertical of a quaternion (w, x, y, z), rad."""
-  w, x, y, z = np.asarray(quat, np.float64)
-  return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-
-
-def to_world(local: np.ndarray, pos: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-  """Points ``(..., 3)`` in an object frame (``pos``, ``yaw``) in world coordinates."""
-  return np.einsum("...ij,...j->...i", yaw_matrix(np.asarray(yaw)), local) + pos
 
 
 # ------------------------------------------------------------------------- setup
@@ -152,15 +124,6 @@ def _object(body: Body, name: str) -> tuple[int, np.ndarray, float, int]:
                       "tool's normal force on it is the task's contact signal), got "
                       f"{body.config.contact_geoms}")
   return mocap, np.asarray(m.body_pos[bid], np.float64), quat_yaw(m.body_quat[bid]), geoms[0]
-
-
-def mocap_poses(body: Body) -> tuple[np.ndarray, np.ndarray]:
-  """The model's ``(n_mocap, 3)`` positions and ``(n_mocap, 4)`` orientations of its mocap
-  bodies, in mocap-id order (as ``mjData.mocap_pos/quat``)."""
-  m = body.mj_model
-  ids = np.nonzero(m.body_mocapid >= 0)[0]
-  ids = ids[np.argsort(m.body_mocapid[ids])]
-  return np.array(m.body_pos[ids], np.float64), np.array(m.body_quat[ids], np.float64)
 
 
 def load_task(cfg: TaskRunConfig) -> TaskSetup:
