@@ -154,6 +154,13 @@ def test_bad_axes_are_config_errors(tmp_path):
                                        "experiment.grid=false"])
   with pytest.raises(ConfigError, match=r"experiment.teachings"):
     _sweep(tmp_path / "d", ["experiment.teachings=[5]"])
+  # the regime study's axes: a negative force scale, K <= 0, a body model outside {mae, exact}
+  with pytest.raises(ConfigError, match=r"experiment.axes.*point.*force_scale must be >= 0"):
+    _sweep(tmp_path / "e", ["experiment.axes.experiment.teaching.force_scale=[-1,1]"])
+  with pytest.raises(ConfigError, match=r"experiment.axes.*point.*controller.stiffness must be > 0"):
+    _sweep(tmp_path / "f", ["experiment.axes.controller.stiffness=[0,1e4]"])
+  with pytest.raises(ConfigError, match=r"experiment.body_model must be 'mae' or 'exact'"):
+    _sweep(tmp_path / "g", ["experiment.body_model=learned"])
   assert not any(tmp_path.iterdir())  # nothing written
 
 
