@@ -16,7 +16,8 @@ limiter setting:
 * ``paper_ratio``: whether the point shows the paper's ``E_ALL/E_THETA`` — about one half
   without the limiter (the interval reaches 0.5 or lies below it) and below one third
   with it (the interval's upper end below 1/3); ``paper_wh_ws``: the interval of
-  ``E_W-H − E_W-S`` below 0.
+  ``E_W-H − E_W-S`` below 0. Both are false at force scale 0: without a push the
+  teaching equals the original and there is no taught change to reproduce.
 
 ``mjx-musc-regime SWEEP_DIR`` writes ``regime.csv``, ``regime.md`` and ``regime.png``
 (the three quantities against ``D``) into the multirun's directory.
@@ -96,9 +97,10 @@ def regime_rows(run_dir: str | pathlib.Path, *, n_resamples: int = 2000, seed: i
                       else (float("nan"),) * 4)
       row.update(wh_minus_ws=d, wh_minus_ws_lo=lo, wh_minus_ws_hi=hi)
       target = PAPER_ALL_THETA[row["limiter"]]
-      row["paper_ratio"] = bool(row["all_theta_lo"] <= target if row["limiter"] == "off"
-                                else row["all_theta_hi"] < target)
-      row["paper_wh_ws"] = bool(hi < 0)
+      taught = row.get("force_scale", 1.0) > 0  # without a push there is nothing to reproduce
+      row["paper_ratio"] = taught and bool(row["all_theta_lo"] <= target if row["limiter"] == "off"
+                                           else row["all_theta_hi"] < target)
+      row["paper_wh_ws"] = taught and bool(hi < 0)
       rows.append(row)
   return rows
 

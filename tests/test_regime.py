@@ -17,7 +17,8 @@ from mjx_musc.errors import ConfigError
 METHODS = ["ALL", "W-HS", "W-H", "W-S", "NONE", "THETA"]
 
 
-def _job(path: pathlib.Path, body_model: str, scale: float) -> pathlib.Path:
+def _job(path: pathlib.Path, body_model: str, scale: float,
+         forces: tuple[float, float] = (1.0, 2.0)) -> pathlib.Path:
   """Two points (force scale 1 and 2) × limiter off/on × 8 teachings: E_THETA = 2,
   E_NONE = D, E_ALL = scale · E_THETA exactly (off) and 0.25 · E_THETA (on); W-H is
   W-S − 0.1 on every teaching; D = 1 and 2 per point."""
@@ -42,7 +43,7 @@ def _job(path: pathlib.Path, body_model: str, scale: float) -> pathlib.Path:
   runs.save_npz(path / "E.npz", {
       "E": E, "valid": valid, "deviation_deg": dev,
       "axis_names": np.asarray(["controller.stiffness", "experiment.teaching.force_scale"]),
-      "point_values": np.asarray([[5e4, 1.0], [5e4, 2.0]]), "methods": np.asarray(METHODS),
+      "point_values": np.asarray([[5e4, forces[0]], [5e4, forces[1]]]), "methods": np.asarray(METHODS),
       "limiter": np.asarray([False, True])})
   runs.write_json(path / "metrics.json", {"body_model": body_model})
   (path / "config.yaml").write_text("experiment: {}\n")
@@ -75,6 +76,12 @@ def test_regime_rows_have_the_known_ratios_and_flags(tmp_path):
 def test_ratio_above_the_paper_is_not_flagged(tmp_path):
   rows = regime.regime_rows(_job(tmp_path / "0", "mae: no pushes", 0.9))
   assert not any(r["paper_ratio"] for r in rows if r["limiter"] == "off")
+
+
+def test_no_push_is_no_regime_of_the_paper(tmp_path):
+  rows = regime.regime_rows(_job(tmp_path / "0", "exact", 0.5, forces=(0.0, 2.0)))
+  assert [r["paper_ratio"] for r in rows] == [False, False, True, True]
+  assert [r["paper_wh_ws"] for r in rows] == [False, False, True, True]
 
 
 def test_main_joins_the_jobs_and_writes_the_table(tmp_path, capsys):
