@@ -161,7 +161,8 @@ def _raw_keys(node: typing.Any, schema: dict[str, typing.Any]) -> dict[str, typi
 @pytest.mark.parametrize("overrides", [
     [], ["body=arm_box"], ["body=arm_whiteboard"], ["realism=off"], ["controller=limiter"],
     ["experiment=mae"], ["experiment=demo"], ["experiment=comparison"], ["experiment=sweep"],
-    ["experiment=regime"]])
+    ["experiment=regime"], ["experiment=wiping"], ["experiment=wiping_miss"],
+    ["experiment=drawing"]])
 def test_every_yaml_lists_every_schema_key(overrides):
   """Plain ``key=value`` overrides need the key in the YAML (Hydra's struct mode)."""
   raw = compose(overrides)

@@ -60,6 +60,7 @@ guide:                 # the teacher guides the pen along a circle inscribed in 
   start_angle_deg: -135.0    # the square's first corner's direction
 variation:
   position: [0.01, 0.01, 0.01]
+  position_center: [0.0, 0.0, 0.0]  # m, mean offset of the board from its planned pose
   yaw_deg: 2.0
 video:
   enabled: true
