@@ -124,7 +124,7 @@ def test_nan_fails_clearly_and_leaves_earlier_runs_untouched(tmp_path, monkeypat
     ("body.muscles=[bicepz]", "body.muscles", 2),
     ("body.mjcf=no_such_model.xml", "body.mjcf", 2),
     ("experiment.n_keyframes=abc", "experiment.n_keyframes", 2),
-    ("body=arm_boxx", "body/arm_boxx", 1),  # Hydra's own message
+    ("body=arm_boxx", "body=arm_boxx: no such option; did you mean 'arm_box'", 2),
 ])
 def test_cli_bad_overrides_in_process(override, field, status, tmp_path, monkeypatch, capsys):
   monkeypatch.chdir(tmp_path)
@@ -137,6 +137,7 @@ def test_cli_bad_overrides_in_process(override, field, status, tmp_path, monkeyp
   assert info.value.code == status
   err = capsys.readouterr().err
   assert field in err and "Traceback" not in err
+  assert len(err.strip().splitlines()) == 1  # one line naming the key
   assert not _completes(tmp_path)
   if status == 2 and override.startswith("body."):
     assert "did you mean biceps" in err or "file not found" in err
