@@ -2,20 +2,20 @@
 """End-to-end throughput of the paper-scale ablation: N teachings × methods × limiter settings.
 
 What is timed is the comparison experiment's protocol
-(:func:`mjx_musc.teaching.teach_and_reproduce`, docs/design.md §5) on the main job's setup
-(:func:`mjx_musc.comparison.load_setup` of the composed ``configs/``, so the motion, the
+(:func:`mjx_musc.protocol.teaching.teach_and_reproduce`, docs/design.md §5) on the main job's setup
+(:func:`mjx_musc.runners.comparison.load_setup` of the composed ``configs/``, so the motion, the
 simulated hardware and the pushes are exactly the ``mjx-musc`` defaults unless overridden):
 the original motion by CTRL, ``N`` teachings under random pushes with the tension limiter
 off and on, the compensation terms, and every method's reproduction of every teaching
 without force — ``L · (1 + N · (1 + M))`` rollouts of the default 14 s motion (70
 keyframes, 7000 physics steps each) in chunks of ``--batch``.
 
-* **MJX** on the current JAX device(s): :func:`~mjx_musc.teaching.teach_and_reproduce` is
+* **MJX** on the current JAX device(s): :func:`~mjx_musc.protocol.teaching.teach_and_reproduce` is
   called twice in one process with the same inputs. The first call includes every compile
   (the rollout program(s), CTRL, the compensation terms) — reported as *compile + run*;
   the second is the steady state (*after compilation*). Per-stage wall seconds come from
   ``result.seconds``, the total from a timer around the call. The second call's
-  :func:`~mjx_musc.simulate.batch_rollout_chunks` calls are recorded (arguments only; the
+  :func:`~mjx_musc.sim.simulate.batch_rollout_chunks` calls are recorded (arguments only; the
   library is not changed). After both calls JAX's in-memory caches are cleared and each
   distinct rollout program the protocol ran is compiled ahead of time at its chunk and
   sharding (``jit(...).lower(...).compile()``): the pure rollout compile time;
@@ -24,10 +24,10 @@ keyframes, 7000 physics steps each) in chunks of ``--batch``.
   are counted, never averaged.
 * **C baseline** on all CPU cores of the same machine (``os.cpu_count()`` threads, and any
   ``--cpu-threads``): the same protocol's rollouts through
-  :class:`mjx_musc.reference.BatchReference` (C MuJoCo, the control law in NumPy, load-cell
+  :class:`mjx_musc.sim.reference.BatchReference` (C MuJoCo, the control law in NumPy, load-cell
   noise from NumPy) for the first ``--c-teachings`` teachings: their rows of the recorded
-  teaching batch (:func:`~mjx_musc.teaching.teaching_batch`, with the originals) and
-  reproduction batch (:func:`~mjx_musc.teaching.reproduction_batch`: the MJX run's
+  teaching batch (:func:`~mjx_musc.protocol.teaching.teaching_batch`, with the originals) and
+  reproduction batch (:func:`~mjx_musc.protocol.teaching.reproduction_batch`: the MJX run's
   reproduction commands), converted to NumPy, in batches of at most ``--c-nsim``
   simulations. The rollout cost is linear in the number of rollouts, so C's throughput is
   measured on that subset. Only the C rollouts are timed: the baseline skips CTRL of the
@@ -181,9 +181,9 @@ def config_overrides(args: argparse.Namespace, last_waypoint_time: float | None 
 
 
 def load(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
-  """The validated config and :class:`mjx_musc.comparison.Setup` of this benchmark."""
-  from mjx_musc import comparison
-  from mjx_musc.config import load_config
+  """The validated config and :class:`mjx_musc.runners.comparison.Setup` of this benchmark."""
+  from mjx_musc.runners import comparison
+  from mjx_musc.runners.config import load_config
 
   ov = config_overrides(args)
   cfg = load_config(ov)
@@ -194,8 +194,9 @@ def load(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
 
 
 def body_model(args: argparse.Namespace, cfg: Any, setup: Any) -> tuple[Any, str]:
-  """The robot's body model (as :func:`mjx_musc.comparison.body_model_for`) and a label."""
-  from mjx_musc import datasets, mae, teaching
+  """The robot's body model (as :func:`mjx_musc.runners.comparison.body_model_for`) and a label."""
+  from mjx_musc.model import datasets, mae
+  from mjx_musc.protocol import teaching
 
   c = cfg.experiment.ctrl
   kw = dict(f_min=c.f_min, reg=c.reg, iterations=c.iterations)
@@ -218,7 +219,7 @@ def body_model(args: argparse.Namespace, cfg: Any, setup: Any) -> tuple[Any, str
 
 
 class RolloutRecorder:
-  """Records the arguments of every :func:`mjx_musc.simulate.batch_rollout_chunks` call the
+  """Records the arguments of every :func:`mjx_musc.sim.simulate.batch_rollout_chunks` call the
   protocol makes (while :meth:`patch` is active), so the benchmark compiles and replays
   exactly the rollout programs and rows the protocol ran, whatever their ``keep``,
   ``time_chunk`` and row layout.
@@ -233,7 +234,7 @@ class RolloutRecorder:
   @contextlib.contextmanager
   def patch(self) -> Iterator[RolloutRecorder]:
     """Route ``simulate.batch_rollout_chunks`` through the recorder (restored on exit)."""
-    from mjx_musc import simulate
+    from mjx_musc.sim import simulate
 
     original = simulate.batch_rollout_chunks
     sig = inspect.signature(original)
@@ -277,11 +278,11 @@ def _call_summary(result: Any, wall: float, n_roll: int, steps: int, n_tml: int
 def run_mjx(args: argparse.Namespace, cfg: Any, setup: Any, model: Any, pushes: Any,
             key: Any, methods: Any, limiter: list[bool], devices: Any,
             recorder: RolloutRecorder) -> tuple[dict, Any]:
-  """Two calls of :func:`mjx_musc.teaching.teach_and_reproduce` (the second's rollout
+  """Two calls of :func:`mjx_musc.protocol.teaching.teach_and_reproduce` (the second's rollout
   calls go to ``recorder``); the last result."""
   import numpy as np
 
-  from mjx_musc import teaching
+  from mjx_musc.protocol import teaching
 
   exp = cfg.experiment
   L, N, M = len(limiter), exp.n_teachings, len(methods)
@@ -330,7 +331,7 @@ def run_mjx(args: argparse.Namespace, cfg: Any, setup: Any, model: Any, pushes: 
 
 def _rows_sds(tree: Any, rows: int, sharding: Any) -> Any:
   """``ShapeDtypeStruct`` leaves of ``rows`` rows, as ``batch_rollout_chunks`` passes them
-  (floats as float32, :func:`mjx_musc.simulate.canonical_floats`), without copying."""
+  (floats as float32, :func:`mjx_musc.sim.simulate.canonical_floats`), without copying."""
   import jax
   import numpy as np
 
@@ -354,7 +355,7 @@ def compile_probe(calls: list[dict[str, Any]]) -> dict[str, Any]:
   import numpy as np
   from jax.sharding import Mesh, NamedSharding, PartitionSpec, SingleDeviceSharding
 
-  from mjx_musc import simulate
+  from mjx_musc.sim import simulate
 
   jax.clear_caches()
   out: dict[str, Any] = {"persistent_cache": bool(jax.config.jax_compilation_cache_dir),
@@ -420,9 +421,9 @@ def c_rows_from_calls(calls: list[dict[str, Any]], n_teach: int, n_meth: int, n_
                       n_c: int) -> tuple[Any, Any, Any, Any] | None:
   """The first ``n_c`` teachings' rows of the recorded teaching and reproduction calls
   (NumPy): ``(teach_params, teach_scen, rep_params, rep_scen)``, or ``None`` where the calls
-  do not have the documented row layout (:func:`mjx_musc.teaching.teaching_batch`:
+  do not have the documented row layout (:func:`mjx_musc.protocol.teaching.teaching_batch`:
   ``(limiter, teaching)`` then one original per limiter setting;
-  :func:`mjx_musc.teaching.reproduction_batch`: ``(limiter, teaching, method)``)."""
+  :func:`mjx_musc.protocol.teaching.reproduction_batch`: ``(limiter, teaching, method)``)."""
   import jax
   import numpy as np
 
@@ -447,14 +448,14 @@ def c_batches(cfg: Any, setup: Any, model: Any, result: Any, pushes: Any, key: A
   of :func:`c_rows_from_calls`.
 
   The reproduction commands are recomputed from the MJX run's teaching data with
-  :func:`mjx_musc.teaching.reproduction_commands` (``TeachingResult`` does not keep them);
-  the keys are split as :func:`mjx_musc.teaching.sweep_teach_and_reproduce` splits them.
+  :func:`mjx_musc.protocol.teaching.reproduction_commands` (``TeachingResult`` does not keep them);
+  the keys are split as :func:`mjx_musc.protocol.teaching.sweep_teach_and_reproduce` splits them.
   """
   import jax
   import jax.numpy as jnp
   import numpy as np
 
-  from mjx_musc import teaching
+  from mjx_musc.protocol import teaching
 
   L = len(limiter)
   lim = np.asarray(limiter, np.float32)
@@ -480,7 +481,7 @@ def run_c(args: argparse.Namespace, setup: Any, batches: tuple[Any, Any, Any, An
   import jax
   import numpy as np
 
-  from mjx_musc import reference
+  from mjx_musc.sim import reference
 
   tp, ts, rp, rs = (jax.tree.map(np.asarray, b) for b in batches)
   spec = setup.spec
@@ -561,7 +562,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     jax.config.update("jax_compilation_cache_dir", args.compile_cache)
   import mujoco
 
-  from mjx_musc import comparison, compensation
+  from mjx_musc.protocol import compensation
+  from mjx_musc.runners import comparison
 
   all_dev = jax.local_devices()
   devices = None if args.devices is None else all_dev[:args.devices]

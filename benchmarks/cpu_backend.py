@@ -12,7 +12,7 @@ Two measurements, on this machine, in one run (``docs/benchmarks.md``, "CPU back
    setting, ``mean E(c) − mean E(mjx)``. A third MJX run with another
    ``experiment.batch_size`` (another batch layout of the same rollouts, so other float32
    rounding) gives the spread MJX has against itself.
-2. **Rollout throughput** of :func:`mjx_musc.rollouts.batch_rollout_chunks` (the protocol's
+2. **Rollout throughput** of :func:`mjx_musc.sim.rollouts.batch_rollout_chunks` (the protocol's
    function: default realism, load-cell noise drawn as the protocol draws it) for both
    backends at batch 64 … 1024, in a process pinned (``os.sched_setaffinity``) to 1, 2 and
    all CPUs. MJX is compiled before it is timed (compile seconds reported apart).
@@ -183,7 +183,8 @@ def steps_worker(args: argparse.Namespace) -> dict[str, Any]:
   import jax
 
   import mjx_musc as mm
-  from mjx_musc import rollouts, scenarios
+  from mjx_musc.model import scenarios
+  from mjx_musc.sim import rollouts
 
   body = mm.load_body()
   params = mm.sim_params(body)

@@ -1,23 +1,23 @@
 #!/usr/bin/env python
 """Device memory of the rollout programs against the horizon T and the batch B (docs/design.md §7).
 
-For every ``(T, B)`` of the grid two programs of :mod:`mjx_musc.simulate` are lowered and
+For every ``(T, B)`` of the grid two programs of :mod:`mjx_musc.sim.simulate` are lowered and
 compiled ahead of time (nothing runs): inputs are ``jax.ShapeDtypeStruct`` trees, so no
 ``B × T`` array is ever allocated.
 
 * **whole**: the whole-horizon program ``_rollout_signals_jit`` — one ``vmap(scan)`` over
   all ``T`` keyframes — computing the signals ``--keep`` (default
-  :data:`mjx_musc.teaching.TEACHING_SIGNALS`: the comparison runs its teachings and its
+  :data:`mjx_musc.protocol.teaching.TEACHING_SIGNALS`: the comparison runs its teachings and its
   reproductions through this one program and returns ``θ`` and the tensions of the
   reproductions; ``--keep theta tension`` gives a program that computes only those); what
-  :func:`mjx_musc.simulate.batch_rollout_chunks` runs without ``time_chunk``.
+  :func:`mjx_musc.sim.simulate.batch_rollout_chunks` runs without ``time_chunk``.
 * **segment**: the time-chunked program ``_rollout_segment_jit`` of ``--time-chunk``
   keyframes (state carried on the device, the outputs gathered to the host after every
   segment); what ``batch_rollout_chunks(..., time_chunk=...)`` runs ``⌈T / time_chunk⌉``
   times per chunk (the comparison with ``experiment.time_chunk`` set). Skipped where ``T ≤ time_chunk`` (the whole program runs then). Its
   start program (``_rollout_start_jit``, one state per row) is small and not listed.
 
-The rows are the comparison's reproduction rows (:func:`mjx_musc.teaching.motion_scenarios`
+The rows are the comparison's reproduction rows (:func:`mjx_musc.protocol.teaching.motion_scenarios`
 with silent pushes of the config's shape, the limiter off) on the main job's config, placed
 on one device as ``batch_rollout_chunks`` places a chunk, so the programs are the ones
 ``mjx-musc`` compiles (for one device). For each program XLA's
@@ -27,7 +27,7 @@ arguments hold the whole scenario — the ``(B, T, n)`` commands included — fo
 programs, so the segmented program's memory still grows with ``T`` through them.
 
 On a GPU (or with ``--measure on``) one call of the whole program at the grid's first
-``(T, B)`` is also run on real rows (:func:`mjx_musc.scenarios.random_push_scenarios`, the
+``(T, B)`` is also run on real rows (:func:`mjx_musc.model.scenarios.random_push_scenarios`, the
 posture of row 0 repeated) before anything else is allocated, and
 ``device.memory_stats()['peak_bytes_in_use']`` minus the bytes in use before its inputs
 were placed is compared with the analysis' total. The CPU backend reports no memory stats.
@@ -109,7 +109,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                  help="keyframes per segment of the time-chunked program (default 70)")
   p.add_argument("--keep", nargs="+", default=None,
                  help="recording signals the programs compute (default: "
-                      "mjx_musc.teaching.TEACHING_SIGNALS, what the comparison's rollout "
+                      "mjx_musc.protocol.teaching.TEACHING_SIGNALS, what the comparison's rollout "
                       "program computes for teachings and reproductions alike; 'theta "
                       "tension' is the reproduction's returned subset)")
   p.add_argument("--programs", nargs="+", choices=("whole", "segment"),
@@ -139,10 +139,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def load(overrides: list[str]) -> tuple[Any, Any]:
-  """The main job's config and :class:`mjx_musc.comparison.Setup` (exact body model: the
+  """The main job's config and :class:`mjx_musc.runners.comparison.Setup` (exact body model: the
   body model does not enter the rollout programs)."""
-  from mjx_musc import comparison
-  from mjx_musc.config import load_config
+  from mjx_musc.runners import comparison
+  from mjx_musc.runners.config import load_config
 
   cfg = load_config(["run.jax_cache_dir=null", "experiment.body_model=exact",
                      "experiment.n_teachings=1", *overrides])
@@ -155,7 +155,10 @@ def reproduction_row(cfg: Any, setup: Any, T: int) -> tuple[Any, Any]:
   import jax
   import jax.numpy as jnp
 
-  from mjx_musc import comparison, scenarios, simulate, teaching
+  from mjx_musc.model import scenarios
+  from mjx_musc.protocol import teaching
+  from mjx_musc.runners import comparison
+  from mjx_musc.sim import simulate
 
   body = setup.body
   n, nj = body.n_muscles, len(body.spec.joint_names)
@@ -172,7 +175,7 @@ def reproduction_row(cfg: Any, setup: Any, T: int) -> tuple[Any, Any]:
 
 def _sds(tree: Any, batch: int, dev: Any) -> Any:
   """``ShapeDtypeStruct`` leaves of ``batch`` rows on ``dev`` (committed, as
-  :func:`mjx_musc.simulate.batch_rollout_chunks` places a chunk on one device)."""
+  :func:`mjx_musc.sim.simulate.batch_rollout_chunks` places a chunk on one device)."""
   import jax
   from jax.sharding import SingleDeviceSharding
 
@@ -204,7 +207,7 @@ def compile_whole(setup: Any, p: Any, s: Any, spec: Any, B: int, keep: tuple[str
                   dev: Any) -> tuple[Any, float, float]:
   """Lower and compile the whole-horizon program for ``B`` rows: ``(compiled, lower_s,
   compile_s)``."""
-  from mjx_musc import simulate
+  from mjx_musc.sim import simulate
 
   model, data0 = setup.body.mjx_model, simulate.initial_data(setup.body)
   t0 = time.perf_counter()
@@ -221,7 +224,7 @@ def compile_segment(setup: Any, p: Any, s: Any, spec: Any, B: int, seg: int,
   import jax
   import jax.numpy as jnp
 
-  from mjx_musc import simulate
+  from mjx_musc.sim import simulate
 
   model, data0 = setup.body.mjx_model, simulate.initial_data(setup.body)
   t0 = time.perf_counter()
@@ -242,7 +245,8 @@ def measure(cfg: Any, setup: Any, compiled: Any, p: Any, T: int, B: int, dev: An
   import jax
   import jax.numpy as jnp
 
-  from mjx_musc import scenarios, simulate
+  from mjx_musc.model import scenarios
+  from mjx_musc.sim import simulate
 
   t = cfg.experiment.teaching
   real = scenarios.random_push_scenarios(
@@ -305,7 +309,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     jax.config.update("jax_compilation_cache_dir", args.compile_cache)
   import mujoco
 
-  from mjx_musc import simulate, teaching
+  from mjx_musc.protocol import teaching
+  from mjx_musc.sim import simulate
 
   dev = jax.devices()[0]
   print(f"jax.devices(): {jax.devices()}")

@@ -2,12 +2,12 @@
 """Physics steps/s of closed-loop batched rollouts: MJX on the JAX device vs C MuJoCo.
 
 Both run the same muscle-unit law and low-level controller (docs/design.md §2–3) on random push
-scenarios (:func:`mjx_musc.scenarios.random_push_scenarios`, default realism):
+scenarios (:func:`mjx_musc.model.scenarios.random_push_scenarios`, default realism):
 
 * MJX: :func:`mjx_musc.batch_rollout` (one jitted ``vmap(scan)``) for each batch size on
   the current JAX device. The program is compiled ahead of time (compile time reported
   separately), run once to warm up, then timed.
-* C baseline: :class:`mjx_musc.reference.BatchReference`, a persistent
+* C baseline: :class:`mjx_musc.sim.reference.BatchReference`, a persistent
   ``mujoco.batch.Batch`` on all CPU cores (``os.cpu_count()``, and any ``--cpu-threads``)
   with the control law vectorised in NumPy between physics steps (load-cell noise from
   a NumPy generator).
@@ -157,7 +157,7 @@ def _mjx_one(args, jitted, model, data0, params, scen_all, spec, b: int, dev,
   import jax
 
   import mjx_musc as mm
-  from mjx_musc import simulate
+  from mjx_musc.sim import simulate
 
   canon = getattr(simulate, "canonical_floats", lambda tree: tree)  # as batch_rollout does
   try:
@@ -204,7 +204,7 @@ def run_mjx(args, body, params, scen_all, spec) -> list[Result]:
   import jax
 
   import mjx_musc as mm
-  from mjx_musc import simulate
+  from mjx_musc.sim import simulate
 
   dev = jax.devices()[0]
   jitted = getattr(simulate, "batch_rollout_jit", None)
@@ -225,11 +225,11 @@ def run_mjx(args, body, params, scen_all, spec) -> list[Result]:
 
 
 def run_c(args, body, params, scen_all, spec) -> list[Result]:
-  """Time :class:`mjx_musc.reference.BatchReference` for every thread count and batch."""
+  """Time :class:`mjx_musc.sim.reference.BatchReference` for every thread count and batch."""
   import jax
   import numpy as np
 
-  from mjx_musc import reference
+  from mjx_musc.sim import reference
 
   scen_np = jax.tree.map(np.asarray, scen_all)
   params_np = jax.tree.map(np.asarray, params)
@@ -287,7 +287,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   import mujoco
 
   import mjx_musc as mm
-  from mjx_musc import scenarios
+  from mjx_musc.model import scenarios
 
   devices = jax.devices()
   print(f"jax.devices(): {devices}")

@@ -2,7 +2,7 @@
 """Latency and throughput of CTRL's tension solve through the MAE (docs/design.md §4).
 
 One solve is what the robot runs every control period for a target posture ``θ_ref``
-(:func:`mjx_musc.body_model.ctrl_solution` with the MAE's ``h_l``): the gravity torque
+(:func:`mjx_musc.model.body_model.ctrl_solution` with the MAE's ``h_l``): the gravity torque
 ``τ(θ_ref)`` by MJX inverse dynamics, the muscle Jacobian ``G = ∂h_l/∂θ`` through the
 network by forward-mode autodiff, a fixed number of projected-gradient iterations for
 ``f_ref ≥ f_min`` and ``l_ref = h_l(θ_ref, f_ref) + l_comp(f_ref)``.
@@ -11,7 +11,7 @@ network by forward-mode autodiff, a fixed number of projected-gradient iteration
   (median / p90 / min in ms) on the CPU — the paper's budget is one 8 ms control period
   — and on the default device if that is not the CPU. Baseline in the same run: the
   same solve with the exact body model ``h_l = L(θ) − g⁻¹(f)``.
-* **batched**: :func:`mjx_musc.mae.batch_ctrl` (``vmap``) for each batch size on the
+* **batched**: :func:`mjx_musc.model.mae.batch_ctrl` (``vmap``) for each batch size on the
   default device, solves/s.
 
 The MAE is a checkpoint (``--checkpoint``) or, by default, a freshly initialised network
@@ -62,8 +62,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def _model(body: Any, args: argparse.Namespace) -> Any:
-  from mjx_musc import datasets, mae
-  from mjx_musc.params import RealismConfig, sim_params
+  from mjx_musc.model import datasets, mae
+  from mjx_musc.sim.params import RealismConfig, sim_params
 
   if args.checkpoint:
     return mae.load_mae(args.checkpoint, body=body)
@@ -101,8 +101,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
   import numpy as np
 
   import mjx_musc as mm
-  from mjx_musc import body_model, mae, scenarios
-  from mjx_musc.params import RealismConfig, sim_params
+  from mjx_musc.model import body_model, mae, scenarios
+  from mjx_musc.sim.params import RealismConfig, sim_params
 
   body = mm.load_body()
   nominal = sim_params(body, realism=RealismConfig(enabled=False))

@@ -1,4 +1,4 @@
-# Root config of `mjx-musc` (schema: mjx_musc.config.SCHEMAS[experiment.kind]).
+# Root config of `mjx-musc` (schema: mjx_musc.runners.config.SCHEMAS[experiment.kind]).
 # Compose with groups, override any key on the command line:
 #   mjx-musc experiment.n_teachings=64 realism=off run.dir=runs/try1
 defaults:
@@ -34,7 +34,7 @@ run:
   #   mjx-musc -m experiment.seed=0,1,2 hydra.sweep.dir=runs/multirun/s1 run.resume=true
   # (only once no job of that sweep is still running).
   resume: false
-  # What a failed physics check does (mjx_musc.sanity: muscles without force, tensions at
+  # What a failed physics check does (mjx_musc.report.sanity: muscles without force, tensions at
   # the motor limit, an arm that neither holds nor follows its commands): fail stops the
   # run (exit 3, FAILED); warn prints it, keeps it in metrics.json and goes on.
   physics_check: fail

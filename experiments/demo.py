@@ -1,7 +1,7 @@
 """The simulation demo: ``python experiments/demo.py [hydra overrides]``
 (= ``mjx-musc experiment=demo ...``).
 
-The work is in :func:`mjx_musc.demo.run_demo`; this file only hands the command line to
+The work is in :func:`mjx_musc.runners.demo.run_demo`; this file only hands the command line to
 the ``mjx-musc`` entry point (Hydra composes ``configs/``).
 """
 

@@ -22,20 +22,20 @@ for _line in _out.getvalue().splitlines():
   if "import warp" not in _line and "import mujoco_warp" not in _line:
     print(_line)
 
-from mjx_musc.body import Body, BodyConfig, BodySpec, MuscleUnitConfig, load_body
-from mjx_musc.control import (LimiterParams, StiffnessControlParams, interpolate_keyframes,
+from mjx_musc.sim.body import Body, BodyConfig, BodySpec, MuscleUnitConfig, load_body
+from mjx_musc.sim.control import (LimiterParams, StiffnessControlParams, interpolate_keyframes,
                               motor_target, paper_limiter_params, stiffness_compensation,
                               tension_limiter)
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError, PhysicsSanityError
-from mjx_musc.ik import IKResult, check_reachable, solve_ik
-from mjx_musc.human import (ImpedanceHand, PushProfile, constant_push, hand_force, no_hand,
+from mjx_musc.protocol.ik import IKResult, check_reachable, solve_ik
+from mjx_musc.sim.human import (ImpedanceHand, PushProfile, constant_push, hand_force, no_hand,
                             no_push, push_force, sample_push_profile)
-from mjx_musc.muscle import (MuscleUnitParams, elastic_tension, elongation_at_tension,
+from mjx_musc.sim.muscle import (MuscleUnitParams, elastic_tension, elongation_at_tension,
                              motor_step, muscle_tension)
-from mjx_musc.params import (ControllerConfig, LimiterConfig, RealismConfig, SimParams,
+from mjx_musc.sim.params import (ControllerConfig, LimiterConfig, RealismConfig, SimParams,
                              broadcast_params, sim_params, validate_params)
-from mjx_musc.realism import RealismParams, load_cell
-from mjx_musc.simulate import (Recording, RolloutSpec, RolloutState, Scenario, batch_rollout,
+from mjx_musc.sim.realism import RealismParams, load_cell
+from mjx_musc.sim.simulate import (Recording, RolloutSpec, RolloutState, Scenario, batch_rollout,
                                batch_rollout_chunks, batch_rollout_jit, check_finite,
                                compile_batch_rollout, find_nonfinite, initial_data, rollout,
                                rollout_segment, rollout_spec, rollout_start,

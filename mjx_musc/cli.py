@@ -1,9 +1,9 @@
 """``mjx-musc``: the command line (Hydra) entry point.
 
 ``mjx-musc`` runs the default experiment (the paper's comparison of compensation
-methods, :func:`mjx_musc.comparison.run_comparison`) with ``configs/config.yaml``;
+methods, :func:`mjx_musc.runners.comparison.run_comparison`) with ``configs/config.yaml``;
 ``experiment=<option>`` picks another experiment (its ``kind`` selects the schema and the
-run function, :data:`mjx_musc.config.RUNNERS`), and Hydra overrides change any key or
+run function, :data:`mjx_musc.runners.config.RUNNERS`), and Hydra overrides change any key or
 config group::
 
   mjx-musc experiment.n_teachings=4096 experiment.batch_size=16384   # on a GPU
@@ -28,7 +28,7 @@ directory holds a different run (a changed command) stops with a config error::
 
 Bad configs end with a one-paragraph message naming the key and exit status 2 (Hydra's
 own composition errors, e.g. an unknown config-group option, exit with 1); a non-finite
-rollout, or a body that fails the physics check (:mod:`mjx_musc.sanity`), exits with 3 (such a job also ends a local ``-m`` sweep). Hydra writes nothing
+rollout, or a body that fails the physics check (:mod:`mjx_musc.report.sanity`), exits with 3 (such a job also ends a local ``-m`` sweep). Hydra writes nothing
 into the working directory: outputs go to the run directory (a sweep's ``multirun.yaml``
 to ``hydra.sweep.dir``; submitit's logs to ``hydra.sweep.dir/.submitit``).
 """
@@ -41,7 +41,7 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from mjx_musc.config import CONFIG_DIR, check_override_keys
+from mjx_musc.runners.config import CONFIG_DIR, check_override_keys
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError, PhysicsSanityError
 
 
@@ -58,7 +58,7 @@ def _app(cfg: DictConfig) -> None:
   from hydra.core.hydra_config import HydraConfig
   from hydra.types import RunMode
 
-  from mjx_musc.config import RUNNERS, experiment_kind
+  from mjx_musc.runners.config import RUNNERS, experiment_kind
 
   hc = HydraConfig.get()
   if hc.mode == RunMode.MULTIRUN and cfg.run.dir is None:

@@ -23,4 +23,4 @@ class NonFiniteRolloutError(FloatingPointError):
 
 class PhysicsSanityError(RuntimeError):
   """The simulated body does nothing meaningful (muscles without force, tensions at the
-  motor limit, an arm that does not follow its commands): :mod:`mjx_musc.sanity`."""
+  motor limit, an arm that does not follow its commands): :mod:`mjx_musc.report.sanity`."""

@@ -319,7 +319,7 @@ def completed_run(run_dir: str | os.PathLike | None, config: str, *, resume: boo
 
   Args:
     run_dir: ``run.dir`` (``None``: a fresh directory, nothing to skip).
-    config: the resolved config YAML this run would write (:func:`mjx_musc.config.to_yaml`).
+    config: the resolved config YAML this run would write (:func:`mjx_musc.runners.config.to_yaml`).
     resume: ``run.resume``.
     verbose: print the ``skipped: ...`` line.
 
@@ -491,11 +491,11 @@ def sweep_jobs(sweep_dir: str | os.PathLike) -> list[SweepJob]:
 
 
 def load_recording(path: str | os.PathLike):
-  """A :class:`~mjx_musc.simulate.Recording` of NumPy arrays from a ``recording.npz``.
+  """A :class:`~mjx_musc.sim.simulate.Recording` of NumPy arrays from a ``recording.npz``.
 
   ``path`` may be the file or its run directory.
   """
-  from mjx_musc.simulate import Recording
+  from mjx_musc.sim.simulate import Recording
 
   path = pathlib.Path(path)
   if path.is_dir():

@@ -3,7 +3,7 @@
 The lowest layer of the configs: it imports nothing of the project but its errors, so a
 component (the body, the MAE, a runner) can declare its config dataclass beside its code
 and convert a node into it without importing the experiments' schemas
-(:mod:`mjx_musc.config`). :func:`to_dataclass` rejects unknown keys (suggesting the
+(:mod:`mjx_musc.runners.config`). :func:`to_dataclass` rejects unknown keys (suggesting the
 closest valid one) and wrong types, naming the full dotted key.
 """
 

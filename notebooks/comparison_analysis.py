@@ -30,10 +30,11 @@
 # Inputs: `MJX_MUSC_RUN` (the run directory; default the newest complete run in
 # `runs/comparison/`), `MJX_MUSC_FIGURES` (where the figures go; default
 # `<run>.analysis/` next to the run). Every computation is a function of
-# `mjx_musc.analysis`.
+# `mjx_musc.report.analysis`.
 
 # %%
-from mjx_musc import analysis, comparison
+from mjx_musc.report import analysis
+from mjx_musc.runners import comparison
 
 RUN_DIR = analysis.run_from_env("MJX_MUSC_RUN", "comparison")
 TEACHING = 0  # the teaching inspected in section 3 (0 .. n_teachings − 1)

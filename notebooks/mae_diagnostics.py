@@ -46,8 +46,10 @@ import os
 
 import jax
 
-from mjx_musc import analysis, datasets, mae, mae_experiment, scenarios
-from mjx_musc.demo import enable_compilation_cache
+from mjx_musc.model import datasets, mae, scenarios
+from mjx_musc.report import analysis
+from mjx_musc.runners import mae as mae_experiment
+from mjx_musc.runners.demo import enable_compilation_cache
 
 enable_compilation_cache(os.environ.get("MJX_MUSC_JAX_CACHE", "~/.cache/mjx_musc/jax"))
 RUN_DIR = analysis.run_from_env("MJX_MUSC_MAE_RUN", "comparison", require=["checkpoint"])

@@ -94,7 +94,7 @@ def run_in_process(overrides: Sequence[str], *, quiet: bool = False) -> pathlib.
   and validate the config, then the experiment's run function (``config.RUNNERS``)."""
   import importlib
 
-  from mjx_musc.config import RUNNERS, experiment_kind, load_config
+  from mjx_musc.runners.config import RUNNERS, experiment_kind, load_config
 
   cfg = load_config(overrides)
   module, func = RUNNERS[experiment_kind(cfg)].split(":")

@@ -32,7 +32,7 @@
 # `sweep.csv`.
 
 # %%
-from mjx_musc import analysis
+from mjx_musc.report import analysis
 
 RUN_DIR = analysis.run_from_env("MJX_MUSC_SWEEP_RUN", "sweep")
 # Values of the other axes on each slice, e.g. {"controller.stiffness": 1e5} (default: base).

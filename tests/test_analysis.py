@@ -1,4 +1,4 @@
-"""mjx_musc.analysis: loading runs, the notebooks' figures, the MAE over the workspace.
+"""mjx_musc.report.analysis: loading runs, the notebooks' figures, the MAE over the workspace.
 
 Run directories here are synthetic and tiny (2 limiter settings × 3 teachings × 2 methods
 × 4 keyframes; a 2 × 3 sweep grid), written with the run code's own table functions
@@ -19,10 +19,13 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from mjx_musc import analysis, batching, comparison, datasets, mae, runs, sweep
-from mjx_musc.config import load_config, to_yaml
+from mjx_musc import batching, runs
+from mjx_musc.model import datasets, mae
+from mjx_musc.report import analysis
+from mjx_musc.runners import comparison, sweep
+from mjx_musc.runners.config import load_config, to_yaml
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import RealismConfig, sim_params
+from mjx_musc.sim.params import RealismConfig, sim_params
 
 L, N, M, T, J, NM = 2, 3, 2, 4, 2, 3
 METHODS = ["ALL", "NONE"]

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import body_model, scenarios
+from mjx_musc.model import body_model, scenarios
 
 
 def _moment_arms(body, q):

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import demo
-from mjx_musc.config import load_config, load_run_config
+from mjx_musc.runners import demo
+from mjx_musc.runners.config import load_config, load_run_config
 from mjx_musc.errors import ConfigError
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

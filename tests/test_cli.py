@@ -17,10 +17,12 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_musc import cli, demo, human, runs
-from mjx_musc.config import load_config, load_run_config
+from mjx_musc import cli, runs
+from mjx_musc.runners import demo
+from mjx_musc.sim import human
+from mjx_musc.runners.config import load_config, load_run_config
 from mjx_musc.errors import NonFiniteRolloutError
-from mjx_musc.simulate import Recording, Scenario
+from mjx_musc.sim.simulate import Recording, Scenario
 from cli_helpers import command as _command, env as _env  # tests/ is on sys.path
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

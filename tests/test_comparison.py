@@ -17,8 +17,11 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_musc import cli, comparison, compensation, runs, stats
-from mjx_musc.config import ComparisonRunConfig, load_config, load_run_config
+from mjx_musc import cli, runs
+from mjx_musc.protocol import compensation
+from mjx_musc.report import stats
+from mjx_musc.runners import comparison
+from mjx_musc.runners.config import ComparisonRunConfig, load_config, load_run_config
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from small_configs import SMALL, TINY_MAE  # tests/ is on sys.path
 

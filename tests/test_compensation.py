@@ -6,8 +6,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_musc import compensation as comp
-from mjx_musc.control import StiffnessControlParams
+from mjx_musc.protocol import compensation as comp
+from mjx_musc.sim.control import StiffnessControlParams
 from mjx_musc.errors import ConfigError
 
 N, NJ, T = 3, 2, 4

@@ -8,8 +8,8 @@ import typing
 import pytest
 from omegaconf import OmegaConf
 
-from mjx_musc.body import BodyConfig
-from mjx_musc.config import (
+from mjx_musc.sim.body import BodyConfig
+from mjx_musc.runners.config import (
   ComparisonRunConfig,
   MAERunConfig,
   SweepRunConfig,
@@ -27,7 +27,7 @@ from mjx_musc.config import (
   to_yaml,
 )
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import ControllerConfig
+from mjx_musc.sim.params import ControllerConfig
 
 
 def test_defaults_and_nesting():
@@ -220,7 +220,7 @@ def test_float32_matmuls_at_full_precision():
 
 
 def test_task_yamls_compose_their_scenes():
-  from mjx_musc.config import TaskExperimentConfig
+  from mjx_musc.runners.config import TaskExperimentConfig
 
   wiping = load_config(["experiment=wiping"])
   assert wiping.experiment == TaskExperimentConfig()  # the schema's defaults are wiping's

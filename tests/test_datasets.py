@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import datasets
-from mjx_musc.datasets import Dataset
+from mjx_musc.model import datasets
+from mjx_musc.model.datasets import Dataset
 
 # Chunks of 3 scenarios × 2 keyframes with 2 pushes: the rollout shapes of
 # tests/test_simulate.py's random-push tests, so one compile serves both in a session.
@@ -178,7 +178,7 @@ def test_load_errors_name_the_file(tmp_path):
 def test_analytic_samples_follow_the_static_relation(body, exact_params):
   ds = datasets.analytic_samples(body, exact_params, n_samples=16, seed=0)
   assert ds.theta.shape == (16, 5) and ds.l.shape == (16, body.n_muscles)
-  from mjx_musc import body_model
+  from mjx_musc.model import body_model
   h = body_model.analytic_h_l(body, exact_params)
   # jit: one compile of the kinematics instead of op-by-op dispatch (which compiles every
   # primitive of MJX's wrapping at these shapes, ~1 min on a 2-core CI machine).

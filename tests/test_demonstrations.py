@@ -1,4 +1,4 @@
-"""Multi-demonstration reproduction (mjx_musc.demonstrations): the jittered pushes, the
+"""Multi-demonstration reproduction (mjx_musc.protocol.demonstrations): the jittered pushes, the
 averaged terms, and one comparison run with the stage on.
 
 The comparison run is test_comparison's small protocol (4 s = 20 keyframes, 4 teachings,
@@ -17,8 +17,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_musc import comparison, compensation, demonstrations, human, runs, scenarios
-from mjx_musc.config import ComparisonRunConfig, load_config
+from mjx_musc import runs
+from mjx_musc.model import scenarios
+from mjx_musc.protocol import compensation, demonstrations
+from mjx_musc.runners import comparison
+from mjx_musc.sim import human
+from mjx_musc.runners.config import ComparisonRunConfig, load_config
 from mjx_musc.errors import ConfigError
 from small_configs import SMALL  # tests/ is on sys.path
 

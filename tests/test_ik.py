@@ -1,4 +1,4 @@
-"""Damped-least-squares IK (mjx_musc.ik) against C MuJoCo's kinematics."""
+"""Damped-least-squares IK (mjx_musc.protocol.ik) against C MuJoCo's kinematics."""
 
 from __future__ import annotations
 
@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjx_musc import ik, scenarios
+from mjx_musc.model import scenarios
+from mjx_musc.protocol import ik
 from mjx_musc.errors import ConfigError
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import body_model, datasets, mae
+from mjx_musc.model import body_model, datasets, mae
 
 # As tests/test_datasets.py's SMALL: the same compiled rollout serves both.
 ROLLOUTS = dict(n_scenarios=12, n_keyframes=2, batch_size=3, keyframes_per_target=1,

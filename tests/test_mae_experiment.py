@@ -15,10 +15,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_musc import datasets, mae, runs
-from mjx_musc.config import MAERunConfig, load_config, load_run_config
+from mjx_musc import runs
+from mjx_musc.model import datasets, mae
+from mjx_musc.runners.config import MAERunConfig, load_config, load_run_config
 from mjx_musc.errors import ConfigError
-from mjx_musc.mae_experiment import run_mae
+from mjx_musc.runners.mae import run_mae
 from cli_helpers import command, env  # tests/ is on sys.path
 
 SMALL = ["experiment=mae", "run.jax_cache_dir=null",

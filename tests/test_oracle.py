@@ -1,4 +1,4 @@
-"""The ORACLE (mjx_musc.oracle): its gradient helpers, and one comparison run with it.
+"""The ORACLE (mjx_musc.protocol.oracle): its gradient helpers, and one comparison run with it.
 
 The comparison run is test_comparison's small protocol (4 s = 20 keyframes, 4 teachings,
 rollouts in chunks of 5, the exact body model) with the limiter off only; the ORACLE
@@ -18,8 +18,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_musc import comparison, compensation, oracle, runs
-from mjx_musc.config import ComparisonRunConfig, load_config
+from mjx_musc import runs
+from mjx_musc.protocol import compensation, oracle
+from mjx_musc.runners import comparison
+from mjx_musc.runners.config import ComparisonRunConfig, load_config
 from mjx_musc.errors import ConfigError
 from small_configs import SMALL  # tests/ is on sys.path
 

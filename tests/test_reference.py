@@ -1,6 +1,6 @@
 """The same muscle-unit law stepped in C MuJoCo and in MJX gives the same trajectory.
 
-:func:`mjx_musc.reference.reference_rollout` steps the body in C MuJoCo (float64,
+:func:`mjx_musc.sim.reference.reference_rollout` steps the body in C MuJoCo (float64,
 ``mj_step1`` → NumPy muscle law and controller → ``mj_step2``);
 :func:`mjx_musc.batch_rollout` steps it in MJX (float32). Over 1 s (5 keyframes, 500
 physics steps) on the default arm — a held posture under a 30 N push with realism off
@@ -48,7 +48,7 @@ that push and this row's noise diverged in MJX between 0.2 and 0.4 s (θ by 0.21
 300 N of tension) where C moves 5e-11 rad under a 1e-9 force perturbation and MJX's
 path lengths at its own keyframe postures equal C's: a transient of the float32
 sphere-wrap defect (docs/model.md, Rollouts); case 5 holds posture 2 instead. The C backend of the protocol
-(:mod:`mjx_musc.rollouts`, ``backend=c``) is this reference, float32 at the end, and is
+(:mod:`mjx_musc.sim.rollouts`, ``backend=c``) is this reference, float32 at the end, and is
 held to the same tolerances here and in the box and whiteboard scenes.
 """
 
@@ -64,7 +64,8 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import human, reference, rollouts, scenarios
+from mjx_musc.model import scenarios
+from mjx_musc.sim import human, reference, rollouts
 
 T = 5  # keyframes: 1 s
 POSTURES_DEG = [[30, 20, 0, 60, 0], [60, 30, 10, 90, 20], [80, 40, -20, 100, -30],
@@ -304,7 +305,7 @@ def test_contact_scene_matches():
 
 
 # ----------------------------------------------------------------------------------------
-# The protocol's C backend (mjx_musc.rollouts, backend=c) against MJX.
+# The protocol's C backend (mjx_musc.sim.rollouts, backend=c) against MJX.
 
 
 def _within(rec_c: dict, rec_mjx, row: int, tol: dict[str, float], what: str) -> None:

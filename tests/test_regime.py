@@ -1,4 +1,4 @@
-"""The regime study's table (mjx_musc.regime) on hand-made sweep runs with known answers.
+"""The regime study's table (mjx_musc.report.regime) on hand-made sweep runs with known answers.
 
 No rollout: each job directory holds the arrays a regime sweep writes (``E.npz`` with
 ``deviation_deg``, ``metrics.json`` with ``body_model``, ``COMPLETE``).
@@ -11,7 +11,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from mjx_musc import regime, runs
+from mjx_musc import runs
+from mjx_musc.report import regime
 from mjx_musc.errors import ConfigError
 
 METHODS = ["ALL", "W-HS", "W-H", "W-S", "NONE", "THETA"]

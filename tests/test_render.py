@@ -1,4 +1,4 @@
-"""Offscreen rendering (mjx_musc.render): frames where an OpenGL backend exists, a clear
+"""Offscreen rendering (mjx_musc.report.render): frames where an OpenGL backend exists, a clear
 reason where none does (CI has none), and the keyframe resampling."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjx_musc import render
+from mjx_musc.report import render
 
 
 def test_resample_interpolates_from_rest_at_the_first_keyframe():

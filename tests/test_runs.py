@@ -10,7 +10,7 @@ import pytest
 
 from mjx_musc import runs
 from mjx_musc.errors import ConfigError
-from mjx_musc.simulate import Recording
+from mjx_musc.sim.simulate import Recording
 
 
 def _snapshot(path) -> dict[str, tuple[int, bytes]]:

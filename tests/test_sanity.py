@@ -1,4 +1,4 @@
-"""The physics sanity report (mjx_musc.sanity) and the runs it stops."""
+"""The physics sanity report (mjx_musc.report.sanity) and the runs it stops."""
 
 from __future__ import annotations
 
@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import body as body_lib, cli, runs, sanity
+from mjx_musc import cli, runs
+from mjx_musc.report import sanity
+from mjx_musc.sim import body as body_lib
 from test_body import DEFAULTS_MJCF  # tests/ is on sys.path
 
 LIMIT = np.full(3, 600.0)

@@ -3,9 +3,9 @@
 Runs in a subprocess with ``XLA_FLAGS=--xla_force_host_platform_device_count=4`` (four
 CPU devices; the flag must be set before JAX starts). The batch axis of every chunk is
 sharded with a ``NamedSharding`` over the four devices
-(:func:`mjx_musc.simulate.batch_rollout_chunks`); the same chunks on one device must
+(:func:`mjx_musc.sim.simulate.batch_rollout_chunks`); the same chunks on one device must
 give the same recordings. The comparison protocol runs every rollout through this
-function with these signals (:func:`mjx_musc.teaching.sweep_teach_and_reproduce`).
+function with these signals (:func:`mjx_musc.protocol.teaching.sweep_teach_and_reproduce`).
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import human, scenarios
+from mjx_musc.model import scenarios
+from mjx_musc.sim import human
 
 HOLD_POSTURES_DEG = [[0, 0, 0, 0, 0], [60, 0, 0, 60, 0], [30, 30, 10, 90, 20],
                      [80, 40, -20, 100, -30]]

@@ -1,4 +1,4 @@
-"""Parameter sweeps (mjx_musc.sweep): one compiled program for any number of points,
+"""Parameter sweeps (mjx_musc.runners.sweep): one compiled program for any number of points,
 results equal to separate comparison runs of the same points, the tidy table, figures and
 bad axes.
 
@@ -15,8 +15,9 @@ import json
 import numpy as np
 import pytest
 
-from mjx_musc import comparison, runs, sweep
-from mjx_musc.config import SweepRunConfig, load_config
+from mjx_musc import runs
+from mjx_musc.runners import comparison, sweep
+from mjx_musc.runners.config import SweepRunConfig, load_config
 from mjx_musc.errors import ConfigError
 
 START = "[0.15,0.85,0.75,0.85,0.3]"

@@ -1,4 +1,4 @@
-"""Box wiping and drawing (mjx_musc.tasks): the real run function end to end on tiny
+"""Box wiping and drawing (mjx_musc.protocol.tasks): the real run function end to end on tiny
 configs (2 variations, a 4 s path, 3 methods, the exact body model), the task metrics,
 and bad scene configs.
 """
@@ -13,8 +13,9 @@ import types
 import numpy as np
 import pytest
 
-from mjx_musc import cli, runs, tasks
-from mjx_musc.config import load_config, validate_task
+from mjx_musc import cli, runs
+from mjx_musc.protocol import tasks
+from mjx_musc.runners.config import load_config, validate_task
 from mjx_musc.errors import ConfigError
 
 COMMON = ["run.jax_cache_dir=null", "experiment.body_model=exact", "experiment.n_variations=2",

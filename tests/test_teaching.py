@@ -1,4 +1,4 @@
-"""The teaching/reproduction protocol (mjx_musc.teaching) with the exact body model.
+"""The teaching/reproduction protocol (mjx_musc.protocol.teaching) with the exact body model.
 
 Every protocol run here has the same shapes (4 teachings × 2 limiter settings, 20
 keyframes = 4 s, chunks of 8 rollouts), shared with tests/test_comparison.py, so the
@@ -13,10 +13,12 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc import body_model, compensation, scenarios, simulate, teaching
-from mjx_musc.config import MotionConfig
+from mjx_musc.model import body_model, scenarios
+from mjx_musc.protocol import compensation, teaching
+from mjx_musc.sim import simulate
+from mjx_musc.runners.config import MotionConfig
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import ControllerConfig, LimiterConfig
+from mjx_musc.sim.params import ControllerConfig, LimiterConfig
 
 N_TEACH, N_KF = 4, 20
 START = MotionConfig().waypoints[0]

@@ -1,4 +1,4 @@
-# The default 5-DOF, 12-muscle arm (mjx_musc/assets/arm.xml); schema mjx_musc.body.BodyConfig.
+# The default 5-DOF, 12-muscle arm (mjx_musc/assets/arm.xml); schema mjx_musc.sim.body.BodyConfig.
 # mjcf: a packaged model (arm, arm_box, arm_whiteboard) or a path to your own MJCF.
 mjcf: arm
 # Tendon names that are muscles; null takes every spatial tendon.

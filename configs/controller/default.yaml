@@ -1,4 +1,4 @@
-# Low-level muscle control (paper §II); schema mjx_musc.params.ControllerConfig.
+# Low-level muscle control (paper §II); schema mjx_musc.sim.params.ControllerConfig.
 control_period: 0.008    # s, low-level period (paper 8 ms); a multiple of the MJCF timestep
 keyframe_period: 0.2     # s, keyframe spacing of commands (paper 0.2 s)
 stiffness: 50000.0       # K of muscle stiffness control, N/m (50 N/mm)

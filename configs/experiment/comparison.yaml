@@ -2,7 +2,7 @@
 # motion over shoulder and elbow, N random teachings (a simulated human pushes while the
 # motion plays; limiter off and on), every compensation method reproduces every teaching,
 # E = mean_t ||θ_data − θ_rep||₂ (deg) with 95 % CIs. Schema
-# mjx_musc.config.ComparisonExperimentConfig.
+# mjx_musc.runners.config.ComparisonExperimentConfig.
 #   mjx-musc                                             # CPU default (trains the MAE)
 #   mjx-musc experiment.n_teachings=4096 experiment.batch_size=16384    # GPU, paper scale
 #   mjx-musc experiment.mae.checkpoint=runs/comparison/<timestamp>/checkpoint
@@ -47,13 +47,13 @@ ctrl:                  # CTRL's tension solve (original motion and THETA)
   iterations: 400
   reg: 1.0e-08         # small: f_ref must balance gravity (see CtrlSolveConfig)
 oracle:                # Δl by gradient descent through the MJX reproduction on the hidden
-                       # θ_data: the lower bound of muscle-length replay (mjx_musc.oracle)
+                       # θ_data: the lower bound of muscle-length replay (mjx_musc.protocol.oracle)
   enabled: false       # costly: a forward + backward rollout per step and teaching
   n_teachings: 4       # the first K teachings of each limiter setting
   steps: 30            # Adam steps
   learning_rate_mm: 0.05
   batch_size: 64       # reproductions per compiled descent call
-demonstrations:        # multi-demonstration reproduction (mjx_musc.demonstrations)
+demonstrations:        # multi-demonstration reproduction (mjx_musc.protocol.demonstrations)
   enabled: false
   n_corrections: 8     # the first of the run's pushes, each the intended correction
   counts: [1, 2, 4, 8] # demonstrations combined (averaged terms), nested

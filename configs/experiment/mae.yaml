@@ -1,6 +1,6 @@
 # Musculoskeletal AutoEncoder: collect (θ, f, l) from batched rollouts, train the MAE,
 # measure EST / h_l on held-out rollouts, close the loop with CTRL, and update the MAE
-# online after the elastic elements degrade. Schema mjx_musc.config.MAEExperimentConfig.
+# online after the elastic elements degrade. Schema mjx_musc.runners.config.MAEExperimentConfig.
 #   mjx-musc experiment=mae
 #   mjx-musc experiment=mae experiment.network.epochs=100 experiment.data.n_scenarios=1024
 kind: mae
@@ -18,7 +18,7 @@ data:
   n_pushes: 3          # pushes per rollout
   split: [0.8, 0.1, 0.1]    # train / val / test, by rollout
   analytic_samples: 20000   # nominal geometric-model samples added to training (0: none)
-network:               # mjx_musc.mae.MAEConfig
+network:               # mjx_musc.model.mae.MAEConfig
   hidden_sizes: [256, 256, 256]
   activation: swish
   residual: true

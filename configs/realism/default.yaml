@@ -1,5 +1,5 @@
 # Error sources the body model cannot see (docs/design.md §2), moderate levels;
-# schema mjx_musc.params.RealismConfig.
+# schema mjx_musc.sim.params.RealismConfig.
 enabled: true
 joint_friction: 0.05            # N*m, smooth Coulomb at every joint
 joint_friction_velocity: 0.05   # rad/s, tanh smoothing

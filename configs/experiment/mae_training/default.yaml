@@ -15,7 +15,7 @@ data:
   n_pushes: 3          # pushes per rollout
   split: [0.8, 0.1, 0.1]    # train / val / test, by rollout
   analytic_samples: 20000   # nominal geometric-model samples added to training (0: none)
-network:               # mjx_musc.mae.MAEConfig
+network:               # mjx_musc.model.mae.MAEConfig
   hidden_sizes: [256, 256, 256]
   activation: swish
   residual: true

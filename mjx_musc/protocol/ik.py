@@ -25,8 +25,8 @@ import numpy as np
 from flax import struct
 from mujoco import mjx
 
-from mjx_musc import scenarios
-from mjx_musc.body import Body, names_of, site_names_for_people, unknown_name
+from mjx_musc.model import scenarios
+from mjx_musc.sim.body import Body, names_of, site_names_for_people, unknown_name
 from mjx_musc.errors import ConfigError
 
 Array = jax.Array

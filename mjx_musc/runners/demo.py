@@ -1,14 +1,14 @@
 """The simulation demo: random reachable postures held under random smooth pushes.
 
 :func:`run_demo` is what ``mjx-musc`` (and ``experiments/demo.py``) runs; it is a plain
-library function, callable from a notebook with a :class:`~mjx_musc.config.DemoConfig`::
+library function, callable from a notebook with a :class:`~mjx_musc.runners.config.DemoConfig`::
 
-  from mjx_musc.config import load_config
-  from mjx_musc.demo import run_demo
+  from mjx_musc.runners.config import load_config
+  from mjx_musc.runners.demo import run_demo
   run_dir = run_demo(load_config(["experiment.n_scenarios=4"]))
 
 Stages (each printed with its wall time): load the body and build the parameters, build
-``B`` random-push scenarios (:func:`mjx_musc.scenarios.random_push_scenarios`), compile
+``B`` random-push scenarios (:func:`mjx_musc.model.scenarios.random_push_scenarios`), compile
 and run one batched rollout, save (recording, scenarios, metrics, summary) and plot.
 A NaN/inf in the recording fails the run with the scenario indices named; the run
 directory then holds ``FAILED`` (and the recording, for inspection), never ``COMPLETE``.
@@ -32,12 +32,14 @@ import jax
 import mujoco
 import numpy as np
 
-from mjx_musc import plotting, rollouts, sanity, scenarios, simulate
-from mjx_musc.body import Body, load_body
-from mjx_musc.config import DemoConfig, DemoExperimentConfig, parse_config, to_yaml, validate_demo
-from mjx_musc.params import SimParams, broadcast_params, sim_params
+from mjx_musc.model import scenarios
+from mjx_musc.report import plotting, sanity
+from mjx_musc.sim import rollouts, simulate
+from mjx_musc.sim.body import Body, load_body
+from mjx_musc.runners.config import DemoConfig, DemoExperimentConfig, parse_config, to_yaml, validate_demo
+from mjx_musc.sim.params import SimParams, broadcast_params, sim_params
 from mjx_musc.runs import RunDir, completed_run
-from mjx_musc.simulate import Recording, RolloutSpec, Scenario
+from mjx_musc.sim.simulate import Recording, RolloutSpec, Scenario
 
 N_STAGES = 5
 
@@ -114,7 +116,7 @@ def simulate_batch(body: Body, params: SimParams, scen: Scenario, spec: RolloutS
                    backend: str = "mjx") -> tuple[Recording, dict[str, float]]:
   """Compile (ahead of time, timed apart) and run the batched rollout.
 
-  With ``backend="c"`` (:mod:`mjx_musc.rollouts`) nothing compiles: ``compile_s`` is 0.
+  With ``backend="c"`` (:mod:`mjx_musc.sim.rollouts`) nothing compiles: ``compile_s`` is 0.
 
   Returns:
     The recording (on the host, NumPy leaves) and ``{"compile_s", "run_s"}``.
@@ -234,7 +236,7 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
 
   Args:
     cfg: a :class:`DemoConfig`, or a dict / composed Hydra config converted with
-      :func:`mjx_musc.config.parse_config`.
+      :func:`mjx_musc.runners.config.parse_config`.
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress, timings and the summary table.
 

@@ -3,7 +3,7 @@
 The nominal body gives ``h_l(θ, f) = L(θ) − g⁻¹(f)`` exactly (docs/design.md §4: ``h_1(θ) = L(θ)``
 and the hardware elongation ``h_2(θ, f) = −g⁻¹(f) ≤ 0``), the muscle Jacobian
 ``G = ∂h_l/∂θ = ∂L/∂θ`` and the gravity-compensation torque ``τ(θ)`` by MJX inverse
-dynamics at rest. The learned MAE (:mod:`mjx_musc.mae`) provides the same ``h_l``
+dynamics at rest. The learned MAE (:mod:`mjx_musc.model.mae`) provides the same ``h_l``
 signature, so :func:`tension_solve` and :func:`ctrl_solution` work with either.
 """
 
@@ -18,9 +18,9 @@ import numpy as np
 from flax import struct
 from mujoco import mjx
 
-from mjx_musc import control, muscle
-from mjx_musc.body import Body
-from mjx_musc.params import SimParams
+from mjx_musc.sim import control, muscle
+from mjx_musc.sim.body import Body
+from mjx_musc.sim.params import SimParams
 
 Array = jax.Array
 HL = Callable[[Array, Array], Array]  # h_l(θ, f) -> l
@@ -85,7 +85,7 @@ def gravity_torque(body: Body, theta: Array) -> Array:
 
 def analytic_h_l(body: Body, params: SimParams) -> HL:
   """The exact ``h_l(θ, f) = L(θ) − g⁻¹(f)`` of the nominal body (leading axes batched,
-  like :func:`mjx_musc.mae.h_l`)."""
+  like :func:`mjx_musc.model.mae.h_l`)."""
   @functools.partial(jnp.vectorize, signature="(j),(n)->(n)")
   def h_l(theta: Array, f: Array) -> Array:
     return tendon_lengths(body, theta) - muscle.elongation_at_tension(f, params.muscle)
@@ -101,7 +101,7 @@ def analytic_h_theta(body: Body, params: SimParams, *, iterations: int = 10,
   fixed postures (the centre of the posture range and Halton points in it; the wrapping
   makes the problem non-convex, one start can stall at a path's wrap switch), keeping the
   smallest residual. jit/vmap-friendly; leading axes of ``f``, ``l`` are batched. The
-  counterpart of :func:`mjx_musc.mae.h_theta` for the nominal model.
+  counterpart of :func:`mjx_musc.model.mae.h_theta` for the nominal model.
 
   Args:
     body: the body.
@@ -220,7 +220,7 @@ def ctrl_solution(body: Body, params: SimParams, h_l: HL, theta: Array, *, f_min
     body: the nominal body (for the gravity torque).
     params: gives the stiffness-control constants ``K``, ``f_bias``.
     h_l: the body model's ``h_l`` (exact: :func:`analytic_h_l`; learned:
-      :func:`mjx_musc.mae.h_l`).
+      :func:`mjx_musc.model.mae.h_l`).
     theta: ``(n_joints,)`` target joint angles, rad.
     f_min, reg, iterations: of :func:`tension_solve`.
 

@@ -6,11 +6,11 @@ and on. This module joins those jobs into one table, one row per body model × p
 limiter setting:
 
 * ``deviation_deg``: the mean teaching magnitude ``D = mean_t ‖θ_data − θ_orig‖₂``
-  (:func:`mjx_musc.comparison.deviation_deg`) over the point's kept teachings;
+  (:func:`mjx_musc.runners.comparison.deviation_deg`) over the point's kept teachings;
 * ``E_<method>``: the mean ``E`` of ALL, W-H, W-S, NONE, THETA;
 * ``all_theta``, ``all_none`` with ``_lo``/``_hi``: ``E_ALL / E_THETA`` and
   ``E_ALL / E_NONE`` with paired bootstrap 95 % intervals
-  (:func:`mjx_musc.stats.paired_ratio_ci`);
+  (:func:`mjx_musc.report.stats.paired_ratio_ci`);
 * ``wh_minus_ws`` with ``_lo``/``_hi``: the paired difference ``E_W-H − E_W-S`` (deg,
   Student t; negative: W-H more accurate, the paper's ``W-H > W-S``);
 * ``paper_ratio``: whether the point shows the paper's ``E_ALL/E_THETA`` — about one half
@@ -36,7 +36,8 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from mjx_musc import plotting, runs, stats
+from mjx_musc import runs
+from mjx_musc.report import plotting, stats
 from mjx_musc.errors import ConfigError
 
 PAPER_ALL_THETA = {"off": 0.5, "on": 1.0 / 3.0}  # the paper's E_ALL / E_THETA (§IV-B)

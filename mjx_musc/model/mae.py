@@ -52,9 +52,10 @@ import numpy as np
 import optax
 from flax import struct
 
-from mjx_musc import body_model, runs
-from mjx_musc.body import Body
-from mjx_musc.datasets import Dataset
+from mjx_musc import runs
+from mjx_musc.model import body_model
+from mjx_musc.sim.body import Body
+from mjx_musc.model.datasets import Dataset
 from mjx_musc.errors import ConfigError
 
 Array = jax.Array
@@ -327,7 +328,7 @@ def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Seq
 
 
 def h_l(model: MAEModel) -> Callable[[Array, Array], Array]:
-  """``h_l(θ, f) → l`` (mask (1, 1, 0)); the signature of :mod:`mjx_musc.body_model`."""
+  """``h_l(θ, f) → l`` (mask (1, 1, 0)); the signature of :mod:`mjx_musc.model.body_model`."""
   def fn(theta: Array, f: Array) -> Array:
     l = jnp.zeros(jnp.shape(f)[:-1] + (model.n_muscles,), jnp.float32)
     return predict(model, theta, f, l, jnp.asarray(MASK_L_FROM_THETA_F))[2]
@@ -360,7 +361,7 @@ def batch_ctrl(model: MAEModel, body: Body, params: Any, thetas: Array, *, f_min
                reg: float = 1e-6, iterations: int = 400) -> body_model.CtrlSolution:
   """CTRL through the MAE (paper §II-B) for a batch of targets ``θ_ref``.
 
-  :func:`mjx_musc.body_model.ctrl_solution` with the MAE's ``h_l``, vmapped: per target
+  :func:`mjx_musc.model.body_model.ctrl_solution` with the MAE's ``h_l``, vmapped: per target
   ``τ(θ_ref)`` by MJX inverse dynamics of the nominal body at rest, ``G = ∂h_l/∂θ``
   through the MAE, the projected-gradient tension solve (``min ‖τ + Gᵀf‖² + λ‖f‖²``,
   ``f ≥ f_min``, fixed ``iterations``) and ``l_ref = h_l(θ_ref, f_ref) + l_comp(f_ref)``.
@@ -370,14 +371,14 @@ def batch_ctrl(model: MAEModel, body: Body, params: Any, thetas: Array, *, f_min
   Args:
     model: the MAE.
     body: the nominal body (static).
-    params: unbatched :class:`~mjx_musc.params.SimParams` (stiffness-control constants).
+    params: unbatched :class:`~mjx_musc.sim.params.SimParams` (stiffness-control constants).
     thetas: ``(B, n_joints)`` targets, rad.
     f_min: lower tension bound, N.
     reg: ``λ``.
     iterations: solver iterations.
 
   Returns:
-    The :class:`~mjx_musc.body_model.CtrlSolution` (leading axis ``B``).
+    The :class:`~mjx_musc.model.body_model.CtrlSolution` (leading axis ``B``).
   """
   h = h_l(model)
   return jax.vmap(lambda th: body_model.ctrl_solution(body, params, h, th, f_min=f_min, reg=reg,
@@ -764,7 +765,7 @@ def load_mae(path: str | os.PathLike, *, n_joints: int | None = None,
     path: the checkpoint directory.
     n_joints, n_muscles, muscle_names, joint_names: expected sizes/names (``None``: any).
     config: expected architecture (``hidden_sizes``, ``activation``, ``residual``).
-    body: a :class:`mjx_musc.body.Body` whose joints and muscles the model must match.
+    body: a :class:`mjx_musc.sim.body.Body` whose joints and muscles the model must match.
 
   Raises:
     ConfigError: naming ``path`` and what is missing or mismatched.
@@ -777,7 +778,7 @@ def load_mae(path: str | os.PathLike, *, n_joints: int | None = None,
   header_file = path / CONFIG_FILE
   if not path.is_dir() or not header_file.is_file() or not (path / STATE_DIR).is_dir():
     raise ConfigError(f"{path} is not an MAE checkpoint (expected {CONFIG_FILE} and "
-                      f"{STATE_DIR}/ written by mjx_musc.mae.save_mae)")
+                      f"{STATE_DIR}/ written by mjx_musc.model.mae.save_mae)")
   try:
     header = json.loads(header_file.read_text())
   except (OSError, json.JSONDecodeError) as e:

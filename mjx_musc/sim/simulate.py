@@ -25,10 +25,11 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from mujoco import mjx
 from mujoco.mjx._src import support as mjx_support
 
-from mjx_musc import batching, control, human, muscle, realism
-from mjx_musc.body import Body, BodySpec
+from mjx_musc import batching
+from mjx_musc.sim import control, human, muscle, realism
+from mjx_musc.sim.body import Body, BodySpec
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.params import ControllerConfig, SimParams, validate_params
+from mjx_musc.sim.params import ControllerConfig, SimParams, validate_params
 
 Array = jax.Array
 
@@ -411,7 +412,7 @@ def batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario
     model: the body's ``mjx.Model`` (shared by all scenarios).
     data0: template data from :func:`initial_data`.
     params: :class:`SimParams` with a leading batch axis ``B`` on every leaf
-      (:func:`mjx_musc.params.broadcast_params` makes one from shared values). Values
+      (:func:`mjx_musc.sim.params.broadcast_params` makes one from shared values). Values
       are traced: changing them does not recompile.
     scenarios: :class:`Scenario` with a leading batch axis ``B``.
     spec: static settings.

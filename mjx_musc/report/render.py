@@ -22,7 +22,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mjx_musc.body import Body, mocap_poses
+from mjx_musc.sim.body import Body, mocap_poses
 from mjx_musc.frames import yaw_quat
 
 
@@ -155,7 +155,7 @@ def task_video(directory: pathlib.Path, exp: Any, setup: Any, var: Any, res: Any
   vid = exp.video
   if not vid.enabled:
     return {"rendered": False, "message": "skipped: experiment.video.enabled=false"}
-  from mjx_musc.scenarios import full_qpos
+  from mjx_musc.model.scenarios import full_qpos
 
   i = vid.variation
   panels = ["original", "teaching"] + list(vid.methods)

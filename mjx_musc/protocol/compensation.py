@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from mjx_musc.control import StiffnessControlParams, stiffness_compensation
+from mjx_musc.sim.control import StiffnessControlParams, stiffness_compensation
 from mjx_musc.errors import ConfigError
 
 Array = jax.Array

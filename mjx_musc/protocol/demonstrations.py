@@ -25,9 +25,10 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from mjx_musc import compensation, human, rollouts, simulate, teaching
-from mjx_musc.body import Body
-from mjx_musc.params import SimParams
+from mjx_musc.protocol import compensation, teaching
+from mjx_musc.sim import human, rollouts, simulate
+from mjx_musc.sim.body import Body
+from mjx_musc.sim.params import SimParams
 
 Array = jax.Array
 
@@ -126,7 +127,7 @@ def teach_demonstrations(
   """Teach ``C`` corrections ``max(counts)`` times each, reproduce from combined data.
 
   Args:
-    body, params, nominal, model: as :func:`mjx_musc.teaching.teach_and_reproduce`.
+    body, params, nominal, model: as :func:`mjx_musc.protocol.teaching.teach_and_reproduce`.
     original: the original motion (one point: ``l_ref`` ``(T, n)``).
     pushes: the ``C`` intended corrections.
     methods: the methods reproduced from the combined demonstrations.
@@ -138,7 +139,7 @@ def teach_demonstrations(
     chunk: rollouts per compiled call.
     muscle_mask: muscles compensated (1) or left out (0).
     say: progress printer.
-    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.sim.rollouts`).
   """
   say = say or (lambda _: None)
   seconds: dict[str, float] = {}

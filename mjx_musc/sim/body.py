@@ -3,7 +3,7 @@
 Any tendon-driven MJCF works with a config and no code: the muscles are spatial tendons
 (default: all of them); actuators already on those tendons are replaced by one
 force actuator per muscle (``gain 1``, unlimited), through which
-:mod:`mjx_musc.simulate` applies ``−f`` every physics step (tension pulls).
+:mod:`mjx_musc.sim.simulate` applies ``−f`` every physics step (tension pulls).
 
 Joint ranges can be applied as smooth penalty torques in JAX instead of MuJoCo limit
 constraints (``soft_joint_limits``): MJX then builds no constraint rows, which is about
@@ -42,7 +42,7 @@ ARM_POSTURE_RANGE = {
 class MuscleUnitConfig:
   """Muscle-unit constants (SI). Defaults give 100 N at 2.4 mm and 300 N at 5.0 mm.
 
-  See :class:`mjx_musc.muscle.MuscleUnitParams` for the meaning of each field.
+  See :class:`mjx_musc.sim.muscle.MuscleUnitParams` for the meaning of each field.
   """
 
   grommet_k1: float = 1.5e4

@@ -4,13 +4,13 @@ Two uses (docs/design.md §6 "physics against C MuJoCo", §7 "the fair CPU basel
 
 * :func:`reference_rollout`: one scenario, one ``mujoco.MjData``, stepped with
   ``mj_step1`` → muscle units and controller in NumPy (float64) → ``mj_step2``. It
-  mirrors :func:`mjx_musc.simulate.rollout` operation by operation, so the MJX rollout
+  mirrors :func:`mjx_musc.sim.simulate.rollout` operation by operation, so the MJX rollout
   (float32) can be checked against it.
 * :class:`BatchReference`: the same law vectorised in NumPy over ``B`` simulations of a
   persistent ``mujoco.batch.Batch`` stepped on a thread pool; the CPU baseline of the
   benchmarks. It gives the same trajectories as :func:`reference_rollout`.
 
-Conventions are those of :mod:`mjx_musc.simulate`: every physics step the muscle
+Conventions are those of :mod:`mjx_musc.sim.simulate`: every physics step the muscle
 tensions are computed from the *current* path lengths ``L(θ)`` and rates (position and
 velocity stages of the step's start state) and go in through the muscle actuators as
 ``−(f + path friction)``; joint friction and soft joint limits go in ``qfrc_applied``;
@@ -18,7 +18,7 @@ the simulated human's force goes in ``xfrc_applied`` of the force body at its ce
 mass with the torque ``(site − xipos) × F``. The controller runs every ``substeps``
 physics steps on the load-cell reading of the previous step's tension; a keyframe
 records the observations of its last physics step's start and the reading the next
-tick will take (:class:`mjx_musc.simulate.Recording`).
+tick will take (:class:`mjx_musc.sim.simulate.Recording`).
 
 The load-cell noise is drawn with ``jax.random`` exactly as the MJX rollout draws it
 (``noise="jax"``, on the CPU), so noisy rollouts match too; ``noise="numpy"`` draws it
@@ -45,10 +45,10 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from mjx_musc.body import Body, BodySpec, mocap_poses
+from mjx_musc.sim.body import Body, BodySpec, mocap_poses
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import SimParams
-from mjx_musc.simulate import Recording, RolloutSpec, Scenario
+from mjx_musc.sim.params import SimParams
+from mjx_musc.sim.simulate import Recording, RolloutSpec, Scenario
 
 NOISE_MODES = ("jax", "numpy")
 
@@ -77,13 +77,13 @@ def _batched_params(params: SimParams, batch: int) -> SimParams:
 
 
 def clip_norm(v: np.ndarray, max_norm: np.ndarray) -> np.ndarray:
-  """:func:`mjx_musc.human.clip_norm` over the last axis; ``max_norm`` ``(B,)``."""
+  """:func:`mjx_musc.sim.human.clip_norm` over the last axis; ``max_norm`` ``(B,)``."""
   n = np.sqrt(np.sum(v * v, axis=-1, keepdims=True) + 1e-12)
   return v * np.minimum(1.0, max_norm[:, None] / n)
 
 
 def push_force(p: Any, t: np.ndarray) -> np.ndarray:
-  """:func:`mjx_musc.human.push_force` for ``B`` profiles at times ``t`` ``(B,)``, ``(B, 3)``."""
+  """:func:`mjx_musc.sim.human.push_force` for ``B`` profiles at times ``t`` ``(B,)``, ``(B, 3)``."""
   tau = t[:, None] - p.start  # (B, K)
   inside = (tau >= 0.0) & (tau <= p.duration)
   env = np.where(inside, np.sin(np.pi * tau / p.duration) ** 2, 0.0)
@@ -95,7 +95,7 @@ def push_force(p: Any, t: np.ndarray) -> np.ndarray:
 
 def hand_force(h: Any, t: np.ndarray, pos: np.ndarray, vel: np.ndarray,
                keyframe_dt: float) -> np.ndarray:
-  """:func:`mjx_musc.human.hand_force` for ``B`` hands, ``(B, 3)``."""
+  """:func:`mjx_musc.sim.human.hand_force` for ``B`` hands, ``(B, 3)``."""
   n_key = h.target.shape[1]
   s = t / keyframe_dt - 1.0
   k = np.clip(np.floor(s), 0, n_key - 1).astype(np.int64)
@@ -117,7 +117,7 @@ def hand_active(h: Any, t: np.ndarray) -> np.ndarray:
 class NumpyLaw:
   """Muscle units, friction and low-level control of ``B`` simulations in NumPy (float64).
 
-  Built from batched :class:`~mjx_musc.params.SimParams` by :meth:`from_params`; all
+  Built from batched :class:`~mjx_musc.sim.params.SimParams` by :meth:`from_params`; all
   arrays are ``(B, n)`` (muscles), ``(B, nj)`` (joints) or ``(B,)``.
   """
 
@@ -182,7 +182,7 @@ class NumpyLaw:
         dt=float(spec.dt))
 
   def elastic_tension(self, e: np.ndarray) -> np.ndarray:
-    """:func:`mjx_musc.muscle.elastic_tension`."""
+    """:func:`mjx_musc.sim.muscle.elastic_tension`."""
     ep = np.maximum(e, 0.0)
     c = 1.0 / self.kd
     a = self.k2 * c * c
@@ -192,18 +192,18 @@ class NumpyLaw:
     return 2.0 * cc / (b + np.sqrt(disc))
 
   def muscle_tension(self, e: np.ndarray, e_rate: np.ndarray) -> np.ndarray:
-    """:func:`mjx_musc.muscle.muscle_tension`."""
+    """:func:`mjx_musc.sim.muscle.muscle_tension`."""
     taut = e > 0.0
     f = self.elastic_tension(e) + np.where(taut, self.damping * e_rate, 0.0)
     return np.where(taut, np.maximum(f, 0.0), 0.0)
 
   def motor_step(self, l: np.ndarray, target: np.ndarray, length: np.ndarray) -> np.ndarray:
-    """:func:`mjx_musc.muscle.motor_step`."""
+    """:func:`mjx_musc.sim.muscle.motor_step`."""
     l = l + np.clip(self.alpha * (target - l), -self.max_step, self.max_step)
     return np.maximum(l, length - self.e_max)
 
   def tension_limiter(self, delta_l_e: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """:func:`mjx_musc.control.tension_limiter`."""
+    """:func:`mjx_musc.sim.control.tension_limiter`."""
     d = np.abs(f - self.f_max)
     up = delta_l_e + np.minimum(self.c_gain * d - delta_l_e, self.c_plus * d)
     down = delta_l_e + np.maximum(-delta_l_e, -self.c_minus * d)
@@ -211,11 +211,11 @@ class NumpyLaw:
 
   def motor_target(self, l_cmd: np.ndarray, delta_l_e: np.ndarray, f: np.ndarray
                    ) -> np.ndarray:
-    """:func:`mjx_musc.control.motor_target` (``l_cmd + Δl_e − l_comp(f)``)."""
+    """:func:`mjx_musc.sim.control.motor_target` (``l_cmd + Δl_e − l_comp(f)``)."""
     return l_cmd + delta_l_e + (f - self.f_bias) / self.stiffness
 
   def joint_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """Joint friction plus :func:`mjx_musc.simulate.soft_limit_torque`, ``(B, nj)``."""
+    """Joint friction plus :func:`mjx_musc.sim.simulate.soft_limit_torque`, ``(B, nj)``."""
     tau = -self.joint_friction * np.tanh(qd / self.joint_friction_velocity)
     if self.soft_joint_limits:
       over, under = q > self.joint_hi, q < self.joint_lo
@@ -226,13 +226,13 @@ class NumpyLaw:
     return tau
 
   def path_friction(self, length_rate: np.ndarray) -> np.ndarray:
-    """Sheath friction along the muscle paths, N (:func:`mjx_musc.realism.smooth_coulomb`)."""
+    """Sheath friction along the muscle paths, N (:func:`mjx_musc.sim.realism.smooth_coulomb`)."""
     return self.tendon_friction * np.tanh(length_rate / self.tendon_friction_velocity)
 
 
 def interpolate_keyframes(keyframes: np.ndarray, tick: int, ticks_per_keyframe: int
                           ) -> np.ndarray:
-  """:func:`mjx_musc.control.interpolate_keyframes` for ``(B, T, n)`` keyframes."""
+  """:func:`mjx_musc.sim.control.interpolate_keyframes` for ``(B, T, n)`` keyframes."""
   k = tick // ticks_per_keyframe
   w = (tick % ticks_per_keyframe + 1) / ticks_per_keyframe
   prev = keyframes[:, max(k - 1, 0)]
@@ -400,7 +400,7 @@ class _RecordingBuffer:
 def check_c_support(body: Body, spec: RolloutSpec) -> None:
   """Raise :class:`ConfigError` naming what the C rollouts cannot step as MJX does.
 
-  The MJX rollout (:func:`mjx_musc.simulate.physics_step`) integrates with explicit Euler
+  The MJX rollout (:func:`mjx_musc.sim.simulate.physics_step`) integrates with explicit Euler
   whatever the MJCF says, so the C path, which steps the MJCF's own integrator, refuses
   any other rather than silently giving another trajectory.
   """
@@ -444,13 +444,13 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
                       ) -> Recording:
   """One scenario stepped in C MuJoCo (``mj_step1``/muscle law/``mj_step2``), float64.
 
-  The C counterpart of :func:`mjx_musc.simulate.rollout`.
+  The C counterpart of :func:`mjx_musc.sim.simulate.rollout`.
 
   Args:
     body: the loaded body (its ``mj_model`` is stepped).
-    params: unbatched :class:`~mjx_musc.params.SimParams`.
-    scenario: one unbatched :class:`~mjx_musc.simulate.Scenario`.
-    spec: the rollout's static settings (from :func:`mjx_musc.simulate.rollout_spec`).
+    params: unbatched :class:`~mjx_musc.sim.params.SimParams`.
+    scenario: one unbatched :class:`~mjx_musc.sim.simulate.Scenario`.
+    spec: the rollout's static settings (from :func:`mjx_musc.sim.simulate.rollout_spec`).
     noise: ``"jax"`` draws the MJX rollout's load-cell noise exactly, ``"numpy"`` draws
       it from ``np.random.default_rng(seed)``.
     seed: seed of the NumPy noise and of the force perturbation.
@@ -461,7 +461,7 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
       by far more, and then no float32 simulation can match float64 closely.
 
   Returns:
-    :class:`~mjx_musc.simulate.Recording` of float64 NumPy arrays with leading axis ``T``.
+    :class:`~mjx_musc.sim.simulate.Recording` of float64 NumPy arrays with leading axis ``T``.
   """
   check_c_support(body, spec)
   m = c_model(body)
@@ -568,16 +568,16 @@ class BatchReference:
     return cvel[:, 3:] - np.cross(offset, cvel[:, :3])
 
   def rollout(self, params: SimParams, scenarios: Scenario, spec: RolloutSpec) -> Recording:
-    """Run the ``B`` scenarios; the C counterpart of :func:`mjx_musc.simulate.batch_rollout`.
+    """Run the ``B`` scenarios; the C counterpart of :func:`mjx_musc.sim.simulate.batch_rollout`.
 
     Args:
-      params: :class:`~mjx_musc.params.SimParams` with a leading batch axis ``B``
+      params: :class:`~mjx_musc.sim.params.SimParams` with a leading batch axis ``B``
         (or unbatched, shared by all simulations).
-      scenarios: :class:`~mjx_musc.simulate.Scenario` with a leading batch axis ``B``.
+      scenarios: :class:`~mjx_musc.sim.simulate.Scenario` with a leading batch axis ``B``.
       spec: the rollout's static settings.
 
     Returns:
-      :class:`~mjx_musc.simulate.Recording` of float64 NumPy arrays ``(B, T, ...)``.
+      :class:`~mjx_musc.sim.simulate.Recording` of float64 NumPy arrays ``(B, T, ...)``.
     """
     body, bt = self.body, self.batch
     check_c_support(body, spec)

@@ -7,11 +7,11 @@
 2. the robot's body model: train the MAE (collect, train, evaluate — as
    ``experiment=mae``; ``checkpoint/`` in this run) or load ``experiment.mae.checkpoint``,
    or the exact nominal body (``experiment.body_model=exact``);
-3. teach and reproduce (:func:`mjx_musc.teaching.teach_and_reproduce`): the original
+3. teach and reproduce (:func:`mjx_musc.protocol.teaching.teach_and_reproduce`): the original
    14 s motion by CTRL, ``N`` teachings under random pushes with the limiter off and on,
    the compensation terms, and every method's reproduction without force;
 4. the ``E`` table — mean, standard deviation and 95 % confidence interval (Student t),
-   median, rank (tie-aware: :mod:`mjx_musc.ranking`) and the ratios ``E_m/E_NONE`` and
+   median, rank (tie-aware: :mod:`mjx_musc.report.ranking`) and the ratios ``E_m/E_NONE`` and
    ``E_m/E_THETA`` with paired bootstrap 95 % CIs over teachings per method × limiter —
    as ``E_table.csv``, ``E_table.md`` and on the terminal; paired differences to ALL
    over the same teachings (``E_paired.csv``); per-teaching ``E`` and the teaching's
@@ -39,17 +39,19 @@ import jax
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import (compensation, demonstrations, mae, oracle, plotting, rollouts, sanity,
-                      scenarios, simulate, teaching)
-from mjx_musc.body import Body, load_body
-from mjx_musc.config import ComparisonRunConfig, parse_config, to_yaml, validate_comparison
-from mjx_musc.demo import Progress, enable_compilation_cache
+from mjx_musc.model import mae, scenarios
+from mjx_musc.protocol import compensation, demonstrations, oracle, teaching
+from mjx_musc.report import plotting, sanity
+from mjx_musc.sim import rollouts, simulate
+from mjx_musc.sim.body import Body, load_body
+from mjx_musc.runners.config import ComparisonRunConfig, parse_config, to_yaml, validate_comparison
+from mjx_musc.runners.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.mae_experiment import train_body_model
-from mjx_musc.params import RealismConfig, SimParams, sim_params
-from mjx_musc.ranking import identical_commands, mean_order, tie_ranks
+from mjx_musc.runners.mae import train_body_model
+from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
+from mjx_musc.report.ranking import identical_commands, mean_order, tie_ranks
 from mjx_musc.runs import RunDir, completed_run
-from mjx_musc.stats import linear_fit, mean_ci, paired_ci_includes_zero, paired_ratio_ci
+from mjx_musc.report.stats import linear_fit, mean_ci, paired_ci_includes_zero, paired_ratio_ci
 
 LIMITER_LABELS = {False: "off", True: "on"}
 
@@ -72,7 +74,7 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
     identical: per limiter setting, pairs of methods with identical commands
       (:func:`identical_commands`): tied whatever their means.
     n_resamples, seed: of the paired bootstrap of the ratios
-      (:func:`mjx_musc.stats.paired_ratio_ci`; the same resampled teachings for every
+      (:func:`mjx_musc.report.stats.paired_ratio_ci`; the same resampled teachings for every
       method).
 
   Returns:
@@ -172,7 +174,7 @@ def deviation_fits(E: np.ndarray, D: np.ndarray, methods: Sequence[str],
                    limiter: Sequence[bool], valid: np.ndarray) -> dict[str, dict[str, Any]]:
   """Per limiter setting and method, ``E = a + b·D`` over the kept teachings: ordinary
   least squares with Student-t 95 % intervals of ``a`` and ``b``
-  (:func:`mjx_musc.stats.linear_fit`).
+  (:func:`mjx_musc.report.stats.linear_fit`).
 
   Args:
     E: ``(L, N, M)`` degrees; D: ``(L, N)`` degrees (:func:`deviation_deg`).
@@ -406,7 +408,7 @@ def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
 def physics_reports(body: Body, *, original_tension: np.ndarray, original_theta: np.ndarray,
                     theta_ref: np.ndarray, teaching_tension: np.ndarray
                     ) -> list[dict[str, Any]]:
-  """The physics check (:mod:`mjx_musc.sanity`) of a protocol run: the original motion
+  """The physics check (:mod:`mjx_musc.report.sanity`) of a protocol run: the original motion
   against ``θ_ref`` and the teachings' tensions.
 
   Args:
@@ -553,7 +555,7 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
   """Run the comparison experiment (module docstring) and write a complete run directory.
 
   Args:
-    cfg: a :class:`~mjx_musc.config.ComparisonRunConfig`, or a dict / composed Hydra
+    cfg: a :class:`~mjx_musc.runners.config.ComparisonRunConfig`, or a dict / composed Hydra
       config.
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress and the ``E`` table.

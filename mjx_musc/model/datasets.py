@@ -3,19 +3,19 @@
 :func:`collect` runs random keyframed motions of the body in MJX and records, at keyframe
 rate, the triple the MAE relates:
 
-* ``θ`` = :attr:`Recording.theta <mjx_musc.simulate.Recording.theta>` — joint angles,
+* ``θ`` = :attr:`Recording.theta <mjx_musc.sim.simulate.Recording.theta>` — joint angles,
   hidden ground truth (on the real robot: vision/markers), the MAE's label;
 * ``f`` = :attr:`Recording.f` — the load-cell tensions (with noise and bias);
 * ``l`` = :attr:`Recording.l` — the motor-side muscle lengths (encoders).
 
 One scenario is ``n_keyframes`` keyframes (0.2 s each) split into *segments* of
 ``keyframes_per_target`` keyframes. Segment ``j`` has a random reachable target posture
-``θ_j`` (:func:`mjx_musc.scenarios.random_postures`) and a random co-contraction level
+``θ_j`` (:func:`mjx_musc.model.scenarios.random_postures`) and a random co-contraction level
 ``f_min,j`` (uniform in ``f_min_range``): its exact-model CTRL command is
 ``l_cmd,j = h_l(θ_j, f_ref,j) + l_comp(f_ref,j)`` with ``f_ref,j`` from the tension solve
 over ``f ≥ f_min,j``. Within a segment the keyframed command moves linearly from
 ``l_cmd,j−1`` to ``l_cmd,j`` over ``move_keyframes`` keyframes, then holds (a rest phase).
-Random smooth pushes (:func:`mjx_musc.human.sample_push_profile`, norm up to a per-scenario
+Random smooth pushes (:func:`mjx_musc.sim.human.sample_push_profile`, norm up to a per-scenario
 maximum uniform in ``[0, max_force]``; ``no_force_fraction`` of the scenarios get none) act
 at the force site at random times, so a scenario mixes motions, pushed holds and free holds.
 
@@ -30,7 +30,7 @@ geometry defeats the tension solve) is replaced: each scenario draws ``spare_tar
 extra targets and uses them, in order, in place of such targets
 (``metadata["redrawn_targets"]`` counts them; 0 on the default arm).
 
-Rollouts that produce NaN/inf (:func:`mjx_musc.simulate.find_nonfinite`) are dropped
+Rollouts that produce NaN/inf (:func:`mjx_musc.sim.simulate.find_nonfinite`) are dropped
 whole and their scenario indices are listed in ``metadata["rejected_scenarios"]``
 (and printed); beyond ``max_reject_fraction`` :func:`collect` raises instead.
 """
@@ -51,10 +51,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_musc import batching, body_model, human, muscle, rollouts, runs, scenarios, simulate
-from mjx_musc.body import Body
+from mjx_musc import batching, runs
+from mjx_musc.model import body_model, scenarios
+from mjx_musc.sim import human, muscle, rollouts, simulate
+from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.params import ControllerConfig, SimParams, broadcast_params, validate_params
+from mjx_musc.sim.params import ControllerConfig, SimParams, broadcast_params, validate_params
 
 Array = jax.Array
 FORMAT = "mjx_musc.dataset/1"
@@ -224,7 +226,7 @@ def collect(
     verbose: print one line per chunk.
     callback: called after every chunk with a dict ``chunk``, ``n_chunks``,
       ``scenarios_done``, ``samples``, ``rejected``, ``elapsed_s``.
-    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.sim.rollouts`).
 
   Returns:
     The :class:`Dataset`.

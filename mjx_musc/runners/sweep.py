@@ -2,9 +2,9 @@
 
 ``mjx-musc experiment=sweep`` (:func:`run_sweep`) replays the comparison (paper §IV-B) at
 every point of a grid of traced parameters — ``f_max``, ``K``, ``f_bias``, force scale,
-friction, elastic degradation, sensor noise (:data:`mjx_musc.config.SWEEP_AXES`) — and
+friction, elastic degradation, sensor noise (:data:`mjx_musc.runners.config.SWEEP_AXES`) — and
 tabulates ``E`` per point, limiter setting and method. All points run as one batch
-(:func:`mjx_musc.teaching.sweep_teach_and_reproduce`): parameters are traced arrays
+(:func:`mjx_musc.protocol.teaching.sweep_teach_and_reproduce`): parameters are traced arrays
 with a leading point axis, so the rollout program is compiled once whatever the number
 of points, as in MuJoCo Playground's ``vmap`` over ``in_axes`` trees. The number of
 teachings is an axis for free: ``E`` over the first ``n`` teachings (teaching ``i`` is
@@ -15,7 +15,7 @@ Stages:
 
 1. load the body, the base parameters and the motion; build every point's parameters
    (each point's config is the base config with the point's values, built by
-   :func:`mjx_musc.params.sim_params`, so a point equals a comparison run with the same
+   :func:`mjx_musc.sim.params.sim_params`, so a point equals a comparison run with the same
    overrides and the same body model);
 2. the body model, once (trained on the base config, loaded, or exact);
 3. teach and reproduce at every point (same pushes and noise draws everywhere);
@@ -48,18 +48,21 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import compensation, plotting, rollouts, runs, sanity, simulate, teaching
-from mjx_musc.body import Body
-from mjx_musc.comparison import (LIMITER_LABELS, _stage_count, body_model_for, body_model_label,
+from mjx_musc import runs
+from mjx_musc.protocol import compensation, teaching
+from mjx_musc.report import plotting, sanity
+from mjx_musc.sim import rollouts, simulate
+from mjx_musc.sim.body import Body
+from mjx_musc.runners.comparison import (LIMITER_LABELS, _stage_count, body_model_for, body_model_label,
                                  deviation_deg, e_table,
                                  load_setup, nonfinite_teachings, physics_reports,
                                  teaching_pushes)
-from mjx_musc.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
+from mjx_musc.runners.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
                              validate_sweep)
-from mjx_musc.demo import Progress, enable_compilation_cache
+from mjx_musc.runners.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.params import RealismConfig, SimParams, sim_params
-from mjx_musc.ranking import identical_commands
+from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
+from mjx_musc.report.ranking import identical_commands
 from mjx_musc.runs import RunDir, completed_run
 
 # ------------------------------------------------------------------------ the points
@@ -71,7 +74,7 @@ def sweep_points(axes: Mapping[str, Sequence[float]], *, grid: bool = True
   ``k``-th values of every axis together.
 
   Args:
-    axes: ``{dotted config key: values}`` (:func:`mjx_musc.config.sweep_axes`).
+    axes: ``{dotted config key: values}`` (:func:`mjx_musc.runners.config.sweep_axes`).
     grid: Cartesian product (first axis slowest) or zip.
 
   Returns:
@@ -113,7 +116,7 @@ def point_params(body: Body, cfg: Any, points: Sequence[Mapping[str, float]]
                  ) -> tuple[SimParams, SimParams]:
   """Every point's simulated hardware and the robot's nominal controller constants.
 
-  Each is :func:`mjx_musc.params.sim_params` of the point's config (the same code path
+  Each is :func:`mjx_musc.sim.params.sim_params` of the point's config (the same code path
   as a comparison run with those overrides), stacked along a leading axis ``P``.
 
   Raises:
@@ -132,7 +135,7 @@ def point_params(body: Body, cfg: Any, points: Sequence[Mapping[str, float]]
 
 
 def point_result(result: teaching.TeachingResult, p: int) -> teaching.TeachingResult:
-  """The :class:`~mjx_musc.teaching.TeachingResult` of point ``p`` of a sweep's result."""
+  """The :class:`~mjx_musc.protocol.teaching.TeachingResult` of point ``p`` of a sweep's result."""
   first = lambda tree: jax.tree.map(lambda x: x[p], tree)
   return result.replace(original=result.original.replace(l_ref=result.original.l_ref[p]),
                         teaching=first(result.teaching),
@@ -184,11 +187,11 @@ def sweep_table(E: np.ndarray, valid: np.ndarray, methods: Sequence[str],
     counts: numbers of teachings ``n``: statistics over the first ``n``.
     identical: per point and limiter setting, the pairs of methods with identical
       commands over the point's kept teachings
-      (:func:`mjx_musc.ranking.identical_commands`; then identical on every prefix too).
+      (:func:`mjx_musc.report.ranking.identical_commands`; then identical on every prefix too).
 
   Returns:
     Rows ``point, <axis keys...>, n_teachings`` and the columns of
-    :func:`mjx_musc.comparison.e_table` (``limiter, method, n, mean_deg, std_deg,
+    :func:`mjx_musc.runners.comparison.e_table` (``limiter, method, n, mean_deg, std_deg,
     ci95_low_deg, ci95_high_deg, median_deg, rank, ratio_to_NONE, ratio_none_lo,
     ratio_none_hi, ratio_to_THETA, ratio_theta_lo, ratio_theta_hi``; ``n``: the
     teachings left after non-finite ones are dropped; ``rank`` with the comparison's
@@ -270,7 +273,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
   """Run a parameter sweep of the comparison (module docstring); write a run directory.
 
   Args:
-    cfg: a :class:`~mjx_musc.config.SweepRunConfig`, or a dict / composed Hydra config.
+    cfg: a :class:`~mjx_musc.runners.config.SweepRunConfig`, or a dict / composed Hydra config.
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress and a summary.
 

@@ -1,4 +1,4 @@
-"""Builders of batched :class:`~mjx_musc.simulate.Scenario` inputs."""
+"""Builders of batched :class:`~mjx_musc.sim.simulate.Scenario` inputs."""
 
 from __future__ import annotations
 
@@ -8,10 +8,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_musc import batching, body_model, human
-from mjx_musc.body import Body
-from mjx_musc.params import SimParams
-from mjx_musc.simulate import Scenario
+from mjx_musc import batching
+from mjx_musc.model import body_model
+from mjx_musc.sim import human
+from mjx_musc.sim.body import Body
+from mjx_musc.sim.params import SimParams
+from mjx_musc.sim.simulate import Scenario
 
 Array = jax.Array
 
@@ -105,7 +107,7 @@ def random_push_scenarios(
 def sample_pushes(keys: Array, horizon: float | Array, max_force: float | Array, *,
                   n_pushes: int, duration: tuple[float, float], bandwidth: float
                   ) -> human.PushProfile:
-  """Batched :func:`mjx_musc.human.sample_push_profile`, one per key ``(B, 2)``.
+  """Batched :func:`mjx_musc.sim.human.sample_push_profile`, one per key ``(B, 2)``.
 
   ``horizon`` (s) and ``max_force`` (N; a scalar or ``(B,)``, one per scenario) are
   traced: a force sweep does not recompile.

@@ -1,18 +1,18 @@
 """Task experiments: box wiping (paper §IV-C) and drawing (§IV-D).
 
 The robot plans a tool path on the object's *nominal* pose: Cartesian waypoints in the
-object's frame → keyframes → IK (:func:`mjx_musc.ik.solve_ik`) → ``θ_ref`` → CTRL of its
-body model (:func:`mjx_musc.teaching.plan_original`). Each of ``V`` random variations
+object's frame → keyframes → IK (:func:`mjx_musc.protocol.ik.solve_ik`) → ``θ_ref`` → CTRL of its
+body model (:func:`mjx_musc.protocol.teaching.plan_original`). Each of ``V`` random variations
 moves the object (position, yaw), draws the teacher's guidance stiffness and pressing
 depth, and the load-cell noise. Per variation, one batch runs
 
 1. the **original**: the plan on the varied scene, no teacher (body-model error and the
    object's pose let the tool leave the surface);
 2. the **teaching**: the same commands while the teacher's impedance hand
-   (:class:`mjx_musc.human.ImpedanceHand`, at ``body.force_site``) pulls the tool toward
+   (:class:`mjx_musc.sim.human.ImpedanceHand`, at ``body.force_site``) pulls the tool toward
    the modified path — ``press``: the plan pushed ``depth`` beyond the surface (wiping);
    ``circle``: a circle on the surface (drawing); the tension limiter on or off;
-3. every method's **reproduction** (:mod:`mjx_musc.compensation`) without the teacher,
+3. every method's **reproduction** (:mod:`mjx_musc.protocol.compensation`) without the teacher,
    limiter off; ``masked_methods`` again with ``masked_muscles`` left out of the
    compensation (rows ``<method>-mask``).
 
@@ -41,17 +41,20 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from mjx_musc import compensation, human, ik, mae, plotting, rollouts, sanity, simulate, teaching
-from mjx_musc.body import Body, load_body, mocap_poses, without_contacts
-from mjx_musc.comparison import (body_model_for, load_checkpoint, muscle_mask, physics_reports,
+from mjx_musc.model import mae
+from mjx_musc.protocol import compensation, ik, teaching
+from mjx_musc.report import plotting, sanity
+from mjx_musc.sim import human, rollouts, simulate
+from mjx_musc.sim.body import Body, load_body, mocap_poses, without_contacts
+from mjx_musc.runners.comparison import (body_model_for, load_checkpoint, muscle_mask, physics_reports,
                                  ratio_cell)
-from mjx_musc.config import TaskRunConfig, parse_config, to_yaml, validate_task
-from mjx_musc.demo import Progress, enable_compilation_cache
+from mjx_musc.runners.config import TaskRunConfig, parse_config, to_yaml, validate_task
+from mjx_musc.runners.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.frames import quat_yaw, to_world, yaw_matrix, yaw_quat
-from mjx_musc.params import RealismConfig, SimParams, sim_params
+from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
 from mjx_musc.runs import RunDir, completed_run
-from mjx_musc.stats import mean_ci, paired_ratio_ci
+from mjx_musc.report.stats import mean_ci, paired_ratio_ci
 
 Array = jax.Array
 #: Signals the task's rollout program computes (teaching data, joints, sites, contacts).
@@ -334,7 +337,7 @@ def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyMod
     model: the robot's body model.
     var: the variations (:func:`draw_variations`).
     say: progress printer.
-    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.sim.rollouts`).
   """
   say = say or (lambda _: None)
   body, spec = setup.body, setup.spec
@@ -512,7 +515,7 @@ def task_table(metrics: Mapping[str, np.ndarray], names: Sequence[str], valid: n
     names: the ``R`` row names.
     valid: ``(V,)`` variations kept.
     n_resamples, seed: of the ratios' paired bootstrap
-      (:func:`mjx_musc.stats.paired_ratio_ci`).
+      (:func:`mjx_musc.report.stats.paired_ratio_ci`).
 
   Returns:
     Rows ``row, metric, n`` (defined values over the valid variations), ``n_valid``,
@@ -741,7 +744,7 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
     ConfigError: bad config (before any directory is made).
     NonFiniteRolloutError: every variation non-finite (the run is marked ``FAILED``).
   """
-  from mjx_musc import render
+  from mjx_musc.report import render
 
   t_start = time.perf_counter()
   cfg = validate_task(cfg) if isinstance(cfg, TaskRunConfig) else parse_config(cfg)

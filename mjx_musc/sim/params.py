@@ -3,7 +3,7 @@
 :class:`SimParams` gathers every parameter that sweeps vary — elastic constants, ``K``,
 ``f_bias``, limiter constants, force scale, friction, noise — as arrays, so changing
 them does not recompile a rollout. Static settings (timing, indices) live in
-:class:`mjx_musc.simulate.RolloutSpec` and are hashed by ``jit``.
+:class:`mjx_musc.sim.simulate.RolloutSpec` and are hashed by ``jit``.
 """
 
 from __future__ import annotations
@@ -15,16 +15,16 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from mjx_musc.body import Body
-from mjx_musc.control import MM, LimiterParams, StiffnessControlParams
+from mjx_musc.sim.body import Body
+from mjx_musc.sim.control import MM, LimiterParams, StiffnessControlParams
 from mjx_musc.errors import ConfigError
-from mjx_musc.muscle import MuscleUnitParams
-from mjx_musc.realism import RealismParams
+from mjx_musc.sim.muscle import MuscleUnitParams
+from mjx_musc.sim.realism import RealismParams
 
 Array = jax.Array
 
 
-#: The engines a forward rollout runs on (:mod:`mjx_musc.rollouts`): MJX (JAX, any device)
+#: The engines a forward rollout runs on (:mod:`mjx_musc.sim.rollouts`): MJX (JAX, any device)
 #: or C MuJoCo (CPU threads).
 ROLLOUT_BACKENDS = ("mjx", "c")
 #: What the ``backend`` config key accepts: ``auto`` is ``c`` where JAX runs on the CPU,

@@ -44,10 +44,12 @@ import numpy as np
 import optax
 from flax import struct
 
-from mjx_musc import batching, compensation, rollouts, simulate, teaching
-from mjx_musc.body import Body
+from mjx_musc import batching
+from mjx_musc.protocol import compensation, teaching
+from mjx_musc.sim import rollouts, simulate
+from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import SimParams
+from mjx_musc.sim.params import SimParams
 
 Array = jax.Array
 
@@ -100,7 +102,7 @@ def reproduction_theta(model, data0, params: SimParams, scenario: simulate.Scena
                        spec: simulate.RolloutSpec) -> Array:
   """``θ_rep`` ``(T, n_joints)`` of one rollout, differentiable in reverse mode.
 
-  The same physics as :func:`mjx_musc.simulate.rollout`, one keyframe per scan step with
+  The same physics as :func:`mjx_musc.sim.simulate.rollout`, one keyframe per scan step with
   the keyframe rematerialised in the backward pass.
   """
   state = simulate.rollout_start(model, data0, params, scenario, spec)
@@ -232,7 +234,7 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
 
   Args:
     body, params: the simulated body and hardware of that run.
-    result: its :class:`~mjx_musc.teaching.TeachingResult` (one parameter point).
+    result: its :class:`~mjx_musc.protocol.teaching.TeachingResult` (one parameter point).
     pushes: its ``N`` pushes (their tree shapes and count).
     methods: its methods (in ``result``'s order).
     model, nominal: its body model and the robot's nominal constants (the methods'

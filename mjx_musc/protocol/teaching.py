@@ -10,7 +10,7 @@ The protocol (docs/design.md §5), with keyframes every ``keyframe_period`` (0.2
 3. **reproduction**: no external force, the limiter off (it is a teaching aid: its
    relaxation enters through ``Δl_e``; left on it would relax a second time wherever
    the reproduction's tensions pass ``f_max``); the commands are ``l_ref_t + Δl_t`` with ``Δl``
-   of a compensation method (:mod:`mjx_musc.compensation`), or CTRL of ``θ_est`` for the
+   of a compensation method (:mod:`mjx_musc.protocol.compensation`), or CTRL of ``θ_est`` for the
    joint-based THETA (:func:`reproduction_commands`); the hidden ``θ_rep_t`` is recorded.
 
 :func:`teach_and_reproduce` runs all of it for ``N`` teachings × limiter settings × every
@@ -38,11 +38,13 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from mjx_musc import (batching, body_model, compensation, control, human, rollouts, scenarios,
-                      simulate)
-from mjx_musc.body import Body
+from mjx_musc import batching
+from mjx_musc.model import body_model, scenarios
+from mjx_musc.protocol import compensation
+from mjx_musc.sim import control, human, rollouts, simulate
+from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import SimParams, broadcast_params
+from mjx_musc.sim.params import SimParams, broadcast_params
 
 Array = jax.Array
 #: Postures per call of a body model's batched CTRL.
@@ -74,7 +76,7 @@ def scripted_motion(body: Body, waypoints: Sequence[Sequence[float]], times: Seq
       first and after the last.
     n_keyframes: ``T``.
     keyframe_period: s; keyframe ``k`` is at ``(k + 1) · keyframe_period`` (the end of
-      its interval, :func:`mjx_musc.control.interpolate_keyframes`).
+      its interval, :func:`mjx_musc.sim.control.interpolate_keyframes`).
     field: the config key of the motion, named in errors.
 
   Returns:
@@ -133,7 +135,7 @@ class BodyModel:
     name: ``mae`` or ``exact``.
     h_l: ``h_l(θ, f) → l`` (leading axes batched).
     h_theta: EST, ``h_θ(f, l) → θ`` (leading axes batched).
-    ctrl: CTRL for ``(P, n_joints)`` targets → :class:`~mjx_musc.body_model.CtrlSolution`
+    ctrl: CTRL for ``(P, n_joints)`` targets → :class:`~mjx_musc.model.body_model.CtrlSolution`
       with leading axis ``P``.
     stiffness: the stiffness-control constants (``K``, ``f_bias``) inside CTRL's
       ``l_ref = h_l(θ, f_ref) + l_comp(f_ref)`` (:func:`retarget_commands` moves commands
@@ -149,8 +151,8 @@ class BodyModel:
 
 def mae_body_model(model: Any, body: Body, nominal: SimParams, *, f_min: float = 20.0,
                    reg: float = 1e-6, iterations: int = 400) -> BodyModel:
-  """The trained MAE as the robot's body model (CTRL: :func:`mjx_musc.mae.batch_ctrl`)."""
-  from mjx_musc import mae
+  """The trained MAE as the robot's body model (CTRL: :func:`mjx_musc.model.mae.batch_ctrl`)."""
+  from mjx_musc.model import mae
 
   def ctrl(thetas: Array) -> body_model.CtrlSolution:
     fn = lambda th: mae.batch_ctrl(model, body, nominal, th, f_min=f_min, reg=reg,
@@ -190,7 +192,7 @@ def _fingerprint(tree: Any) -> str:
 def exact_body_model(body: Body, nominal: SimParams, *, f_min: float = 20.0, reg: float = 1e-6,
                      iterations: int = 400) -> BodyModel:
   """The exact nominal body as the robot's model: ``h_l = L(θ) − g⁻¹(f)``, EST by
-  :func:`mjx_musc.body_model.analytic_h_theta`, CTRL through the analytic ``h_l``.
+  :func:`mjx_musc.model.body_model.analytic_h_theta`, CTRL through the analytic ``h_l``.
 
   An equal body (spec and MJX model), constants and settings give the same model object
   (the last few are cached).
@@ -355,7 +357,7 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
   """Reproduction commands of every method from teaching data ``(B, T, n)``.
 
   Muscle-based methods send ``l_ref + Δl`` with ``Δl`` the sum of their terms
-  (:func:`mjx_musc.compensation.all_delta_l`; ``muscle_mask`` leaves muscles out);
+  (:func:`mjx_musc.protocol.compensation.all_delta_l`; ``muscle_mask`` leaves muscles out);
   THETA sends CTRL of ``θ_est = h_θ(f_data, l_data)``.
 
   Args:
@@ -531,9 +533,9 @@ def teach_and_reproduce(
     muscle_mask: ``(n,)`` muscles compensated (1) or left out (0).
     devices: devices the rollouts are sharded over (``None``: all local devices).
     time_chunk: keyframes per rollout segment (``None``: the whole horizon at once;
-      :func:`mjx_musc.simulate.batch_rollout_chunks`): device memory independent of ``T``.
+      :func:`mjx_musc.sim.simulate.batch_rollout_chunks`): device memory independent of ``T``.
     say: progress printer.
-    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.sim.rollouts`).
 
   Returns:
     The :class:`TeachingResult`.

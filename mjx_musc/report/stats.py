@@ -1,8 +1,8 @@
 """The statistics of the experiments' tables: intervals of means, paired bootstrap ratios,
 straight-line fits.
 
-The lowest layer of the tables (NumPy and SciPy only): :mod:`mjx_musc.comparison`,
-:mod:`mjx_musc.sweep` and :mod:`mjx_musc.tasks` import from here, never the reverse.
+The lowest layer of the tables (NumPy and SciPy only): :mod:`mjx_musc.runners.comparison`,
+:mod:`mjx_musc.runners.sweep` and :mod:`mjx_musc.protocol.tasks` import from here, never the reverse.
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ class MuscleUnitParams:
     damping: viscous damping of the elongation rate while taut, N·s/m.
     stiffness_scale: multiplies ``k1, k2, k_d`` (elastic-element degradation: 1 is
       the nominal element, 0.8 is 20 % softer). A realism knob, see
-      :class:`mjx_musc.realism.RealismParams`.
+      :class:`mjx_musc.sim.realism.RealismParams`.
     motor_time_constant: first-order time constant of the motor position servo, s.
     motor_speed_limit: largest motor-side length rate ``|dl/dt|``, m/s.
     motor_tension_limit: tension at which the motor current limit lets the motor

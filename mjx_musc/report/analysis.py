@@ -9,15 +9,15 @@ only choose inputs and show what these functions return. Three groups:
   numbers) and arrays (:func:`mjx_musc.runs.load_npz`); :func:`latest_run` finds the newest
   complete run, :func:`run_from_env` the one an environment variable names.
 * **Figures of a run** — the paper's comparison figures redrawn from the saved arrays with
-  :mod:`mjx_musc.comparison`'s own figure functions (:func:`comparison_figures`), one
+  :mod:`mjx_musc.runners.comparison`'s own figure functions (:func:`comparison_figures`), one
   teaching in detail (:func:`teaching_figures`, :func:`compensation_terms_figure`), and a
   sweep's ``E`` against its axes (:func:`sweep_axis_figures`, through
-  :func:`mjx_musc.sweep.e_against_axis_figure`), over two axes (:func:`e_heatmap_figure`)
+  :func:`mjx_musc.runners.sweep.e_against_axis_figure`), over two axes (:func:`e_heatmap_figure`)
   and against the number of teachings (:func:`e_vs_teachings_figure`).
 * **The MAE over the workspace** — :func:`load_run_mae` loads the MAE a run trained or
   used; :func:`posture_grid` spans two joints (others fixed);
   :func:`static_samples` gives the exact ``(f, l)`` of the body holding each posture
-  (exact-model CTRL, :func:`mjx_musc.scenarios.batch_posture_commands`), and
+  (exact-model CTRL, :func:`mjx_musc.model.scenarios.batch_posture_commands`), and
   :func:`mae_errors` the errors of EST ``h_θ(f, l)``, ``h_l(θ, f)`` and ``h_f(θ, l)`` on
   them (or on any data set, e.g. the run's held-out rollouts); :func:`workspace_grid` and
   :func:`workspace_figure` make the heat maps, :func:`error_by_joint_figure` the errors
@@ -25,7 +25,7 @@ only choose inputs and show what these functions return. Three groups:
 
 Figures are :class:`matplotlib.figure.Figure` objects (no pyplot); :func:`show` displays
 them in Jupyter, :func:`save_figures` writes them (PNG) with
-:func:`mjx_musc.plotting.save_figure`.
+:func:`mjx_musc.report.plotting.save_figure`.
 """
 
 from __future__ import annotations
@@ -45,12 +45,15 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import comparison, mae, plotting, runs, scenarios, sweep
-from mjx_musc.body import Body, load_body
-from mjx_musc.config import load_run_config
-from mjx_musc.datasets import Dataset
+from mjx_musc import runs
+from mjx_musc.model import mae, scenarios
+from mjx_musc.report import plotting
+from mjx_musc.runners import comparison, sweep
+from mjx_musc.sim.body import Body, load_body
+from mjx_musc.runners.config import load_run_config
+from mjx_musc.model.datasets import Dataset
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import SimParams, sim_params
+from mjx_musc.sim.params import SimParams, sim_params
 
 LIMITER_NAMES = {"off": False, "on": True}
 
@@ -144,8 +147,8 @@ def read_table(path: str | os.PathLike) -> list[dict[str, Any]]:
   """The rows of a CSV written by :func:`mjx_musc.runs.write_csv`, with numbers as numbers.
 
   Empty cells (NaN/inf when written) become NaN, so the rows of ``E_table.csv`` or
-  ``sweep.csv`` can go straight into :mod:`mjx_musc.comparison`'s and
-  :mod:`mjx_musc.sweep`'s figure functions.
+  ``sweep.csv`` can go straight into :mod:`mjx_musc.runners.comparison`'s and
+  :mod:`mjx_musc.runners.sweep`'s figure functions.
   """
   with open(path, newline="", encoding="utf-8") as f:
     return [{k: _cell(v) for k, v in row.items()} for row in csv.DictReader(f)]
@@ -192,7 +195,7 @@ class ComparisonRun:
 
   Attributes:
     path: the run directory.
-    config: its :class:`~mjx_musc.config.ComparisonRunConfig` (``config.yaml``).
+    config: its :class:`~mjx_musc.runners.config.ComparisonRunConfig` (``config.yaml``).
     metrics: ``metrics.json``.
     table: ``E_table.csv`` rows (limiter × method: ``n``, ``mean_deg``, CIs, median,
       rank, ratios to NONE / THETA with their bootstrap CIs, ...).
@@ -319,7 +322,7 @@ def comparison_figures(run: ComparisonRun, teaching: int | None = None
   with the last limiter setting and the ALL, NONE, THETA reproductions),
   ``E_vs_deviation`` (``E`` against the teaching's magnitude ``D`` with the fits
   ``E = a + b·D``, recomputed from the arrays, so runs from before ``deviation_fit``
-  draw it too), by :mod:`mjx_musc.comparison`'s figure functions.
+  draw it too), by :mod:`mjx_musc.runners.comparison`'s figure functions.
   """
   k = _check_teaching(run, run.config.experiment.plot_teaching if teaching is None
                       else teaching)
@@ -366,7 +369,7 @@ def teaching_joint_angles_figure(run: ComparisonRun, teaching: int, limiter: str
 def teaching_summary(run: ComparisonRun, teaching: int) -> list[dict[str, Any]]:
   """One teaching's rows of ``E_per_teaching.csv`` (limiter × method: ``E_deg``, the
   per-joint ``E``, the largest push, how far the teaching moved the arm), ranked (ties
-  share a rank: :func:`mjx_musc.comparison.tie_ranks`)."""
+  share a rank: :func:`mjx_musc.runners.comparison.tie_ranks`)."""
   k = _check_teaching(run, teaching)
   rows = select(run.per_teaching, teaching=k)
   for label in run.limiter_labels:
@@ -452,7 +455,7 @@ class SweepRun:
 
   Attributes:
     path: the run directory.
-    config: its :class:`~mjx_musc.config.SweepRunConfig`.
+    config: its :class:`~mjx_musc.runners.config.SweepRunConfig`.
     metrics: ``metrics.json`` (``axes``, ``points``, timings, excluded teachings).
     rows: ``sweep.csv``: one row per point × number of teachings × limiter × method.
     points: ``P`` dicts ``{axis key: value}`` (``sweep_points.csv``; point ``p`` is
@@ -567,7 +570,7 @@ def sweep_axis_figures(run: SweepRun, at: Mapping[str, float] | None = None,
     n_teachings: statistics over the first ``n`` teachings (default all).
 
   Returns:
-    ``{axis: figure}`` by :func:`mjx_musc.sweep.e_against_axis_figure`.
+    ``{axis: figure}`` by :func:`mjx_musc.runners.sweep.e_against_axis_figure`.
   """
   n = run.n_teachings if n_teachings is None else int(n_teachings)
   if n not in run.teaching_counts:
@@ -792,7 +795,7 @@ def static_samples(body: Body, params: SimParams, thetas: np.ndarray, *, f_min: 
 
   For each ``θ`` the exact-model CTRL tensions ``f`` that balance gravity (co-contraction
   ``f ≥ f_min``) and the motor-side lengths at those tensions, ``l = L(θ) − g⁻¹(f)``
-  (:func:`mjx_musc.scenarios.batch_posture_commands`: where stiffness control settles);
+  (:func:`mjx_musc.model.scenarios.batch_posture_commands`: where stiffness control settles);
   ``f`` as the load cells read it (``params``' bias, no noise). A held posture, as in
   the MAE's training rollouts' rest phases, on any grid of postures.
 
@@ -803,14 +806,14 @@ def static_samples(body: Body, params: SimParams, thetas: np.ndarray, *, f_min: 
     f_min: co-contraction level, N.
 
   Returns:
-    A :class:`~mjx_musc.datasets.Dataset` of ``B`` samples (one scenario each), so
-    :func:`mjx_musc.mae.evaluate` summarises the MAE on it.
+    A :class:`~mjx_musc.model.datasets.Dataset` of ``B`` samples (one scenario each), so
+    :func:`mjx_musc.model.mae.evaluate` summarises the MAE on it.
   """
   thetas = np.asarray(thetas, np.float32)
   _, l0, f_ref = jax.device_get(scenarios.batch_posture_commands(body, params, thetas, f_min))
   f_meas = np.asarray(f_ref) + np.asarray(params.realism.sensor_bias)
   idx = np.arange(thetas.shape[0], dtype=np.int32)
-  meta = {"source": "static exact-model CTRL (mjx_musc.analysis.static_samples)",
+  meta = {"source": "static exact-model CTRL (mjx_musc.report.analysis.static_samples)",
           "muscle_names": list(body.spec.muscle_names),
           "joint_names": list(body.spec.joint_names), "f_min": float(f_min)}
   return Dataset(theta=thetas, f=f_meas.astype(np.float32), l=np.asarray(l0, np.float32),
@@ -846,7 +849,7 @@ class MAEErrors:
     return np.linalg.norm(self.est, axis=-1)
 
   def summary(self) -> dict[str, float]:
-    """Means and 95th percentiles (the units of :func:`mjx_musc.mae.evaluate`)."""
+    """Means and 95th percentiles (the units of :func:`mjx_musc.model.mae.evaluate`)."""
     pct = lambda x: float(np.percentile(x, 95))
     return {"n_samples": int(self.theta.shape[0]), "est_mean_deg": float(self.est.mean()),
             "est_p95_deg": pct(self.est), "est_norm_mean_deg": float(self.est_norm.mean()),

@@ -7,20 +7,20 @@ with its wall time:
 1. load the body and the parameters of the simulated hardware (realism knobs as
    configured — the documented defaults unless overridden);
 2. collect ``(θ, f, l)`` from batched rollouts of random keyframed motions with pushes
-   and rest phases (:func:`mjx_musc.datasets.collect`), split by rollout into
+   and rest phases (:func:`mjx_musc.model.datasets.collect`), split by rollout into
    train/val/test, saved as ``data_{train,val,test}.npz``;
-3. train the MAE (:func:`mjx_musc.mae.train`) on the training rollouts plus
+3. train the MAE (:func:`mjx_musc.model.mae.train`) on the training rollouts plus
    ``data.analytic_samples`` samples of the nominal geometric model (the paper's
    initial MAE); loss curves ``loss_curves.{csv,png}``, checkpoint ``checkpoint/``;
 4. EST/``h_l``/``h_f`` errors on the held-out test rollouts (``metrics.json`` ``test``);
 5. CTRL in closed loop: for ``ctrl.n_postures`` random reachable ``θ_ref`` the MAE's
-   commands ``l_ref`` (:func:`mjx_musc.mae.batch_ctrl`) are sent to the simulated arm,
+   commands ``l_ref`` (:func:`mjx_musc.model.mae.batch_ctrl`) are sent to the simulated arm,
    which starts at rest at another random posture, moves over ``ctrl.move_keyframes``
    and settles for ``ctrl.settle_keyframes``; ``|θ − θ_ref|`` at the end, the tensions,
    and the solve's torque residual ``|τ + Gᵀf_ref| / |τ|`` (``ctrl.csv``, ``ctrl.png``);
 6. online update (``online.enabled``): the elastic elements lose
    ``online.elastic_degradation`` of their stiffness; rollouts of the degraded arm are
-   split in two, one half updates the MAE (:func:`mjx_musc.mae.online_update`, replaying
+   split in two, one half updates the MAE (:func:`mjx_musc.model.mae.online_update`, replaying
    the original training data), the other measures EST/``h_l`` and the closed-loop CTRL
    error before and after (``checkpoint_online/``, ``online_curve.{csv,png}``).
 
@@ -42,12 +42,14 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc import datasets, human, mae, plotting, rollouts, sanity, scenarios, simulate
-from mjx_musc.body import Body, load_body
-from mjx_musc.config import (MAECtrlConfig, MAEDataConfig, MAERunConfig, parse_config, to_yaml,
+from mjx_musc.model import datasets, mae, scenarios
+from mjx_musc.report import plotting, sanity
+from mjx_musc.sim import human, rollouts, simulate
+from mjx_musc.sim.body import Body, load_body
+from mjx_musc.runners.config import (MAECtrlConfig, MAEDataConfig, MAERunConfig, parse_config, to_yaml,
                              validate_mae)
-from mjx_musc.demo import Progress, enable_compilation_cache, simulate_batch
-from mjx_musc.params import ControllerConfig, RealismConfig, SimParams, sim_params
+from mjx_musc.runners.demo import Progress, enable_compilation_cache, simulate_batch
+from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_params
 from mjx_musc.runs import RunDir, completed_run
 
 N_STAGES = 6
@@ -97,7 +99,7 @@ def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
     ctrl_cfg: targets, solve constants, move and settle keyframes.
     seed: targets and start postures.
     controller: control and keyframe periods (default :class:`ControllerConfig`).
-    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.rollouts`).
+    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.sim.rollouts`).
 
   Returns:
     ``(summary, rows, arrays)``: the summary statistics (degrees, N, fractions), one
@@ -274,10 +276,10 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
   ``data_{train,val,test}.npz``, trains the MAE on the training rollouts plus
   ``data.analytic_samples`` nominal-model samples (``checkpoint/``, ``loss_curves.*``)
   and measures EST / ``h_l`` / ``h_f`` on the test rollouts. The collected data's
-  tensions go through the physics check (:mod:`mjx_musc.sanity`): with
+  tensions go through the physics check (:mod:`mjx_musc.report.sanity`): with
   ``physics_check="fail"`` a failure raises :class:`~mjx_musc.errors.PhysicsSanityError`
   after ``save_failed`` wrote the metrics so far (the caller's ``metrics.json``; default:
-  these metrics alone). The rollouts run on ``backend`` (:mod:`mjx_musc.rollouts`).
+  these metrics alone). The rollouts run on ``backend`` (:mod:`mjx_musc.sim.rollouts`).
 
   Returns:
     ``(model, metrics, (train, val, test))`` with ``metrics`` keys ``data``,
@@ -334,7 +336,7 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
   """Run the MAE experiment (module docstring) and write a complete run directory.
 
   Args:
-    cfg: an :class:`~mjx_musc.config.MAERunConfig`, or a dict / composed Hydra config.
+    cfg: an :class:`~mjx_musc.runners.config.MAERunConfig`, or a dict / composed Hydra config.
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress and the headline metrics.
 

@@ -5,9 +5,9 @@ motion, teachings, reproductions, tasks, sweep points, the ORACLE's final measur
 goes through :func:`batch_rollout_chunks`, which steps the same muscle-unit law and
 controller on one of two backends:
 
-* ``"mjx"``: :func:`mjx_musc.simulate.batch_rollout_chunks`, MJX in float32 under
+* ``"mjx"``: :func:`mjx_musc.sim.simulate.batch_rollout_chunks`, MJX in float32 under
   ``jit`` on any JAX device (the GPU path; sharded over local devices).
-* ``"c"``: :class:`mjx_musc.reference.BatchReference`, C MuJoCo in float64 stepped by
+* ``"c"``: :class:`mjx_musc.sim.reference.BatchReference`, C MuJoCo in float64 stepped by
   ``mujoco.batch`` on every CPU core, the law and controller in NumPy. No compilation,
   so a CPU user's first run pays no XLA compile for rollouts. Its recordings equal
   MJX's within the tolerances of ``tests/test_reference.py`` (the load-cell noise is
@@ -29,12 +29,12 @@ import jax
 import mujoco
 import numpy as np
 
-from mjx_musc import reference, simulate
-from mjx_musc.body import Body
+from mjx_musc.sim import reference, simulate
+from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
-from mjx_musc.params import BACKEND_CHOICES, SimParams
-from mjx_musc.params import ROLLOUT_BACKENDS as BACKENDS
-from mjx_musc.simulate import RolloutSpec, Scenario
+from mjx_musc.sim.params import BACKEND_CHOICES, SimParams
+from mjx_musc.sim.params import ROLLOUT_BACKENDS as BACKENDS
+from mjx_musc.sim.simulate import RolloutSpec, Scenario
 #: Fewest simulations the C path steps together: the NumPy law's per-step overhead
 #: (~0.3 ms a step) is then spread over many simulations; one costs ~20 KB of ``MjData``,
 #: so the MJX-oriented ``chunk`` (device memory) is no bound worth keeping below this.
@@ -68,7 +68,7 @@ def chunk_for(backend: str, chunk: int) -> int:
 
 
 def c_batch(body: Body, nsim: int) -> reference.BatchReference:
-  """The cached :class:`~mjx_musc.reference.BatchReference` of ``nsim`` simulations of
+  """The cached :class:`~mjx_musc.sim.reference.BatchReference` of ``nsim`` simulations of
   ``body`` on every usable CPU (allocating one takes ~0.1 s per 1 000 simulations)."""
   key = (id(body.mj_model), int(nsim))
   ref = _BATCHES.get(key)
@@ -131,7 +131,7 @@ def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
                          backend: str = "mjx") -> dict[str, np.ndarray]:
   """``B`` closed-loop rollouts in chunks of ``chunk`` on ``backend``.
 
-  Arguments and result as :func:`mjx_musc.simulate.batch_rollout_chunks`. With
+  Arguments and result as :func:`mjx_musc.sim.simulate.batch_rollout_chunks`. With
   ``backend="c"``, :func:`chunk_for` simulations are stepped together on the CPU threads
   (the last chunk is not padded), ``time_chunk`` and ``devices`` have no effect
   (only keyframe-rate signals are kept, in host memory) and ``keep`` only checks names:
@@ -145,7 +145,7 @@ def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
 
   Raises:
     ConfigError: for a bad backend, inputs of the wrong shape, or (``c``) a model the
-      C path does not step as MJX does (:func:`mjx_musc.reference.check_c_support`).
+      C path does not step as MJX does (:func:`mjx_musc.sim.reference.check_c_support`).
   """
   if backend not in BACKENDS:
     raise ConfigError(f"backend: {backend!r} is not one of {', '.join(BACKENDS)}"
@@ -163,10 +163,10 @@ def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
 
 
 def recording(signals: dict[str, np.ndarray]) -> simulate.Recording:
-  """A :class:`~mjx_musc.simulate.Recording` of all signals from a
+  """A :class:`~mjx_musc.sim.simulate.Recording` of all signals from a
   :func:`batch_rollout_chunks` result with ``keep=ALL_SIGNALS``."""
   return simulate.Recording(**{k: signals[k] for k in ALL_SIGNALS})
 
 
-#: Every :class:`~mjx_musc.simulate.Recording` field.
+#: Every :class:`~mjx_musc.sim.simulate.Recording` field.
 ALL_SIGNALS: tuple[str, ...] = tuple(simulate.Recording.__dataclass_fields__)

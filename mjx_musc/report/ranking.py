@@ -7,10 +7,10 @@ Two methods tie when
   table's precision; or
 * they are adjacent in that order and the 95 % Student-t interval of their paired
   difference ``E_a − E_b`` over the same teachings includes 0 (the data do not tell them
-  apart; :func:`mjx_musc.stats.paired_ci_includes_zero`).
+  apart; :func:`mjx_musc.report.stats.paired_ci_includes_zero`).
 
 Ties are transitive (a chain of ties is one group, ranked by its best member). Rankings
-then read ``ALL ≈ W-HS > …`` (:func:`mjx_musc.comparison.ranking`).
+then read ``ALL ≈ W-HS > …`` (:func:`mjx_musc.runners.comparison.ranking`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from collections.abc import Collection, Mapping, Sequence
 
 import numpy as np
 
-from mjx_musc import compensation
+from mjx_musc.protocol import compensation
 
 
 def identical_commands(methods: Sequence[compensation.Method],

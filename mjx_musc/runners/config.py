@@ -6,7 +6,7 @@ the frozen-shape dataclass :class:`DemoConfig` with :func:`to_dataclass`, which 
 unknown keys (suggesting the closest valid one) and wrong types, naming the full dotted
 key. Range checks that need no model (``experiment.n_scenarios > 0`` …) are in
 :func:`validate_demo`; checks that need the MJCF (muscle names, sites) happen when the
-body loads (:func:`mjx_musc.body.load_body`).
+body loads (:func:`mjx_musc.sim.body.load_body`).
 
 The schema is validated manually after composition rather than registered with Hydra's
 ``ConfigStore``: the messages are ours (with suggestions), and the YAML files stay the
@@ -15,7 +15,7 @@ the dataclass defaults agree).
 
 From a notebook::
 
-  from mjx_musc.config import load_config
+  from mjx_musc.runners.config import load_config
   cfg = load_config(["experiment.n_scenarios=4", "realism=off"])
 """
 
@@ -32,17 +32,17 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from mjx_musc.body import BodyConfig
+from mjx_musc.sim.body import BodyConfig
 from mjx_musc.errors import ConfigError
 from mjx_musc.schema import is_union, plain, suggest, to_dataclass
-from mjx_musc.mae import MAEConfig
-from mjx_musc.params import BACKEND_CHOICES, ControllerConfig, RealismConfig
+from mjx_musc.model.mae import MAEConfig
+from mjx_musc.sim.params import BACKEND_CHOICES, ControllerConfig, RealismConfig
 
 T = TypeVar("T")
 
 def _config_dir() -> pathlib.Path:
-  checkout = pathlib.Path(__file__).resolve().parents[1] / "configs"
-  packaged = pathlib.Path(__file__).resolve().parent / "conf"  # a wheel, if it ships them
+  checkout = pathlib.Path(__file__).resolve().parents[2] / "configs"
+  packaged = pathlib.Path(__file__).resolve().parents[1] / "conf"  # a wheel, if it ships them
   return checkout if checkout.is_dir() or not packaged.is_dir() else packaged
 
 
@@ -99,7 +99,7 @@ class RunDirConfig:
       there is an error), a partial one is emptied and run again
       (:func:`mjx_musc.runs.completed_run`, :func:`mjx_musc.runs.prepare_run_dir`).
     physics_check: ``fail`` (a run whose physics check fails stops, exit 3:
-      :mod:`mjx_musc.sanity`) or ``warn`` (it goes on, the failure printed and in
+      :mod:`mjx_musc.report.sanity`) or ``warn`` (it goes on, the failure printed and in
       ``metrics.json``; e.g. a deliberately poor body model in a plumbing test).
   """
 
@@ -118,7 +118,7 @@ class _RunConfigBase:
   controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
   realism: RealismConfig = dataclasses.field(default_factory=RealismConfig)
   run: RunDirConfig = dataclasses.field(default_factory=RunDirConfig)
-  #: The engine of every forward rollout (:mod:`mjx_musc.rollouts`): ``mjx``, ``c`` (C
+  #: The engine of every forward rollout (:mod:`mjx_musc.sim.rollouts`): ``mjx``, ``c`` (C
   #: MuJoCo on every CPU core) or ``auto`` (``c`` where JAX runs on the CPU, else ``mjx``).
   backend: str = "auto"
 
@@ -132,7 +132,7 @@ class DemoConfig(_RunConfigBase):
 
 @dataclasses.dataclass
 class MAEDataConfig:
-  """Training data of the MAE (:func:`mjx_musc.datasets.collect`).
+  """Training data of the MAE (:func:`mjx_musc.model.datasets.collect`).
 
   Attributes:
     n_scenarios: rollouts of random keyframed motions with pushes and rest phases.
@@ -165,7 +165,7 @@ class MAEDataConfig:
 
 @dataclasses.dataclass
 class MAECtrlConfig:
-  """Closed-loop check of CTRL (:func:`mjx_musc.body_model.ctrl` through the MAE).
+  """Closed-loop check of CTRL (:func:`mjx_musc.model.body_model.ctrl` through the MAE).
 
   Attributes:
     n_postures: random reachable targets ``θ_ref``.
@@ -186,7 +186,7 @@ class MAECtrlConfig:
 
 @dataclasses.dataclass
 class MAEOnlineConfig:
-  """Online update after the elastic elements degrade (:func:`mjx_musc.mae.online_update`).
+  """Online update after the elastic elements degrade (:func:`mjx_musc.model.mae.online_update`).
 
   Attributes:
     enabled: run this stage.
@@ -242,7 +242,7 @@ class MAERunConfig(_RunConfigBase):
 @dataclasses.dataclass
 class MotionConfig:
   """The original motion: waypoints joined by minimum-jerk segments
-  (:func:`mjx_musc.teaching.scripted_motion`).
+  (:func:`mjx_musc.protocol.teaching.scripted_motion`).
 
   Attributes:
     duration: length of the motion, s (``duration / controller.keyframe_period``
@@ -264,7 +264,7 @@ class MotionConfig:
 @dataclasses.dataclass
 class TeachingConfig:
   """The simulated human's pushes during teaching (one random draw per teaching;
-  :func:`mjx_musc.human.sample_push_profile`).
+  :func:`mjx_musc.sim.human.sample_push_profile`).
 
   Attributes:
     max_force: largest mean force of a push, N (norm uniform in ``[0, max_force]``,
@@ -284,7 +284,7 @@ class TeachingConfig:
 
 @dataclasses.dataclass
 class CtrlSolveConfig:
-  """CTRL's tension solve (:func:`mjx_musc.body_model.tension_solve`).
+  """CTRL's tension solve (:func:`mjx_musc.model.body_model.tension_solve`).
 
   Attributes:
     f_min: lower tension bound, N.
@@ -301,7 +301,7 @@ class CtrlSolveConfig:
 
 @dataclasses.dataclass
 class OracleConfig:
-  """The ORACLE (:mod:`mjx_musc.oracle`): ``Δl`` found by gradient descent through the
+  """The ORACLE (:mod:`mjx_musc.protocol.oracle`): ``Δl`` found by gradient descent through the
   differentiable reproduction with the hidden ``θ_data`` — the lower bound of muscle-length
   replay, reported beside the methods.
 
@@ -322,7 +322,7 @@ class OracleConfig:
 
 @dataclasses.dataclass
 class DemonstrationsConfig:
-  """Multi-demonstration reproduction (:mod:`mjx_musc.demonstrations`, the paper's future
+  """Multi-demonstration reproduction (:mod:`mjx_musc.protocol.demonstrations`, the paper's future
   work): each of ``n_corrections`` corrections is taught ``max(counts)`` times, each time
   with the human's force, direction and timing jittered and fresh load-cell noise; the
   first ``D`` demonstrations are combined into one compensation for every ``D`` in
@@ -375,7 +375,7 @@ class ComparisonExperimentConfig:
     name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
     seed: PRNG seed of the pushes, the load-cell noise (and the MAE's data).
     n_teachings: ``N`` random teachings (each taught with every limiter setting).
-    methods: compensation methods (:data:`mjx_musc.compensation.METHODS`).
+    methods: compensation methods (:data:`mjx_musc.protocol.compensation.METHODS`).
     limiter: tension-limiter settings of the teachings (``f_max`` etc. from
       ``controller.limiter``); reproductions run with the limiter off.
     body_model: ``mae`` (trained or loaded, ``mae``) or ``exact`` (the nominal analytic
@@ -439,7 +439,7 @@ def _default_axes() -> dict[str, Any]:
 
 @dataclasses.dataclass
 class SweepExperimentConfig(ComparisonExperimentConfig):
-  """A parameter sweep of the comparison experiment (:mod:`mjx_musc.sweep`).
+  """A parameter sweep of the comparison experiment (:mod:`mjx_musc.runners.sweep`).
 
   Every point replays the comparison (same motion, pushes and noise draws, the body
   model trained once on the base config or loaded) with its parameter values; all points
@@ -494,7 +494,7 @@ class TaskPathConfig:
 
 @dataclasses.dataclass
 class IKConfig:
-  """Damped-least-squares IK of the path (:func:`mjx_musc.ik.solve_ik`).
+  """Damped-least-squares IK of the path (:func:`mjx_musc.protocol.ik.solve_ik`).
 
   Attributes:
     sites: sites placed on the path; the first is the tool, the others hold it in an
@@ -522,7 +522,7 @@ class IKConfig:
 @dataclasses.dataclass
 class GuideConfig:
   """The simulated human's guidance during teaching: an impedance hand at
-  ``body.force_site`` pulling it toward a modified path (:class:`mjx_musc.human.ImpedanceHand`).
+  ``body.force_site`` pulling it toward a modified path (:class:`mjx_musc.sim.human.ImpedanceHand`).
 
   Attributes:
     shape: ``press``: the planned path pushed ``depth`` beyond the surface along
@@ -576,7 +576,7 @@ class VariationConfig:
 
 @dataclasses.dataclass
 class VideoConfig:
-  """Rendered image sequences (:mod:`mjx_musc.render`, MuJoCo's offscreen renderer).
+  """Rendered image sequences (:mod:`mjx_musc.report.render`, MuJoCo's offscreen renderer).
 
   Attributes:
     enabled: render (skipped with a message where no OpenGL backend is available).
@@ -606,14 +606,14 @@ class VideoConfig:
 
 @dataclasses.dataclass
 class TaskExperimentConfig:
-  """A task experiment (paper §IV-C box wiping, §IV-D drawing; :mod:`mjx_musc.tasks`).
+  """A task experiment (paper §IV-C box wiping, §IV-D drawing; :mod:`mjx_musc.protocol.tasks`).
 
   Attributes:
     kind: ``wiping`` or ``drawing``.
     name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
     seed: PRNG seed of the variations, the load-cell noise (and the MAE's data).
     n_variations: random variations (object pose, guidance stiffness and depth, noise).
-    methods: compensation methods (:data:`mjx_musc.compensation.METHODS`).
+    methods: compensation methods (:data:`mjx_musc.protocol.compensation.METHODS`).
     masked_methods: methods also reproduced with ``masked_muscles`` left out of the
       compensation (rows ``<method>-mask``; the paper left two elbow muscles out).
     masked_muscles: the muscles those rows leave out.
@@ -677,12 +677,12 @@ SCHEMAS: dict[str, type] = {"demo": DemoConfig, "mae": MAERunConfig,
                             "comparison": ComparisonRunConfig, "sweep": SweepRunConfig,
                             "wiping": TaskRunConfig, "drawing": TaskRunConfig}
 #: ``experiment.kind`` → ``module:function`` that runs it (imported when used).
-RUNNERS: dict[str, str] = {"demo": "mjx_musc.demo:run_demo",
-                           "mae": "mjx_musc.mae_experiment:run_mae",
-                           "comparison": "mjx_musc.comparison:run_comparison",
-                           "sweep": "mjx_musc.sweep:run_sweep",
-                           "wiping": "mjx_musc.tasks:run_task",
-                           "drawing": "mjx_musc.tasks:run_task"}
+RUNNERS: dict[str, str] = {"demo": "mjx_musc.runners.demo:run_demo",
+                           "mae": "mjx_musc.runners.mae:run_mae",
+                           "comparison": "mjx_musc.runners.comparison:run_comparison",
+                           "sweep": "mjx_musc.runners.sweep:run_sweep",
+                           "wiping": "mjx_musc.protocol.tasks:run_task",
+                           "drawing": "mjx_musc.protocol.tasks:run_task"}
 
 
 _OVERRIDE_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
@@ -909,7 +909,7 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   Raises:
     ConfigError: naming the field.
   """
-  from mjx_musc.compensation import get_methods
+  from mjx_musc.protocol.compensation import get_methods
 
   _check_common(cfg)
   e = cfg.experiment
@@ -958,7 +958,7 @@ def _check_oracle(e: ComparisonExperimentConfig) -> None:
 
 
 def _check_demonstrations(e: ComparisonExperimentConfig) -> None:
-  from mjx_musc.compensation import get_methods
+  from mjx_musc.protocol.compensation import get_methods
 
   d = e.demonstrations
   if not d.enabled:
@@ -1060,12 +1060,12 @@ def validate_task(cfg: TaskRunConfig) -> TaskRunConfig:
   """Range checks of a task config that need no model; returns ``cfg``.
 
   Names (sites, the object, muscles) and reachability are checked against the scene
-  when it loads (:func:`mjx_musc.tasks.load_task`).
+  when it loads (:func:`mjx_musc.protocol.tasks.load_task`).
 
   Raises:
     ConfigError: naming the field.
   """
-  from mjx_musc.compensation import get_methods
+  from mjx_musc.protocol.compensation import get_methods
 
   _check_common(cfg)
   e = cfg.experiment
