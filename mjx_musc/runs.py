@@ -490,19 +490,3 @@ def sweep_jobs(sweep_dir: str | os.PathLike) -> list[SweepJob]:
   return sorted(out, key=key)
 
 
-def load_recording(path: str | os.PathLike):
-  """A :class:`~mjx_musc.sim.simulate.Recording` of NumPy arrays from a ``recording.npz``.
-
-  ``path`` may be the file or its run directory.
-  """
-  from mjx_musc.sim.simulate import Recording
-
-  path = pathlib.Path(path)
-  if path.is_dir():
-    path = path / "recording.npz"
-  arrays = load_npz(path)
-  names = list(Recording.__dataclass_fields__)
-  missing = [n for n in names if n not in arrays]
-  if missing:
-    raise ValueError(f"{path}: not a recording (missing {missing})")
-  return Recording(**{n: arrays[n] for n in names})

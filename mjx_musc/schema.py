@@ -176,3 +176,11 @@ def to_dataclass(cls: type[T], node: Any, prefix: str = "") -> T:
     return cls(**kwargs)
   except ConfigError as e:  # a dataclass that validates itself (e.g. MAEConfig)
     raise ConfigError(f"{prefix}: {e}" if prefix else str(e)) from None
+
+
+def get_value(cfg: Any, key: str) -> Any:
+  """The value of a dotted ``key`` of a config dataclass."""
+  node = cfg
+  for part in key.split("."):
+    node = getattr(node, part)
+  return node

@@ -33,8 +33,7 @@
 # `mjx_musc.report.analysis`.
 
 # %%
-from mjx_musc.report import analysis
-from mjx_musc.runners import comparison
+from mjx_musc.report import analysis, tables
 
 RUN_DIR = analysis.run_from_env("MJX_MUSC_RUN", "comparison")
 TEACHING = 0  # the teaching inspected in section 3 (0 .. n_teachings − 1)
@@ -52,7 +51,7 @@ print(f"{run.n_teachings} teachings × limiter {run.limiter_labels} × {len(run.
       f"{exp.motion.duration:g} s motion ({run.time.size} keyframes), body model "
       f"{exp.body_model}, {run.metrics['backend']} ({run.metrics['device']})")
 print()
-print(comparison.format_table(run.table))
+print(tables.format_table(run.table))
 for label, order in run.metrics["ranking"].items():
   print(f"limiter {label}: {order}")
 if run.metrics["excluded_teachings"]:

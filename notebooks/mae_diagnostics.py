@@ -26,7 +26,7 @@
 #
 # The truth at a posture is the body holding it at rest: exact-model CTRL tensions that
 # balance gravity (co-contraction `F_MIN`) and the motor-side lengths at those tensions,
-# `l = L(θ) − g⁻¹(f)` (`analysis.static_samples`, through
+# `l = L(θ) − g⁻¹(f)` (`mae_analysis.static_samples`, through
 # `scenarios.batch_posture_commands`). Sections:
 #
 # 1. the checkpoint and its training curves;
@@ -47,7 +47,7 @@ import os
 import jax
 
 from mjx_musc.model import datasets, mae, scenarios
-from mjx_musc.report import analysis
+from mjx_musc.report import analysis, mae_analysis
 from mjx_musc.runners import mae as mae_experiment
 from mjx_musc.runners.demo import enable_compilation_cache
 
@@ -66,7 +66,7 @@ print(f"run: {RUN_DIR}\nfigures: {FIGURES}")
 # ## 1. The checkpoint
 
 # %%
-m = analysis.load_run_mae(RUN_DIR)
+m = mae_analysis.load_run_mae(RUN_DIR)
 model, body = m.model, m.body
 cfg = model.config
 print(f"checkpoint: {m.checkpoint}")
@@ -92,13 +92,13 @@ train = (datasets.load_dataset(run_dir / "data_train.npz")
          if (run_dir / "data_train.npz").is_file() else None)
 grids = {}
 for jx, jy in JOINT_PAIRS:
-  grid = analysis.workspace_grid(model, body, m.params, (jx, jy), GRID, at=AT, f_min=F_MIN)
+  grid = mae_analysis.workspace_grid(model, body, m.params, (jx, jy), GRID, at=AT, f_min=F_MIN)
   grids[f"{jx}_{jy}"] = grid
   s = grid.errors.summary()
   print(f"{jx} × {jy}: EST {s['est_norm_mean_deg']:.2f}° mean norm "
         f"(max {grid.est_map.max():.2f}°), h_l {s['h_l_mean_mm']:.3f} mm, "
         f"h_f {s['h_f_mean_N']:.2f} N")
-heat = {f"workspace_{k}": analysis.workspace_figure(
+heat = {f"workspace_{k}": mae_analysis.workspace_figure(
     g, samples=None if train is None else train.theta) for k, g in grids.items()}
 analysis.show(heat)
 saved += analysis.save_figures(heat, FIGURES, prefix="mae_")
@@ -111,13 +111,13 @@ saved += analysis.save_figures(heat, FIGURES, prefix="mae_")
 
 # %%
 thetas = scenarios.random_postures(jax.random.PRNGKey(SEED), body, N_RANDOM)
-held = analysis.static_samples(body, m.params, thetas, f_min=F_MIN)
-random_errors = analysis.mae_errors(model, held)
+held = mae_analysis.static_samples(body, m.params, thetas, f_min=F_MIN)
+random_errors = mae_analysis.mae_errors(model, held)
 ev = mae.evaluate(model, held)
 print({k: round(v, 3) for k, v in random_errors.summary().items()})
 print("EST per joint (mean / p95 deg):", {j: (round(v["mean_deg"], 2), round(v["p95_deg"], 2))
                                           for j, v in ev["est_per_joint"].items()})
-by_joint = {"est_by_joint_random": analysis.error_by_joint_figure(
+by_joint = {"est_by_joint_random": mae_analysis.error_by_joint_figure(
     random_errors, body.spec.joint_names,
     title=f"EST error of {N_RANDOM} random held postures against each joint angle")}
 analysis.show(by_joint)
@@ -133,9 +133,9 @@ saved += analysis.save_figures(by_joint, FIGURES, prefix="mae_")
 # %%
 if (run_dir / "data_test.npz").is_file():
   test = datasets.load_dataset(run_dir / "data_test.npz")
-  test_errors = analysis.mae_errors(model, test)
+  test_errors = mae_analysis.mae_errors(model, test)
   print({k: round(v, 3) for k, v in test_errors.summary().items()})
-  held_out = {"est_by_joint_test": analysis.error_by_joint_figure(
+  held_out = {"est_by_joint_test": mae_analysis.error_by_joint_figure(
       test_errors, body.spec.joint_names,
       title=f"EST error on {len(test)} held-out rollout samples against each joint angle")}
   analysis.show(held_out)

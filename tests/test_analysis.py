@@ -2,7 +2,7 @@
 
 Run directories here are synthetic and tiny (2 limiter settings × 3 teachings × 2 methods
 × 4 keyframes; a 2 × 3 sweep grid), written with the run code's own table functions
-(``comparison.e_table``, ``sweep.sweep_table``) and real configs; the workspace tests use
+(``tables.e_table``, ``tables.sweep_table``) and real configs; the workspace tests use
 a freshly initialised MAE on the default arm and the chunked posture-commands program the
 data-set tests compile too.
 """
@@ -21,8 +21,9 @@ from matplotlib.figure import Figure
 
 from mjx_musc import batching, runs
 from mjx_musc.model import datasets, mae
-from mjx_musc.report import analysis
-from mjx_musc.runners import comparison, sweep
+from mjx_musc.protocol import compensation
+from mjx_musc.report import analysis, mae_analysis, tables
+from mjx_musc.runners import sweep
 from mjx_musc.runners.config import load_config, to_yaml
 from mjx_musc.errors import ConfigError
 from mjx_musc.sim.params import RealismConfig, sim_params
@@ -48,15 +49,15 @@ def cmp_run(tmp_path_factory) -> pathlib.Path:
   rng = np.random.default_rng(0)
   theta_data = rng.normal(size=(L, N, T, J)).astype(np.float32)
   theta_rep = theta_data[:, :, None] + 0.01 * rng.normal(size=(L, N, M, T, J)).astype(np.float32)
-  err = comparison.compensation.reproduction_error(theta_data[:, :, None], theta_rep)
+  err = compensation.reproduction_error(theta_data[:, :, None], theta_rep)
   E, per_joint, series = (np.asarray(x) for x in (err.E, err.per_joint, err.series))
   valid = np.ones((L, N), bool)
   limiter = [False, True]
-  rows = comparison.e_table(E, METHODS, limiter, valid)
+  rows = tables.e_table(E, METHODS, limiter, valid)
   runs.write_csv(path / "E_table.csv", rows)
-  runs.write_csv(path / "E_paired.csv", comparison.paired_table(E, METHODS, limiter, valid))
+  runs.write_csv(path / "E_paired.csv", tables.paired_table(E, METHODS, limiter, valid))
   runs.write_csv(path / "E_per_teaching.csv", [
-      {"limiter": comparison.LIMITER_LABELS[limiter[li]], "teaching": n, "method": m,
+      {"limiter": tables.LIMITER_LABELS[limiter[li]], "teaching": n, "method": m,
        "E_deg": float(E[li, n, mi]), "finite": True, "max_push_n": 10.0 + n,
        "teaching_deviation_deg": 1.0,
        **{f"E_{j}_deg": float(per_joint[li, n, mi, k]) for k, j in enumerate(JOINTS)}}
@@ -99,7 +100,7 @@ def sweep_run(tmp_path_factory) -> pathlib.Path:
   points = sweep.sweep_points(axes)
   E = np.random.default_rng(1).uniform(1, 3, size=(len(points), 1, 3, 2)).astype(np.float32)
   valid = np.ones(E.shape[:3], bool)
-  rows = sweep.sweep_table(E, valid, METHODS, [True], points, [2, 3])
+  rows = tables.sweep_table(E, valid, METHODS, [True], points, [2, 3])
   runs.write_csv(path / "sweep.csv", rows)
   runs.save_npz(path / "E.npz", {
       "E": E, "E_per_joint": np.repeat(E[..., None], J, -1), "valid": valid,
@@ -208,7 +209,7 @@ def test_comparison_figures_draw_the_saved_numbers(cmp_run):
   assert "teaching 1" in figs["teaching_joint_angles"].get_suptitle()
   assert "teaching 2" in analysis.comparison_figures(run, 2)["teaching_joint_angles"].get_suptitle()
   # E against the teaching's magnitude D (from the saved arrays): limiter off and on.
-  D = comparison.deviation_deg(run.teaching["teaching_theta"], run.teaching["original_theta"])
+  D = tables.deviation_deg(run.teaching["teaching_theta"], run.teaching["original_theta"])
   off = figs["E_vs_deviation"].axes[0]
   np.testing.assert_allclose(off.collections[0].get_offsets()[:, 0], D[0], rtol=1e-6)
   with pytest.raises(ValueError, match="out of range"):
@@ -316,7 +317,7 @@ def tiny_mae(body) -> mae.MAEModel:
 
 def test_posture_grid(body):
   lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
-  thetas, x, y = analysis.posture_grid(body, ("shoulder_flex", 3), (3, 2),
+  thetas, x, y = mae_analysis.posture_grid(body, ("shoulder_flex", 3), (3, 2),
                                        at={"forearm_rot": 0.0})
   assert thetas.shape == (6, 5) and thetas.dtype == np.float32
   np.testing.assert_allclose(x, np.linspace(lo[0], hi[0], 3))
@@ -326,16 +327,16 @@ def test_posture_grid(body):
   np.testing.assert_allclose(grid[..., 4], lo[4], rtol=1e-6)  # at 0: low end
   np.testing.assert_allclose(grid[..., 1], 0.5 * (lo[1] + hi[1]), rtol=1e-6)  # mid-range
   with pytest.raises(ValueError, match="two different joints"):
-    analysis.posture_grid(body, (0, "shoulder_flex"))
+    mae_analysis.posture_grid(body, (0, "shoulder_flex"))
   with pytest.raises(ValueError, match="unknown joint 'wrist'"):
-    analysis.posture_grid(body, ("wrist", 0))
+    mae_analysis.posture_grid(body, ("wrist", 0))
 
 
 def test_static_samples_are_the_exact_held_posture(body, default_params):
-  thetas, _, _ = analysis.posture_grid(body, (0, 3), 2)
+  thetas, _, _ = mae_analysis.posture_grid(body, (0, 3), 2)
   params = default_params.replace(realism=default_params.realism.replace(
       sensor_bias=default_params.realism.sensor_bias + 2.0))  # the load cells read +2 N
-  ds = analysis.static_samples(body, params, thetas, f_min=25.0)
+  ds = mae_analysis.static_samples(body, params, thetas, f_min=25.0)
   assert len(ds) == 4 and ds.n_muscles == body.n_muscles and ds.n_joints == 5
   np.testing.assert_array_equal(ds.theta, thetas)
   f_true = ds.f - 2.0
@@ -347,7 +348,7 @@ def test_static_samples_are_the_exact_held_posture(body, default_params):
 
 
 def test_mae_errors_and_workspace_grid(body, default_params, tiny_mae, tmp_path):
-  grid = analysis.workspace_grid(tiny_mae, body, default_params, ("shoulder_flex", "elbow_flex"),
+  grid = mae_analysis.workspace_grid(tiny_mae, body, default_params, ("shoulder_flex", "elbow_flex"),
                                  (2, 3), at={"shoulder_rot": 0.25})
   assert grid.joints == ("shoulder_flex", "elbow_flex")
   assert grid.at["shoulder_rot"] == 0.25 and math.isnan(grid.at["elbow_flex"])
@@ -365,14 +366,14 @@ def test_mae_errors_and_workspace_grid(body, default_params, tiny_mae, tmp_path)
   assert s["n_samples"] == 6
   for key in ("est_mean_deg", "est_norm_mean_deg", "h_l_mean_mm", "h_f_mean_N"):
     assert s[key] == pytest.approx(ev[key], rel=1e-4), key
-  figs = {"ws": analysis.workspace_figure(grid, samples=d.theta),
-          "by": analysis.error_by_joint_figure(e, body.spec.joint_names, bins=2)}
+  figs = {"ws": mae_analysis.workspace_figure(grid, samples=d.theta),
+          "by": mae_analysis.error_by_joint_figure(e, body.spec.joint_names, bins=2)}
   assert len(figs["ws"].axes) == 6  # 3 maps + colour bars
   assert all(p.stat().st_size > 0 for p in analysis.save_figures(figs, tmp_path))
   small = datasets.Dataset(theta=d.theta[:, :2], f=d.f, l=d.l, scenario=d.scenario,
                            keyframe=d.keyframe, external_force=d.external_force)
   with pytest.raises(ConfigError, match="2 joints"):
-    analysis.mae_errors(tiny_mae, small)
+    mae_analysis.mae_errors(tiny_mae, small)
 
 
 def test_run_checkpoint_and_load_run_mae(tiny_mae, tmp_path):
@@ -381,18 +382,18 @@ def test_run_checkpoint_and_load_run_mae(tiny_mae, tmp_path):
   cfg = load_config(["experiment.n_teachings=2", "realism.sensor_bias=1.5"])
   (run / "config.yaml").write_text(to_yaml(cfg))
   mae.save_mae(run / "checkpoint", tiny_mae)
-  assert analysis.run_checkpoint(run) == run / "checkpoint"
-  assert analysis.run_checkpoint(run / "checkpoint") == run / "checkpoint"
+  assert mae_analysis.run_checkpoint(run) == run / "checkpoint"
+  assert mae_analysis.run_checkpoint(run / "checkpoint") == run / "checkpoint"
   user = tmp_path / "user"  # a run that loaded the checkpoint (experiment.mae.checkpoint)
   user.mkdir()
   (user / "metrics.json").write_text(json.dumps({"mae": {"checkpoint": str(run / "checkpoint")}}))
-  assert analysis.run_checkpoint(user) == run / "checkpoint"
+  assert mae_analysis.run_checkpoint(user) == run / "checkpoint"
   exact = tmp_path / "exact"
   exact.mkdir()
   (exact / "metrics.json").write_text("{}")
   with pytest.raises(ConfigError, match="body_model=exact"):
-    analysis.run_checkpoint(exact)
-  loaded = analysis.load_run_mae(run)
+    mae_analysis.run_checkpoint(exact)
+  loaded = mae_analysis.load_run_mae(run)
   assert loaded.checkpoint == run / "checkpoint" and loaded.config.experiment.n_teachings == 2
   np.testing.assert_allclose(np.asarray(loaded.params.realism.sensor_bias), 1.5)
   for a, b in zip(jax.tree.leaves(loaded.model.params), jax.tree.leaves(tiny_mae.params)):

@@ -44,7 +44,7 @@ def _check_run_dir(path: pathlib.Path, n_scenarios: int = 2, n_keyframes: int = 
     assert set(Recording.__dataclass_fields__) <= set(f.files)
     assert f["theta"].shape[:2] == (n_scenarios, n_keyframes)
     assert np.isfinite(f["tension"]).all()
-  rec = runs.load_recording(path)
+  rec = demo.load_recording(path)
   assert rec.tension.shape[:2] == (n_scenarios, n_keyframes)
   versions = json.loads((path / "versions.json").read_text())
   assert versions["jax"] == jax.__version__ and versions["mujoco"] and versions["device"]

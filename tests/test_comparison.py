@@ -19,7 +19,7 @@ import pytest
 
 from mjx_musc import cli, runs
 from mjx_musc.protocol import compensation
-from mjx_musc.report import stats
+from mjx_musc.report import ranking, stats, tables
 from mjx_musc.runners import comparison
 from mjx_musc.runners.config import ComparisonRunConfig, load_config, load_run_config
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
@@ -82,7 +82,7 @@ def test_mae_run_writes_everything(mae_run):
     per = list(csv.DictReader(f))
   assert len(per) == 2 * 4 * len(METHODS)
   with np.load(path / "teaching.npz", allow_pickle=False) as z:
-    D = comparison.deviation_deg(z["teaching_theta"], z["original_theta"])  # (L, N)
+    D = tables.deviation_deg(z["teaching_theta"], z["original_theta"])  # (L, N)
   assert D.shape == (2, 4) and (D > 0).all()
   for r in per:
     li = ["off", "on"].index(r["limiter"])
@@ -174,11 +174,11 @@ def test_nonfinite_teaching_left_out_and_named(tmp_path, monkeypatch):
 
 def test_mean_ci_is_the_student_t_interval():
   x = np.array([1.0, 2.0, 3.0, 4.0])
-  m, sd, lo, hi = comparison.mean_ci(x)
+  m, sd, lo, hi = stats.mean_ci(x)
   assert m == 2.5 and sd == pytest.approx(np.std(x, ddof=1))
   half = 3.182446305284263 * sd / 2.0  # t_{0.975, 3}
   assert lo == pytest.approx(m - half) and hi == pytest.approx(m + half)
-  assert np.isnan(comparison.mean_ci(np.array([2.0]))[2:]).all()
+  assert np.isnan(stats.mean_ci(np.array([2.0]))[2:]).all()
 
 
 def test_paired_ratio_ci_known_answers():
@@ -226,7 +226,7 @@ def test_linear_fit_is_ols_with_t_intervals():
 def test_e_table_ratio_cis_on_a_hand_made_table():
   ref = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
   E = np.stack([0.5 * ref, ref, 2.0 * ref], -1)[None]  # (L=1, N=5, M=3)
-  rows = comparison.e_table(E, ["ALL", "NONE", "THETA"], [True], np.ones((1, 5), bool))
+  rows = tables.e_table(E, ["ALL", "NONE", "THETA"], [True], np.ones((1, 5), bool))
   by = {r["method"]: r for r in rows}
   for m, c in (("ALL", 0.5), ("NONE", 1.0), ("THETA", 2.0)):
     r = by[m]
@@ -234,7 +234,7 @@ def test_e_table_ratio_cis_on_a_hand_made_table():
     assert r["ratio_none_lo"] == pytest.approx(c) and r["ratio_none_hi"] == pytest.approx(c)
     assert r["ratio_theta_lo"] == pytest.approx(c / 2) == r["ratio_theta_hi"]
   assert by["NONE"]["ratio_none_lo"] == by["NONE"]["ratio_none_hi"] == 1.0
-  text = comparison.format_table(rows)
+  text = tables.format_table(rows)
   assert "0.50 [0.50, 0.50]" in text and "median" in text.splitlines()[0]
 
 
@@ -249,16 +249,16 @@ def test_rankings_tie_pairs_the_paired_ci_does_not_separate():
   names = ["ALL", "W-H", "W-S", "NONE"]
   valid = np.ones((1, 12), bool)
   d = E[0, :, 1] - E[0, :, 0]
-  assert comparison.mean_ci(d)[2] < 0 < comparison.mean_ci(d)[3]
-  rows = comparison.e_table(E, names, [False], valid)
+  assert stats.mean_ci(d)[2] < 0 < stats.mean_ci(d)[3]
+  rows = tables.e_table(E, names, [False], valid)
   assert [r["rank"] for r in rows] == [1, 1, 3, 4]
-  assert comparison.ranking(rows, "off") == "ALL ≈ W-H > W-S > NONE"
+  assert tables.ranking(rows, "off") == "ALL ≈ W-H > W-S > NONE"
   # The same means with teachings that vary together: now separated.
   E2 = np.stack([base, base + 0.02, base + 1.0, base + 2.0], -1)[None]
-  assert comparison.ranking(comparison.e_table(E2, names, [False], valid), "off") == (
+  assert tables.ranking(tables.e_table(E2, names, [False], valid), "off") == (
       "ALL > W-H > W-S > NONE")
   # A tie is read only between neighbours in the order of means.
-  assert comparison.tie_ranks({"a": 1.0, "b": 2.0, "c": 3.0},
+  assert ranking.tie_ranks({"a": 1.0, "b": 2.0, "c": 3.0},
                               indistinct={frozenset({"a", "c"})}) == {"a": 1, "b": 2, "c": 3}
 
 
@@ -275,23 +275,23 @@ def test_rankings_mark_ties():
   valid = np.ones((1, 2), bool)
   identical = comparison.identical_commands(methods, terms, valid)
   assert identical == [{frozenset({"ALL", "W-HS"}), frozenset({"W-ES", "W-S"})}]
-  rows = comparison.e_table(E, names, [False], valid, identical=identical)
+  rows = tables.e_table(E, names, [False], valid, identical=identical)
   assert [r["rank"] for r in rows] == [1, 1, 3, 3, 5]
-  assert comparison.ranking(rows, "off") == "W-HS ≈ ALL > W-ES ≈ W-S > NONE"
+  assert tables.ranking(rows, "off") == "W-HS ≈ ALL > W-ES ≈ W-S > NONE"
   # Without the command pairs, only the printed means decide (the teachings are equal, so
   # every paired difference is constant and its CI excludes 0).
-  rows = comparison.e_table(E, names, [False], valid)
-  assert comparison.ranking(rows, "off") == "W-HS ≈ ALL > W-ES > W-S > NONE"
+  rows = tables.e_table(E, names, [False], valid)
+  assert tables.ranking(rows, "off") == "W-HS ≈ ALL > W-ES > W-S > NONE"
   # Identical commands tie even with another method between them (rounding): one group,
   # ranked by its best member.
-  ranks = comparison.tie_ranks({"ALL": 1.0, "W-HE": 1.2, "W-HS": 1.4, "NONE": 2.0},
+  ranks = ranking.tie_ranks({"ALL": 1.0, "W-HE": 1.2, "W-HS": 1.4, "NONE": 2.0},
                                {frozenset({"ALL", "W-HS"})})
   assert ranks == {"ALL": 1, "W-HS": 1, "W-HE": 3, "NONE": 4}
   rows = [{"limiter": "off", "method": m, "mean_deg": v, "rank": ranks[m]}
           for m, v in {"ALL": 1.0, "W-HE": 1.2, "W-HS": 1.4, "NONE": 2.0}.items()]
-  assert comparison.ranking(rows, "off") == "ALL ≈ W-HS > W-HE > NONE"
+  assert tables.ranking(rows, "off") == "ALL ≈ W-HS > W-HE > NONE"
   # Print-equal chains are one group; NaN ranks last.
-  assert comparison.tie_ranks({"a": 1.0001, "b": 1.0003, "c": 1.0004, "d": float("nan")}) == {
+  assert ranking.tie_ranks({"a": 1.0001, "b": 1.0003, "c": 1.0004, "d": float("nan")}) == {
       "a": 1, "b": 1, "c": 1, "d": 4}
   # A term that is nonzero on a kept teaching separates them; one on a dropped one does not.
   terms = terms.replace(delta_l_e=zeros.copy())
@@ -303,15 +303,15 @@ def test_rankings_mark_ties():
 def test_e_table_ranks_and_ratios_and_leaves_out_nonfinite():
   E = np.array([[[1.0, 2.0, 4.0], [1.0, 2.0, 4.0], [np.nan, 2.0, 4.0]]])  # (L=1, N=3, M=3)
   valid = np.array([[True, True, False]])
-  rows = comparison.e_table(E, ["ALL", "NONE", "THETA"], [False], valid)
+  rows = tables.e_table(E, ["ALL", "NONE", "THETA"], [False], valid)
   by = {r["method"]: r for r in rows}
   assert [by[m]["rank"] for m in ("ALL", "NONE", "THETA")] == [1, 2, 3]
   assert all(r["n"] == 2 for r in rows) and by["ALL"]["mean_deg"] == 1.0
   assert by["ALL"]["ratio_to_NONE"] == 0.5 and by["ALL"]["ratio_to_THETA"] == 0.25
-  assert comparison.ranking(rows, "off") == "ALL > NONE > THETA"
-  text = comparison.format_table(rows)
+  assert tables.ranking(rows, "off") == "ALL > NONE > THETA"
+  text = tables.format_table(rows)
   assert text.splitlines()[0].startswith("limiter") and "ALL" in text
-  paired = {r["method"]: r for r in comparison.paired_table(E, ["ALL", "NONE", "THETA"],
+  paired = {r["method"]: r for r in tables.paired_table(E, ["ALL", "NONE", "THETA"],
                                                             [False], valid)}
   assert set(paired) == {"NONE", "THETA"} and paired["NONE"]["mean_diff_deg"] == 1.0
   assert paired["THETA"]["reference_better_fraction"] == 1.0 and paired["NONE"]["n"] == 2

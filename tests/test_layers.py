@@ -72,3 +72,28 @@ def test_package_has_no_import_cycle():
   assert "mjx_musc.schema" in graph["mjx_musc.runners.config"]  # local imports are read too
   cycle = find_cycle(graph)
   assert cycle is None, " -> ".join(cycle)
+
+
+#: The layers, lowest first (docs/design.md §6.1): the package root holds the base modules
+#: (errors, schema, frames, batching, runs) and the entry point ``cli``.
+LAYERS = ("base", "sim", "model", "protocol", "report", "runners", "cli")
+
+
+def layer_of(module: str) -> str:
+  """The layer of a package module, read from its folder."""
+  parts = module.split(".")
+  if len(parts) == 2:
+    return "cli" if parts[1] == "cli" else "base"
+  return parts[1]
+
+
+def test_every_module_is_in_a_layer():
+  assert {layer_of(m) for m in import_graph()} <= set(LAYERS)
+
+
+def test_imports_go_one_way():
+  """A module imports only from its own layer or lower ones (local imports included)."""
+  rank = {name: i for i, name in enumerate(LAYERS)}
+  upward = [f"{m} -> {d}" for m, deps in sorted(import_graph().items()) for d in sorted(deps)
+            if rank[layer_of(d)] > rank[layer_of(m)]]
+  assert not upward, "\n".join(upward)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from mjx_musc import runs
+from mjx_musc.runners import demo
 from mjx_musc.errors import ConfigError
 from mjx_musc.sim.simulate import Recording
 
@@ -62,12 +63,12 @@ def test_recording_round_trip(tmp_path):
                 site_pos=(2, 3, 1, 3), contact_force=(2, 3, 0), external_force=(2, 3, 3))
   rec = Recording(**{k: rng.normal(size=s).astype(np.float32) for k, s in shapes.items()})
   runs.save_npz(tmp_path / "recording.npz", {k: getattr(rec, k) for k in shapes})
-  back = runs.load_recording(tmp_path)
+  back = demo.load_recording(tmp_path)
   for k in shapes:
     np.testing.assert_array_equal(getattr(back, k), getattr(rec, k))
   runs.save_npz(tmp_path / "other.npz", {"x": np.zeros(2)})
   with pytest.raises(ValueError, match="not a recording"):
-    runs.load_recording(tmp_path / "other.npz")
+    demo.load_recording(tmp_path / "other.npz")
 
 
 def test_json_and_csv(tmp_path):

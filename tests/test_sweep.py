@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from mjx_musc import runs
+from mjx_musc.report import tables
 from mjx_musc.runners import comparison, sweep
 from mjx_musc.runners.config import SweepRunConfig, load_config
 from mjx_musc.errors import ConfigError
@@ -133,14 +134,14 @@ def test_sweep_table_ratio_cis_and_ties():
   valid = np.ones(E.shape[:3], bool)
   names = ["ALL", "W-HS", "NONE"]
   points = [{"controller.stiffness": 5e4}, {"controller.stiffness": 1e5}]
-  rows = sweep.sweep_table(E, valid, names, [True], points, [4])
+  rows = tables.sweep_table(E, valid, names, [True], points, [4])
   rank = {(r["point"], r["method"]): r["rank"] for r in rows}
   assert [rank[(0, m)] for m in names] == [1, 1, 3]  # paired CI of W-HS − ALL includes 0
   assert [rank[(1, m)] for m in names] == [1, 2, 3]  # 0.1·E apart on every teaching
   r = next(r for r in rows if r["point"] == 1 and r["method"] == "W-HS")
   assert r["ratio_none_lo"] == pytest.approx(0.6) == r["ratio_none_hi"]
   same = [[{frozenset({"ALL", "W-HS"})}], [{frozenset({"ALL", "W-HS"})}]]
-  rows = sweep.sweep_table(E, valid, names, [True], points, [4], identical=same)
+  rows = tables.sweep_table(E, valid, names, [True], points, [4], identical=same)
   assert {r["rank"] for r in rows if r["method"] in ("ALL", "W-HS")} == {1}
 
 

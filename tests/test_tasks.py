@@ -15,6 +15,8 @@ import pytest
 
 from mjx_musc import cli, runs
 from mjx_musc.protocol import tasks
+from mjx_musc.report import tasks as task_report
+from mjx_musc.runners import tasks as task_runner
 from mjx_musc.runners.config import load_config, validate_task
 from mjx_musc.errors import ConfigError
 
@@ -34,7 +36,7 @@ DRAWING = ["experiment=drawing", *COMMON,
 
 
 def _run(overrides, tmp_path, name):
-  return tasks.run_task(load_config(overrides + [f"run.dir={tmp_path / name}"]), verbose=False)
+  return task_runner.run_task(load_config(overrides + [f"run.dir={tmp_path / name}"]), verbose=False)
 
 
 def _table(path):
@@ -137,7 +139,7 @@ def test_task_table_median_and_paired_ratio_cis():
   radius = np.full((4, 5), 40.0)
   E = np.c_[np.full((4, 2), np.nan), np.ones((4, 3))]
   valid = np.array([True, True, True, True])
-  rows = tasks.task_table({"path_error_mm": path, "circle_radius_mm": radius, "E_deg": E},
+  rows = task_report.task_table({"path_error_mm": path, "circle_radius_mm": radius, "E_deg": E},
                           names, valid)
   by = {(r["row"], r["metric"]): r for r in rows}
   r = by[("ALL", "path_error_mm")]
@@ -148,7 +150,7 @@ def test_task_table_median_and_paired_ratio_cis():
   assert by[("teaching", "path_error_mm")]["ratio_none_hi"] == 0.0
   assert np.isnan(by[("ALL", "circle_radius_mm")]["ratio_to_NONE"])  # no ratio for a radius
   assert ("original", "E_deg") not in by
-  md = tasks.task_table_markdown(rows, ["path_error_mm", "circle_radius_mm"])
+  md = task_report.task_table_markdown(rows, ["path_error_mm", "circle_radius_mm"])
   assert "0.50 [0.50, 0.50]" in md and "circle_radius_mm" not in md.split("ratio to")[1]
 
 
@@ -184,7 +186,7 @@ def test_wiping_misses_summary_on_known_values():
   values = {"contact_fraction": c, "mean_normal_force_n": 10 * c, "path_error_mm": 1 + c}
   valid = np.array([True, True, True, False])  # variation 3: non-finite, left out
   miss = valid & (c[:, 0] < 0.5)
-  out, lines = tasks._wiping_misses(values, names, valid, miss)
+  out, lines = task_runner._wiping_misses(values, names, valid, miss)
   assert out["n_variations"] == 4 and out["n_valid"] == 3
   assert out["original_misses_share"] == pytest.approx(2 / 3)
   assert out["original_misses"]["teaching_touches"] == 2

@@ -1,7 +1,7 @@
 """Analysis of saved runs, for the notebooks in ``notebooks/`` (and any script).
 
 Everything a notebook computes lives here, typed, documented and tested; the notebooks
-only choose inputs and show what these functions return. Three groups:
+only choose inputs and show what these functions return. Two groups here:
 
 * **Loading** — :func:`load_comparison` and :func:`load_sweep` read a complete run
   directory of ``mjx-musc`` (``experiment=comparison`` / ``experiment=sweep``) into a
@@ -9,19 +9,12 @@ only choose inputs and show what these functions return. Three groups:
   numbers) and arrays (:func:`mjx_musc.runs.load_npz`); :func:`latest_run` finds the newest
   complete run, :func:`run_from_env` the one an environment variable names.
 * **Figures of a run** — the paper's comparison figures redrawn from the saved arrays with
-  :mod:`mjx_musc.runners.comparison`'s own figure functions (:func:`comparison_figures`), one
+  :mod:`mjx_musc.report.figures` (the functions the comparison run uses) (:func:`comparison_figures`), one
   teaching in detail (:func:`teaching_figures`, :func:`compensation_terms_figure`), and a
   sweep's ``E`` against its axes (:func:`sweep_axis_figures`, through
-  :func:`mjx_musc.runners.sweep.e_against_axis_figure`), over two axes (:func:`e_heatmap_figure`)
+  :func:`mjx_musc.report.figures.e_against_axis_figure`), over two axes (:func:`e_heatmap_figure`)
   and against the number of teachings (:func:`e_vs_teachings_figure`).
-* **The MAE over the workspace** — :func:`load_run_mae` loads the MAE a run trained or
-  used; :func:`posture_grid` spans two joints (others fixed);
-  :func:`static_samples` gives the exact ``(f, l)`` of the body holding each posture
-  (exact-model CTRL, :func:`mjx_musc.model.scenarios.batch_posture_commands`), and
-  :func:`mae_errors` the errors of EST ``h_θ(f, l)``, ``h_l(θ, f)`` and ``h_f(θ, l)`` on
-  them (or on any data set, e.g. the run's held-out rollouts); :func:`workspace_grid` and
-  :func:`workspace_figure` make the heat maps, :func:`error_by_joint_figure` the errors
-  against each joint angle.
+* **The MAE over the workspace** — in :mod:`mjx_musc.report.mae_analysis`.
 
 Figures are :class:`matplotlib.figure.Figure` objects (no pyplot); :func:`show` displays
 them in Jupyter, :func:`save_figures` writes them (PNG) with
@@ -34,28 +27,37 @@ import csv
 import dataclasses
 import io
 import json
-import math
 import os
 import pathlib
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
+from omegaconf import DictConfig, OmegaConf
 
 from mjx_musc import runs
-from mjx_musc.model import mae, scenarios
-from mjx_musc.report import plotting
-from mjx_musc.runners import comparison, sweep
-from mjx_musc.sim.body import Body, load_body
-from mjx_musc.runners.config import load_run_config
-from mjx_musc.model.datasets import Dataset
+from mjx_musc.report import figures, plotting, ranking, tables
+from mjx_musc.schema import get_value
 from mjx_musc.errors import ConfigError
-from mjx_musc.sim.params import SimParams, sim_params
 
 LIMITER_NAMES = {"off": False, "on": True}
+
+
+def load_run_config(run_dir: str | os.PathLike) -> DictConfig:
+  """A run's ``config.yaml`` as a read-only OmegaConf node (attribute access:
+  ``cfg.experiment.n_teachings``).
+
+  The run directory is the interface between runners and reports: the file holds every
+  field resolved (the runner wrote it after validation), so reading it needs no runner's
+  schema. :func:`mjx_musc.runners.registry.load_run_config` gives the validated dataclass.
+  """
+  path = pathlib.Path(run_dir) / "config.yaml"
+  if not path.is_file():
+    raise ConfigError(f"{path}: not found")
+  cfg = OmegaConf.load(path)
+  OmegaConf.set_readonly(cfg, True)
+  return cfg
 
 
 # -------------------------------------------------------------------------- finding runs
@@ -195,7 +197,7 @@ class ComparisonRun:
 
   Attributes:
     path: the run directory.
-    config: its :class:`~mjx_musc.runners.config.ComparisonRunConfig` (``config.yaml``).
+    config: its ``config.yaml`` (:func:`load_run_config`).
     metrics: ``metrics.json``.
     table: ``E_table.csv`` rows (limiter × method: ``n``, ``mean_deg``, CIs, median,
       rank, ratios to NONE / THETA with their bootstrap CIs, ...).
@@ -229,7 +231,7 @@ class ComparisonRun:
 
   @property
   def limiter_labels(self) -> list[str]:
-    return [comparison.LIMITER_LABELS[on] for on in self.limiter]
+    return [tables.LIMITER_LABELS[on] for on in self.limiter]
 
   @property
   def joint_names(self) -> list[str]:
@@ -295,7 +297,7 @@ def limiter_index(run: ComparisonRun, limiter: str | bool | int) -> int:
   if isinstance(limiter, bool):
     if limiter not in run.limiter:
       raise ValueError(f"{run.path}: no teachings with the limiter "
-                       f"{comparison.LIMITER_LABELS[limiter]} (settings {run.limiter_labels})")
+                       f"{tables.LIMITER_LABELS[limiter]} (settings {run.limiter_labels})")
     return run.limiter.index(limiter)
   if not 0 <= int(limiter) < len(run.limiter):
     raise ValueError(f"limiter index {limiter} out of range 0..{len(run.limiter) - 1}")
@@ -331,20 +333,20 @@ def comparison_figures(run: ComparisonRun, teaching: int | None = None
   counts = "/".join(str(int(v.sum())) for v in valid)
   li = len(limiter) - 1
   show = [m for m in ("ALL", "NONE", "THETA") if m in names]
-  D = comparison.deviation_deg(run.teaching["teaching_theta"], run.teaching["original_theta"])
+  D = tables.deviation_deg(run.teaching["teaching_theta"], run.teaching["original_theta"])
   return {
-      "E_bars": comparison.e_bars_figure(run.table, names, limiter, counts),
-      "error_series_mean": comparison.error_series_figure(
+      "E_bars": figures.e_bars_figure(run.table, names, limiter, counts),
+      "error_series_mean": figures.error_series_figure(
           [series[i, valid[i]] for i in range(len(limiter))], names, limiter, period,
           band=True, title=f"|θ_data − θ_rep| per method, mean and 25–75 % band over "
           f"{counts} teachings"),
-      "error_series_teaching": comparison.error_series_figure(
+      "error_series_teaching": figures.error_series_figure(
           series[:, k], names, limiter, period, band=False,
           title=f"|θ_data − θ_rep| per method, teaching {k}"),
       "teaching_joint_angles": teaching_joint_angles_figure(run, k, li, methods=show),
-      "E_vs_deviation": comparison.deviation_figure(
+      "E_vs_deviation": figures.deviation_figure(
           run.reproduction["E"], D, names, limiter, valid,
-          comparison.deviation_fits(run.reproduction["E"], D, names, limiter, valid)),
+          tables.deviation_fits(run.reproduction["E"], D, names, limiter, valid)),
   }
 
 
@@ -359,7 +361,7 @@ def teaching_joint_angles_figure(run: ComparisonRun, teaching: int, limiter: str
   if unknown:
     raise ValueError(f"methods {unknown} not in the run (it compared {names})")
   rep = run.reproduction["theta_rep"]
-  return comparison.teaching_figure(
+  return figures.teaching_figure(
       run.teaching["theta_ref"], run.teaching["original_theta"][li],
       run.teaching["teaching_theta"][li, k], {m: rep[li, k, names.index(m)] for m in methods},
       run.joint_names, run.keyframe_period,
@@ -369,12 +371,12 @@ def teaching_joint_angles_figure(run: ComparisonRun, teaching: int, limiter: str
 def teaching_summary(run: ComparisonRun, teaching: int) -> list[dict[str, Any]]:
   """One teaching's rows of ``E_per_teaching.csv`` (limiter × method: ``E_deg``, the
   per-joint ``E``, the largest push, how far the teaching moved the arm), ranked (ties
-  share a rank: :func:`mjx_musc.runners.comparison.tie_ranks`)."""
+  share a rank: :func:`mjx_musc.report.ranking.tie_ranks`)."""
   k = _check_teaching(run, teaching)
   rows = select(run.per_teaching, teaching=k)
   for label in run.limiter_labels:
     block = [r for r in rows if r["limiter"] == label]
-    ranks = comparison.tie_ranks({r["method"]: r["E_deg"] for r in block})
+    ranks = ranking.tie_ranks({r["method"]: r["E_deg"] for r in block})
     for r in block:
       r["rank"] = ranks[r["method"]]  # ties (the same E to 3 decimals) share a rank
   return rows
@@ -397,7 +399,7 @@ def teaching_figures(run: ComparisonRun, teaching: int,
   label = f"teaching {k}, limiter {run.limiter_labels[li]}"
   figs = {
       "joint_angles": teaching_joint_angles_figure(run, k, li),
-      "error_series": comparison.error_series_figure(
+      "error_series": figures.error_series_figure(
           run.reproduction["E_series"][:, k], run.methods, run.limiter, run.keyframe_period,
           band=False, title=f"|θ_data − θ_rep| per method, teaching {k}"),
       "external_force": plotting.plot_external_force(
@@ -455,7 +457,7 @@ class SweepRun:
 
   Attributes:
     path: the run directory.
-    config: its :class:`~mjx_musc.runners.config.SweepRunConfig`.
+    config: its ``config.yaml`` (:func:`load_run_config`).
     metrics: ``metrics.json`` (``axes``, ``points``, timings, excluded teachings).
     rows: ``sweep.csv``: one row per point × number of teachings × limiter × method.
     points: ``P`` dicts ``{axis key: value}`` (``sweep_points.csv``; point ``p`` is
@@ -496,7 +498,7 @@ class SweepRun:
   @property
   def base(self) -> dict[str, float]:
     """Each axis's value in the base config (what the run's figures slice at)."""
-    return {k: float(sweep.get_value(self.config, k)) for k in self.axes}
+    return {k: float(get_value(self.config, k)) for k in self.axes}
 
 
 SWEEP_FILES = ("config.yaml", "metrics.json", "sweep.csv", "E.npz")
@@ -570,7 +572,7 @@ def sweep_axis_figures(run: SweepRun, at: Mapping[str, float] | None = None,
     n_teachings: statistics over the first ``n`` teachings (default all).
 
   Returns:
-    ``{axis: figure}`` by :func:`mjx_musc.runners.sweep.e_against_axis_figure`.
+    ``{axis: figure}`` by :func:`mjx_musc.report.figures.e_against_axis_figure`.
   """
   n = run.n_teachings if n_teachings is None else int(n_teachings)
   if n not in run.teaching_counts:
@@ -582,7 +584,7 @@ def sweep_axis_figures(run: SweepRun, at: Mapping[str, float] | None = None,
            else sorted(range(len(run.points)), key=lambda p: run.points[p][axis]))
     others = {k: run.points[ids[0]][k] for k in run.axes if k != axis}
     note = ", ".join(f"{k}={v:g}" for k, v in others.items()) or "one axis"
-    out[axis] = sweep.e_against_axis_figure(run.rows, axis, ids, run.points, run.methods,
+    out[axis] = figures.e_against_axis_figure(run.rows, axis, ids, run.points, run.methods,
                                             run.limiter, n, note)
   return out
 
@@ -663,331 +665,17 @@ def e_vs_teachings_figure(run: SweepRun, point: int, methods: Sequence[str] | No
   axes = fig.subplots(1, len(run.limiter), squeeze=False)[0]
   colors = plotting._colors(len(run.methods))
   for ax, on in zip(axes, run.limiter):
-    label = comparison.LIMITER_LABELS[on]
+    label = tables.LIMITER_LABELS[on]
     for m in methods:
       rows = sorted(select(run.rows, point=point, limiter=label, method=m),
                     key=lambda r: r["n_teachings"])
-      sweep._e_errorbar(ax, np.asarray(counts, float), rows,
+      figures.e_errorbar(ax, np.asarray(counts, float), rows,
                         colors[run.methods.index(m)], m)
     ax.set_xscale("log", base=2)
     ax.set_xticks(counts, [str(c) for c in counts])
-    sweep._label_panel(ax, label, "number of teachings n")
+    figures.label_panel(ax, label, "number of teachings n")
   values = ", ".join(f"{k}={v:g}" for k, v in run.points[point].items())
-  sweep._finish_e_figure(fig, axes, f"E over the first n teachings, point {point} ({values})")
-  return fig
-
-
-# ------------------------------------------------------------------- the MAE: loading
-
-
-def run_checkpoint(run_dir: str | os.PathLike) -> pathlib.Path:
-  """The MAE checkpoint of a run: its own ``checkpoint/`` (trained there), else the one
-  it loaded (``metrics.json``'s ``mae.checkpoint``), or the path itself if it is one.
-
-  Raises:
-    ConfigError: if the run used the exact body model (no MAE).
-  """
-  path = pathlib.Path(run_dir).expanduser().resolve()
-  if (path / mae.CONFIG_FILE).is_file():
-    return path
-  if (path / "checkpoint" / mae.CONFIG_FILE).is_file():
-    return path / "checkpoint"
-  metrics = path / "metrics.json"
-  if metrics.is_file():
-    used = json.loads(metrics.read_text(encoding="utf-8")).get("mae", {}).get("checkpoint")
-    if used:
-      return pathlib.Path(used).expanduser()
-  raise ConfigError(f"{path}: neither an MAE checkpoint nor a run with one (a run with "
-                    "experiment.body_model=exact has none)")
-
-
-@dataclasses.dataclass(frozen=True)
-class RunMAE:
-  """The MAE of a run and what it needs (:func:`load_run_mae`).
-
-  Attributes:
-    model: the MAE.
-    checkpoint: where it was loaded from.
-    body: the run's body (``config.body``).
-    params: the run's simulated hardware, ``sim_params(body, controller, realism)``
-      (elastic elements and load-cell bias as the MAE's training data saw them).
-    config: the run's config (``None`` for a bare checkpoint: default body).
-  """
-
-  model: mae.MAEModel
-  checkpoint: pathlib.Path
-  body: Body
-  params: SimParams
-  config: Any
-
-
-def load_run_mae(run_dir: str | os.PathLike) -> RunMAE:
-  """Load a run's MAE (:func:`run_checkpoint`) with the run's body and hardware.
-
-  ``run_dir`` may be a comparison, sweep or MAE run directory, or a checkpoint directory
-  (then the default body and hardware).
-
-  Raises:
-    ConfigError: no checkpoint, or one of another body.
-  """
-  path = pathlib.Path(run_dir).expanduser().resolve()
-  ckpt = run_checkpoint(path)
-  cfg = load_run_config(path) if (path / "config.yaml").is_file() else None
-  body = load_body(cfg.body if cfg is not None else None)
-  params = (sim_params(body, cfg.controller, cfg.realism) if cfg is not None
-            else sim_params(body))
-  return RunMAE(model=mae.load_mae(ckpt, body=body), checkpoint=ckpt, body=body,
-                params=params, config=cfg)
-
-
-# --------------------------------------------------------------- the MAE: workspace
-
-
-def _joint(body: Body, joint: str | int) -> int:
-  names = list(body.spec.joint_names)
-  if isinstance(joint, str):
-    if joint not in names:
-      raise ValueError(f"unknown joint {joint!r}; the body's joints are {names}")
-    return names.index(joint)
-  if not 0 <= int(joint) < len(names):
-    raise ValueError(f"joint index {joint} out of range 0..{len(names) - 1}")
-  return int(joint)
-
-
-def posture_grid(body: Body, joints: tuple[str | int, str | int], n: int | tuple[int, int] = 21,
-                 at: Mapping[str | int, float] | None = None
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-  """Postures on a grid of two joints over the body's posture range, others fixed.
-
-  Args:
-    body: the body (its ``posture_low``/``posture_high`` range).
-    joints: the two joints ``(x, y)`` (names or indices) that span the grid.
-    n: grid points per joint (``(nx, ny)``, or one number for both).
-    at: the other joints' values as fractions of their range (0: low, 1: high; the
-      comparison's waypoint convention), by name or index; default 0.5 (mid-range).
-
-  Returns:
-    ``(thetas (ny·nx, J) rad, x (nx,) rad, y (ny,) rad)``; ``thetas`` row ``iy·nx + ix``
-    has joint ``x`` at ``x[ix]`` and joint ``y`` at ``y[iy]`` (``reshape(ny, nx, J)``).
-  """
-  jx, jy = (_joint(body, j) for j in joints)
-  if jx == jy:
-    raise ValueError(f"posture_grid: two different joints, got {joints}")
-  nx, ny = (n, n) if isinstance(n, int) else n
-  if min(nx, ny) < 1:
-    raise ValueError(f"posture_grid: n must be >= 1, got {n}")
-  lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
-  frac = np.full(lo.shape, 0.5)
-  for j, v in (at or {}).items():
-    frac[_joint(body, j)] = float(v)
-  base = lo + frac * (hi - lo)
-  x = np.linspace(lo[jx], hi[jx], nx)
-  y = np.linspace(lo[jy], hi[jy], ny)
-  thetas = np.broadcast_to(base, (ny, nx, lo.size)).copy()
-  thetas[:, :, jx] = x[None, :]
-  thetas[:, :, jy] = y[:, None]
-  return thetas.reshape(ny * nx, lo.size).astype(np.float32), x, y
-
-
-def static_samples(body: Body, params: SimParams, thetas: np.ndarray, *, f_min: float = 20.0
-                   ) -> Dataset:
-  """The body holding each posture at rest, exactly: ``(θ, f, l)`` without simulating.
-
-  For each ``θ`` the exact-model CTRL tensions ``f`` that balance gravity (co-contraction
-  ``f ≥ f_min``) and the motor-side lengths at those tensions, ``l = L(θ) − g⁻¹(f)``
-  (:func:`mjx_musc.model.scenarios.batch_posture_commands`: where stiffness control settles);
-  ``f`` as the load cells read it (``params``' bias, no noise). A held posture, as in
-  the MAE's training rollouts' rest phases, on any grid of postures.
-
-  Args:
-    body: the body.
-    params: the simulated hardware (its elastic elements give ``g⁻¹``).
-    thetas: ``(B, J)`` postures, rad.
-    f_min: co-contraction level, N.
-
-  Returns:
-    A :class:`~mjx_musc.model.datasets.Dataset` of ``B`` samples (one scenario each), so
-    :func:`mjx_musc.model.mae.evaluate` summarises the MAE on it.
-  """
-  thetas = np.asarray(thetas, np.float32)
-  _, l0, f_ref = jax.device_get(scenarios.batch_posture_commands(body, params, thetas, f_min))
-  f_meas = np.asarray(f_ref) + np.asarray(params.realism.sensor_bias)
-  idx = np.arange(thetas.shape[0], dtype=np.int32)
-  meta = {"source": "static exact-model CTRL (mjx_musc.report.analysis.static_samples)",
-          "muscle_names": list(body.spec.muscle_names),
-          "joint_names": list(body.spec.joint_names), "f_min": float(f_min)}
-  return Dataset(theta=thetas, f=f_meas.astype(np.float32), l=np.asarray(l0, np.float32),
-                 scenario=idx, keyframe=np.zeros_like(idx),
-                 external_force=np.zeros((thetas.shape[0], 3), np.float32), metadata=meta)
-
-
-@jax.jit
-def _predict_all(model: mae.MAEModel, theta: jax.Array, f: jax.Array, l: jax.Array
-                 ) -> tuple[jax.Array, jax.Array, jax.Array]:
-  return (mae.h_theta(model)(f, l), mae.h_l(model)(theta, f), mae.h_f(model)(theta, l))
-
-
-@dataclasses.dataclass(frozen=True)
-class MAEErrors:
-  """Per-sample errors of the MAE's derived functions (:func:`mae_errors`).
-
-  Attributes:
-    theta: ``(B, J)`` true postures, rad.
-    est: ``(B, J)`` EST error ``|h_θ(f, l) − θ|``, deg.
-    h_l: ``(B, n)`` ``|h_l(θ, f) − l|``, mm.
-    h_f: ``(B, n)`` ``|h_f(θ, l) − f|``, N.
-  """
-
-  theta: np.ndarray
-  est: np.ndarray
-  h_l: np.ndarray
-  h_f: np.ndarray
-
-  @property
-  def est_norm(self) -> np.ndarray:
-    """``(B,)`` ``‖h_θ(f, l) − θ‖₂`` over joints, deg (as ``E`` measures postures)."""
-    return np.linalg.norm(self.est, axis=-1)
-
-  def summary(self) -> dict[str, float]:
-    """Means and 95th percentiles (the units of :func:`mjx_musc.model.mae.evaluate`)."""
-    pct = lambda x: float(np.percentile(x, 95))
-    return {"n_samples": int(self.theta.shape[0]), "est_mean_deg": float(self.est.mean()),
-            "est_p95_deg": pct(self.est), "est_norm_mean_deg": float(self.est_norm.mean()),
-            "h_l_mean_mm": float(self.h_l.mean()), "h_l_p95_mm": pct(self.h_l),
-            "h_f_mean_N": float(self.h_f.mean()), "h_f_p95_N": pct(self.h_f)}
-
-
-def mae_errors(model: mae.MAEModel, data: Dataset) -> MAEErrors:
-  """Errors of EST, ``h_l`` and ``h_f`` on every sample of ``data`` (its ``θ, f, l``)."""
-  if data.n_joints != model.n_joints or data.n_muscles != model.n_muscles:
-    raise ConfigError(f"mae_errors: data of {data.n_joints} joints / {data.n_muscles} "
-                      f"muscles, the MAE has {model.n_joints} / {model.n_muscles}")
-  th, l, f = jax.device_get(_predict_all(model, jnp.asarray(data.theta), jnp.asarray(data.f),
-                                         jnp.asarray(data.l)))
-  return MAEErrors(theta=np.asarray(data.theta),
-                   est=np.rad2deg(np.abs(np.asarray(th) - data.theta)),
-                   h_l=1e3 * np.abs(np.asarray(l) - data.l), h_f=np.abs(np.asarray(f) - data.f))
-
-
-@dataclasses.dataclass(frozen=True)
-class WorkspaceGrid:
-  """The MAE's errors on a grid of two joints (:func:`workspace_grid`).
-
-  Attributes:
-    joints: ``(x, y)`` joint names.
-    x: ``(nx,)`` joint ``x`` values, deg.
-    y: ``(ny,)`` joint ``y`` values, deg.
-    data: the ``ny·nx`` exact samples (:func:`static_samples`).
-    errors: their errors (:func:`mae_errors`).
-    at: every joint's fixed value, fraction of its range (``x`` and ``y``: NaN).
-  """
-
-  joints: tuple[str, str]
-  x: np.ndarray
-  y: np.ndarray
-  data: Dataset
-  errors: MAEErrors
-  at: dict[str, float]
-
-  def map(self, values: np.ndarray) -> np.ndarray:
-    """Per-sample ``(ny·nx,)`` values as the grid ``(ny, nx)``."""
-    return np.asarray(values).reshape(self.y.size, self.x.size)
-
-  @property
-  def est_map(self) -> np.ndarray:
-    """``(ny, nx)`` ``‖h_θ(f, l) − θ‖₂``, deg."""
-    return self.map(self.errors.est_norm)
-
-  @property
-  def h_l_map(self) -> np.ndarray:
-    """``(ny, nx)`` mean over muscles of ``|h_l(θ, f) − l|``, mm."""
-    return self.map(self.errors.h_l.mean(-1))
-
-  @property
-  def h_f_map(self) -> np.ndarray:
-    """``(ny, nx)`` mean over muscles of ``|h_f(θ, l) − f|``, N."""
-    return self.map(self.errors.h_f.mean(-1))
-
-
-def workspace_grid(model: mae.MAEModel, body: Body, params: SimParams,
-                   joints: tuple[str | int, str | int], n: int | tuple[int, int] = 21, *,
-                   at: Mapping[str | int, float] | None = None, f_min: float = 20.0
-                   ) -> WorkspaceGrid:
-  """The MAE's EST, ``h_l`` and ``h_f`` errors on a grid of two joints' posture range.
-
-  The grid (:func:`posture_grid`) holds the other joints at ``at`` (fractions of their
-  range; default mid-range); the truth at every posture is the body holding it at rest
-  (:func:`static_samples`).
-  """
-  thetas, x, y = posture_grid(body, joints, n, at)
-  data = static_samples(body, params, thetas, f_min=f_min)
-  names = tuple(body.spec.joint_names[_joint(body, j)] for j in joints)
-  frac = {name: float("nan") if name in names else 0.5 for name in body.spec.joint_names}
-  for j, v in (at or {}).items():
-    name = body.spec.joint_names[_joint(body, j)]
-    if name not in names:
-      frac[name] = float(v)
-  return WorkspaceGrid(joints=(names[0], names[1]), x=np.rad2deg(x), y=np.rad2deg(y), data=data,
-                       errors=mae_errors(model, data), at=frac)
-
-
-def workspace_figure(grid: WorkspaceGrid, *, samples: np.ndarray | None = None,
-                     title: str = "") -> Figure:
-  """Heat maps of EST ``‖h_θ − θ‖`` (deg), mean ``|h_l − l|`` (mm) and mean ``|h_f − f|``
-  (N) over the grid's two joints.
-
-  ``samples`` ``(B, J)`` (rad; e.g. the MAE's training postures) are drawn as dots in the
-  two joints' plane — where the network has seen data, whatever the other joints were.
-  """
-  fig = Figure(figsize=(14, 4.2), layout="constrained")
-  axes = fig.subplots(1, 3)
-  jx, jy = grid.joints
-  names = list(grid.data.metadata.get("joint_names", []))
-  extent = (grid.x[0], grid.x[-1], grid.y[0], grid.y[-1])
-  panels = [(grid.est_map, "EST ‖h_θ(f, l) − θ‖ (deg)", "magma"),
-            (grid.h_l_map, "mean |h_l(θ, f) − l| (mm)", "viridis"),
-            (grid.h_f_map, "mean |h_f(θ, l) − f| (N)", "cividis")]
-  for ax, (values, label, cmap) in zip(axes, panels):
-    image = ax.imshow(values, origin="lower", aspect="auto", extent=extent, cmap=cmap,
-                      interpolation="nearest")
-    fig.colorbar(image, ax=ax, label=label)
-    if samples is not None and names:
-      s = np.rad2deg(np.asarray(samples))
-      ax.plot(s[:, names.index(jx)], s[:, names.index(jy)], ".", color="w", ms=2, alpha=0.5)
-      ax.set_xlim(extent[0], extent[1])
-      ax.set_ylim(extent[2], extent[3])
-    ax.set_xlabel(f"{jx} (deg)")
-    ax.set_ylabel(f"{jy} (deg)")
-    ax.set_title(label, fontsize="medium")
-  fixed = ", ".join(f"{k} {v:.2f}" for k, v in grid.at.items() if not math.isnan(v))
-  fig.suptitle(title or f"MAE error over {jx} × {jy} (others at fractions of their range: "
-               f"{fixed})", fontsize="medium")
-  return fig
-
-
-def error_by_joint_figure(errors: MAEErrors, joint_names: Sequence[str], *, bins: int = 10,
-                          title: str = "EST error against each joint angle") -> Figure:
-  """EST error ``‖h_θ − θ‖`` (deg) of every sample against each joint's angle: dots and
-  the mean per angle bin (where in each joint's range the MAE is worse)."""
-  nj = len(joint_names)
-  fig = Figure(figsize=(3.2 * nj, 3.2), layout="constrained")
-  axes = fig.subplots(1, nj, sharey=True, squeeze=False)[0]
-  err = errors.est_norm
-  deg = np.rad2deg(errors.theta)
-  for j, ax in enumerate(axes):
-    x = deg[:, j]
-    ax.plot(x, err, ".", ms=2, alpha=0.4, color="C0")
-    if x.max() > x.min():
-      edges = np.linspace(x.min(), x.max(), bins + 1)
-      which = np.clip(np.digitize(x, edges) - 1, 0, bins - 1)
-      mean = np.array([err[which == b].mean() if np.any(which == b) else np.nan
-                       for b in range(bins)])
-      ax.plot(0.5 * (edges[1:] + edges[:-1]), mean, "-o", ms=3, color="C3", label="bin mean")
-    ax.set_xlabel(f"{joint_names[j]} (deg)", fontsize="small")
-    ax.grid(alpha=0.3)
-  axes[0].set_ylabel("‖h_θ(f, l) − θ‖ (deg)")
-  axes[0].legend(fontsize="small")
-  fig.suptitle(title, fontsize="medium")
+  figures.finish_e_figure(fig, axes, f"E over the first n teachings, point {point} ({values})")
   return fig
 
 

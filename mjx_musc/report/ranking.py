@@ -10,7 +10,7 @@ Two methods tie when
   apart; :func:`mjx_musc.report.stats.paired_ci_includes_zero`).
 
 Ties are transitive (a chain of ties is one group, ranked by its best member). Rankings
-then read ``ALL ≈ W-HS > …`` (:func:`mjx_musc.runners.comparison.ranking`).
+then read ``ALL ≈ W-HS > …`` (:func:`mjx_musc.report.tables.ranking`).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ and on. This module joins those jobs into one table, one row per body model × p
 limiter setting:
 
 * ``deviation_deg``: the mean teaching magnitude ``D = mean_t ‖θ_data − θ_orig‖₂``
-  (:func:`mjx_musc.runners.comparison.deviation_deg`) over the point's kept teachings;
+  (:func:`mjx_musc.report.tables.deviation_deg`) over the point's kept teachings;
 * ``E_<method>``: the mean ``E`` of ALL, W-H, W-S, NONE, THETA;
 * ``all_theta``, ``all_none`` with ``_lo``/``_hi``: ``E_ALL / E_THETA`` and
   ``E_ALL / E_NONE`` with paired bootstrap 95 % intervals

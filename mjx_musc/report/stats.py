@@ -2,7 +2,7 @@
 straight-line fits.
 
 The lowest layer of the tables (NumPy and SciPy only): :mod:`mjx_musc.runners.comparison`,
-:mod:`mjx_musc.runners.sweep` and :mod:`mjx_musc.protocol.tasks` import from here, never the reverse.
+:mod:`mjx_musc.report.tables` and :mod:`mjx_musc.report.tasks` import from here, never the reverse.
 """
 
 from __future__ import annotations

@@ -37,7 +37,6 @@ from typing import Any
 
 import jax
 import numpy as np
-from matplotlib.figure import Figure
 
 from mjx_musc.model import mae, scenarios
 from mjx_musc.protocol import compensation, demonstrations, oracle, teaching
@@ -49,332 +48,22 @@ from mjx_musc.runners.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.runners.mae import train_body_model
 from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
-from mjx_musc.report.ranking import identical_commands, mean_order, tie_ranks
+from mjx_musc.report.ranking import identical_commands
+from mjx_musc.protocol.setup import load_checkpoint, muscle_mask
 from mjx_musc.runs import RunDir, completed_run
-from mjx_musc.report.stats import linear_fit, mean_ci, paired_ci_includes_zero, paired_ratio_ci
-
-LIMITER_LABELS = {False: "off", True: "on"}
-
+from mjx_musc.report.figures import (demonstrations_figure, deviation_figure, e_bars_figure,
+                                     error_series_figure, oracle_figure, teaching_figure)
+from mjx_musc.report.tables import (LIMITER_LABELS, deviation_deg, deviation_fits, e_table,
+                                    format_table, paired_table, ranking)
+from mjx_musc.report.stats import mean_ci
 
 # -------------------------------------------------------------------------- statistics
-
-
-def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], valid: np.ndarray,
-            *, empty_ok: bool = False, identical: Sequence[set[frozenset[str]]] | None = None,
-            n_resamples: int = 2000, seed: int = 0) -> list[dict[str, Any]]:
-  """Rows of the ``E`` table, one per limiter setting × method.
-
-  Args:
-    E: ``(L, N, M)`` reproduction errors, degrees.
-    methods: ``M`` method names.
-    limiter: ``L`` limiter settings.
-    valid: ``(L, N)`` teachings kept (finite in every method).
-    empty_ok: a limiter setting without any valid teaching gives rows with ``n = 0`` and
-      NaN statistics (a sweep point that failed) instead of an error.
-    identical: per limiter setting, pairs of methods with identical commands
-      (:func:`identical_commands`): tied whatever their means.
-    n_resamples, seed: of the paired bootstrap of the ratios
-      (:func:`mjx_musc.report.stats.paired_ratio_ci`; the same resampled teachings for every
-      method).
-
-  Returns:
-    Rows with ``limiter, method, n, mean_deg, std_deg, ci95_low_deg, ci95_high_deg,
-    median_deg, rank`` and, when NONE / THETA are compared, ``ratio_to_NONE,
-    ratio_none_lo, ratio_none_hi, ratio_to_THETA, ratio_theta_lo, ratio_theta_hi``: the
-    ratio of the means and its paired bootstrap 95 % interval over the kept teachings.
-    ``rank``: 1 = smallest mean within the limiter setting; ties share a rank
-    (:func:`tie_ranks`: identical commands, means equal to 3 decimals, or adjacent
-    methods whose paired difference's Student-t 95 % CI includes 0, as in
-    :func:`paired_table`).
-  """
-  rows = []
-  methods = list(methods)
-  for li, on in enumerate(limiter):
-    keep = valid[li]
-    X = np.asarray(E[li, keep], np.float64)  # (n, M)
-    if X.shape[0] == 0 and not empty_ok:
-      raise ConfigError("no finite teaching left to tabulate")
-    means = {}
-    block = []
-    for mi, name in enumerate(methods):
-      x = X[:, mi]
-      nan = float("nan")
-      m, sd, lo, hi = mean_ci(x) if x.size else (nan, nan, nan, nan)
-      means[name] = m
-      block.append({"limiter": LIMITER_LABELS[bool(on)], "method": name, "n": int(x.size),
-                    "mean_deg": m, "std_deg": sd, "ci95_low_deg": lo, "ci95_high_deg": hi,
-                    "median_deg": float(np.median(x)) if x.size else nan})
-    # Adjacent methods (in the order of means) whose paired difference is not resolved.
-    order = mean_order(means)
-    indistinct = {frozenset((a, b)) for a, b in zip(order, order[1:])
-                  if paired_ci_includes_zero(X[:, methods.index(a)], X[:, methods.index(b)])}
-    ranks = tie_ranks(means, identical[li] if identical is not None else set(),
-                      indistinct=indistinct)
-    cis = {ref: paired_ratio_ci(X, X[:, methods.index(ref)], n_resamples=n_resamples,
-                                seed=seed)
-           for ref in ("NONE", "THETA") if ref in means}
-    for mi, r in enumerate(block):
-      r["rank"] = ranks[r["method"]]
-      for ref, (lo, hi) in cis.items():
-        r[f"ratio_to_{ref}"] = r["mean_deg"] / means[ref] if means[ref] > 0 else float("nan")
-        r[f"ratio_{ref.lower()}_lo"] = float(lo[mi])
-        r[f"ratio_{ref.lower()}_hi"] = float(hi[mi])
-    rows += block
-  return rows
-
-
-def paired_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool],
-                 valid: np.ndarray, *, reference: str = "ALL") -> list[dict[str, Any]]:
-  """Paired differences ``E_method − E_reference`` over the same teachings.
-
-  Every method reproduces the same teachings (with the same reproduction noise), so the
-  per-teaching difference removes the spread between teachings that dominates the
-  independent CIs of :func:`e_table`.
-
-  Returns:
-    Rows with ``limiter, method, n, mean_diff_deg, ci95_low_deg, ci95_high_deg`` (Student
-    t) and ``reference_better_fraction`` (share of teachings where the reference's E is
-    smaller).
-  """
-  if reference not in methods:
-    return []
-  ref = list(methods).index(reference)
-  rows = []
-  for li, on in enumerate(limiter):
-    keep = valid[li]
-    for mi, name in enumerate(methods):
-      if mi == ref:
-        continue
-      d = E[li, keep, mi] - E[li, keep, ref]
-      m, _, lo, hi = mean_ci(d)
-      rows.append({"limiter": LIMITER_LABELS[bool(on)], "method": name,
-                   "reference": reference, "n": int(d.size), "mean_diff_deg": m,
-                   "ci95_low_deg": lo, "ci95_high_deg": hi,
-                   "reference_better_fraction": float(np.mean(d > 0))})
-  return rows
-
-
-def deviation_deg(theta_data: np.ndarray, original_theta: np.ndarray) -> np.ndarray:
-  """The teaching's magnitude ``D``: mean over keyframes of ``‖θ_data − θ_orig‖₂``, deg.
-
-  Args:
-    theta_data: ``(..., L, N, T, n_joints)`` the teachings, rad (a sweep: ``P`` first).
-    original_theta: ``(..., L, T, n_joints)`` the original motion (same limiter setting),
-      rad.
-
-  Returns:
-    ``(..., L, N)`` degrees.
-  """
-  diff = (np.asarray(theta_data, np.float64)
-          - np.asarray(original_theta, np.float64)[..., None, :, :])
-  return np.rad2deg(np.linalg.norm(diff, axis=-1)).mean(-1)
-
-
-def deviation_fits(E: np.ndarray, D: np.ndarray, methods: Sequence[str],
-                   limiter: Sequence[bool], valid: np.ndarray) -> dict[str, dict[str, Any]]:
-  """Per limiter setting and method, ``E = a + b·D`` over the kept teachings: ordinary
-  least squares with Student-t 95 % intervals of ``a`` and ``b``
-  (:func:`mjx_musc.report.stats.linear_fit`).
-
-  Args:
-    E: ``(L, N, M)`` degrees; D: ``(L, N)`` degrees (:func:`deviation_deg`).
-    valid: ``(L, N)`` teachings kept.
-
-  Returns:
-    ``{limiter label: {method: {"a", "a_ci95", "b", "b_ci95", "n", "r2"}}}``.
-  """
-  return {LIMITER_LABELS[bool(on)]: {name: linear_fit(D[li, valid[li]], E[li, valid[li], mi])
-                                     for mi, name in enumerate(methods)}
-          for li, on in enumerate(limiter)}
-
-
-def ratio_cell(r: Mapping[str, Any], ref: str) -> str:
-  """``0.70 [0.62, 0.80]``: a row's ratio to ``ref`` with its bootstrap CI (``—`` where
-  ``ref`` was not compared; the bare ratio where the CI is undefined)."""
-  if f"ratio_to_{ref}" not in r:
-    return "—"
-  lo, hi = r.get(f"ratio_{ref.lower()}_lo", np.nan), r.get(f"ratio_{ref.lower()}_hi", np.nan)
-  ci = f" [{lo:.2f}, {hi:.2f}]" if np.isfinite(lo) and np.isfinite(hi) else ""
-  return f"{r[f'ratio_to_{ref}']:.2f}{ci}"
-
-
-def format_table(rows: Sequence[Mapping[str, Any]], *, markdown: bool = False) -> str:
-  """The ``E`` table as aligned text (terminal) or a Markdown table: mean, median, std,
-  95 % CI, rank, and the ratios to NONE and THETA with their paired bootstrap CIs."""
-  head = ["limiter", "method", "n", "E mean °", "median °", "std °", "95% CI °", "rank",
-          "/NONE [95% CI]", "/THETA [95% CI]"]
-
-  def cells(r: Mapping[str, Any]) -> list[str]:
-    return [r["limiter"], r["method"], str(r["n"]), f"{r['mean_deg']:.3f}",
-            f"{r['median_deg']:.3f}", f"{r['std_deg']:.3f}",
-            f"[{r['ci95_low_deg']:.3f}, {r['ci95_high_deg']:.3f}]", str(r["rank"]),
-            ratio_cell(r, "NONE"), ratio_cell(r, "THETA")]
-
-  body = [cells(r) for r in rows]
-  if markdown:
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-    return "\n".join(lines + ["| " + " | ".join(c) + " |" for c in body]) + "\n"
-  widths = [max(len(h), *(len(c[i]) for c in body)) for i, h in enumerate(head)]
-  fmt = lambda c: "  ".join(v.rjust(w) if i >= 2 else v.ljust(w)
-                            for i, (v, w) in enumerate(zip(c, widths)))
-  return "\n".join([fmt(head)] + [fmt(c) for c in body]) + "\n"
-
-
-def ranking(rows: Sequence[Mapping[str, Any]], limiter: str) -> str:
-  """``A > B > …`` from most to least accurate (the paper's notation); methods that share
-  a rank (:func:`tie_ranks`: identical commands, means equal to the table's precision, or
-  adjacent methods whose paired difference's 95 % CI includes 0) are joined by ``≈``,
-  e.g. ``ALL ≈ W-HS > W-S > …``."""
-  block = sorted((r for r in rows if r["limiter"] == limiter),
-                 key=lambda r: (r["rank"], np.isnan(r["mean_deg"]), r["mean_deg"]))
-  # Members of a group share its rank and stand together (groups are ranked by their best).
-  out = block[0]["method"] if block else ""
-  for prev, r in zip(block, block[1:]):
-    out += (" ≈ " if r["rank"] == prev["rank"] else " > ") + r["method"]
-  return out
 
 
 # --------------------------------------------------------------------------- figures
 
 
-def _time(n_keyframes: int, period: float) -> np.ndarray:
-  return period * (1 + np.arange(n_keyframes))
-
-
-def error_series_figure(series: np.ndarray | Sequence[np.ndarray], methods: Sequence[str], limiter: Sequence[bool],
-                        period: float, *, band: bool, title: str) -> Figure:
-  """``‖θ_data − θ_rep‖`` (deg) over time per method, one panel per limiter setting.
-
-  Args:
-    series: ``(L, M, T)`` one teaching, or with ``band`` one ``(N_l, M, T)`` array per
-      limiter setting (mean line, 25–75 % band over its teachings).
-  """
-  fig = Figure(figsize=(10, 3.4 * len(limiter)), layout="constrained")
-  axes = np.atleast_1d(fig.subplots(len(limiter), 1, sharex=True))
-  t = _time(np.shape(series[0])[-1], period)
-  colors = plotting._colors(len(methods))
-  for li, on in enumerate(limiter):
-    ax = axes[li]
-    for mi, name in enumerate(methods):
-      if band:
-        x = series[li][:, mi]
-        ax.plot(t, x.mean(0), color=colors[mi], lw=1.2, label=name)
-        lo, hi = np.percentile(x, [25, 75], axis=0)
-        ax.fill_between(t, lo, hi, color=colors[mi], alpha=0.12, lw=0)
-      else:
-        ax.plot(t, series[li, mi], color=colors[mi], lw=1.2, label=name)
-    ax.set_ylabel("|θ_data − θ_rep| (deg)")
-    ax.set_title(f"limiter {LIMITER_LABELS[bool(on)]}", fontsize="medium")
-    ax.grid(alpha=0.3)
-  axes[0].legend(ncol=min(len(methods), 5), fontsize="small")
-  axes[-1].set_xlabel("time (s)")
-  fig.suptitle(title)
-  return fig
-
-
-def e_bars_figure(rows: Sequence[Mapping[str, Any]], methods: Sequence[str],
-                  limiter: Sequence[bool], n_teachings: int | str) -> Figure:
-  """Mean ``E`` per method with 95 % CIs, one panel per limiter setting."""
-  fig = Figure(figsize=(4.6 * len(limiter), 3.6), layout="constrained")
-  axes = np.atleast_1d(fig.subplots(1, len(limiter), sharey=True))
-  colors = plotting._colors(len(methods))
-  for li, on in enumerate(limiter):
-    label = LIMITER_LABELS[bool(on)]
-    block = {r["method"]: r for r in rows if r["limiter"] == label}
-    mean = np.array([block[m]["mean_deg"] for m in methods])
-    err = np.array([[mean[i] - block[m]["ci95_low_deg"], block[m]["ci95_high_deg"] - mean[i]]
-                    for i, m in enumerate(methods)]).T
-    ax = axes[li]
-    ax.bar(np.arange(len(methods)), mean, yerr=err, color=colors, capsize=3)
-    ax.set_xticks(np.arange(len(methods)), methods, rotation=45, ha="right")
-    ax.set_title(f"limiter {label}", fontsize="medium")
-    ax.grid(alpha=0.3, axis="y")
-  axes[0].set_ylabel("E = mean_t |θ_data − θ_rep| (deg)")
-  fig.suptitle(f"reproduction error over {n_teachings} teachings (95 % CI)")
-  return fig
-
-
-#: Methods drawn in colour, with their fitted lines, in :func:`deviation_figure` (own
-#: colours: the method palette's grey for NONE would read as "other methods").
-DEVIATION_HIGHLIGHT = {"ALL": "C0", "THETA": "C1", "NONE": "C3", "W-H": "C2", "W-S": "C4"}
-
-
-def deviation_figure(E: np.ndarray, D: np.ndarray, methods: Sequence[str],
-                     limiter: Sequence[bool], valid: np.ndarray,
-                     fits: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> Figure:
-  """``E`` against the teaching's magnitude ``D`` per teaching, a panel per limiter
-  setting: :data:`DEVIATION_HIGHLIGHT` in colour with their fitted ``E = a + b·D``
-  (:func:`deviation_fits`), the other methods grey.
-
-  Args:
-    E: ``(L, N, M)`` degrees; D: ``(L, N)`` degrees; valid: ``(L, N)`` teachings kept.
-  """
-  fig = Figure(figsize=(5.0 * len(limiter), 4.0), layout="constrained")
-  axes = np.atleast_1d(fig.subplots(1, len(limiter), sharey=True))
-  for li, on in enumerate(limiter):
-    label, ax, keep = LIMITER_LABELS[bool(on)], axes[li], valid[li]
-    d = D[li, keep]
-    grey = [mi for mi, m in enumerate(methods) if m not in DEVIATION_HIGHLIGHT]
-    for k, mi in enumerate(grey):
-      ax.scatter(d, E[li, keep, mi], s=6, color="0.75", lw=0,
-                 label="other methods" if k == 0 else None)
-    xs = np.linspace(d.min(), d.max(), 2) if d.size else np.zeros(0)
-    for mi, name in enumerate(methods):
-      if name not in DEVIATION_HIGHLIGHT:
-        continue
-      f = fits[label][name]
-      color = DEVIATION_HIGHLIGHT[name]
-      ax.scatter(d, E[li, keep, mi], s=16, color=color, lw=0, alpha=0.8)
-      ax.plot(xs, f["a"] + f["b"] * xs, color=color, lw=1.4,
-              label=f"{name}: {f['a']:.2f} + {f['b']:.3f}·D")
-    ax.set_xlabel("D = mean_t ‖θ_data − θ_orig‖ (deg)")
-    ax.set_title(f"limiter {label}, {int(keep.sum())} teachings", fontsize="medium")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize="x-small")
-  axes[0].set_ylabel("E (deg)")
-  fig.suptitle("E against the teaching's magnitude D (OLS fits)")
-  return fig
-
-
-def teaching_figure(theta_ref: np.ndarray, theta_orig: np.ndarray, theta_data: np.ndarray,
-                    theta_rep: Mapping[str, np.ndarray], joint_names: Sequence[str],
-                    period: float, title: str) -> Figure:
-  """Joint angles of one teaching: original target and motion, teaching, reproductions."""
-  nj = len(joint_names)
-  fig = Figure(figsize=(10, 1.9 * nj), layout="constrained")
-  axes = np.atleast_1d(fig.subplots(nj, 1, sharex=True))
-  t = _time(theta_ref.shape[0], period)
-  for j, ax in enumerate(axes):
-    ax.plot(t, np.rad2deg(theta_ref[:, j]), "k:", lw=1, label="θ_ref")
-    ax.plot(t, np.rad2deg(theta_orig[:, j]), color="0.5", lw=1, label="original")
-    ax.plot(t, np.rad2deg(theta_data[:, j]), "k", lw=1.6, label="teaching θ_data")
-    for i, (name, th) in enumerate(theta_rep.items()):
-      ax.plot(t, np.rad2deg(th[:, j]), color=f"C{i}", lw=1, ls="--", label=f"{name} θ_rep")
-    ax.set_ylabel(f"{joint_names[j]} (deg)", fontsize="small")
-    ax.grid(alpha=0.3)
-  axes[0].legend(ncol=3, fontsize="small")
-  axes[-1].set_xlabel("time (s)")
-  fig.suptitle(title)
-  return fig
-
-
 # ----------------------------------------------------------------------------- the run
-
-
-def muscle_mask(body: Body, excluded: Sequence[str]) -> np.ndarray | None:
-  """``(n,)`` 1 for compensated muscles, 0 for ``excluded`` ones (``None``: all).
-
-  Raises:
-    ConfigError: for an unknown muscle name.
-  """
-  if not excluded:
-    return None
-  names = list(body.spec.muscle_names)
-  unknown = [m for m in excluded if m not in names]
-  if unknown:
-    raise ConfigError(f"experiment.excluded_muscles: unknown muscle(s) {unknown}; the body's "
-                      f"muscles are {names}")
-  return np.asarray([0.0 if m in excluded else 1.0 for m in names], np.float32)
 
 
 def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
@@ -445,18 +134,6 @@ class Setup:
   spec: simulate.RolloutSpec
   loaded: mae.MAEModel | None
   note: str
-
-
-def load_checkpoint(exp: Any, body: Body) -> mae.MAEModel | None:
-  """The MAE of ``experiment.mae.checkpoint`` (``None`` when training or exact), loaded
-  before the run directory exists: a checkpoint of another body is a config error."""
-  if exp.body_model != "mae" or exp.mae.checkpoint is None:
-    return None
-  try:
-    return mae.load_mae(pathlib.Path(exp.mae.checkpoint).expanduser(),
-                        muscle_names=body.spec.muscle_names, joint_names=body.spec.joint_names)
-  except ConfigError as e:
-    raise ConfigError(f"experiment.mae.checkpoint: {e}") from None
 
 
 def load_setup(cfg: ComparisonRunConfig) -> Setup:
@@ -846,36 +523,6 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
           "kept_start": int(res.kept_start.sum()), "seconds": res.seconds, "table": rows, "paired_vs_ORACLE": paired, "summary": best}
 
 
-def oracle_figure(rows: Sequence[Mapping[str, Any]], loss: np.ndarray, names: Sequence[str],
-                  limiter: Sequence[bool], valid: np.ndarray) -> Figure:
-  """``E`` of the methods and the ORACLE on the same teachings (bars, 95 % CI), and the
-  ORACLE's descent: mean ``E`` per gradient step (``loss`` ``(L, K, steps)``)."""
-  fig = Figure(figsize=(4.6 * len(limiter) + 4.0, 3.6), layout="constrained")
-  axes = fig.subplots(1, len(limiter) + 1)
-  colors = plotting._colors(len(names))
-  for li, on in enumerate(limiter):
-    label = LIMITER_LABELS[bool(on)]
-    block = {r["method"]: r for r in rows if r["limiter"] == label}
-    mean = np.array([block[m]["mean_deg"] for m in names])
-    err = np.array([[mean[i] - block[m]["ci95_low_deg"], block[m]["ci95_high_deg"] - mean[i]]
-                    for i, m in enumerate(names)]).T
-    ax = axes[li]
-    ax.bar(np.arange(len(names)), mean, yerr=np.nan_to_num(err), color=colors, capsize=3)
-    ax.set_xticks(np.arange(len(names)), names, rotation=45, ha="right")
-    ax.set_title(f"limiter {label}, {int(valid[li].sum())} teachings", fontsize="medium")
-    ax.grid(alpha=0.3, axis="y")
-    axes[-1].plot(np.arange(loss.shape[-1]), np.nanmean(np.where(valid[li][:, None],
-                                                                 loss[li], np.nan), axis=0),
-                  label=f"limiter {label}")
-  axes[0].set_ylabel("E (deg)")
-  axes[-1].set_xlabel("gradient step")
-  axes[-1].set_ylabel("ORACLE's E, mean over teachings (deg)")
-  axes[-1].legend(fontsize="small")
-  axes[-1].grid(alpha=0.3)
-  fig.suptitle("ORACLE (Δl by gradient descent on the hidden θ_data) beside the methods")
-  return fig
-
-
 def _demonstrations_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
                           model: teaching.BodyModel, result: teaching.TeachingResult,
                           pushes: Any, key: jax.Array, progress: Progress) -> dict[str, Any]:
@@ -928,25 +575,3 @@ def _demonstrations_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
           "excluded_corrections": np.nonzero(~ok)[0].tolist()}
 
 
-def demonstrations_figure(rows: Sequence[Mapping[str, Any]], names: Sequence[str],
-                          deviation: np.ndarray) -> Figure:
-  """``E`` (mean, 95 % CI) against the number of combined demonstrations per method; the
-  dotted line is how far single demonstrations stray from the intended correction."""
-  fig = Figure(figsize=(5.5, 3.8), layout="constrained")
-  ax = fig.subplots()
-  for color, name in zip(plotting._colors(len(names)), names, strict=True):
-    r = [x for x in rows if x["method"] == name]
-    d = np.array([x["demonstrations"] for x in r])
-    m = np.array([x["mean_deg"] for x in r])
-    lo = np.array([x["ci95_low_deg"] for x in r])
-    hi = np.array([x["ci95_high_deg"] for x in r])
-    ax.plot(d, m, "o-", color=color, label=name)
-    ax.fill_between(d, lo, hi, color=color, alpha=0.2)
-  ax.axhline(float(np.mean(deviation)), color="k", ls=":", lw=1,
-             label="one demonstration vs intended")
-  ax.set_xscale("log", base=2)
-  ax.set_xlabel("demonstrations combined D")
-  ax.set_ylabel("E vs the intended correction (deg)")
-  ax.grid(alpha=0.3)
-  ax.legend(fontsize="small")
-  return fig

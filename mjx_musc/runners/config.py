@@ -681,8 +681,8 @@ RUNNERS: dict[str, str] = {"demo": "mjx_musc.runners.demo:run_demo",
                            "mae": "mjx_musc.runners.mae:run_mae",
                            "comparison": "mjx_musc.runners.comparison:run_comparison",
                            "sweep": "mjx_musc.runners.sweep:run_sweep",
-                           "wiping": "mjx_musc.protocol.tasks:run_task",
-                           "drawing": "mjx_musc.protocol.tasks:run_task"}
+                           "wiping": "mjx_musc.runners.tasks:run_task",
+                           "drawing": "mjx_musc.runners.tasks:run_task"}
 
 
 _OVERRIDE_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")

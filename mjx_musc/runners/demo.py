@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import os
 import pathlib
 import sys
 import time
@@ -38,7 +39,7 @@ from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body, load_body
 from mjx_musc.runners.config import DemoConfig, DemoExperimentConfig, parse_config, to_yaml, validate_demo
 from mjx_musc.sim.params import SimParams, broadcast_params, sim_params
-from mjx_musc.runs import RunDir, completed_run
+from mjx_musc.runs import RunDir, completed_run, load_npz
 from mjx_musc.sim.simulate import Recording, RolloutSpec, Scenario
 
 N_STAGES = 5
@@ -355,3 +356,20 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
     print()
     print(f"done in {time.perf_counter() - t_start:.1f} s: {run.path}")
   return run.path
+
+
+def load_recording(path: str | os.PathLike) -> Recording:
+  """A :class:`~mjx_musc.sim.simulate.Recording` of NumPy arrays from a demo run's
+  ``recording.npz`` (written by :func:`run_demo`).
+
+  ``path`` may be the file or its run directory.
+  """
+  path = pathlib.Path(path)
+  if path.is_dir():
+    path = path / "recording.npz"
+  arrays = load_npz(path)
+  names = list(Recording.__dataclass_fields__)
+  missing = [n for n in names if n not in arrays]
+  if missing:
+    raise ValueError(f"{path}: not a recording (missing {missing})")
+  return Recording(**{n: arrays[n] for n in names})

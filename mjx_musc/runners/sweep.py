@@ -53,16 +53,19 @@ from mjx_musc.protocol import compensation, teaching
 from mjx_musc.report import plotting, sanity
 from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body
-from mjx_musc.runners.comparison import (LIMITER_LABELS, _stage_count, body_model_for, body_model_label,
-                                 deviation_deg, e_table,
-                                 load_setup, nonfinite_teachings, physics_reports,
-                                 teaching_pushes)
+from mjx_musc.report.tables import LIMITER_LABELS, deviation_deg
+from mjx_musc.runners.comparison import (_stage_count, body_model_for, body_model_label, load_setup,
+                                         nonfinite_teachings, physics_reports, teaching_pushes)
 from mjx_musc.runners.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
                              validate_sweep)
 from mjx_musc.runners.demo import Progress, enable_compilation_cache
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
 from mjx_musc.report.ranking import identical_commands
+from mjx_musc.report.figures import (axis_slice, e_against_axis_figure, e_errorbar,
+                                     finish_e_figure, label_panel)
+from mjx_musc.report.tables import sweep_table
+from mjx_musc.schema import get_value
 from mjx_musc.runs import RunDir, completed_run
 
 # ------------------------------------------------------------------------ the points
@@ -83,14 +86,6 @@ def sweep_points(axes: Mapping[str, Sequence[float]], *, grid: bool = True
   keys = list(axes)
   combos = itertools.product(*axes.values()) if grid else zip(*axes.values())
   return [dict(zip(keys, map(float, c))) for c in combos]
-
-
-def get_value(cfg: Any, key: str) -> Any:
-  """The value of a dotted ``key`` of a config dataclass."""
-  node = cfg
-  for part in key.split("."):
-    node = getattr(node, part)
-  return node
 
 
 def point_config(cfg: Any, values: Mapping[str, float]) -> Any:
@@ -171,96 +166,7 @@ def teaching_counts(n_teachings: int, subsets: Sequence[int]) -> list[int]:
   return sorted({int(n) for n in subsets} | {int(n_teachings)})
 
 
-def sweep_table(E: np.ndarray, valid: np.ndarray, methods: Sequence[str],
-                limiter: Sequence[bool], points: Sequence[Mapping[str, float]],
-                counts: Sequence[int],
-                identical: Sequence[Sequence[set[frozenset[str]]]] | None = None
-                ) -> list[dict[str, Any]]:
-  """The tidy long-format table: one row per point × number of teachings × limiter ×
-  method.
-
-  Args:
-    E: ``(P, L, N, M)`` reproduction errors, degrees.
-    valid: ``(P, L, N)`` teachings kept.
-    methods, limiter: names and settings of the ``M`` and ``L`` axes.
-    points: ``P`` dicts of axis values.
-    counts: numbers of teachings ``n``: statistics over the first ``n``.
-    identical: per point and limiter setting, the pairs of methods with identical
-      commands over the point's kept teachings
-      (:func:`mjx_musc.report.ranking.identical_commands`; then identical on every prefix too).
-
-  Returns:
-    Rows ``point, <axis keys...>, n_teachings`` and the columns of
-    :func:`mjx_musc.runners.comparison.e_table` (``limiter, method, n, mean_deg, std_deg,
-    ci95_low_deg, ci95_high_deg, median_deg, rank, ratio_to_NONE, ratio_none_lo,
-    ratio_none_hi, ratio_to_THETA, ratio_theta_lo, ratio_theta_hi``; ``n``: the
-    teachings left after non-finite ones are dropped; ``rank`` with the comparison's
-    tie rule).
-  """
-  rows = []
-  for p, values in enumerate(points):
-    for n in counts:
-      block = e_table(E[p][:, :n], methods, limiter, valid[p][:, :n], empty_ok=True,
-                      identical=None if identical is None else identical[p])
-      rows += [{"point": p, **values, "n_teachings": n, **r} for r in block]
-  return rows
-
-
 # ------------------------------------------------------------------------- figures
-
-
-def _slice(points: Sequence[Mapping[str, float]], axis: str, base: Mapping[str, float],
-           grid: bool) -> list[int]:
-  """Points along ``axis`` with every other axis at the value nearest its base."""
-  if not grid:
-    return sorted(range(len(points)), key=lambda p: points[p][axis])
-  others = {}
-  for key in points[0]:
-    if key != axis:
-      vals = sorted({pt[key] for pt in points})
-      others[key] = min(vals, key=lambda v: abs(v - base[key]))
-  idx = [p for p, pt in enumerate(points) if all(pt[k] == v for k, v in others.items())]
-  return sorted(idx, key=lambda p: points[p][axis])
-
-
-def _e_errorbar(ax: Any, x: np.ndarray, rows: Sequence[Mapping[str, Any]], color: Any,
-                label: str) -> None:
-  """One method's ``E`` (mean, 95 % CI) at ``x`` from its table rows."""
-  get = lambda k: np.asarray([r[k] for r in rows], float)
-  mean, lo, hi = get("mean_deg"), get("ci95_low_deg"), get("ci95_high_deg")
-  ax.errorbar(x, mean, yerr=np.abs(np.stack([mean - lo, hi - mean])), marker="o", ms=3,
-              capsize=2, lw=1.2, color=color, label=label)
-
-
-def _label_panel(ax: Any, limiter_label: str, xlabel: str) -> None:
-  ax.set_title(f"limiter {limiter_label}", fontsize="medium")
-  ax.set_xlabel(xlabel)
-  ax.grid(alpha=0.3)
-
-
-def _finish_e_figure(fig: Figure, axes: Sequence[Any], title: str) -> None:
-  axes[0].set_ylabel("E (deg), mean and 95 % CI")
-  axes[0].legend(ncol=3, fontsize="small")
-  fig.suptitle(title, fontsize="medium")
-
-
-def e_against_axis_figure(rows: Sequence[Mapping[str, Any]], axis: str, point_ids: Sequence[int],
-                          points: Sequence[Mapping[str, float]], methods: Sequence[str],
-                          limiter: Sequence[bool], n_teachings: int, note: str) -> Figure:
-  """``E`` (mean, 95 % CI) against one axis, a line per method, a panel per limiter."""
-  fig = Figure(figsize=(5.0 * len(limiter), 3.8), layout="constrained")
-  axes = fig.subplots(1, len(limiter), squeeze=False)[0]
-  colors = plotting._colors(len(methods))
-  index = {(r["point"], r["limiter"], r["method"]): r for r in rows
-           if r["n_teachings"] == n_teachings}
-  x = np.asarray([points[p][axis] for p in point_ids])
-  for ax, on in zip(axes, limiter):
-    label = LIMITER_LABELS[bool(on)]
-    for mi, m in enumerate(methods):
-      _e_errorbar(ax, x, [index[(p, label, m)] for p in point_ids], colors[mi], m)
-    _label_panel(ax, label, axis)
-  _finish_e_figure(fig, axes, f"E against {axis} ({n_teachings} teachings; {note})")
-  return fig
 
 
 # ------------------------------------------------------------------------- the run
@@ -389,7 +295,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
       base = {k: float(get_value(cfg, k)) for k in axes}
       files = []
       for axis in axes:
-        ids = _slice(points, axis, base, exp.grid)
+        ids = axis_slice(points, axis, base, exp.grid)
         others = {k: points[ids[0]][k] for k in axes if k != axis}
         note = ("others: " + ", ".join(f"{k}={v:g}" for k, v in others.items())
                 if exp.grid and others else ("axes zipped" if others else "one axis"))
@@ -507,11 +413,11 @@ def _job_figures(sweep_dir: pathlib.Path, rows: Sequence[Mapping[str, Any]],
         by = {r[key]: r for r in rows if r["limiter"] == label and r["method"] == m}
         if len(by) != len(values):
           continue
-        _e_errorbar(ax, x, [by[v] for v in values], colors[mi], m)
+        e_errorbar(ax, x, [by[v] for v in values], colors[mi], m)
       if not numeric:
         ax.set_xticks(x, [str(v) for v in values], rotation=20, fontsize="small")
-      _label_panel(ax, label, key)
-    _finish_e_figure(fig, axes, f"E against {key} (one job per value)")
+      label_panel(ax, label, key)
+    finish_e_figure(fig, axes, f"E against {key} (one job per value)")
     plotting.save_figure(fig, sweep_dir / f"E_vs_{key.replace('/', '_')}.png")
 
 

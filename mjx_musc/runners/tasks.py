@@ -1,0 +1,317 @@
+"""The task experiments' runner (``experiment=wiping`` / ``experiment=drawing``): load the
+scene and plan (:func:`mjx_musc.protocol.tasks.load_task`), the body model, the variations,
+one batch of original, teaching and reproductions per variation
+(:func:`mjx_musc.protocol.tasks.teach_and_reproduce_task`), the metrics, tables, figures and
+an optional video, in a run directory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import jax
+import numpy as np
+
+from mjx_musc.errors import NonFiniteRolloutError
+from mjx_musc.protocol.tasks import (TaskResult, TaskSetup, Variations, draw_variations, load_task,
+                                     nonfinite_variations, task_metrics, teach_and_reproduce_task)
+from mjx_musc.report import plotting, sanity
+from mjx_musc.report.tasks import (bars_figure, drawing_figure, format_task_table, paired_table,
+                                   task_table, task_table_markdown, wiping_figure)
+from mjx_musc.runners.comparison import body_model_for, physics_reports
+from mjx_musc.runners.config import TaskRunConfig, parse_config, to_yaml, validate_task
+from mjx_musc.runners.demo import Progress, enable_compilation_cache
+from mjx_musc.runs import RunDir, completed_run
+from mjx_musc.sim import rollouts
+from mjx_musc.sim.body import without_contacts
+
+
+def _metric_order(kind: str) -> list[str]:
+  base = ["contact_fraction", "mean_normal_force_n", "path_error_mm", "E_deg"]
+  if kind == "drawing":
+    return ["trace_distance_mm", "circularity_error", "contact_fraction", "path_error_mm",
+            "E_deg", "circle_radius_mm", "mean_normal_force_n"]
+  return base
+
+
+def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
+             overrides: Sequence[str] | None = None, verbose: bool = True) -> pathlib.Path:
+  """Run a task experiment (module docstring) and write a complete run directory.
+
+  Outputs: ``config.yaml``, ``task_table.csv``/``.md`` (row × metric, mean and 95 % CI
+  over variations, median, ratios to NONE and THETA with paired bootstrap 95 % CIs:
+  :func:`task_table`), ``task_paired.csv`` (each row − ALL over the same variations),
+  ``task_per_variation.csv``, ``task.npz`` (no pickle), the task's figure
+  (``wiping.png`` / ``drawing.png``), ``task_bars.png``, the rendered sequence
+  (``video/``, or a message in ``metrics.json`` where no OpenGL backend exists),
+  ``metrics.json``, ``COMPLETE`` last.
+
+  Raises:
+    ConfigError: bad config (before any directory is made).
+    NonFiniteRolloutError: every variation non-finite (the run is marked ``FAILED``).
+  """
+  from mjx_musc.report import render
+
+  t_start = time.perf_counter()
+  cfg = validate_task(cfg) if isinstance(cfg, TaskRunConfig) else parse_config(cfg)
+  if not isinstance(cfg, TaskRunConfig):
+    raise TypeError(f"run_task needs experiment.kind=wiping or drawing, got "
+                    f"{cfg.experiment.kind!r}")
+  exp = cfg.experiment
+  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume, verbose=verbose):
+    return done
+  if cfg.run.jax_cache_dir:
+    enable_compilation_cache(cfg.run.jax_cache_dir)
+  train = exp.body_model == "mae" and exp.mae.checkpoint is None
+  backend = rollouts.resolve_backend(cfg.backend)
+  progress = Progress(5 + (3 if train else 0), verbose)
+  n_meth = len(exp.methods) + len(exp.masked_methods)
+  progress.say(f"mjx-musc {exp.name} ({exp.kind}): {exp.n_variations} variations × "
+               f"{n_meth} reproductions, limiter {'on' if exp.limiter else 'off'} in teaching, "
+               f"body model {exp.body_model}, on {jax.default_backend()} "
+               f"({jax.devices()[0].device_kind}), {backend} rollouts")
+  with progress.stage("load", "loading the scene and planning the path by IK") as st:
+    setup = load_task(cfg)
+    st.note = setup.note
+
+  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
+                      resume=cfg.run.resume)
+  progress.say(f"      run directory: {run.path}")
+  metrics: dict[str, Any] = {"experiment": exp.name, "kind": exp.kind,
+                             "backend": jax.default_backend(),
+                             "device": jax.devices()[0].device_kind,
+                             "rollout_backend": backend,
+                             "ik_max_miss_mm": 1e3 * float(np.max(setup.ik.error[:, 0]))}
+  with run:
+    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+    # The body model never sees the scene's objects (its data would hit them).
+    free = dataclasses.replace(setup, body=without_contacts(setup.body))
+    model = body_model_for(run, cfg, free, progress, metrics)
+
+    n_roll = exp.n_variations * (2 + n_meth)
+    with progress.stage("teach", f"original, teaching and reproductions ({n_roll} rollouts "
+                        f"of {exp.path.duration:g} s with contacts)") as st:
+      var = draw_variations(exp, setup)
+      res = teach_and_reproduce_task(exp, setup, model, var, say=progress.say, backend=backend)
+      steps = n_roll * setup.spec.physics_steps
+      run_s = res.seconds["teaching"] + res.seconds["reproduction"]
+      metrics["rollouts"] = {"seconds": res.seconds, "rollouts": n_roll, "physics_steps": steps,
+                             "physics_steps_per_s": steps / max(run_s, 1e-9)}
+      st.note = ", ".join(f"{k} {v:.1f} s" for k, v in res.seconds.items())
+      sanity.record_sanity(
+          physics_reports(setup.body, original_tension=res.tension[:, 0],
+                          original_theta=res.theta[:, 0], theta_ref=res.original.theta_ref,
+                          teaching_tension=res.tension[:, 1]),
+          metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
+          save=lambda m: run.write_json("metrics.json", m),
+          fail=cfg.run.physics_check == "fail")
+
+    with progress.stage("table", "task metrics, tables, arrays") as st:
+      bad, excluded = nonfinite_variations(res)
+      if excluded:
+        progress.say(f"      WARNING: {len(excluded)} variation(s) with NaN/inf left out of "
+                     f"every row: {excluded[:10]}")
+      if bad.all():
+        raise NonFiniteRolloutError(np.nonzero(bad)[0], ["theta"], f"every variation of {exp.name}")
+      valid = ~bad
+      values = task_metrics(exp, setup, var, res)
+      rows = task_table(values, res.names, valid)
+      paired = paired_table(values, res.names, valid)
+      run.write_csv("task_table.csv", rows)
+      order = _metric_order(exp.kind)
+      run.write_text("task_table.md", task_table_markdown(rows, order))
+      if paired:
+        run.write_csv("task_paired.csv", paired)
+      run.write_csv("task_per_variation.csv",
+                    _per_variation(values, res.names, var, valid, setup.object_pos))
+      run.save_npz("task.npz", _arrays(setup, var, res, valid))
+      metrics["table"] = rows
+      metrics["paired_vs_ALL"] = paired
+      metrics["excluded_variations"] = excluded
+      metrics["summary"] = _summary(exp, rows, paired, values, res.names, valid)
+      st.note = "task_table.csv, task_table.md, task_paired.csv, task_per_variation.csv, task.npz"
+
+    with progress.stage("plot", "figures") as st:
+      i = exp.plot_variation
+      figure = wiping_figure if exp.kind == "wiping" else drawing_figure
+      plotting.save_figure(figure(exp, setup, var, res, i), run.file(f"{exp.kind}.png"))
+      plotting.save_figure(bars_figure(rows, order[:4], f"{exp.kind}: mean and 95 % CI over "
+                                       f"{int(valid.sum())} variations"),
+                           run.file("task_bars.png"))
+      st.note = f"{exp.kind}.png, task_bars.png"
+
+    with progress.stage("video", "rendering original, teaching and reproductions") as st:
+      metrics["video"] = render.task_video(run.file("video"), exp, setup, var, res)
+      st.note = metrics["video"]["message"]
+
+    metrics["stage_s"] = dict(progress.seconds)
+    metrics["total_s"] = time.perf_counter() - t_start
+    run.write_json("metrics.json", metrics)
+
+  if verbose:
+    print()
+    print(f"{exp.kind}: mean [95 % CI] over {int(valid.sum())} variations (window "
+          f"{exp.window[0]:g}–{exp.window[1]:g} s):")
+    print(format_task_table(rows, order), end="")
+    for line in metrics["summary"]["lines"]:
+      print(line)
+    print(f"done in {metrics['total_s']:.1f} s: {run.path}")
+  return run.path
+
+
+def _per_variation(values: Mapping[str, np.ndarray], names: Sequence[str], var: Variations,
+                   valid: np.ndarray, nominal_pos: np.ndarray) -> list[dict[str, Any]]:
+  rows = []
+  for i in range(len(valid)):
+    offset = 1e3 * (var.object_pos[i] - nominal_pos)  # from where the robot planned, mm
+    for j, name in enumerate(names):
+      row = {"variation": i, "row": name, "finite": bool(valid[i]),
+             **{f"object_d{a}_mm": float(offset[k]) for k, a in enumerate("xyz")},
+             "object_yaw_deg": float(np.rad2deg(var.object_yaw[i])),
+             "guide_stiffness": float(var.stiffness[i]), "guide_depth_mm": 1e3 * float(var.depth[i])}
+      row.update({k: float(x[i, j]) for k, x in values.items()})
+      rows.append(row)
+  return rows
+
+
+def _arrays(setup: TaskSetup, var: Variations, res: TaskResult, valid: np.ndarray
+            ) -> dict[str, np.ndarray]:
+  return {"names": np.asarray(res.names), "valid": valid, "theta_ref": setup.theta_ref,
+          "plan": setup.plan, "path_local": setup.path_local, "theta": res.theta,
+          "site_pos": res.site_pos, "contact_force": res.contact_force,
+          "external_force": res.external_force, "guide": res.guide, "E": res.E,
+          "object_pos": var.object_pos, "object_yaw": var.object_yaw,
+          "guide_stiffness": var.stiffness, "guide_depth": var.depth,
+          "l_ref": np.asarray(res.original.l_ref), "f_ref": np.asarray(res.original.f_ref),
+          "joint_names": np.asarray(setup.body.spec.joint_names),
+          "muscle_names": np.asarray(setup.body.spec.muscle_names)}
+
+
+def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mapping[str, Any]],
+             values: Mapping[str, np.ndarray], names: Sequence[str], valid: np.ndarray
+             ) -> dict[str, Any]:
+  """The task's headline numbers (what the paper's figure shows) as lines and values.
+
+  Wiping also splits the variations by the paper's situation — the original leaving the
+  face (contact on less than half of the stroke) — and gives each row's mean contact
+  fraction, normal force and path error in both groups (``split``), and the paper's
+  failure case with intervals (:func:`_wiping_misses`).
+  """
+  get = lambda row, key: next((r for r in rows if r["row"] == row and r["metric"] == key), None)
+  fmt = lambda r, unit="": (f"{r['mean']:.3g}{unit} [{r['ci95_low']:.3g}, {r['ci95_high']:.3g}]"
+                            if r is not None else "—")
+  lines, out = [], {}
+  if exp.kind == "wiping":
+    for name in ("original", "teaching", "ALL", "NONE", "THETA"):
+      r = get(name, "contact_fraction")
+      if r is not None:
+        out[f"{name}_contact_fraction"] = r["mean"]
+        lines.append(f"vertical-face contact, {name}: {fmt(r)}")
+    c = values["contact_fraction"]
+    off = valid & (c[:, names.index("original")] < 0.5)
+    groups = {"original_off_face": off, "original_on_face": valid & ~off}
+    out["split"] = {
+        g: {"n": int(m.sum()), **{name: {k: float(np.mean(values[k][m, j])) if m.any()
+                                          else float("nan")
+                                          for k in ("contact_fraction", "mean_normal_force_n",
+                                                    "path_error_mm")}
+                                  for j, name in enumerate(names)}}
+        for g, m in groups.items()}
+    for g, label in (("original_off_face", "original off the face (< 50 % contact)"),
+                     ("original_on_face", "original on the face")):
+      block = out["split"][g]
+      shown = ", ".join(f"{name} {block[name]['contact_fraction']:.2f}"
+                        for name in ("original", "teaching", "ALL", "NONE", "THETA")
+                        if name in block)
+      lines.append(f"{label}, {block['n']} variations: contact {shown}")
+    misses, more = _wiping_misses(values, names, valid, off)
+    out |= misses
+    lines += more
+  else:
+    for name in ("ALL", "ALL-mask", "NONE", "THETA", "original"):
+      r = get(name, "trace_distance_mm")
+      if r is not None:
+        out[f"{name}_trace_distance_mm"] = r["mean"]
+        lines.append(f"trace distance to the taught circle, {name}: {fmt(r, ' mm')} "
+                     f"(n={r['n']})")
+    for p in paired:
+      if p["metric"] == "trace_distance_mm" and p["row"] in ("NONE", "THETA", "ALL-mask"):
+        lines.append(f"  {p['row']} − ALL: {p['mean_diff']:.3g} mm [{p['ci95_low']:.3g}, "
+                     f"{p['ci95_high']:.3g}] (paired, n={p['n']})")
+  return {"lines": lines, **out}
+
+
+#: The rows of the wiping failure case's table and its paired differences ``a − b``.
+MISS_ROWS = ("original", "teaching", "ALL", "NONE", "THETA")
+
+
+MISS_PAIRS = (("ALL", "NONE"), ("ALL", "THETA"), ("THETA", "NONE"))
+
+
+MISS_METRICS = ("contact_fraction", "mean_normal_force_n", "path_error_mm", "E_deg")
+
+
+def _wiping_misses(values: Mapping[str, np.ndarray], names: Sequence[str], valid: np.ndarray,
+                   miss: np.ndarray) -> tuple[dict[str, Any], list[str]]:
+  """The paper's failure case: the variations where the original misses the face.
+
+  Args:
+    values: ``{metric: (V, R)}`` (:func:`task_metrics`).
+    names: the ``R`` row names.
+    valid: ``(V,)`` finite variations.
+    miss: ``(V,)`` valid variations whose original touched less than half the stroke.
+
+  Returns:
+    ``({n_variations, n_valid, original_misses_share, original_misses, original_touches},
+    lines)``: ``original_misses`` holds each row's (all rows) mean and Student-t 95 % CI
+    (:func:`task_table` over those variations) of :data:`MISS_METRICS` under ``rows`` and
+    the paired differences :data:`MISS_PAIRS` (:func:`paired_table`) under ``paired``;
+    ``original_touches`` the original's path error where it keeps contact (the rest);
+    ``original_misses.teaching_touches`` counts the misses where the teaching has contact
+    (>= 0.5: the teacher reached the face).
+  """
+  keys = [k for k in MISS_METRICS if k in values]
+  sub = {k: values[k] for k in keys}
+  n_valid = int(valid.sum())
+  touch = valid & ~miss
+  cell = lambda r: {k: r[k] for k in ("n", "mean", "ci95_low", "ci95_high")}
+  table = {(r["row"], r["metric"]): r for r in task_table(sub, names, miss)}
+  rows = {name: {k: cell(table[(name, k)]) for k in keys if (name, k) in table}
+          for name in names}
+  diffs = {(p["row"], p["reference"], p["metric"]): p
+           for ref in dict.fromkeys(b for _, b in MISS_PAIRS)
+           for p in paired_table(sub, names, miss, reference=ref)}
+  paired = [diffs[(a, b, k)] for a, b in MISS_PAIRS for k in keys if (a, b, k) in diffs]
+  # The failure case is taught only where the teacher got the hand onto the face.
+  teaching_touches = int((miss & (values["contact_fraction"][:, list(names).index("teaching")]
+                                  >= 0.5)).sum())
+  j = list(names).index("original")
+  on = next(r for r in task_table({"path_error_mm": values["path_error_mm"][:, j:j + 1]},
+                                  ["original"], touch))
+  out = {"n_variations": int(len(valid)), "n_valid": n_valid,
+         "original_misses_share": float(miss.sum() / max(n_valid, 1)),
+         "original_misses": {"n": int(miss.sum()), "teaching_touches": teaching_touches,
+                             "rows": rows, "paired": paired},
+         "original_touches": {"n": int(touch.sum()), "path_error_mm": cell(on)}}
+  ci = lambda r, of: (f"{r['mean']:.3g} [{r['ci95_low']:.3g}, {r['ci95_high']:.3g}]"
+                      + (f" (n={r['n']})" if r["n"] < of else ""))
+  lines = [f"original misses the face (contact < 0.5) in {int(miss.sum())} of {n_valid} "
+           f"variations (share {out['original_misses_share']:.2f}; the teaching touches in "
+           f"{teaching_touches} of them); where the original touches ({int(touch.sum())}): "
+           f"path error {ci(on, touch.sum()) if touch.any() else '—'} mm"]
+  if miss.any():
+    for k in keys:
+      lines.append(f"  where the original misses, {k}: " + ", ".join(
+          f"{name} {ci(rows[name][k], miss.sum())}" for name in MISS_ROWS
+          if k in rows.get(name, {}) and np.isfinite(rows[name][k]["mean"])))
+    for a, b in MISS_PAIRS:
+      got = [p for p in paired if p["row"] == a and p["reference"] == b]
+      if got:
+        lines.append(f"  {a} − {b} (paired, n={got[0]['n']}): " + ", ".join(
+            f"{p['metric']} {p['mean_diff']:+.3g} [{p['ci95_low']:.3g}, {p['ci95_high']:.3g}]"
+            for p in got))
+  return out, lines
