@@ -20,7 +20,9 @@ SCRIPT = textwrap.dedent("""
     import jax, numpy as np
     jax.config.update("jax_compilation_cache_dir", %(cache)r)
     import mjx_musc as mm
-    from mjx_musc import scenarios, simulate, teaching
+    from mjx_musc.model import scenarios
+    from mjx_musc.protocol import teaching
+    from mjx_musc.sim import simulate
     assert jax.local_device_count() == 4, jax.devices()
     body = mm.load_body()
     params = mm.sim_params(body)
