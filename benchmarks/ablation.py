@@ -195,13 +195,12 @@ def load(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
 
 def body_model(args: argparse.Namespace, cfg: Any, setup: Any) -> tuple[Any, str]:
   """The robot's body model (as :func:`mjx_musc.runners.comparison.body_model_for`) and a label."""
-  from mjx_musc.model import datasets, mae
-  from mjx_musc.protocol import teaching
+  from mjx_musc.model import body_model as body_models, datasets, mae
 
   c = cfg.experiment.ctrl
   kw = dict(f_min=c.f_min, reg=c.reg, iterations=c.iterations)
   if setup.loaded is not None:
-    return (teaching.mae_body_model(setup.loaded, setup.body, setup.nominal, **kw),
+    return (mae.mae_body_model(setup.loaded, setup.body, setup.nominal, **kw),
             f"MAE from {args.checkpoint}")
   if args.random_mae:
     net = cfg.experiment.mae.network
@@ -210,9 +209,9 @@ def body_model(args: argparse.Namespace, cfg: Any, setup: Any) -> tuple[Any, str
     model = mae.init_model(net, mae.fit_normalizer(ds), n_joints=ds.n_joints,
                            n_muscles=ds.n_muscles, joint_names=setup.body.spec.joint_names,
                            muscle_names=setup.body.spec.muscle_names)
-    return (teaching.mae_body_model(model, setup.body, setup.nominal, **kw),
+    return (mae.mae_body_model(model, setup.body, setup.nominal, **kw),
             f"random MAE {list(net.hidden_sizes)} (untrained)")
-  return teaching.exact_body_model(setup.body, setup.nominal, **kw), "exact nominal body"
+  return body_models.exact_body_model(setup.body, setup.nominal, **kw), "exact nominal body"
 
 
 # -------------------------------------------------------------------------------- MJX

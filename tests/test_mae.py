@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc.model import body_model, datasets, mae
+from mjx_musc.model import body_model, datasets, mae, mae_training
 
 # As tests/test_datasets.py's SMALL: the same compiled rollout serves both.
 ROLLOUTS = dict(n_scenarios=12, n_keyframes=2, batch_size=3, keyframes_per_target=1,
@@ -35,7 +35,7 @@ def static_data(body, default_params):
 
 @pytest.fixture(scope="module")
 def trained(static_data):
-  return mae.train(static_data["train"], static_data["test"], SMALL_NET)
+  return mae_training.train(static_data["train"], static_data["test"], SMALL_NET)
 
 
 def test_training_lowers_the_loss(trained):
@@ -142,9 +142,10 @@ def test_online_update_adapts_to_a_degraded_element(trained, static_data):
   model, _ = trained
   before = mae.evaluate(model, static_data["d_test"])
   nominal_before = mae.evaluate(model, static_data["test"])
-  updated, hist = mae.online_update(model, static_data["d_train"], static_data["train"],
-                                    steps=300, replay_fraction=0.3, log_every=100,
-                                    learning_rate=1e-3)
+  updated, hist = mae_training.online_update(model, static_data["d_train"],
+                                             static_data["train"], steps=300,
+                                             replay_fraction=0.3, log_every=100,
+                                             learning_rate=1e-3)
   after = mae.evaluate(updated, static_data["d_test"])
   assert [r["step"] for r in hist] == [100, 200, 300]
   assert after["h_l_mean_mm"] < 0.8 * before["h_l_mean_mm"], (before["h_l_mean_mm"],
@@ -161,7 +162,7 @@ def test_training_on_collected_rollouts(body, default_params):
   ds = datasets.collect(body, default_params, seed=5, **ROLLOUTS)
   train, val, _ = datasets.split(ds, seed=0)
   cfg = dataclasses.replace(SMALL_NET, epochs=20, batch_size=8)
-  model, history = mae.train(train, val, cfg)
+  model, history = mae_training.train(train, val, cfg)
   assert history[-1]["train_loss"] < 0.7 * history[0]["train_loss"]
 
 

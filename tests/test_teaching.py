@@ -7,10 +7,13 @@ rollout program compiles once per session (and once per cache for the suite).
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from flax import struct
 
 import mjx_musc as mm
 from mjx_musc.model import body_model, scenarios
@@ -60,7 +63,7 @@ def _protocol(body, realism: bool, max_force: float, seed: int, *, f_max: float 
   ctrl = ControllerConfig(limiter=LimiterConfig(f_max=f_max))
   params = mm.sim_params(body, ctrl, mm.RealismConfig(enabled=realism))
   nominal = mm.sim_params(body, ctrl, mm.RealismConfig(enabled=False))
-  model = teaching.exact_body_model(body, nominal, reg=1e-8)
+  model = body_model.exact_body_model(body, nominal, reg=1e-8)
   theta_ref = teaching.scripted_motion(body, [START], [0.0], n_keyframes=N_KF,
                                        keyframe_period=0.2)
   spec = simulate.rollout_spec(body, N_KF, ctrl)
@@ -134,28 +137,39 @@ def test_the_same_pushes_are_taught_with_the_limiter_off_and_on(exact_teachings)
   np.testing.assert_allclose(force[0], force[1], atol=0.5)
 
 
-def _linear_model(n: int, nj: int, stiffness) -> teaching.BodyModel:
-  """A hand-built linear body model: ``h_l = Gθ − f/k``, EST its least-squares inverse
-  (its CTRL's ``l_ref`` holds no stiffness compensation: ``stiffness`` says whose)."""
+@struct.dataclass
+class LinearBodyModel(body_model.BodyModel):
+  """A hand-built linear body model: ``h_l = Gθ − f/k``, EST its least-squares inverse,
+  CTRL at a fixed 30 N (its ``l_ref`` holds no stiffness compensation: ``nominal`` says
+  whose). ``G`` is traced data."""
+
+  G: jax.Array
+  k: float = struct.field(pytree_node=False, default=2e4)
+
+  kind: ClassVar[str] = "linear"
+
+  def h_l(self, theta, f):
+    return theta @ self.G.T - f / self.k
+
+  def h_theta(self, f, l):
+    return (l + f / self.k) @ jnp.linalg.pinv(self.G).T
+
+  def ctrl_one(self, theta):
+    f = jnp.full(self.G.shape[:1], 30.0)
+    return body_model.CtrlSolution(l_ref=self.h_l(theta, f), f_ref=f, tau=theta * 0,
+                                   G=self.G, residual=theta * 0)
+
+
+def _linear_model(body, nominal, n: int, nj: int) -> LinearBodyModel:
   rng = np.random.default_rng(0)
   G = jnp.asarray(rng.normal(size=(n, nj)) * 0.03, jnp.float32)
-  k = 2e4
-  h_l = lambda th, f: th @ G.T - f / k
-  h_theta = lambda f, l: (l + f / k) @ jnp.linalg.pinv(G).T
-
-  def ctrl(thetas):
-    f = jnp.full(thetas.shape[:-1] + (n,), 30.0)
-    return body_model.CtrlSolution(l_ref=h_l(thetas, f), f_ref=f, tau=thetas * 0,
-                                   G=jnp.broadcast_to(G, thetas.shape[:-1] + G.shape),
-                                   residual=thetas * 0)
-  return teaching.BodyModel(name="linear", h_l=h_l, h_theta=h_theta, ctrl=ctrl,
-                            stiffness=stiffness)
+  return LinearBodyModel(body=body, nominal=nominal, settings=body_model.CtrlSettings(), G=G)
 
 
 def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
   """``l_ref + Δl`` of each method; masked muscles keep ``l_ref``; THETA is CTRL(θ_est)."""
   n, nj, B, T = 15, 5, 3, 4
-  model = _linear_model(n, nj, exact_params.stiffness)
+  model = _linear_model(body, exact_params, n, nj)
   rng = np.random.default_rng(1)
   theta_ref = jnp.asarray(rng.uniform(0.2, 0.8, size=(T, nj)), jnp.float32)
   sol = model.ctrl(theta_ref)
@@ -182,15 +196,3 @@ def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
   # Δl_s = (f_data − f_ref)/K with K = 50 N/mm.
   np.testing.assert_allclose(np.asarray(terms.delta_l_s),
                              np.asarray((f_data - sol.f_ref) / 5e4), rtol=1e-5)
-
-
-def test_exact_body_model_is_shared_by_equal_bodies(body, exact_params):
-  """Every run loads its own body: an equal one (and equal constants) gets the same model,
-  so its compiled terms and CTRL programs serve the next run; other constants another."""
-  other = mm.load_body()
-  a = teaching.exact_body_model(body, exact_params)
-  assert teaching.exact_body_model(other, mm.sim_params(
-      other, realism=mm.RealismConfig(enabled=False))) is a
-  assert teaching.exact_body_model(body, exact_params, iterations=10) is not a
-  stiffer = exact_params.replace(stiffness=jax.tree.map(lambda x: 2 * x, exact_params.stiffness))
-  assert teaching.exact_body_model(body, stiffer) is not a

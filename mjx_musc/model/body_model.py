@@ -1,16 +1,23 @@
-"""The exact (analytic) body model and the tension solve of CTRL.
+"""The robot's body model (:class:`BodyModel`), the exact one, and the tension solve of CTRL.
 
 The nominal body gives ``h_l(θ, f) = L(θ) − g⁻¹(f)`` exactly (docs/design.md §4: ``h_1(θ) = L(θ)``
 and the hardware elongation ``h_2(θ, f) = −g⁻¹(f) ≤ 0``), the muscle Jacobian
 ``G = ∂h_l/∂θ = ∂L/∂θ`` and the gravity-compensation torque ``τ(θ)`` by MJX inverse
 dynamics at rest. The learned MAE (:mod:`mjx_musc.model.mae`) provides the same ``h_l``
 signature, so :func:`tension_solve` and :func:`ctrl_solution` work with either.
+
+A :class:`BodyModel` is a pytree: its class (the kind: :class:`ExactBodyModel`,
+:class:`mjx_musc.model.mae.MAEBodyModel`) and CTRL's settings are static, its nominal
+body, constants and weights are traced data, so jitted functions take the model as an
+ordinary argument and equal models (an equal body loaded again) share their programs.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Callable
+from typing import ClassVar
 
 import jax
 import jax.numpy as jnp
@@ -18,12 +25,15 @@ import numpy as np
 from flax import struct
 from mujoco import mjx
 
+from mjx_musc import batching
 from mjx_musc.sim import control, muscle
 from mjx_musc.sim.body import Body
 from mjx_musc.sim.params import SimParams
 
 Array = jax.Array
 HL = Callable[[Array, Array], Array]  # h_l(θ, f) -> l
+#: Postures per call of a body model's batched CTRL (:meth:`BodyModel.ctrl`).
+CTRL_CHUNK = 1024
 
 
 def _with_joints(body: Body, d: mjx.Data, theta: Array) -> mjx.Data:
@@ -240,3 +250,97 @@ def ctrl(body: Body, params: SimParams, h_l: HL, theta: Array, *, f_min: float =
   """``(l_ref, f_ref)`` of :func:`ctrl_solution` (same arguments)."""
   sol = ctrl_solution(body, params, h_l, theta, f_min=f_min, reg=reg, iterations=iterations)
   return sol.l_ref, sol.f_ref
+
+
+# ------------------------------------------------------------------------ the body model
+
+
+@dataclasses.dataclass(frozen=True)
+class CtrlSettings:
+  """Static settings of CTRL's tension solve (hashed by value under ``jit``).
+
+  Attributes:
+    f_min: lower bound on every tension, N.
+    reg: ``λ`` of :func:`tension_solve`.
+    iterations: the solve's fixed iteration count.
+  """
+
+  f_min: float = 20.0
+  reg: float = 1e-6
+  iterations: int = 400
+
+
+@struct.dataclass
+class BodyModel:
+  """What the robot knows of its body: ``h_l``, EST ``h_θ`` and batched CTRL (a pytree).
+
+  The class is the kind (static; subclasses give ``h_l`` and ``h_theta``), ``settings``
+  are static, every array of ``body`` (its MJX model), ``nominal`` and a subclass's
+  weights is traced: jitted programs take the model as an argument, so models of equal
+  kind, settings and body spec share one program whatever their values.
+
+  Attributes:
+    body: the nominal body: ``τ(θ)`` of CTRL (and ``L(θ)`` of the exact model).
+    nominal: the robot's nominal constants: CTRL's stiffness-control constants ``K``,
+      ``f_bias`` (:attr:`stiffness`) and the exact model's elastic elements.
+    settings: CTRL's tension-solve settings.
+  """
+
+  body: Body
+  nominal: SimParams
+  settings: CtrlSettings = struct.field(pytree_node=False)
+
+  kind: ClassVar[str] = "abstract"
+
+  @property
+  def stiffness(self) -> control.StiffnessControlParams:
+    """The stiffness-control constants inside CTRL's ``l_ref = h_l(θ, f_ref) + l_comp(f_ref)``
+    (:func:`mjx_musc.protocol.teaching.retarget_commands` moves commands to others)."""
+    return self.nominal.stiffness
+
+  def h_l(self, theta: Array, f: Array) -> Array:
+    """``h_l(θ, f) → l`` (leading axes batched)."""
+    raise NotImplementedError
+
+  def h_theta(self, f: Array, l: Array) -> Array:
+    """EST, ``h_θ(f, l) → θ`` (leading axes batched)."""
+    raise NotImplementedError
+
+  def ctrl_one(self, theta: Array) -> CtrlSolution:
+    """CTRL of one target ``(n_joints,)``: :func:`ctrl_solution` through :meth:`h_l`."""
+    s = self.settings
+    return ctrl_solution(self.body, self.nominal, self.h_l, theta, f_min=s.f_min, reg=s.reg,
+                         iterations=s.iterations)
+
+  def ctrl(self, thetas: Array) -> CtrlSolution:
+    """CTRL of ``(P, n_joints)`` targets → :class:`CtrlSolution` with leading axis ``P``
+    (one compiled program per kind, settings and body spec, in chunks of
+    :data:`CTRL_CHUNK`)."""
+    fn = lambda th: _ctrl_chunk(self, th)
+    return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
+
+
+@jax.jit
+def _ctrl_chunk(model: BodyModel, thetas: Array) -> CtrlSolution:
+  return jax.vmap(model.ctrl_one)(thetas)
+
+
+@struct.dataclass
+class ExactBodyModel(BodyModel):
+  """The exact nominal body: ``h_l = L(θ) − g⁻¹(f)`` (:func:`analytic_h_l`), EST by
+  :func:`analytic_h_theta`."""
+
+  kind: ClassVar[str] = "exact"
+
+  def h_l(self, theta: Array, f: Array) -> Array:
+    return analytic_h_l(self.body, self.nominal)(theta, f)
+
+  def h_theta(self, f: Array, l: Array) -> Array:
+    return analytic_h_theta(self.body, self.nominal)(f, l)
+
+
+def exact_body_model(body: Body, nominal: SimParams, *, f_min: float = 20.0, reg: float = 1e-6,
+                     iterations: int = 400) -> ExactBodyModel:
+  """The exact nominal body as the robot's model, CTRL through the analytic ``h_l``."""
+  return ExactBodyModel(body=body, nominal=nominal,
+                        settings=CtrlSettings(f_min=f_min, reg=reg, iterations=iterations))

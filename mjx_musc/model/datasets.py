@@ -38,7 +38,6 @@ whole and their scenario indices are listed in ``metadata["rejected_scenarios"]`
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import pathlib
 import sys
@@ -387,7 +386,7 @@ def _check_collect_args(n_scenarios, n_keyframes, batch_size, keyframes_per_targ
                       f"{max_reject_fraction}")
 
 
-@functools.partial(jax.jit, static_argnames=("body",))
+@jax.jit
 def _static_lengths(body: Body, params: SimParams, thetas: Array, f: Array) -> Array:
   lengths = jax.vmap(lambda th: body_model.tendon_lengths(body, th))(thetas)
   return lengths - muscle.elongation_at_tension(f, params.muscle)

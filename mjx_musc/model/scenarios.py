@@ -27,7 +27,7 @@ def random_postures(key: Array, body: Body, batch: int) -> Array:
 
 def full_qpos(body: Body, theta: Array) -> Array:
   """``(nq,)`` qpos from joint angles (other coordinates at the model's qpos0)."""
-  q0 = jnp.asarray(body.mj_model.qpos0, dtype=jnp.float32)
+  q0 = jnp.asarray(body.mjx_model.qpos0, dtype=jnp.float32)  # traced under jit
   return q0.at[np.asarray(body.spec.qpos_adr)].set(theta)
 
 
@@ -43,7 +43,7 @@ def posture_commands(body: Body, params: SimParams, theta: Array, *,
   return l_cmd, h_l(theta, f_ref), f_ref
 
 
-@functools.partial(jax.jit, static_argnames=("body",))
+@jax.jit
 def _posture_commands_chunk(body: Body, params: SimParams, thetas: Array, f_mins: Array
                             ) -> tuple[Array, Array, Array]:
   return jax.vmap(lambda th, fm: posture_commands(body, params, th, f_min=fm))(thetas, f_mins)
@@ -54,8 +54,9 @@ def batch_posture_commands(body: Body, params: SimParams, thetas: Array,
   """:func:`posture_commands` for a batch ``(B, n_joints)``: ``(l_cmd, l0, f_ref)``.
 
   ``f_min`` is a scalar or a ``(B,)`` array (a co-contraction level per posture); it is
-  traced. One compiled program per body, run in chunks of
-  :data:`mjx_musc.batching.CHUNK` postures, serves every batch size and level.
+  traced, and so is the body's MJX model (its spec is static): one compiled program per
+  body spec, run in chunks of :data:`mjx_musc.batching.CHUNK` postures, serves every
+  batch size and level.
   """
   thetas = jnp.asarray(thetas, jnp.float32)
   f_mins = jnp.broadcast_to(jnp.asarray(f_min, jnp.float32), thetas.shape[:1])

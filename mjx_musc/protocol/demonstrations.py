@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from mjx_musc.model.body_model import BodyModel
 from mjx_musc.protocol import compensation, teaching
 from mjx_musc.sim import human, rollouts, simulate
 from mjx_musc.sim.body import Body
@@ -118,7 +119,7 @@ class DemonstrationsResult:
 
 
 def teach_demonstrations(
-    body: Body, params: SimParams, nominal: SimParams, model: teaching.BodyModel,
+    body: Body, params: SimParams, nominal: SimParams, model: BodyModel,
     original: teaching.Original, pushes: human.PushProfile,
     methods: Sequence[compensation.Method], *, counts: Sequence[int], limiter: bool,
     key: Array, spec: simulate.RolloutSpec, force_jitter: float, direction_jitter_deg: float,

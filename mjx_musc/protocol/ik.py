@@ -67,7 +67,7 @@ def site_positions(body: Body, theta: Array, sites: tuple[int, ...]) -> Array:
   return d.site_xpos[np.asarray(sites)]
 
 
-@functools.partial(jax.jit, static_argnames=("body", "sites", "iterations"))
+@functools.partial(jax.jit, static_argnames=("sites", "iterations"))
 def _solve_path(body: Body, targets: Array, theta0: Array, theta_rest: Array, weights: Array,
                 damping: Array, rest_gain: Array, *, sites: tuple[int, ...], iterations: int
                 ) -> IKResult:

@@ -45,6 +45,7 @@ import optax
 from flax import struct
 
 from mjx_musc import batching
+from mjx_musc.model.body_model import BodyModel
 from mjx_musc.protocol import compensation, teaching
 from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body
@@ -223,7 +224,7 @@ class OracleResult:
 
 def oracle_reproduction(body: Body, params: SimParams, result: teaching.TeachingResult,
                         pushes, methods: Sequence[compensation.Method], *,
-                        model: teaching.BodyModel, nominal: SimParams, key: Array,
+                        model: BodyModel, nominal: SimParams, key: Array,
                         spec: simulate.RolloutSpec, n_teachings: int,
                         settings: OracleSettings, chunk: int = 64,
                         rollout_chunk: int = 4096, time_chunk: int | None = None,

@@ -18,17 +18,15 @@ method: the original motion and the teachings, then every method's reproduction 
 every teaching, through one compiled, vmapped rollout program (fixed-size chunks of the
 batch bound the memory); the compensation terms of all teachings in one jitted function.
 
-The robot's body model is a :class:`BodyModel`: the trained MAE (:func:`mae_body_model`)
-or the exact nominal body (:func:`exact_body_model`, for checking the method where its
-assumptions hold).
+The robot's body model is a :class:`~mjx_musc.model.body_model.BodyModel`: the trained
+MAE (:func:`mjx_musc.model.mae.mae_body_model`) or the exact nominal body
+(:func:`mjx_musc.model.body_model.exact_body_model`, for checking the method where its
+assumptions hold). It is a pytree passed to the jitted functions as an argument, its
+arrays traced.
 """
 
 from __future__ import annotations
 
-import collections
-import dataclasses
-import functools
-import hashlib
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -39,7 +37,8 @@ import numpy as np
 from flax import struct
 
 from mjx_musc import batching
-from mjx_musc.model import body_model, scenarios
+from mjx_musc.model import scenarios
+from mjx_musc.model.body_model import BodyModel
 from mjx_musc.protocol import compensation
 from mjx_musc.sim import control, human, rollouts, simulate
 from mjx_musc.sim.body import Body
@@ -47,8 +46,6 @@ from mjx_musc.errors import ConfigError
 from mjx_musc.sim.params import SimParams, broadcast_params
 
 Array = jax.Array
-#: Postures per call of a body model's batched CTRL.
-CTRL_CHUNK = 1024
 #: Teaching rows per call of the compensation terms (one compiled shape for every run).
 TERMS_CHUNK = 64
 
@@ -122,101 +119,6 @@ def interpolate_waypoints(values: np.ndarray, times: np.ndarray, *, n_keyframes:
   seg = np.clip(np.searchsorted(t, tk, side="right") - 1, 0, len(t) - 2)
   s = min_jerk((tk - t[seg]) / (t[seg + 1] - t[seg]))[:, None]
   return w[seg] + s * (w[seg + 1] - w[seg])
-
-
-# ------------------------------------------------------------------- the body model
-
-
-@dataclasses.dataclass(frozen=True)
-class BodyModel:
-  """What the robot knows of its body: ``h_l``, EST ``h_θ`` and batched CTRL.
-
-  Attributes:
-    name: ``mae`` or ``exact``.
-    h_l: ``h_l(θ, f) → l`` (leading axes batched).
-    h_theta: EST, ``h_θ(f, l) → θ`` (leading axes batched).
-    ctrl: CTRL for ``(P, n_joints)`` targets → :class:`~mjx_musc.model.body_model.CtrlSolution`
-      with leading axis ``P``.
-    stiffness: the stiffness-control constants (``K``, ``f_bias``) inside CTRL's
-      ``l_ref = h_l(θ, f_ref) + l_comp(f_ref)`` (:func:`retarget_commands` moves commands
-      to other constants).
-  """
-
-  name: str
-  h_l: Callable[[Array, Array], Array]
-  h_theta: Callable[[Array, Array], Array]
-  ctrl: Callable[[Array], body_model.CtrlSolution]
-  stiffness: control.StiffnessControlParams
-
-
-def mae_body_model(model: Any, body: Body, nominal: SimParams, *, f_min: float = 20.0,
-                   reg: float = 1e-6, iterations: int = 400) -> BodyModel:
-  """The trained MAE as the robot's body model (CTRL: :func:`mjx_musc.model.mae.batch_ctrl`)."""
-  from mjx_musc.model import mae
-
-  def ctrl(thetas: Array) -> body_model.CtrlSolution:
-    fn = lambda th: mae.batch_ctrl(model, body, nominal, th, f_min=f_min, reg=reg,
-                                   iterations=iterations)
-    return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
-  return BodyModel(name="mae", h_l=mae.h_l(model), h_theta=mae.h_theta(model), ctrl=ctrl,
-                   stiffness=nominal.stiffness)
-
-
-@functools.partial(jax.jit, static_argnames=("body", "f_min", "reg", "iterations"))
-def _exact_ctrl(body: Body, params: SimParams, thetas: Array, *, f_min: float, reg: float,
-                iterations: int) -> body_model.CtrlSolution:
-  h = body_model.analytic_h_l(body, params)
-  return jax.vmap(lambda th: body_model.ctrl_solution(body, params, h, th, f_min=f_min,
-                                                      reg=reg, iterations=iterations))(thetas)
-
-
-#: Exact body models already built (the last few), by the content of their body,
-#: constants and settings: the same closures again, so the programs compiled for them
-#: (static under ``jit``) are reused by every run in this process, which loads its own
-#: body. A second set of closures over an equal body lowers to a slightly different
-#: module, which the persistent cache does not recognise: each run recompiled its terms.
-_EXACT_MODELS: collections.OrderedDict = collections.OrderedDict()
-_EXACT_MODELS_KEPT = 8
-
-
-def _fingerprint(tree: Any) -> str:
-  """A digest of every array leaf of ``tree`` (dtype, shape, bytes)."""
-  h = hashlib.sha256()
-  for x in jax.tree.leaves(tree):
-    a = np.asarray(x)
-    h.update(f"{a.dtype.str}{a.shape}".encode())
-    h.update(a.tobytes())
-  return h.hexdigest()
-
-
-def exact_body_model(body: Body, nominal: SimParams, *, f_min: float = 20.0, reg: float = 1e-6,
-                     iterations: int = 400) -> BodyModel:
-  """The exact nominal body as the robot's model: ``h_l = L(θ) − g⁻¹(f)``, EST by
-  :func:`mjx_musc.model.body_model.analytic_h_theta`, CTRL through the analytic ``h_l``.
-
-  An equal body (spec and MJX model), constants and settings give the same model object
-  (the last few are cached).
-  """
-  key = (body.spec, _fingerprint(body.mjx_model), _fingerprint(nominal), float(f_min),
-         float(reg), int(iterations))
-  if key in _EXACT_MODELS:
-    _EXACT_MODELS.move_to_end(key)
-  else:
-    _EXACT_MODELS[key] = _build_exact_body_model(body, nominal, f_min=f_min, reg=reg,
-                                                 iterations=iterations)
-    while len(_EXACT_MODELS) > _EXACT_MODELS_KEPT:
-      _EXACT_MODELS.popitem(last=False)
-  return _EXACT_MODELS[key]
-
-
-def _build_exact_body_model(body: Body, nominal: SimParams, *, f_min: float, reg: float,
-                            iterations: int) -> BodyModel:
-  def ctrl(thetas: Array) -> body_model.CtrlSolution:
-    fn = lambda th: _exact_ctrl(body, nominal, th, f_min=f_min, reg=reg, iterations=iterations)
-    return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
-  return BodyModel(name="exact", h_l=body_model.analytic_h_l(body, nominal),
-                   h_theta=body_model.analytic_h_theta(body, nominal), ctrl=ctrl,
-                   stiffness=nominal.stiffness)
 
 
 # ------------------------------------------------------------------------ the protocol
@@ -369,8 +271,7 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
   """
   stiffness = nominal.stiffness
   if terms is None:
-    terms = _terms(model.h_l, model.h_theta, stiffness, l_data, f_data, original.f_ref,
-                   delta_l_e)
+    terms = _terms(model, stiffness, l_data, f_data, original.f_ref, delta_l_e)
   delta = compensation.all_delta_l(methods, terms, muscle_mask)  # (M, B, T, n)
   commands = (original.l_ref if l_ref is None else l_ref) + delta
   if any(m.joint_based for m in methods):
@@ -385,22 +286,22 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
   return Reproduction(commands=commands, terms=terms)
 
 
-@functools.partial(jax.jit, static_argnames=("h_l", "h_theta"))
-def _terms_jit(h_l, h_theta, stiffness, l_data, f_data, f_ref, delta_l_e):
-  return compensation.compensation_terms(h_l, h_theta, stiffness, l_data=l_data,
+@jax.jit
+def _terms_jit(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
+  return compensation.compensation_terms(model.h_l, model.h_theta, stiffness, l_data=l_data,
                                          f_data=f_data, f_ref=f_ref, delta_l_e=delta_l_e)
 
 
-def _terms(h_l, h_theta, stiffness, l_data, f_data, f_ref, delta_l_e):
-  # One compiled program per body model (its closures are static), in chunks of a fixed
-  # TERMS_CHUNK teachings whatever B (padding 8 rows to 64 costs < 1 s on a CPU; a program
-  # per batch size cost a 20-30 s compile each); ``stiffness`` is one set or one per
-  # teaching row ``(B, n)``.
+def _terms(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
+  # One compiled program per body-model kind and body spec (the model is traced), in
+  # chunks of a fixed TERMS_CHUNK teachings whatever B (padding 8 rows to 64 costs < 1 s on
+  # a CPU; a program per batch size cost a 20-30 s compile each); ``stiffness`` is one set
+  # or one per teaching row ``(B, n)``.
   f32 = lambda x: jnp.asarray(x, jnp.float32)
   b = int(l_data.shape[0])
   per_row = jax.tree.map(lambda x: jnp.broadcast_to(f32(x), (b,) + jnp.shape(x)[-1:])[:, None],
                          stiffness)  # (B, 1, n): broadcasts over keyframes
-  fn = lambda k, l, f, e: _terms_jit(h_l, h_theta, k, l, f, f32(f_ref), e)
+  fn = lambda k, l, f, e: _terms_jit(model, k, l, f, f32(f_ref), e)
   return batching.map_chunks(fn, per_row, f32(l_data), f32(f_data), f32(delta_l_e),
                              chunk=TERMS_CHUNK)
 

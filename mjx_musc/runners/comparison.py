@@ -39,7 +39,7 @@ import jax
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc.model import mae, scenarios
+from mjx_musc.model import body_model, mae, scenarios
 from mjx_musc.protocol import compensation, demonstrations, oracle, teaching
 from mjx_musc.report import plotting, sanity
 from mjx_musc.sim import rollouts, simulate
@@ -519,14 +519,14 @@ def body_model_label(exp: Any) -> str:
 
 
 def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress: Progress,
-                   metrics: dict[str, Any]) -> teaching.BodyModel:
+                   metrics: dict[str, Any]) -> body_model.BodyModel:
   """The robot's body model: exact, the loaded MAE, or an MAE trained in this run (on
   the config's simulated hardware; stages collect/train/evaluate)."""
   exp = cfg.experiment
   c = exp.ctrl
   if exp.body_model == "exact":
-    return teaching.exact_body_model(setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
-                                     iterations=c.iterations)
+    return body_model.exact_body_model(setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
+                                       iterations=c.iterations)
   loaded = setup.loaded
   if loaded is None:
     loaded, trained, _ = train_body_model(run, setup.body, setup.params, exp.mae.data,
@@ -539,8 +539,8 @@ def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress
     metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
   else:
     metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
-  return teaching.mae_body_model(loaded, setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
-                                 iterations=c.iterations)
+  return mae.mae_body_model(loaded, setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
+                            iterations=c.iterations)
 
 
 def _stage_count(cfg: ComparisonRunConfig) -> int:

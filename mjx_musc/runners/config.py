@@ -186,7 +186,7 @@ class MAECtrlConfig:
 
 @dataclasses.dataclass
 class MAEOnlineConfig:
-  """Online update after the elastic elements degrade (:func:`mjx_musc.model.mae.online_update`).
+  """Online update after the elastic elements degrade (:func:`mjx_musc.model.mae_training.online_update`).
 
   Attributes:
     enabled: run this stage.

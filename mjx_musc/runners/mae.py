@@ -9,7 +9,7 @@ with its wall time:
 2. collect ``(θ, f, l)`` from batched rollouts of random keyframed motions with pushes
    and rest phases (:func:`mjx_musc.model.datasets.collect`), split by rollout into
    train/val/test, saved as ``data_{train,val,test}.npz``;
-3. train the MAE (:func:`mjx_musc.model.mae.train`) on the training rollouts plus
+3. train the MAE (:func:`mjx_musc.model.mae_training.train`) on the training rollouts plus
    ``data.analytic_samples`` samples of the nominal geometric model (the paper's
    initial MAE); loss curves ``loss_curves.{csv,png}``, checkpoint ``checkpoint/``;
 4. EST/``h_l``/``h_f`` errors on the held-out test rollouts (``metrics.json`` ``test``);
@@ -20,7 +20,7 @@ with its wall time:
    and the solve's torque residual ``|τ + Gᵀf_ref| / |τ|`` (``ctrl.csv``, ``ctrl.png``);
 6. online update (``online.enabled``): the elastic elements lose
    ``online.elastic_degradation`` of their stiffness; rollouts of the degraded arm are
-   split in two, one half updates the MAE (:func:`mjx_musc.model.mae.online_update`, replaying
+   split in two, one half updates the MAE (:func:`mjx_musc.model.mae_training.online_update`, replaying
    the original training data), the other measures EST/``h_l`` and the closed-loop CTRL
    error before and after (``checkpoint_online/``, ``online_curve.{csv,png}``).
 
@@ -42,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc.model import datasets, mae, scenarios
+from mjx_musc.model import datasets, mae, mae_training, scenarios
 from mjx_musc.report import plotting, sanity
 from mjx_musc.sim import human, rollouts, simulate
 from mjx_musc.sim.body import Body, load_body
@@ -314,7 +314,7 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
   with progress.stage("train", f"training the MAE on {len(fit_ds)} samples "
                       f"({network.epochs} epochs)") as st:
     t0 = time.perf_counter()
-    model, history = mae.train(fit_ds, val_ds if len(val_ds) else None, network)
+    model, history = mae_training.train(fit_ds, val_ds if len(val_ds) else None, network)
     train_s = time.perf_counter() - t0
     mae.save_mae(run.file("checkpoint"), model)
     run.write_csv("loss_curves.csv", history)
@@ -462,7 +462,7 @@ def _online_stage(run: RunDir, body: Body, cfg: MAERunConfig, model: mae.MAEMode
                                        seed=exp.seed + 4, controller=cfg.controller,
                                        backend=backend)
   t0 = time.perf_counter()
-  updated, history = mae.online_update(
+  updated, history = mae_training.online_update(
       model, update_ds, replay, steps=o.steps, replay_fraction=o.replay_fraction,
       learning_rate=None, seed=exp.seed + 5,  # experiment.network.online_learning_rate
       log_every=max(1, min(100, o.steps)))

@@ -20,6 +20,7 @@ from importlib import resources
 from collections.abc import Sequence
 from typing import Any
 
+import jax
 import mujoco
 import numpy as np
 from mujoco import mjx
@@ -118,7 +119,16 @@ class BodySpec:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Body:
-  """A loaded body: the compiled C model, its MJX copy, and the static spec."""
+  """A loaded body: the compiled C model, its MJX copy, and the static spec.
+
+  A JAX pytree whose static part is ``spec`` (hashed by value) and whose data is
+  ``mjx_model`` (its arrays traced; MJX hashes its NumPy fields by content): pass a body
+  to a jitted function as an ordinary argument, and two equal bodies (``load_body``
+  called twice) share every compiled program. ``config``, ``mj_model`` and ``unit`` are
+  host data: carried through ``tree_map``/``device_put`` but not compared, and under a
+  trace (the body's leaves tracers) replaced by placeholders that raise when read, so no
+  program can bake them in. Not hashable, so it cannot be a static ``jit`` argument.
+  """
 
   config: BodyConfig
   mj_model: mujoco.MjModel
@@ -126,9 +136,70 @@ class Body:
   spec: BodySpec
   unit: dict[str, np.ndarray]  # per-muscle MuscleUnitConfig fields, (n,) float64
 
+  __hash__ = None  # type: ignore[assignment]  # traced data: never a static argument
+
   @property
   def n_muscles(self) -> int:
     return self.spec.n_muscles
+
+
+class _HostData:
+  """A body's host fields in its pytree structure: compared equal to any other, so the
+  structure (and a ``jit`` cache key) depends on the spec alone."""
+
+  __slots__ = ("config", "mj_model", "unit")
+
+  def __init__(self, config: Any, mj_model: Any, unit: Any):
+    self.config, self.mj_model, self.unit = config, mj_model, unit
+
+  def __eq__(self, other: object) -> bool:
+    return isinstance(other, _HostData)
+
+  def __hash__(self) -> int:
+    return 0
+
+
+class _NotUnderTrace:
+  """What a host field of a traced :class:`Body` reads as: any use raises."""
+
+  __slots__ = ("_field",)
+
+  def __init__(self, field: str):
+    object.__setattr__(self, "_field", field)
+
+  def _fail(self, *_: Any, **__: Any) -> Any:
+    raise TypeError(f"Body.{self._field} is host data, not available where the body is "
+                    "traced (under jit): read body.spec (static) or body.mjx_model (traced)")
+
+  def __getattr__(self, name: str) -> Any:
+    if name.startswith("__"):  # copy, pickle, … probing for protocols
+      raise AttributeError(name)
+    return self._fail()
+
+  __getitem__ = __iter__ = __len__ = __call__ = _fail
+
+  def __repr__(self) -> str:
+    return f"<Body.{self._field}: host data, not available under a trace>"
+
+
+def _body_flatten(body: Body):
+  return ((jax.tree_util.GetAttrKey("mjx_model"), body.mjx_model),), (
+      body.spec, _HostData(body.config, body.mj_model, body.unit))
+
+
+def _body_unflatten(aux: tuple[BodySpec, _HostData], children: Sequence[Any]) -> Body:
+  spec, host = aux
+  (mjx_model,) = children
+  traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(mjx_model))
+  fields = ({f: _NotUnderTrace(f) for f in _HostData.__slots__} if traced else
+            {f: getattr(host, f) for f in _HostData.__slots__})
+  body = object.__new__(Body)
+  for name, value in dict(fields, mjx_model=mjx_model, spec=spec).items():
+    object.__setattr__(body, name, value)
+  return body
+
+
+jax.tree_util.register_pytree_with_keys(Body, _body_flatten, _body_unflatten)
 
 
 def resolve_mjcf(mjcf: str) -> pathlib.Path:
