@@ -31,6 +31,13 @@ def full_qpos(body: Body, theta: Array) -> Array:
   return q0.at[np.asarray(body.spec.qpos_adr)].set(theta)
 
 
+@jax.jit
+def _full_qpos_rows(body: Body, thetas: Array) -> Array:
+  """``(B, nq)`` :func:`full_qpos` of ``(B, n_joints)`` joint angles (one program per body
+  spec: the body is an argument, not a closed-over constant)."""
+  return jax.vmap(lambda th: full_qpos(body, th))(thetas)
+
+
 def posture_commands(body: Body, params: SimParams, theta: Array, *,
                      f_min: float | Array = 20.0) -> tuple[Array, Array, Array]:
   """Exact-model CTRL for one posture: ``(l_cmd, l0, f_ref)``.
@@ -79,7 +86,7 @@ def hold_scenarios(
   if pushes is None:
     pushes = jax.vmap(lambda _: human.no_push())(jnp.arange(batch))
   return Scenario(
-      qpos0=jax.vmap(lambda th: full_qpos(body, th))(thetas),
+      qpos0=_full_qpos_rows(body, thetas),
       l0=l0,
       commands=jnp.repeat(l_cmd[:, None, :], n_keyframes, axis=1),
       push=pushes,
