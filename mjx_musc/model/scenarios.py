@@ -27,8 +27,15 @@ def random_postures(key: Array, body: Body, batch: int) -> Array:
 
 def full_qpos(body: Body, theta: Array) -> Array:
   """``(nq,)`` qpos from joint angles (other coordinates at the model's qpos0)."""
-  q0 = jnp.asarray(body.mj_model.qpos0, dtype=jnp.float32)
+  q0 = jnp.asarray(body.mjx_model.qpos0, dtype=jnp.float32)  # traced under jit
   return q0.at[np.asarray(body.spec.qpos_adr)].set(theta)
+
+
+@jax.jit
+def _full_qpos_rows(body: Body, thetas: Array) -> Array:
+  """``(B, nq)`` :func:`full_qpos` of ``(B, n_joints)`` joint angles (one program per body
+  spec: the body is an argument, not a closed-over constant)."""
+  return jax.vmap(lambda th: full_qpos(body, th))(thetas)
 
 
 def posture_commands(body: Body, params: SimParams, theta: Array, *,
@@ -43,7 +50,7 @@ def posture_commands(body: Body, params: SimParams, theta: Array, *,
   return l_cmd, h_l(theta, f_ref), f_ref
 
 
-@functools.partial(jax.jit, static_argnames=("body",))
+@jax.jit
 def _posture_commands_chunk(body: Body, params: SimParams, thetas: Array, f_mins: Array
                             ) -> tuple[Array, Array, Array]:
   return jax.vmap(lambda th, fm: posture_commands(body, params, th, f_min=fm))(thetas, f_mins)
@@ -54,8 +61,9 @@ def batch_posture_commands(body: Body, params: SimParams, thetas: Array,
   """:func:`posture_commands` for a batch ``(B, n_joints)``: ``(l_cmd, l0, f_ref)``.
 
   ``f_min`` is a scalar or a ``(B,)`` array (a co-contraction level per posture); it is
-  traced. One compiled program per body, run in chunks of
-  :data:`mjx_musc.batching.CHUNK` postures, serves every batch size and level.
+  traced, and so is the body's MJX model (its spec is static): one compiled program per
+  body spec, run in chunks of :data:`mjx_musc.batching.CHUNK` postures, serves every
+  batch size and level.
   """
   thetas = jnp.asarray(thetas, jnp.float32)
   f_mins = jnp.broadcast_to(jnp.asarray(f_min, jnp.float32), thetas.shape[:1])
@@ -78,7 +86,7 @@ def hold_scenarios(
   if pushes is None:
     pushes = jax.vmap(lambda _: human.no_push())(jnp.arange(batch))
   return Scenario(
-      qpos0=jax.vmap(lambda th: full_qpos(body, th))(thetas),
+      qpos0=_full_qpos_rows(body, thetas),
       l0=l0,
       commands=jnp.repeat(l_cmd[:, None, :], n_keyframes, axis=1),
       push=pushes,

@@ -39,6 +39,7 @@ import mujoco
 import numpy as np
 
 from mjx_musc.model import mae
+from mjx_musc.model.body_model import BodyModel
 from mjx_musc.protocol import compensation, ik, teaching
 from mjx_musc.sim import human, rollouts, simulate
 from mjx_musc.sim.body import Body, load_body, mocap_poses
@@ -321,7 +322,7 @@ def _scenarios(original: teaching.Original, commands: np.ndarray, keys: np.ndarr
                       mocap_quat=jnp.asarray(mquat, jnp.float32))
 
 
-def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyModel,
+def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: BodyModel,
                              var: Variations, *, say: Any = None, backend: str = "mjx"
                              ) -> TaskResult:
   """Original, teaching and every method's reproduction for each variation.

@@ -38,7 +38,8 @@ from typing import Any
 import jax
 import numpy as np
 
-from mjx_musc.model import mae, scenarios
+from mjx_musc.model import body_model, mae, scenarios
+from mjx_musc.model.body_model import BodyModel
 from mjx_musc.protocol import compensation, demonstrations, oracle, teaching
 from mjx_musc.report import plotting, sanity
 from mjx_musc.sim import rollouts, simulate
@@ -196,14 +197,14 @@ def body_model_label(exp: Any) -> str:
 
 
 def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress: Progress,
-                   metrics: dict[str, Any]) -> teaching.BodyModel:
+                   metrics: dict[str, Any]) -> body_model.BodyModel:
   """The robot's body model: exact, the loaded MAE, or an MAE trained in this run (on
   the config's simulated hardware; stages collect/train/evaluate)."""
   exp = cfg.experiment
   c = exp.ctrl
   if exp.body_model == "exact":
-    return teaching.exact_body_model(setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
-                                     iterations=c.iterations)
+    return body_model.exact_body_model(setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
+                                       iterations=c.iterations)
   loaded = setup.loaded
   if loaded is None:
     loaded, trained, _ = train_body_model(run, setup.body, setup.params, exp.mae.data,
@@ -216,8 +217,8 @@ def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress
     metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
   else:
     metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
-  return teaching.mae_body_model(loaded, setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
-                                 iterations=c.iterations)
+  return mae.mae_body_model(loaded, setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
+                            iterations=c.iterations)
 
 
 def _stage_count(cfg: ComparisonRunConfig) -> int:
@@ -475,7 +476,7 @@ def _figures(run: RunDir, result: teaching.TeachingResult, body: Body, names: Se
 
 
 def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
-                  model: teaching.BodyModel, result: teaching.TeachingResult, pushes: Any,
+                  model: BodyModel, result: teaching.TeachingResult, pushes: Any,
                   methods: Sequence[compensation.Method], key: jax.Array, valid: np.ndarray,
                   progress: Progress) -> dict[str, Any]:
   """The ORACLE beside the methods on the first ``K`` teachings: tables, arrays, figure."""
@@ -524,7 +525,7 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
 
 
 def _demonstrations_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
-                          model: teaching.BodyModel, result: teaching.TeachingResult,
+                          model: BodyModel, result: teaching.TeachingResult,
                           pushes: Any, key: jax.Array, progress: Progress) -> dict[str, Any]:
   """E against the number of combined demonstrations: tables, arrays, figure."""
   exp = cfg.experiment
