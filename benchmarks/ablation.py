@@ -183,7 +183,7 @@ def config_overrides(args: argparse.Namespace, last_waypoint_time: float | None 
 def load(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
   """The validated config and :class:`mjx_musc.runners.comparison.Setup` of this benchmark."""
   from mjx_musc.runners import comparison
-  from mjx_musc.runners.config import load_config
+  from mjx_musc.runners.registry import load_config
 
   ov = config_overrides(args)
   cfg = load_config(ov)
@@ -556,6 +556,9 @@ def _goal(ok: bool | None) -> str:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
   """Run the benchmark; print the table and a summary; return (and optionally write) it."""
   args = parse_args(argv)
+  from mjx_musc import runtime
+
+  runtime.configure()  # full-precision float32 matmuls, as every mjx-musc run
   import jax
 
   if args.compile_cache:

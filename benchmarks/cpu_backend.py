@@ -245,6 +245,9 @@ def run_steps(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
   args = parse_args(argv)
+  from mjx_musc import runtime
+
+  runtime.configure()  # full-precision float32 matmuls, as every mjx-musc run
   if args.worker:
     pathlib.Path(args.worker).write_text(json.dumps(steps_worker(args)))
     return {}

@@ -142,7 +142,7 @@ def load(overrides: list[str]) -> tuple[Any, Any]:
   """The main job's config and :class:`mjx_musc.runners.comparison.Setup` (exact body model: the
   body model does not enter the rollout programs)."""
   from mjx_musc.runners import comparison
-  from mjx_musc.runners.config import load_config
+  from mjx_musc.runners.registry import load_config
 
   cfg = load_config(["run.jax_cache_dir=null", "experiment.body_model=exact",
                      "experiment.n_teachings=1", *overrides])
@@ -303,6 +303,9 @@ def _print_row(r: Row) -> None:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
   """Run the benchmark; print the table; return (and optionally write) the results."""
   args = parse_args(argv)
+  from mjx_musc import runtime
+
+  runtime.configure()  # full-precision float32 matmuls, as every mjx-musc run
   import jax
 
   if args.compile_cache:

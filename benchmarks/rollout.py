@@ -280,6 +280,9 @@ def _print_row(r: Result) -> None:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
   """Run the benchmark; print the table; return (and optionally write) the results."""
   args = parse_args(argv)
+  from mjx_musc import runtime
+
+  runtime.configure()  # full-precision float32 matmuls, as every mjx-musc run
   import jax
 
   if args.compile_cache:

@@ -97,6 +97,9 @@ def time_single(fn: Any, thetas: Any, calls: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
   args = parse_args(argv)
+  from mjx_musc import runtime
+
+  runtime.configure()  # full-precision float32 matmuls, as every mjx-musc run
   import jax
   import numpy as np
 

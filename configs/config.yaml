@@ -1,4 +1,4 @@
-# Root config of `mjx-musc` (schema: mjx_musc.runners.config.SCHEMAS[experiment.kind]).
+# Root config of `mjx-musc` (schema: mjx_musc.runners.registry.EXPERIMENTS[experiment.kind]).
 # Compose with groups, override any key on the command line:
 #   mjx-musc experiment.n_teachings=64 realism=off run.dir=runs/try1
 defaults:

@@ -319,7 +319,7 @@ def completed_run(run_dir: str | os.PathLike | None, config: str, *, resume: boo
 
   Args:
     run_dir: ``run.dir`` (``None``: a fresh directory, nothing to skip).
-    config: the resolved config YAML this run would write (:func:`mjx_musc.runners.config.to_yaml`).
+    config: the resolved config YAML this run would write (:func:`mjx_musc.schema.to_yaml`).
     resume: ``run.resume``.
     verbose: print the ``skipped: ...`` line.
 

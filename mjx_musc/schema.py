@@ -1,16 +1,25 @@
 """Strict conversion of YAML / Hydra / OmegaConf nodes into typed dataclass schemas.
 
 The lowest layer of the configs: it imports nothing of the project but its errors, so a
-component (the body, the MAE, a runner) can declare its config dataclass beside its code
-and convert a node into it without importing the experiments' schemas
-(:mod:`mjx_musc.runners.config`). :func:`to_dataclass` rejects unknown keys (suggesting the
-closest valid one) and wrong types, naming the full dotted key.
+component (the body, the task scenes, the video, a runner) declares its config dataclass
+beside its code, with the range checks of that group, and converts a node into it without
+importing the experiments' schemas (each in its runner module; the registry of
+experiment kinds is :mod:`mjx_musc.runners.registry`). :func:`to_dataclass` rejects unknown
+keys (suggesting the closest valid one) and wrong types, naming the full dotted key;
+:func:`to_yaml` is its inverse.
+
+Range checks are functions, one style everywhere: ``validate_<kind>(cfg)`` of a whole run
+config (in its runner module) calls ``check_<group>(cfg.<group>, where)`` of each group
+(beside the group's dataclass) and the cross-group checks; all raise
+:class:`~mjx_musc.errors.ConfigError` naming the full dotted key, with the helpers
+:func:`check_positive`, :func:`check_nonneg`, :func:`check_pair` and :func:`check_vector`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -184,3 +193,43 @@ def get_value(cfg: Any, key: str) -> Any:
   for part in key.split("."):
     node = getattr(node, part)
   return node
+
+
+def to_yaml(cfg: Any) -> str:
+  """YAML text of a config dataclass (every field, resolved): a run's ``config.yaml``."""
+  data = dataclasses.asdict(cfg) if dataclasses.is_dataclass(cfg) else plain(cfg, "")
+  return OmegaConf.to_yaml(OmegaConf.create(data))
+
+
+# ---------------------------------------------------------------------- range checks
+
+
+def check_positive(where: str, value: float) -> None:
+  """``value > 0``, else a :class:`ConfigError` naming ``where``."""
+  if not value > 0:
+    raise ConfigError(f"{where} must be > 0, got {value}")
+
+
+def check_nonneg(where: str, value: float) -> None:
+  """``value >= 0``, else a :class:`ConfigError` naming ``where``."""
+  if not value >= 0:
+    raise ConfigError(f"{where} must be >= 0, got {value}")
+
+
+def check_pair(where: str, pair: Sequence[float], *, strict_low: bool) -> None:
+  """``[low, high]`` with ``0 < low <= high`` (``strict_low``) or ``0 <= low <= high``."""
+  if len(pair) != 2:
+    raise ConfigError(f"{where} must be [low, high], got {list(pair)}")
+  lo, hi = pair
+  if not ((0 < lo) if strict_low else (0 <= lo)) or not lo <= hi:
+    raise ConfigError(f"{where} must satisfy {'0 <' if strict_low else '0 <='} low <= high, "
+                      f"got {list(pair)}")
+
+
+def check_vector(where: str, v: Sequence[float], *, unit: bool = False) -> None:
+  """Three finite numbers (a unit vector with ``unit``)."""
+  if len(v) != 3 or not all(math.isfinite(x) for x in v):
+    raise ConfigError(f"{where} must be 3 finite numbers, got {list(v)}")
+  norm = math.sqrt(sum(x * x for x in v))
+  if unit and abs(norm - 1.0) > 1e-3:
+    raise ConfigError(f"{where} must be a unit vector, got {list(v)} (norm {norm:.3f})")

@@ -33,7 +33,10 @@
 # `mjx_musc.report.analysis`.
 
 # %%
+from mjx_musc import runtime
 from mjx_musc.report import analysis, tables
+
+runtime.configure()  # mjx-musc's process-wide settings (docs/design.md §6.5)
 
 RUN_DIR = analysis.run_from_env("MJX_MUSC_RUN", "comparison")
 TEACHING = 0  # the teaching inspected in section 3 (0 .. n_teachings − 1)

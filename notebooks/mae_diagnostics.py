@@ -46,12 +46,16 @@ import os
 
 import jax
 
-from mjx_musc.model import datasets, mae, scenarios
-from mjx_musc.report import analysis, mae_analysis
-from mjx_musc.runners import mae as mae_experiment
-from mjx_musc.runners.demo import enable_compilation_cache
+from mjx_musc import runtime
 
-enable_compilation_cache(os.environ.get("MJX_MUSC_JAX_CACHE", "~/.cache/mjx_musc/jax"))
+# Full-precision float32 matmuls, the compilation cache, a quiet mujoco.mjx import: the
+# process-wide settings of mjx-musc (docs/design.md §6.5), before anything is computed.
+runtime.configure(jax_cache_dir=os.environ.get("MJX_MUSC_JAX_CACHE", "~/.cache/mjx_musc/jax"))
+
+from mjx_musc.model import datasets, mae, scenarios  # noqa: E402
+from mjx_musc.report import analysis, mae_analysis  # noqa: E402
+from mjx_musc.runners import mae as mae_experiment  # noqa: E402
+
 RUN_DIR = analysis.run_from_env("MJX_MUSC_MAE_RUN", "comparison", require=["checkpoint"])
 JOINT_PAIRS = [("shoulder_flex", "elbow_flex"), ("shoulder_abd", "shoulder_rot")]  # (x, y)
 GRID = 21  # grid points per joint

@@ -91,15 +91,11 @@ def run_cli(overrides: Sequence[str], *, quiet: bool = False) -> None:
 
 def run_in_process(overrides: Sequence[str], *, quiet: bool = False) -> pathlib.Path:
   """What ``mjx-musc`` does with ``overrides``, in this process (no Hydra app): compose
-  and validate the config, then the experiment's run function (``config.RUNNERS``)."""
-  import importlib
+  and validate the config, then the run function of its kind
+  (:func:`mjx_musc.runners.registry.run_experiment`)."""
+  from mjx_musc.runners.registry import load_config, run_experiment
 
-  from mjx_musc.runners.config import RUNNERS, experiment_kind, load_config
-
-  cfg = load_config(overrides)
-  module, func = RUNNERS[experiment_kind(cfg)].split(":")
-  return getattr(importlib.import_module(module), func)(cfg, overrides=list(overrides),
-                                                        verbose=not quiet)
+  return run_experiment(load_config(overrides), overrides=list(overrides), verbose=not quiet)
 
 
 def make_small_results(out: str | os.PathLike, *, in_process: bool = False,

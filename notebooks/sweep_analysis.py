@@ -32,7 +32,10 @@
 # `sweep.csv`.
 
 # %%
+from mjx_musc import runtime
 from mjx_musc.report import analysis
+
+runtime.configure()  # mjx-musc's process-wide settings (docs/design.md §6.5)
 
 RUN_DIR = analysis.run_from_env("MJX_MUSC_SWEEP_RUN", "sweep")
 # Values of the other axes on each slice, e.g. {"controller.stiffness": 1e5} (default: base).

@@ -19,6 +19,11 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import pytest  # noqa: E402
 
 import mjx_musc as mm  # noqa: E402
+from mjx_musc import runtime  # noqa: E402
+
+# The process-wide settings every entry point sets (full-precision matmuls, the quiet
+# mujoco.mjx import; docs/design.md §6.5): tests of library functions run as the CLI does.
+runtime.configure()
 
 
 # Seconds per file of a cold run on 2 cores (compiles, mostly), roughly. With

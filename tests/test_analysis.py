@@ -24,7 +24,8 @@ from mjx_musc.model import datasets, mae
 from mjx_musc.protocol import compensation
 from mjx_musc.report import analysis, mae_analysis, tables
 from mjx_musc.runners import sweep
-from mjx_musc.runners.config import load_config, to_yaml
+from mjx_musc.runners.registry import load_config
+from mjx_musc.schema import to_yaml
 from mjx_musc.errors import ConfigError
 from mjx_musc.sim.params import RealismConfig, sim_params
 

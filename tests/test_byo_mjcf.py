@@ -19,7 +19,7 @@ import pytest
 
 import mjx_musc as mm
 from mjx_musc.runners import demo
-from mjx_musc.runners.config import load_config, load_run_config
+from mjx_musc.runners.registry import load_config, load_run_config
 from mjx_musc.errors import ConfigError
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

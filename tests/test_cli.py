@@ -20,7 +20,7 @@ import pytest
 from mjx_musc import cli, runs
 from mjx_musc.runners import demo
 from mjx_musc.sim import human
-from mjx_musc.runners.config import load_config, load_run_config
+from mjx_musc.runners.registry import load_config, load_run_config
 from mjx_musc.errors import NonFiniteRolloutError
 from mjx_musc.sim.simulate import Recording, Scenario
 from cli_helpers import command as _command, env as _env  # tests/ is on sys.path

@@ -8,25 +8,15 @@ import typing
 import pytest
 from omegaconf import OmegaConf
 
-from mjx_musc.sim.body import BodyConfig
-from mjx_musc.runners.config import (
-  ComparisonRunConfig,
-  MAERunConfig,
-  SweepRunConfig,
-  CONFIG_DIR,
-  DemoConfig,
-  SCHEMAS,
-  DemoExperimentConfig,
-  check_override_keys,
-  compose,
-  experiment_kind,
-  load_config,
-  parse_config,
-  sweep_axes,
-  to_dataclass,
-  to_yaml,
-)
 from mjx_musc.errors import ConfigError
+from mjx_musc.runners.comparison_config import ComparisonRunConfig
+from mjx_musc.runners.demo import DemoConfig, DemoExperimentConfig
+from mjx_musc.runners.mae import MAERunConfig
+from mjx_musc.runners.registry import (CONFIG_DIR, EXPERIMENTS, check_override_keys, compose,
+                                       experiment_kind, load_config, parse_config)
+from mjx_musc.runners.sweep import SweepRunConfig, sweep_axes
+from mjx_musc.schema import to_dataclass, to_yaml
+from mjx_musc.sim.body import BodyConfig
 from mjx_musc.sim.params import ControllerConfig
 
 
@@ -166,7 +156,7 @@ def _raw_keys(node: typing.Any, schema: dict[str, typing.Any]) -> dict[str, typi
 def test_every_yaml_lists_every_schema_key(overrides):
   """Plain ``key=value`` overrides need the key in the YAML (Hydra's struct mode)."""
   raw = compose(overrides)
-  schema = _keys(SCHEMAS[experiment_kind(raw)])
+  schema = _keys(EXPERIMENTS[experiment_kind(raw)].schema)
   assert _raw_keys(raw, schema) == schema
   parse_config(raw)
 
@@ -210,17 +200,8 @@ def test_jax_cache_dir_from_environment(monkeypatch):
   assert load_config().run.jax_cache_dir == "~/.cache/mjx_musc/jax"
 
 
-def test_float32_matmuls_at_full_precision():
-  # TF32 (JAX's default on NVIDIA GPUs) broke CTRL and the MAE's length differences.
-  import jax
-
-  import mjx_musc  # noqa: F401
-
-  assert jax.config.jax_default_matmul_precision == "highest"
-
-
 def test_task_yamls_compose_their_scenes():
-  from mjx_musc.runners.config import TaskExperimentConfig
+  from mjx_musc.runners.tasks import TaskExperimentConfig
 
   wiping = load_config(["experiment=wiping"])
   assert wiping.experiment == TaskExperimentConfig()  # the schema's defaults are wiping's

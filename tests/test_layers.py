@@ -68,8 +68,8 @@ def test_cycle_finder_finds_a_hidden_cycle():
 
 def test_package_has_no_import_cycle():
   graph = import_graph()
-  assert {"mjx_musc.sim.body", "mjx_musc.runners.config", "mjx_musc.protocol.tasks"} <= set(graph)
-  assert "mjx_musc.schema" in graph["mjx_musc.runners.config"]  # local imports are read too
+  assert {"mjx_musc.sim.body", "mjx_musc.runners.registry", "mjx_musc.protocol.tasks"} <= set(graph)
+  assert "mjx_musc.runners.registry" in graph["mjx_musc.cli"]  # local imports are read too
   cycle = find_cycle(graph)
   assert cycle is None, " -> ".join(cycle)
 

@@ -17,7 +17,8 @@ import pytest
 
 from mjx_musc import runs
 from mjx_musc.model import datasets, mae
-from mjx_musc.runners.config import MAERunConfig, load_config, load_run_config
+from mjx_musc.runners.mae import MAERunConfig
+from mjx_musc.runners.registry import load_config, load_run_config
 from mjx_musc.errors import ConfigError
 from mjx_musc.runners.mae import run_mae
 from cli_helpers import command, env  # tests/ is on sys.path

@@ -17,7 +17,8 @@ import pytest
 
 from mjx_musc import runs
 from mjx_musc.runners import comparison, demo, mae as mae_experiment, sweep
-from mjx_musc.runners.config import load_config, parse_config, to_yaml
+from mjx_musc.runners.registry import load_config, parse_config
+from mjx_musc.schema import to_yaml
 from cli_helpers import command as _command, env as _env  # tests/ is on sys.path
 
 SWEEP = ["-m", "experiment=demo", "experiment.n_scenarios=2", "experiment.n_keyframes=2",

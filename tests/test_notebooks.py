@@ -19,7 +19,7 @@ from types import ModuleType
 
 import pytest
 
-from mjx_musc.runners.config import check_override_keys
+from mjx_musc.runners.registry import check_override_keys
 import small_configs  # tests/ is on sys.path
 from cli_helpers import env as cli_env
 

@@ -18,7 +18,8 @@ import pytest
 from mjx_musc import runs
 from mjx_musc.report import tables
 from mjx_musc.runners import comparison, sweep
-from mjx_musc.runners.config import SweepRunConfig, load_config
+from mjx_musc.runners.registry import load_config
+from mjx_musc.runners.sweep import SweepRunConfig
 from mjx_musc.errors import ConfigError
 
 START = "[0.15,0.85,0.75,0.85,0.3]"

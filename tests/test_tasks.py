@@ -17,7 +17,8 @@ from mjx_musc import cli, runs
 from mjx_musc.protocol import tasks
 from mjx_musc.report import tasks as task_report
 from mjx_musc.runners import tasks as task_runner
-from mjx_musc.runners.config import load_config, validate_task
+from mjx_musc.runners.registry import load_config
+from mjx_musc.runners.tasks import validate_task
 from mjx_musc.errors import ConfigError
 
 COMMON = ["run.jax_cache_dir=null", "experiment.body_model=exact", "experiment.n_variations=2",

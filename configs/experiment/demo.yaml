@@ -1,5 +1,5 @@
 # Simulation demo: random reachable postures held while random smooth pushes act on the
-# hand; schema mjx_musc.runners.config.DemoExperimentConfig. Defaults run in about a minute on a
+# hand; schema mjx_musc.runners.demo.DemoExperimentConfig. Defaults run in about a minute on a
 # 2-core CPU (most of it JAX compilation).
 kind: demo             # which experiment runs (schema and run function)
 name: demo             # runs go to <run.root>/<name>/<timestamp>

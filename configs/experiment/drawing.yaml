@@ -1,7 +1,7 @@
 # Drawing (paper §IV-D): a pen on the hand, a whiteboard; an IK square; the teacher guides
 # the pen along a circle (limiter on at 200 N); every method replays the taught motion,
 # ALL also with two elbow muscles left out of the compensation (the paper's fix, §V).
-# Schema mjx_musc.runners.config.TaskExperimentConfig.
+# Schema mjx_musc.runners.tasks.TaskExperimentConfig.
 #   mjx-musc experiment=drawing                                       # CPU default
 #   mjx-musc experiment=drawing experiment.n_variations=1024 experiment.batch_size=16384
 defaults:

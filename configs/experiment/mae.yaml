@@ -1,6 +1,6 @@
 # Musculoskeletal AutoEncoder: collect (θ, f, l) from batched rollouts, train the MAE,
 # measure EST / h_l on held-out rollouts, close the loop with CTRL, and update the MAE
-# online after the elastic elements degrade. Schema mjx_musc.runners.config.MAEExperimentConfig.
+# online after the elastic elements degrade. Schema mjx_musc.runners.mae.MAEExperimentConfig.
 #   mjx-musc experiment=mae
 #   mjx-musc experiment=mae experiment.network.epochs=100 experiment.data.n_scenarios=1024
 kind: mae

@@ -2,7 +2,7 @@
 # every teaching magnitude × stiffness-control K, limiter off and on, for one body model
 # per Hydra job (configs/body_model/). Each point replays the same teachings; E, the ratio
 # CIs and the mean teaching deviation D per point go to sweep.csv (body_model column).
-# A sweep (schema mjx_musc.runners.config.SweepExperimentConfig) whose axes replace the sweep's.
+# A sweep (schema mjx_musc.runners.sweep.SweepExperimentConfig) whose axes replace the sweep's.
 #   mjx-musc -m experiment=regime body_model=mae_pushes,mae_no_pushes,exact    # CPU: ~1.5 h
 #   mjx-musc -m experiment=regime body_model=mae_pushes,mae_no_pushes,exact \
 #     experiment.n_teachings=256                                               # a GPU

@@ -1,5 +1,5 @@
 # A parameter sweep of the comparison (mjx_musc.runners.sweep; schema
-# mjx_musc.runners.config.SweepExperimentConfig): every setting of comparison.yaml (motion, pushes,
+# mjx_musc.runners.sweep.SweepExperimentConfig): every setting of comparison.yaml (motion, pushes,
 # methods, limiter settings, body model), plus parameter axes. Each point replays the
 # same teachings (same pushes and noise draws) with its own parameter values; all points
 # run as one batch through one compiled program. The body model is trained once on the

@@ -1,7 +1,7 @@
 # Box wiping (paper §IV-C): an IK motion wipes the box's top and its near vertical face;
 # body-model error (and the box's pose, which varies) lets the hand leave the vertical face;
 # the teacher's impedance hand presses it onto the face; every method replays the taught
-# motion without the teacher (limiter off). Schema mjx_musc.runners.config.TaskExperimentConfig.
+# motion without the teacher (limiter off). Schema mjx_musc.runners.tasks.TaskExperimentConfig.
 #   mjx-musc experiment=wiping                                        # CPU default
 #   mjx-musc experiment=wiping experiment.mae.checkpoint=runs/comparison/<stamp>/checkpoint
 #   mjx-musc experiment=wiping experiment.n_variations=1024 experiment.batch_size=16384  # GPU

@@ -1,7 +1,7 @@
 # Box wiping, the paper's failure case (§IV-C): the box stands farther than the robot
 # planned (as a body-model or pose error would make it), so the original leaves the
 # vertical face and the teacher presses the hand onto it. Everything else is
-# experiment=wiping. Schema mjx_musc.runners.config.TaskExperimentConfig.
+# experiment=wiping. Schema mjx_musc.runners.tasks.TaskExperimentConfig.
 #   mjx-musc experiment=wiping_miss                                   # CPU (docs/runs/wiping_cpu)
 #   mjx-musc experiment=wiping_miss experiment.n_variations=1024 experiment.batch_size=16384
 #

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pathlib
 from collections.abc import Sequence
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
@@ -33,7 +33,25 @@ def muscle_mask(body: Body, excluded: Sequence[str]) -> np.ndarray | None:
   return np.asarray([0.0 if m in excluded else 1.0 for m in names], np.float32)
 
 
-def load_checkpoint(exp: Any, body: Body) -> mae.MAEModel | None:
+class MAECheckpoint(Protocol):
+  """``experiment.mae``'s checkpoint (``null``: trained in the run)."""
+
+  @property
+  def checkpoint(self) -> str | None: ...
+
+
+class BodyModelSource(Protocol):
+  """Where an experiment's body model comes from (``experiment.body_model``,
+  ``experiment.mae.checkpoint``): the comparison's, the sweep's and the tasks' configs."""
+
+  @property
+  def body_model(self) -> str: ...
+
+  @property
+  def mae(self) -> MAECheckpoint: ...
+
+
+def load_checkpoint(exp: BodyModelSource, body: Body) -> mae.MAEModel | None:
   """The MAE of ``experiment.mae.checkpoint`` (``None`` when training or exact), loaded
   before the run directory exists: a checkpoint of another body is a config error."""
   if exp.body_model != "mae" or exp.mae.checkpoint is None:

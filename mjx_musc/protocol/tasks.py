@@ -24,6 +24,12 @@ teaching's, mm), ``E`` (joint error against the teaching, deg); for drawing also
 in-contact trace on the board against the taught trace (mean distance, circularity
 error of a fitted circle). A variation whose rollouts hold NaN/inf is left out of every
 row, named in ``metrics.json``.
+
+The scene's config groups (:class:`TaskPathConfig`, :class:`IKConfig`,
+:class:`GuideConfig`, :class:`VariationConfig`) and their range checks (``check_*``) are
+here, beside the code that reads them; the experiment's schema that holds them is
+:class:`mjx_musc.runners.tasks.TaskExperimentConfig`, which these functions read through
+the :class:`TaskExperiment` protocol.
 """
 
 from __future__ import annotations
@@ -31,27 +37,276 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Literal, Protocol
 
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from mjx_musc.model import mae
-from mjx_musc.protocol import compensation, ik, teaching
-from mjx_musc.sim import human, rollouts, simulate
-from mjx_musc.sim.body import Body, load_body, mocap_poses
-from mjx_musc.protocol.setup import load_checkpoint, muscle_mask
 from mjx_musc.errors import ConfigError
 from mjx_musc.frames import quat_yaw, to_world, yaw_matrix, yaw_quat
-from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
+from mjx_musc.model import mae
+from mjx_musc.protocol import compensation, ik, teaching
+from mjx_musc.protocol.setup import MAECheckpoint, load_checkpoint, muscle_mask
+from mjx_musc.schema import check_nonneg, check_pair, check_positive, check_vector
+from mjx_musc.sim import human, rollouts, simulate
+from mjx_musc.sim.body import Body, BodyConfig, load_body, mocap_poses
+from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_params
 
 Array = jax.Array
 #: Signals the task's rollout program computes (teaching data, joints, sites, contacts).
 TASK_SIGNALS = teaching.TEACHING_SIGNALS + ("site_pos", "contact_force")
 #: Rows before the methods' reproductions.
 ROLES = ("original", "teaching")
+
+
+# ------------------------------------------------------------------------ config
+
+
+@dataclasses.dataclass
+class TaskPathConfig:
+  """The task's tool-site path, planned on the object's nominal pose.
+
+  Attributes:
+    duration: length of the motion, s (a multiple of ``controller.keyframe_period``).
+    waypoints: ``(W, 3)`` positions of the first IK site (the tool: ``hand`` or
+      ``pen_tip``) in the object's frame, m; minimum-jerk straight segments between them.
+    times: time of each waypoint, s (increasing).
+  """
+
+  duration: float = 12.0
+  waypoints: list[list[float]] = dataclasses.field(default_factory=lambda: [
+      [0.02, -0.02, 0.25], [0.02, -0.02, 0.181], [-0.1, -0.02, 0.181], [-0.16, -0.02, 0.22],
+      [-0.151, -0.02, 0.12], [-0.151, -0.02, -0.02], [-0.2, -0.02, -0.02],
+      [-0.2, -0.02, -0.02]])
+  times: list[float] = dataclasses.field(
+      default_factory=lambda: [0.0, 1.5, 4.0, 5.0, 6.0, 10.0, 11.0, 12.0])
+
+
+@dataclasses.dataclass
+class IKConfig:
+  """Damped-least-squares IK of the path (:func:`mjx_musc.protocol.ik.solve_ik`).
+
+  Attributes:
+    sites: sites placed on the path; the first is the tool, the others hold it in an
+      orientation (e.g. ``[pen_tip, hand]``: the hand behind the pen's tip).
+    offsets: per site, its target's offset from the path point in the object's frame, m.
+    weights: per site, the weight of its error.
+    tolerance: per site, the largest miss before a target counts as unreachable, m.
+    rest: rest posture of the null-space term as fractions of each joint's posture range
+      (``null``: the middle).
+    damping: ``λ`` of the damped least squares, m.
+    rest_gain: ``α`` of the null-space pull toward ``rest``.
+    iterations: iterations per path point.
+  """
+
+  sites: list[str] = dataclasses.field(default_factory=lambda: ["hand"])
+  offsets: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, 0.0]])
+  weights: list[float] = dataclasses.field(default_factory=lambda: [1.0])
+  tolerance: list[float] = dataclasses.field(default_factory=lambda: [0.002])
+  rest: list[float] | None = None
+  damping: float = 0.02
+  rest_gain: float = 0.05
+  iterations: int = 60
+
+
+@dataclasses.dataclass
+class GuideConfig:
+  """The simulated human's guidance during teaching: an impedance hand at
+  ``body.force_site`` pulling it toward a modified path (:class:`mjx_musc.sim.human.ImpedanceHand`).
+
+  Attributes:
+    shape: ``press``: the planned path pushed ``depth`` beyond the surface along
+      ``normal`` (wiping: onto the vertical face); ``circle``: a circle of ``radius``
+      about ``center`` in the plane of ``axes``, ``depth`` beyond the surface (drawing).
+    hold: ``[take hold, let go]`` times, s; a circle is traced once in this window.
+    normal: into the surface, in the object's frame (unit vector).
+    depth: ``[low, high]`` m, per variation uniform: how far beyond the surface the hand
+      pulls (the pressing force).
+    stiffness: ``[low, high]`` N/m, per variation uniform.
+    damping: N·s/m.
+    max_force: norm limit of the guiding force, N.
+    center: circle centre on the surface, object frame, m.
+    radius: circle radius, m.
+    axes: two unit vectors spanning the circle's plane, object frame.
+    start_angle_deg: angle of the circle's first point (from ``axes[0]`` toward
+      ``axes[1]``), degrees.
+  """
+
+  shape: Literal["press", "circle"] = "press"
+  hold: list[float] = dataclasses.field(default_factory=lambda: [5.6, 10.4])
+  normal: list[float] = dataclasses.field(default_factory=lambda: [1.0, 0.0, 0.0])
+  depth: list[float] = dataclasses.field(default_factory=lambda: [0.02, 0.04])
+  stiffness: list[float] = dataclasses.field(default_factory=lambda: [600.0, 1200.0])
+  damping: float = 10.0
+  max_force: float = 50.0
+  center: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+  radius: float = 0.04
+  axes: list[list[float]] = dataclasses.field(
+      default_factory=lambda: [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+  start_angle_deg: float = -135.0
+
+
+@dataclasses.dataclass
+class VariationConfig:
+  """Random variations of the task, one draw per variation (the robot plans on the
+  nominal object pose; the teacher and the physics see the varied one).
+
+  Attributes:
+    position: half-widths of the uniform offset of the object's position (x, y, z), m.
+    position_center: the mean of that offset (x, y, z), m, world axes like ``position``
+      (where the object stands on average minus its nominal pose: a systematic pose or
+      body-model error the plan does not know; ``[0, 0, 0]``: centred on the plan).
+    yaw_deg: half-width of the uniform rotation of the object about the vertical, deg.
+  """
+
+  position: list[float] = dataclasses.field(default_factory=lambda: [0.015, 0.01, 0.01])
+  position_center: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+  yaw_deg: float = 2.0
+
+
+def check_path(p: TaskPathConfig, where: str) -> None:
+  """Range checks of the tool path."""
+  check_positive(f"{where}.duration", p.duration)
+  if not p.waypoints or any(len(w) != 3 for w in p.waypoints):
+    raise ConfigError(f"{where}.waypoints: expected a list of [x, y, z] points, got "
+                      f"{p.waypoints}")
+  if len(p.times) != len(p.waypoints):
+    raise ConfigError(f"{where}.times: expected {len(p.waypoints)} times (one per "
+                      f"waypoint), got {len(p.times)}")
+  if any(b <= a for a, b in zip(p.times, p.times[1:])) or p.times[0] < 0:
+    raise ConfigError(f"{where}.times must increase from >= 0, got {p.times}")
+
+
+def check_ik(k: IKConfig, where: str) -> None:
+  """Range checks of the path's IK (names are checked against the scene when it loads)."""
+  if not k.sites:
+    raise ConfigError(f"{where}.sites: list at least the tool site")
+  for key in ("offsets", "weights", "tolerance"):
+    if len(getattr(k, key)) != len(k.sites):
+      raise ConfigError(f"{where}.{key}: expected {len(k.sites)} entries (one per "
+                        f"site of {where}.sites), got {len(getattr(k, key))}")
+  for i, o in enumerate(k.offsets):
+    check_vector(f"{where}.offsets[{i}]", o)
+  for key in ("weights", "tolerance"):
+    if any(v <= 0 for v in getattr(k, key)):
+      raise ConfigError(f"{where}.{key} must be > 0, got {getattr(k, key)}")
+  if k.rest is not None and (any(not 0 <= v <= 1 for v in k.rest)):
+    raise ConfigError(f"{where}.rest: fractions of the posture range in [0, 1], got "
+                      f"{k.rest}")
+  check_positive(f"{where}.iterations", k.iterations)
+  check_nonneg(f"{where}.damping", k.damping)
+  check_nonneg(f"{where}.rest_gain", k.rest_gain)
+
+
+def check_guide(g: GuideConfig, where: str) -> None:
+  """Range checks of the teacher's guidance (its ``hold`` window against the path's
+  duration is the experiment's check)."""
+  if g.shape not in ("press", "circle"):
+    raise ConfigError(f"{where}.shape must be 'press' or 'circle', got {g.shape!r}")
+  check_vector(f"{where}.normal", g.normal, unit=True)
+  check_pair(f"{where}.depth", g.depth, strict_low=False)
+  check_pair(f"{where}.stiffness", g.stiffness, strict_low=False)
+  check_nonneg(f"{where}.damping", g.damping)
+  check_positive(f"{where}.max_force", g.max_force)
+  if g.shape == "circle":
+    check_positive(f"{where}.radius", g.radius)
+    check_vector(f"{where}.center", g.center)
+    if len(g.axes) != 2:
+      raise ConfigError(f"{where}.axes: two unit vectors, got {g.axes}")
+    for i, a in enumerate(g.axes):
+      check_vector(f"{where}.axes[{i}]", a, unit=True)
+    if abs(float(np.dot(g.axes[0], g.axes[1]))) > 1e-3:
+      raise ConfigError(f"{where}.axes must be orthogonal, got {g.axes}")
+
+
+def check_variation(v: VariationConfig, where: str) -> None:
+  """Range checks of the random variations."""
+  if len(v.position) != 3 or any(x < 0 for x in v.position):
+    raise ConfigError(f"{where}.position: 3 half-widths >= 0 (m), got "
+                      f"{v.position}")
+  check_vector(f"{where}.position_center", v.position_center)
+  check_nonneg(f"{where}.yaw_deg", v.yaw_deg)
+
+
+class TaskExperiment(Protocol):
+  """The task experiment's keys that these functions read: the ``experiment`` group of a
+  task run (:class:`mjx_musc.runners.tasks.TaskExperimentConfig`)."""
+
+  @property
+  def kind(self) -> str: ...
+
+  @property
+  def seed(self) -> int: ...
+
+  @property
+  def n_variations(self) -> int: ...
+
+  @property
+  def methods(self) -> list[str]: ...
+
+  @property
+  def masked_methods(self) -> list[str]: ...
+
+  @property
+  def masked_muscles(self) -> list[str]: ...
+
+  @property
+  def excluded_muscles(self) -> list[str]: ...
+
+  @property
+  def limiter(self) -> bool: ...
+
+  @property
+  def f_max(self) -> float | None: ...
+
+  @property
+  def body_model(self) -> str: ...
+
+  @property
+  def batch_size(self) -> int: ...
+
+  @property
+  def object(self) -> str: ...
+
+  @property
+  def window(self) -> list[float]: ...
+
+  @property
+  def contact_threshold(self) -> float: ...
+
+  @property
+  def path(self) -> TaskPathConfig: ...
+
+  @property
+  def ik(self) -> IKConfig: ...
+
+  @property
+  def guide(self) -> GuideConfig: ...
+
+  @property
+  def variation(self) -> VariationConfig: ...
+
+  @property
+  def mae(self) -> MAECheckpoint: ...
+
+
+class TaskRun(Protocol):
+  """The groups of a task run config that :func:`load_task` reads
+  (:class:`mjx_musc.runners.tasks.TaskRunConfig`)."""
+
+  @property
+  def experiment(self) -> TaskExperiment: ...
+
+  @property
+  def body(self) -> BodyConfig: ...
+
+  @property
+  def controller(self) -> ControllerConfig: ...
+
+  @property
+  def realism(self) -> RealismConfig: ...
 
 
 # ------------------------------------------------------------------------- setup
@@ -120,7 +375,7 @@ def _object(body: Body, name: str) -> tuple[int, np.ndarray, float, int]:
   return mocap, np.asarray(m.body_pos[bid], np.float64), quat_yaw(m.body_quat[bid]), geoms[0]
 
 
-def load_task(cfg: Any) -> TaskSetup:
+def load_task(cfg: TaskRun) -> TaskSetup:
   """Load the scene, plan the tool path by IK and (if given) load the MAE checkpoint.
 
   Args:
@@ -217,7 +472,7 @@ class Variations:
   keys: np.ndarray
 
 
-def draw_variations(exp: Any, setup: TaskSetup) -> Variations:
+def draw_variations(exp: TaskExperiment, setup: TaskSetup) -> Variations:
   """The ``n_variations`` draws of ``experiment.seed`` (variation ``i`` is the same for
   every ``n_variations``: keys are split per variation).
 
@@ -241,7 +496,7 @@ def draw_variations(exp: Any, setup: TaskSetup) -> Variations:
       keys=keys)
 
 
-def guide_path(guide: Any, path_local: np.ndarray, times: np.ndarray, depth: float
+def guide_path(guide: GuideConfig, path_local: np.ndarray, times: np.ndarray, depth: float
                ) -> np.ndarray:
   """``(T, 3)`` the teacher's target for the tool at the keyframes, object frame.
 
@@ -260,7 +515,7 @@ def guide_path(guide: Any, path_local: np.ndarray, times: np.ndarray, depth: flo
           + guide.radius * (np.cos(a)[:, None] * ax0 + np.sin(a)[:, None] * ax1))
 
 
-def teacher(exp: Any, setup: TaskSetup, var: Variations) -> human.ImpedanceHand:
+def teacher(exp: TaskExperiment, setup: TaskSetup, var: Variations) -> human.ImpedanceHand:
   """The ``V`` teachers' impedance hands (targets in the world, on the varied objects)."""
   times = setup.spec.keyframe_period * (1 + np.arange(setup.spec.n_keyframes))
   targets = np.stack([to_world(guide_path(exp.guide, setup.path_local, times, d), p, y)
@@ -321,7 +576,7 @@ def _scenarios(original: teaching.Original, commands: np.ndarray, keys: np.ndarr
                       mocap_quat=jnp.asarray(mquat, jnp.float32))
 
 
-def teach_and_reproduce_task(exp: Any, setup: TaskSetup, model: teaching.BodyModel,
+def teach_and_reproduce_task(exp: TaskExperiment, setup: TaskSetup, model: teaching.BodyModel,
                              var: Variations, *, say: Any = None, backend: str = "mjx"
                              ) -> TaskResult:
   """Original, teaching and every method's reproduction for each variation.
@@ -448,7 +703,7 @@ def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float, float]:
   return center, radius, float(np.sqrt(np.mean((r - radius) ** 2)) / max(radius, 1e-12))
 
 
-def task_metrics(exp: Any, setup: TaskSetup, var: Variations, res: TaskResult
+def task_metrics(exp: TaskExperiment, setup: TaskSetup, var: Variations, res: TaskResult
                  ) -> dict[str, np.ndarray]:
   """Per variation and row: ``{metric: (V, R)}`` (NaN where undefined, e.g. no contact).
 

@@ -7,10 +7,13 @@ package ``libosmesa6``), ``glfw`` with a display. Where none works,
 
 Frames are drawn from the recorded keyframe joint angles (every 0.2 s), linearly
 interpolated to the frame rate; panels side by side (original | teaching | methods).
+The task experiments' ``experiment.video`` group (:class:`VideoConfig`, with
+:func:`check_video`) is here.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 import pathlib
@@ -22,8 +25,48 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mjx_musc.sim.body import Body, mocap_poses
 from mjx_musc.frames import yaw_quat
+from mjx_musc.protocol.tasks import TaskResult, TaskSetup, Variations
+from mjx_musc.schema import check_positive
+from mjx_musc.sim.body import Body, mocap_poses
+
+
+@dataclasses.dataclass
+class VideoConfig:
+  """A task run's rendered image sequences (``experiment.video``; :func:`task_video`).
+
+  Attributes:
+    enabled: render (skipped with a message where no OpenGL backend is available).
+    methods: the reproductions rendered beside the original and the teaching.
+    variation: which variation.
+    width: pixels.
+    height: pixels.
+    camera: a camera of the MJCF (``null``: a free camera looking at the point halfway
+      between the object and the model's centre, from ``azimuth``/``elevation``/``distance``).
+    azimuth: the free camera's azimuth, deg (90: looking along +y from the arm's side).
+    elevation: deg (negative: from above).
+    distance: m.
+    fps: frames per second (frames between keyframes interpolated).
+  """
+
+  enabled: bool = True
+  methods: list[str] = dataclasses.field(default_factory=lambda: ["ALL"])
+  variation: int = 0
+  width: int = 480
+  height: int = 360
+  camera: str | None = None
+  azimuth: float = 60.0
+  elevation: float = -20.0
+  distance: float = 1.5
+  fps: int = 20
+
+
+def check_video(v: VideoConfig, where: str) -> None:
+  """Range checks of the video's size and rate (which variation and methods exist is the
+  experiment's check)."""
+  check_positive(f"{where}.width", v.width)
+  check_positive(f"{where}.height", v.height)
+  check_positive(f"{where}.fps", v.fps)
 
 
 class RenderUnavailable(RuntimeError):
@@ -144,15 +187,14 @@ def write_sequence(frames: np.ndarray, directory: pathlib.Path, fps: int) -> dic
   return out
 
 
-def task_video(directory: pathlib.Path, exp: Any, setup: Any, var: Any, res: Any
-               ) -> dict[str, Any]:
-  """Original | teaching | ``exp.video.methods`` side by side for one variation.
+def task_video(directory: pathlib.Path, vid: VideoConfig, setup: TaskSetup, var: Variations,
+               res: TaskResult) -> dict[str, Any]:
+  """Original | teaching | ``vid.methods`` side by side for variation ``vid.variation``.
 
   Returns:
     What was written (``rendered``: bool, ``message``, ``panels``, frame count, paths);
     ``rendered=False`` with the reason when disabled or no OpenGL backend exists.
   """
-  vid = exp.video
   if not vid.enabled:
     return {"rendered": False, "message": "skipped: experiment.video.enabled=false"}
   from mjx_musc.model.scenarios import full_qpos

@@ -15,8 +15,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from mjx_musc.frames import to_world
-from mjx_musc.protocol.tasks import (ROLES, TaskResult, TaskSetup, Variations, board_coordinates,
-                                     window_keyframes)
+from mjx_musc.protocol.tasks import (ROLES, TaskExperiment, TaskResult, TaskSetup, Variations,
+                                     board_coordinates, window_keyframes)
 from mjx_musc.report import plotting
 from mjx_musc.report.stats import mean_ci, paired_ratio_ci
 from mjx_musc.report.tables import ratio_cell
@@ -155,7 +155,7 @@ def _shown(names: Sequence[str]) -> list[str]:
   return [n for n in ("ALL", "ALL-mask", "NONE", "THETA") if n in names]
 
 
-def wiping_figure(exp: Any, setup: TaskSetup, var: Variations, res: TaskResult,
+def wiping_figure(exp: TaskExperiment, setup: TaskSetup, var: Variations, res: TaskResult,
                   i: int) -> Figure:
   """Side view of the hand paths of variation ``i`` over the box, and the normal force."""
   fig = Figure(figsize=(11, 4.4), layout="constrained")
@@ -189,7 +189,7 @@ def wiping_figure(exp: Any, setup: TaskSetup, var: Variations, res: TaskResult,
   return fig
 
 
-def drawing_figure(exp: Any, setup: TaskSetup, var: Variations, res: TaskResult,
+def drawing_figure(exp: TaskExperiment, setup: TaskSetup, var: Variations, res: TaskResult,
                    i: int) -> Figure:
   """The paper's drawing result: the pen-tip traces on the board while in contact —
   original (square), teaching (circle), reproductions — for variation ``i``."""

@@ -31,40 +31,31 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
-import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import jax
 import numpy as np
 
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.model import mae, scenarios
 from mjx_musc.protocol import compensation, demonstrations, oracle, teaching
-from mjx_musc.report import plotting, sanity
-from mjx_musc.sim import rollouts, simulate
-from mjx_musc.sim.body import Body, load_body
-from mjx_musc.runners.config import ComparisonRunConfig, parse_config, to_yaml, validate_comparison
-from mjx_musc.runners.demo import Progress, enable_compilation_cache
-from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.runners.mae import train_body_model
-from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
-from mjx_musc.report.ranking import identical_commands
 from mjx_musc.protocol.setup import load_checkpoint, muscle_mask
-from mjx_musc.runs import RunDir, completed_run
+from mjx_musc.report import plotting, sanity
 from mjx_musc.report.figures import (demonstrations_figure, deviation_figure, e_bars_figure,
                                      error_series_figure, oracle_figure, teaching_figure)
+from mjx_musc.report.ranking import identical_commands
+from mjx_musc.report.stats import mean_ci
 from mjx_musc.report.tables import (LIMITER_LABELS, deviation_deg, deviation_fits, e_table,
                                     format_table, paired_table, ranking)
-from mjx_musc.report.stats import mean_ci
-
-# -------------------------------------------------------------------------- statistics
-
-
-# --------------------------------------------------------------------------- figures
-
-
-# ----------------------------------------------------------------------------- the run
-
+from mjx_musc.runners.comparison_config import (BodyModelExperiment, ComparisonExperimentConfig,
+                                                ComparisonRunConfig, validate_comparison)
+from mjx_musc.runners.lifecycle import Progress, RunDirConfig, StartedRun, start_run
+from mjx_musc.runners.mae import TRAIN_STAGES, train_body_model
+from mjx_musc.runs import RunDir
+from mjx_musc.sim import rollouts, simulate
+from mjx_musc.sim.body import Body, load_body
+from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_params
 
 def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
                         ) -> tuple[np.ndarray, list[dict[str, Any]]]:
@@ -166,7 +157,7 @@ def load_setup(cfg: ComparisonRunConfig) -> Setup:
                spec=spec, loaded=loaded, note=note)
 
 
-def teaching_pushes(exp: Any) -> tuple[Any, jax.Array]:
+def teaching_pushes(exp: ComparisonExperimentConfig) -> tuple[Any, jax.Array]:
   """The ``N`` teachings' pushes and the load-cell noise key, from ``experiment.seed``.
 
   Teaching ``i`` is the same for every ``N`` (the keys are split per teaching).
@@ -180,7 +171,7 @@ def teaching_pushes(exp: Any) -> tuple[Any, jax.Array]:
   return pushes, k_noise
 
 
-def body_model_label(exp: Any) -> str:
+def body_model_label(exp: BodyModelExperiment) -> str:
   """What the robot's body model is, for tables that put several side by side (the
   ``body_model`` column of a sweep): ``exact``, ``mae: checkpoint <path>`` or the MAE
   trained in the run with its training pushes, e.g. ``mae: pushes <= 160 N`` or
@@ -195,10 +186,56 @@ def body_model_label(exp: Any) -> str:
   return f"mae: pushes <= {d.max_force:g} N"
 
 
-def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress: Progress,
+def trains_mae(exp: BodyModelExperiment) -> bool:
+  """Whether the run trains its MAE (stages :data:`mjx_musc.runners.mae.TRAIN_STAGES`):
+  ``body_model=mae`` without ``mae.checkpoint``."""
+  return exp.body_model == "mae" and exp.mae.checkpoint is None
+
+
+class BodyModelRunConfig(Protocol):
+  """The run configs :func:`body_model_for` serves: comparison, sweep, wiping, drawing."""
+
+  @property
+  def experiment(self) -> BodyModelExperiment: ...
+
+  @property
+  def controller(self) -> ControllerConfig: ...
+
+  @property
+  def run(self) -> RunDirConfig: ...
+
+
+class BodyModelSetup(Protocol):
+  """What :func:`body_model_for` reads of a run's setup (:class:`Setup`,
+  :class:`mjx_musc.protocol.tasks.TaskSetup`)."""
+
+  @property
+  def body(self) -> Body: ...
+
+  @property
+  def params(self) -> SimParams: ...
+
+  @property
+  def nominal(self) -> SimParams: ...
+
+  @property
+  def loaded(self) -> mae.MAEModel | None: ...
+
+
+def body_model_for(run: RunDir, started: StartedRun[Any], setup: BodyModelSetup,
                    metrics: dict[str, Any]) -> teaching.BodyModel:
   """The robot's body model: exact, the loaded MAE, or an MAE trained in this run (on
-  the config's simulated hardware; stages collect/train/evaluate)."""
+  the config's simulated hardware; stages collect/train/evaluate when
+  :func:`trains_mae`).
+
+  Args:
+    run: the run directory (the trained MAE's data and ``checkpoint/``).
+    started: the run (its config is a :class:`BodyModelRunConfig`; its progress and
+      rollout backend).
+    setup: the body, the simulated hardware, the nominal parameters, a loaded MAE.
+    metrics: the run's metrics; gets ``mae``.
+  """
+  cfg: BodyModelRunConfig = started.cfg
   exp = cfg.experiment
   c = exp.ctrl
   if exp.body_model == "exact":
@@ -208,11 +245,11 @@ def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress
   if loaded is None:
     loaded, trained, _ = train_body_model(run, setup.body, setup.params, exp.mae.data,
                                           exp.mae.network, cfg.controller, seed=exp.seed,
-                                          progress=progress,
+                                          progress=started.progress,
                                           physics_check=cfg.run.physics_check,
                                           save_failed=lambda m: run.write_json(
                                               "metrics.json", {**metrics, "mae": m}),
-                                          backend=rollouts.resolve_backend(cfg.backend))
+                                          backend=started.backend)
     metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
   else:
     metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
@@ -220,10 +257,20 @@ def body_model_for(run: RunDir, cfg: ComparisonRunConfig, setup: Setup, progress
                                  iterations=c.iterations)
 
 
-def _stage_count(cfg: ComparisonRunConfig) -> int:
+def comparison_stages(cfg: ComparisonRunConfig) -> list[str]:
+  """The comparison's stages, in order: the MAE's when it trains one, the ORACLE's and the
+  demonstrations' when enabled."""
   exp = cfg.experiment
-  return (4 + (3 if exp.body_model == "mae" and exp.mae.checkpoint is None else 0)
-          + int(exp.oracle.enabled) + int(exp.demonstrations.enabled))
+  return (["load"] + (list(TRAIN_STAGES) if trains_mae(exp) else []) + ["teach", "table", "plot"]
+          + (["oracle"] if exp.oracle.enabled else [])
+          + (["demos"] if exp.demonstrations.enabled else []))
+
+
+def _banner(cfg: ComparisonRunConfig, where: str) -> str:
+  exp = cfg.experiment
+  return (f"mjx-musc {exp.name}: {exp.n_teachings} teachings × {len(exp.limiter)} limiter "
+          f"setting(s) × {len(exp.methods)} methods, {exp.motion.duration:g} s motion, "
+          f"body model {exp.body_model}, on {where}")
 
 
 def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
@@ -232,53 +279,39 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
   """Run the comparison experiment (module docstring) and write a complete run directory.
 
   Args:
-    cfg: a :class:`~mjx_musc.runners.config.ComparisonRunConfig`, or a dict / composed Hydra
-      config.
+    cfg: a :class:`~mjx_musc.runners.comparison_config.ComparisonRunConfig`, or a dict /
+      composed Hydra config.
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress and the ``E`` table.
 
   Returns:
-    The run directory (holding ``COMPLETE``).
+    The run directory (holding ``COMPLETE``; with ``run.resume=true``, the same run
+    found complete there, skipped).
 
   Raises:
     ConfigError: bad config (before any directory is made) or unusable ``run.dir``.
     NonFiniteRolloutError: every teaching of a limiter setting non-finite (the run
       directory is marked ``FAILED``).
   """
-  t_start = time.perf_counter()
-  cfg = (validate_comparison(cfg) if isinstance(cfg, ComparisonRunConfig)
-         else parse_config(cfg))
-  if not isinstance(cfg, ComparisonRunConfig):
-    raise TypeError(f"run_comparison needs experiment.kind=comparison, got "
-                    f"{cfg.experiment.kind!r}")
+  started = start_run(cfg, schema=ComparisonRunConfig, validate=validate_comparison,
+                      stages=comparison_stages, banner=_banner, overrides=overrides,
+                      verbose=verbose)
+  if isinstance(started, pathlib.Path):
+    return started  # run.resume=true and this run is complete already
+  cfg, progress, backend = started.cfg, started.progress, started.backend
   exp = cfg.experiment
-  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume, verbose=verbose):
-    return done  # run.resume=true and this run is complete already
-  if cfg.run.jax_cache_dir:
-    enable_compilation_cache(cfg.run.jax_cache_dir)
-  progress = Progress(_stage_count(cfg), verbose)
   methods = compensation.get_methods(exp.methods)
   names = [m.name for m in methods]
   limiter = [bool(x) for x in exp.limiter]
-  backend = rollouts.resolve_backend(cfg.backend)
-  progress.say(f"mjx-musc {exp.name}: {exp.n_teachings} teachings × {len(limiter)} limiter "
-               f"setting(s) × {len(methods)} methods, {exp.motion.duration:g} s motion, "
-               f"body model {exp.body_model}, on {jax.default_backend()} "
-               f"({jax.devices()[0].device_kind}), {backend} rollouts")
   with progress.stage("load", "loading body, parameters and the original motion") as st:
     setup = load_setup(cfg)
     body, params, nominal, spec = setup.body, setup.params, setup.nominal, setup.spec
     st.note = setup.note
 
-  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
-                      resume=cfg.run.resume)
-  progress.say(f"      run directory: {run.path}")
-  metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
-                             "device": jax.devices()[0].device_kind,
-                             "rollout_backend": backend}
-  with run:
-    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
-    model = body_model_for(run, cfg, setup, progress, metrics)
+  metrics: dict[str, Any] = {"experiment": exp.name, "backend": started.platform,
+                             "device": started.device, "rollout_backend": backend}
+  with started.run_dir() as run:
+    model = body_model_for(run, started, setup, metrics)
 
     n_roll = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
     with progress.stage("teach", f"original, {exp.n_teachings * len(limiter)} teachings "
@@ -363,9 +396,7 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
         st.note = ("demonstrations.csv, demonstrations_paired.csv, demonstrations.npz, "
                    "demonstrations.png")
 
-    metrics["stage_s"] = dict(progress.seconds)
-    metrics["total_s"] = time.perf_counter() - t_start
-    run.write_json("metrics.json", metrics)
+    started.write_metrics(run, metrics)
 
   if verbose:
     print()

@@ -1,107 +1,129 @@
 """The simulation demo: random reachable postures held under random smooth pushes.
 
-:func:`run_demo` is what ``mjx-musc`` (and ``experiments/demo.py``) runs; it is a plain
-library function, callable from a notebook with a :class:`~mjx_musc.runners.config.DemoConfig`::
+:func:`run_demo` is what ``mjx-musc experiment=demo`` (and ``experiments/demo.py``) runs;
+it is a plain library function, callable from a notebook with a :class:`DemoConfig`::
 
-  from mjx_musc.runners.config import load_config
+  from mjx_musc.runners.registry import load_config
   from mjx_musc.runners.demo import run_demo
-  run_dir = run_demo(load_config(["experiment.n_scenarios=4"]))
+  run_dir = run_demo(load_config(["experiment=demo", "experiment.n_scenarios=4"]))
 
-Stages (each printed with its wall time): load the body and build the parameters, build
-``B`` random-push scenarios (:func:`mjx_musc.model.scenarios.random_push_scenarios`), compile
-and run one batched rollout, save (recording, scenarios, metrics, summary) and plot.
-A NaN/inf in the recording fails the run with the scenario indices named; the run
-directory then holds ``FAILED`` (and the recording, for inspection), never ``COMPLETE``.
+Stages (each printed with its wall time; :func:`demo_stages`): load the body and build the
+parameters, build ``B`` random-push scenarios
+(:func:`mjx_musc.model.scenarios.random_push_scenarios`), compile and run one batched
+rollout, save (recording, scenarios, metrics, summary) and plot. A NaN/inf in the
+recording fails the run with the scenario indices named; the run directory then holds
+``FAILED`` (and the recording, for inspection), never ``COMPLETE``.
 
 Metrics are sampled at the keyframes (every ``controller.keyframe_period``), so maxima
 are maxima over keyframe samples, not over every physics step.
+
+The demo's config (:class:`DemoConfig`, ``configs/experiment/demo.yaml``) and its range
+checks (:func:`validate_demo`) are here, beside the runner.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import os
 import pathlib
-import sys
 import time
-from collections.abc import Iterator, Mapping, Sequence
-from typing import Any
+from collections.abc import Mapping, Sequence
+from typing import Any, Literal
 
 import jax
 import mujoco
 import numpy as np
 
+from mjx_musc.errors import ConfigError
 from mjx_musc.model import scenarios
 from mjx_musc.report import plotting, sanity
+from mjx_musc.runners.lifecycle import RunConfigBase, check_common, start_run
+from mjx_musc.runs import load_npz
+from mjx_musc.schema import check_nonneg, check_positive
 from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body, load_body
-from mjx_musc.runners.config import DemoConfig, DemoExperimentConfig, parse_config, to_yaml, validate_demo
 from mjx_musc.sim.params import SimParams, broadcast_params, sim_params
-from mjx_musc.runs import RunDir, completed_run, load_npz
 from mjx_musc.sim.simulate import Recording, RolloutSpec, Scenario
 
-N_STAGES = 5
+# --------------------------------------------------------------------------- config
 
 
 @dataclasses.dataclass
-class _Stage:
-  note: str = ""
-  seconds: float = 0.0
+class DemoExperimentConfig:
+  """The simulation demo: random reachable postures held under random smooth pushes.
+
+  Attributes:
+    kind: which experiment runs (``demo``); picks the schema and the run function.
+    name: experiment name; default run directories are ``<run.root>/<name>/<timestamp>``.
+    n_scenarios: scenarios ``B`` simulated in one batch.
+    n_keyframes: keyframes ``T`` per scenario (duration ``T × controller.keyframe_period``).
+    max_force: largest mean force of a push, N.
+    n_pushes: pushes per scenario.
+    push_duration: ``[shortest, longest]`` push duration, s.
+    push_bandwidth: highest frequency of the pushes' wobble, Hz.
+    force_scale: multiplies every push (a traced parameter).
+    f_min: lowest tension of the posture-holding commands, N.
+    seed: PRNG seed of postures, pushes and load-cell noise.
+    n_plot: scenarios drawn in the figures (the first ``n_plot``).
+  """
+
+  kind: Literal["demo"] = "demo"
+  name: str = "demo"
+  n_scenarios: int = 8
+  n_keyframes: int = 50
+  max_force: float = 50.0
+  n_pushes: int = 2
+  push_duration: list[float] = dataclasses.field(default_factory=lambda: [0.5, 2.0])
+  push_bandwidth: float = 1.0
+  force_scale: float = 1.0
+  f_min: float = 20.0
+  seed: int = 0
+  n_plot: int = 4
 
 
-class Progress:
-  """Prints ``[i/n] title ... 1.2 s (note)`` per stage and keeps the timings."""
+@dataclasses.dataclass
+class DemoConfig(RunConfigBase):
+  """Top-level config of the demo run (``mjx-musc``)."""
 
-  def __init__(self, total: int, verbose: bool = True, stream: Any = None):
-    self.total, self.verbose, self.index = total, verbose, 0
-    self.stream = stream
-    self.seconds: dict[str, float] = {}
-    self._open = False  # a stage's line waits for its time
-
-  def say(self, text: str) -> None:
-    if self.verbose:
-      out = self.stream or sys.stdout
-      if self._open:  # a line said inside a stage goes below the stage's title
-        print(file=out)
-        self._open = False
-      print(text, file=out, flush=True)
-
-  @contextlib.contextmanager
-  def stage(self, key: str, title: str) -> Iterator[_Stage]:
-    self.index += 1
-    out = self.stream or sys.stdout
-    if self.verbose:
-      print(f"[{self.index}/{self.total}] {title} ...", end="", file=out, flush=True)
-      self._open = True
-    st = _Stage()
-    t0 = time.perf_counter()
-    try:
-      yield st
-    except BaseException:
-      if self.verbose:
-        print(" failed" if self._open else f"      [{self.index}/{self.total}] failed",
-              file=out, flush=True)
-        self._open = False
-      raise
-    st.seconds = time.perf_counter() - t0
-    self.seconds[key] = st.seconds
-    if self.verbose:
-      lead = "" if self._open else f"      [{self.index}/{self.total}] done in"
-      print(f"{lead} {st.seconds:.1f} s" + (f"  ({st.note})" if st.note else ""), file=out,
-            flush=True)
-      self._open = False
+  experiment: DemoExperimentConfig = dataclasses.field(default_factory=DemoExperimentConfig)
 
 
-def enable_compilation_cache(path: str | pathlib.Path) -> None:
-  """Turn on JAX's persistent compilation cache at ``path`` unless one is already set."""
-  if jax.config.jax_compilation_cache_dir:
-    return
-  path = pathlib.Path(path).expanduser()
-  path.mkdir(parents=True, exist_ok=True)
-  jax.config.update("jax_compilation_cache_dir", str(path))
-  jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+def validate_demo(cfg: DemoConfig) -> DemoConfig:
+  """Range checks of the demo config that need no model; returns ``cfg``.
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  check_common(cfg)
+  e = cfg.experiment
+  for key in ("n_scenarios", "n_keyframes", "n_pushes"):
+    check_positive(f"experiment.{key}", getattr(e, key))
+  for key in ("max_force", "push_bandwidth", "force_scale", "f_min", "n_plot"):
+    check_nonneg(f"experiment.{key}", getattr(e, key))
+  if len(e.push_duration) != 2:
+    raise ConfigError(f"experiment.push_duration must be [shortest, longest], got "
+                      f"{e.push_duration}")
+  lo, hi = e.push_duration
+  if not 0 < lo <= hi:
+    raise ConfigError(f"experiment.push_duration must satisfy 0 < shortest <= longest, "
+                      f"got {e.push_duration}")
+  return cfg
+
+
+
+def demo_stages(cfg: DemoConfig) -> list[str]:
+  """The demo's stages, in order."""
+  return ["load", "scenarios", "rollout", "save", "plot"]
+
+
+def _banner(cfg: DemoConfig, where: str) -> str:
+  exp = cfg.experiment
+  return (f"mjx-musc {exp.name}: {exp.n_scenarios} scenarios × "
+          f"{exp.n_keyframes * cfg.controller.keyframe_period:g} s on {where}")
+
+
+# -------------------------------------------------------------------------- the run
 
 
 def build_scenarios(body: Body, params: SimParams, spec: RolloutSpec,
@@ -236,8 +258,8 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
   """Run the simulation demo and write a complete run directory.
 
   Args:
-    cfg: a :class:`DemoConfig`, or a dict / composed Hydra config converted with
-      :func:`mjx_musc.runners.config.parse_config`.
+    cfg: a :class:`DemoConfig`, or a dict / composed Hydra config converted into one
+      (:func:`mjx_musc.runners.lifecycle.start_run`).
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress, timings and the summary table.
 
@@ -250,19 +272,12 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
     NonFiniteRolloutError: NaN/inf in the rollout, naming the scenarios; the run
       directory is marked ``FAILED``.
   """
-  t_start = time.perf_counter()
-  cfg = validate_demo(cfg) if isinstance(cfg, DemoConfig) else parse_config(cfg)
+  started = start_run(cfg, schema=DemoConfig, validate=validate_demo, stages=demo_stages,
+                      banner=_banner, overrides=overrides, verbose=verbose)
+  if isinstance(started, pathlib.Path):
+    return started  # run.resume=true and this run is complete already
+  cfg, progress, backend = started.cfg, started.progress, started.backend
   exp = cfg.experiment
-  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume,
-                           verbose=verbose):
-    return done  # run.resume=true and this run is complete already
-  if cfg.run.jax_cache_dir:
-    enable_compilation_cache(cfg.run.jax_cache_dir)
-  progress = Progress(N_STAGES, verbose)
-  backend = rollouts.resolve_backend(cfg.backend)
-  progress.say(f"mjx-musc {exp.name}: {exp.n_scenarios} scenarios × "
-               f"{exp.n_keyframes * cfg.controller.keyframe_period:g} s on "
-               f"{jax.default_backend()} ({jax.devices()[0].device_kind}), {backend} rollouts")
 
   with progress.stage("load", "loading body and parameters") as st:
     body = load_body(cfg.body)
@@ -271,11 +286,7 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
     st.note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
                f"joints, {spec.physics_steps} physics steps of {spec.dt * 1e3:g} ms each")
 
-  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
-                      resume=cfg.run.resume)
-  progress.say(f"      run directory: {run.path}")
-  with run:
-    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+  with started.run_dir() as run:
     with progress.stage("scenarios", f"building {exp.n_scenarios} random-push scenarios"):
       scen = build_scenarios(body, params, spec, exp)
       scen = jax.block_until_ready(scen)
@@ -354,7 +365,7 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[s
     print()
     print(format_table(rows))
     print()
-    print(f"done in {time.perf_counter() - t_start:.1f} s: {run.path}")
+    print(f"done in {started.elapsed():.1f} s: {run.path}")
   return run.path
 
 

@@ -27,6 +27,11 @@ with its wall time:
 Every number in ``metrics.json`` is measured in this run; nothing is asserted. A NaN
 in any rollout stops the run naming the scenarios (the run directory is marked
 ``FAILED``).
+
+The experiment's config (:class:`MAERunConfig`, ``configs/experiment/mae.yaml``) and its
+range checks (:func:`validate_mae`) are here, beside the runner; the comparison and the
+task experiments reuse :class:`MAEDataConfig` (with :func:`check_mae_data`) and
+:func:`train_body_model` when they train their MAE.
 """
 
 from __future__ import annotations
@@ -35,24 +40,200 @@ import dataclasses
 import pathlib
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
+from mjx_musc.errors import ConfigError
 from mjx_musc.model import datasets, mae, scenarios
+from mjx_musc.model.mae import MAEConfig
 from mjx_musc.report import plotting, sanity
-from mjx_musc.sim import human, rollouts, simulate
+from mjx_musc.runners.demo import simulate_batch
+from mjx_musc.runners.lifecycle import Progress, RunConfigBase, check_common, start_run
+from mjx_musc.runs import RunDir
+from mjx_musc.schema import check_nonneg, check_pair, check_positive
+from mjx_musc.sim import human, simulate
 from mjx_musc.sim.body import Body, load_body
-from mjx_musc.runners.config import (MAECtrlConfig, MAEDataConfig, MAERunConfig, parse_config, to_yaml,
-                             validate_mae)
-from mjx_musc.runners.demo import Progress, enable_compilation_cache, simulate_batch
 from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_params
-from mjx_musc.runs import RunDir, completed_run
 
-N_STAGES = 6
+#: The stages of training a body model (:func:`train_body_model`), in every run that does.
+TRAIN_STAGES = ("collect", "train", "evaluate")
+
+# --------------------------------------------------------------------------- config
+
+
+@dataclasses.dataclass
+class MAEDataConfig:
+  """Training data of the MAE (:func:`mjx_musc.model.datasets.collect`).
+
+  Attributes:
+    n_scenarios: rollouts of random keyframed motions with pushes and rest phases.
+    n_keyframes: keyframes per rollout (one ``(θ, f, l)`` sample each).
+    batch_size: rollouts per compiled batch.
+    keyframes_per_target: keyframes per random target posture.
+    move_keyframes: keyframes the command takes to reach a new target.
+    f_min_range: ``[lo, hi]`` range of the per-target co-contraction level, N.
+    max_force: largest push norm, N.
+    no_force_fraction: share of rollouts without pushes.
+    n_pushes: pushes per rollout.
+    split: ``[train, val, test]`` fractions, split by rollout (scenario).
+    analytic_samples: samples of the nominal geometric model ``l = L(θ) − g⁻¹(f)``
+      added to the training set (the paper's initial MAE comes from the geometric
+      model); 0 trains on the rollouts alone.
+  """
+
+  n_scenarios: int = 384
+  n_keyframes: int = 50
+  batch_size: int = 128
+  keyframes_per_target: int = 5
+  move_keyframes: int = 2
+  f_min_range: list[float] = dataclasses.field(default_factory=lambda: [15.0, 60.0])
+  max_force: float = 50.0
+  no_force_fraction: float = 0.25
+  n_pushes: int = 3
+  split: list[float] = dataclasses.field(default_factory=lambda: [0.8, 0.1, 0.1])
+  analytic_samples: int = 20000
+
+
+@dataclasses.dataclass
+class MAECtrlConfig:
+  """Closed-loop check of CTRL (:func:`mjx_musc.model.body_model.ctrl` through the MAE).
+
+  Attributes:
+    n_postures: random reachable targets ``θ_ref``.
+    f_min: lower tension bound of the tension solve, N.
+    iterations: projected-gradient iterations of the solve.
+    reg: ``λ`` of the solve's ``‖f‖²`` term.
+    move_keyframes: keyframes the command takes from the start posture to ``l_ref``.
+    settle_keyframes: keyframes held at ``l_ref`` before ``θ`` is measured.
+  """
+
+  n_postures: int = 100
+  f_min: float = 20.0
+  iterations: int = 400
+  reg: float = 1e-6
+  move_keyframes: int = 2
+  settle_keyframes: int = 15
+
+
+@dataclasses.dataclass
+class MAEOnlineConfig:
+  """Online update after the elastic elements degrade (:func:`mjx_musc.model.mae.online_update`).
+
+  Attributes:
+    enabled: run this stage.
+    elastic_degradation: stiffness loss of the simulated elements (the realism knob).
+    n_scenarios: rollouts gathered on the degraded arm (half for the update, half for
+      the before/after test).
+    n_keyframes: keyframes per rollout.
+    steps: gradient steps of the update.
+    replay_fraction: share of each minibatch replayed from the original training
+      rollouts. The learning rate is ``network.online_learning_rate``.
+  """
+
+  enabled: bool = True
+  elastic_degradation: float = 0.2
+  n_scenarios: int = 96
+  n_keyframes: int = 50
+  steps: int = 1500
+  replay_fraction: float = 0.5
+
+
+@dataclasses.dataclass
+class MAEExperimentConfig:
+  """Collect data, train the Musculoskeletal AutoEncoder, check EST and CTRL.
+
+  Attributes:
+    kind: ``mae``.
+    name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
+    seed: PRNG seed of data, splits and the closed-loop targets.
+    data: training data.
+    network: MAE size and training hyperparameters.
+    ctrl: closed-loop CTRL check.
+    online: online update after elastic degradation.
+    n_plot: closed-loop scenarios drawn in the figures.
+  """
+
+  kind: Literal["mae"] = "mae"
+  name: str = "mae"
+  seed: int = 0
+  data: MAEDataConfig = dataclasses.field(default_factory=MAEDataConfig)
+  network: MAEConfig = dataclasses.field(default_factory=MAEConfig)
+  ctrl: MAECtrlConfig = dataclasses.field(default_factory=MAECtrlConfig)
+  online: MAEOnlineConfig = dataclasses.field(default_factory=MAEOnlineConfig)
+  n_plot: int = 4
+
+
+@dataclasses.dataclass
+class MAERunConfig(RunConfigBase):
+  """Top-level config of the MAE run (``mjx-musc experiment=mae``)."""
+
+  experiment: MAEExperimentConfig = dataclasses.field(default_factory=MAEExperimentConfig)
+
+
+def check_mae_data(d: MAEDataConfig, where: str) -> None:
+  """Range checks of the MAE's training data (``where``: its dotted key)."""
+  for key in ("n_scenarios", "n_keyframes", "batch_size", "keyframes_per_target", "n_pushes"):
+    check_positive(f"{where}.{key}", getattr(d, key))
+  for key in ("move_keyframes", "max_force", "analytic_samples"):
+    check_nonneg(f"{where}.{key}", getattr(d, key))
+  if d.move_keyframes > d.keyframes_per_target:
+    raise ConfigError(f"{where}.move_keyframes must be <= keyframes_per_target "
+                      f"({d.keyframes_per_target}), got {d.move_keyframes}")
+  if not 0 <= d.no_force_fraction <= 1:
+    raise ConfigError(f"{where}.no_force_fraction must be in [0, 1], got "
+                      f"{d.no_force_fraction}")
+  check_pair(f"{where}.f_min_range", d.f_min_range, strict_low=False)
+  if (len(d.split) != 3 or any(v < 0 for v in d.split) or abs(sum(d.split) - 1) > 1e-6
+          or d.split[0] <= 0 or d.split[2] <= 0):
+    raise ConfigError(f"{where}.split must be [train, val, test] fractions >= 0 "
+                      f"summing to 1 with train, test > 0, got {d.split}")
+
+
+
+def validate_mae(cfg: MAERunConfig) -> MAERunConfig:
+  """Range checks of the MAE run config that need no model; returns ``cfg``.
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  check_common(cfg)
+  e = cfg.experiment
+  d, c, o = e.data, e.ctrl, e.online
+  check_mae_data(d, "experiment.data")
+  for key in ("n_postures", "iterations", "settle_keyframes"):
+    check_positive(f"experiment.ctrl.{key}", getattr(c, key))
+  for key in ("f_min", "reg", "move_keyframes"):
+    check_nonneg(f"experiment.ctrl.{key}", getattr(c, key))
+  if o.enabled:
+    if not 0 < o.elastic_degradation < 1:
+      raise ConfigError(f"experiment.online.elastic_degradation must be in (0, 1), got "
+                        f"{o.elastic_degradation}")
+    for key in ("n_scenarios", "n_keyframes", "steps"):
+      check_positive(f"experiment.online.{key}", getattr(o, key))
+    if o.n_scenarios < 2:
+      raise ConfigError(f"experiment.online.n_scenarios must be >= 2 (update and test "
+                        f"halves), got {o.n_scenarios}")
+    if not 0 <= o.replay_fraction < 1:
+      raise ConfigError(f"experiment.online.replay_fraction must be in [0, 1), got "
+                        f"{o.replay_fraction}")
+  check_nonneg("experiment.n_plot", e.n_plot)
+  return cfg
+
+
+
+def mae_stages(cfg: MAERunConfig) -> list[str]:
+  """The MAE experiment's stages, in order."""
+  return ["load", *TRAIN_STAGES, "ctrl"] + (["online"] if cfg.experiment.online.enabled else [])
+
+
+def _banner(cfg: MAERunConfig, where: str) -> str:
+  exp = cfg.experiment
+  return (f"mjx-musc {exp.name}: MAE from {exp.data.n_scenarios} rollouts × "
+          f"{exp.data.n_keyframes * cfg.controller.keyframe_period:g} s on {where}")
 
 
 # --------------------------------------------------------------------- closed-loop CTRL
@@ -336,7 +517,7 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
   """Run the MAE experiment (module docstring) and write a complete run directory.
 
   Args:
-    cfg: an :class:`~mjx_musc.runners.config.MAERunConfig`, or a dict / composed Hydra config.
+    cfg: an :class:`MAERunConfig`, or a dict / composed Hydra config.
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress and the headline metrics.
 
@@ -348,36 +529,20 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
     ConfigError: bad config (before any directory is made) or unusable ``run.dir``.
     NonFiniteRolloutError: NaN/inf in a rollout; the run directory is marked ``FAILED``.
   """
-  t_start = time.perf_counter()
-  cfg = validate_mae(cfg) if isinstance(cfg, MAERunConfig) else parse_config(cfg)
-  if not isinstance(cfg, MAERunConfig):
-    raise TypeError(f"run_mae needs experiment.kind=mae, got {cfg.experiment.kind!r}")
+  started = start_run(cfg, schema=MAERunConfig, validate=validate_mae, stages=mae_stages,
+                      banner=_banner, overrides=overrides, verbose=verbose)
+  if isinstance(started, pathlib.Path):
+    return started  # run.resume=true and this run is complete already
+  cfg, progress, backend = started.cfg, started.progress, started.backend
   exp = cfg.experiment
-  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume,
-                           verbose=verbose):
-    return done  # run.resume=true and this run is complete already
-  if cfg.run.jax_cache_dir:
-    enable_compilation_cache(cfg.run.jax_cache_dir)
-  n_stages = N_STAGES - (0 if exp.online.enabled else 1)
-  progress = Progress(n_stages, verbose)
-  backend = rollouts.resolve_backend(cfg.backend)
-  progress.say(f"mjx-musc {exp.name}: MAE from {exp.data.n_scenarios} rollouts × "
-               f"{exp.data.n_keyframes * cfg.controller.keyframe_period:g} s on "
-               f"{jax.default_backend()} ({jax.devices()[0].device_kind}), {backend} rollouts")
   with progress.stage("load", "loading body and parameters") as st:
     body = load_body(cfg.body)
     params = sim_params(body, cfg.controller, cfg.realism)
     st.note = f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} joints"
 
-  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
-                      resume=cfg.run.resume)
-  progress.say(f"      run directory: {run.path}")
-  metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
-                             "device": jax.devices()[0].device_kind,
-                             "rollout_backend": backend}
-  with run:
-    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
-
+  metrics: dict[str, Any] = {"experiment": exp.name, "backend": started.platform,
+                             "device": started.device, "rollout_backend": backend}
+  with started.run_dir() as run:
     model, trained, (train_ds, _, test_ds) = train_body_model(
         run, body, params, exp.data, exp.network, cfg.controller, seed=exp.seed,
         progress=progress, physics_check=cfg.run.physics_check,
@@ -419,9 +584,7 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
                    f"{metrics['online']['ctrl_before']['theta_err_mean_deg']:.2f}° → "
                    f"{metrics['online']['ctrl_after']['theta_err_mean_deg']:.2f}°")
 
-    metrics["stage_s"] = dict(progress.seconds)
-    metrics["total_s"] = time.perf_counter() - t_start
-    run.write_json("metrics.json", metrics)
+    started.write_metrics(run, metrics)
 
   if verbose:
     t, c = metrics["test"], metrics["ctrl"]

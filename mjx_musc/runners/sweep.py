@@ -2,7 +2,7 @@
 
 ``mjx-musc experiment=sweep`` (:func:`run_sweep`) replays the comparison (paper §IV-B) at
 every point of a grid of traced parameters — ``f_max``, ``K``, ``f_bias``, force scale,
-friction, elastic degradation, sensor noise (:data:`mjx_musc.runners.config.SWEEP_AXES`) — and
+friction, elastic degradation, sensor noise (:data:`SWEEP_AXES`) — and
 tabulates ``E`` per point, limiter setting and method. All points run as one batch
 (:func:`mjx_musc.protocol.teaching.sweep_teach_and_reproduce`): parameters are traced arrays
 with a leading point axis, so the rollout program is compiled once whatever the number
@@ -36,12 +36,12 @@ from __future__ import annotations
 
 import copy
 import csv
+import dataclasses
 import itertools
 import pathlib
 import sys
-import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import jax
 import jax.numpy as jnp
@@ -49,24 +49,148 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from mjx_musc import runs
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.protocol import compensation, teaching
 from mjx_musc.report import plotting, sanity
-from mjx_musc.sim import rollouts, simulate
-from mjx_musc.sim.body import Body
-from mjx_musc.report.tables import LIMITER_LABELS, deviation_deg
-from mjx_musc.runners.comparison import (_stage_count, body_model_for, body_model_label, load_setup,
-                                         nonfinite_teachings, physics_reports, teaching_pushes)
-from mjx_musc.runners.config import (SweepRunConfig, parse_config, sweep_axes, to_yaml,
-                             validate_sweep)
-from mjx_musc.runners.demo import Progress, enable_compilation_cache
-from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
-from mjx_musc.report.ranking import identical_commands
 from mjx_musc.report.figures import (axis_slice, e_against_axis_figure, e_errorbar,
                                      finish_e_figure, label_panel)
-from mjx_musc.report.tables import sweep_table
-from mjx_musc.schema import get_value
-from mjx_musc.runs import RunDir, completed_run
+from mjx_musc.report.ranking import identical_commands
+from mjx_musc.report.tables import LIMITER_LABELS, deviation_deg, sweep_table
+from mjx_musc.runners.comparison import (body_model_for, body_model_label, load_setup,
+                                         nonfinite_teachings, physics_reports, teaching_pushes,
+                                         trains_mae)
+from mjx_musc.runners.comparison_config import (ComparisonExperimentConfig, ComparisonRunConfig,
+                                                validate_comparison)
+from mjx_musc.runners.lifecycle import start_run
+from mjx_musc.runners.mae import TRAIN_STAGES
+from mjx_musc.schema import get_value, suggest
+from mjx_musc.sim import simulate
+from mjx_musc.sim.body import Body
+from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
+
+# --------------------------------------------------------------------------- config
+
+
+#: Sweep axes that are traced parameters (vmapped in one compiled program). Other keys
+#: change shapes or the body model: sweep them as Hydra multirun jobs (``-m``).
+SWEEP_AXES: tuple[str, ...] = (
+    "controller.stiffness", "controller.f_bias", "controller.limiter.f_max",
+    "controller.limiter.c_minus_mm", "controller.limiter.c_plus_mm",
+    "controller.limiter.c_gain_mm", "realism.joint_friction", "realism.joint_friction_velocity",
+    "realism.tendon_friction", "realism.tendon_friction_velocity", "realism.sensor_noise_std",
+    "realism.sensor_bias", "realism.elastic_degradation", "experiment.teaching.force_scale")
+
+
+def _default_axes() -> dict[str, Any]:
+  return {"controller": {"limiter": {"f_max": [60.0, 80.0, 100.0, 150.0]},
+                         "stiffness": [2.5e4, 5.0e4, 1.0e5, 2.0e5]},
+          "experiment": {"teaching": {"force_scale": [0.5, 1.0, 1.5, 2.0]}}}
+
+
+@dataclasses.dataclass
+class SweepExperimentConfig(ComparisonExperimentConfig):
+  """A parameter sweep of the comparison experiment (:mod:`mjx_musc.runners.sweep`).
+
+  Every point replays the comparison (same motion, pushes and noise draws, the body
+  model trained once on the base config or loaded) with its parameter values; all points
+  run as one batch through one compiled program.
+
+  Attributes:
+    kind: ``sweep``.
+    name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
+    axes: nested mapping of config keys (:data:`SWEEP_AXES`) to value lists, e.g.
+      ``{controller: {limiter: {f_max: [60, 100]}}}`` for ``controller.limiter.f_max``.
+    grid: ``true``: every combination of the axes' values; ``false``: the ``k``-th values
+      of all axes together (equal lengths).
+    teachings: also tabulate ``E`` over the first ``n`` teachings for each ``n`` here
+      (the number-of-teachings axis; each ``n <= n_teachings``); ``n_teachings`` itself
+      is always included.
+  """
+
+  kind: Literal["sweep"] = "sweep"  # type: ignore[assignment]
+  name: str = "sweep"
+  n_teachings: int = 64
+  axes: dict[str, Any] = dataclasses.field(default_factory=_default_axes)
+  grid: bool = True
+  teachings: list[int] = dataclasses.field(default_factory=lambda: [4, 16])
+
+
+@dataclasses.dataclass
+class SweepRunConfig(ComparisonRunConfig):
+  """Top-level config of a sweep run (``mjx-musc experiment=sweep``): a comparison with
+  its ``experiment`` a :class:`SweepExperimentConfig` (so the comparison's setup and
+  checks apply; the field order, hence ``config.yaml``, is the comparison's)."""
+
+  experiment: SweepExperimentConfig = dataclasses.field(default_factory=SweepExperimentConfig)
+
+
+def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes") -> dict[str, list[float]]:
+  """The sweep axes as ``{dotted key: values}`` from their nested mapping.
+
+  Raises:
+    ConfigError: naming an axis that is not a traced parameter (:data:`SWEEP_AXES`) or
+      whose values are not a non-empty list of distinct numbers.
+  """
+  flat: dict[str, list[float]] = {}
+  for key, value in axes.items():
+    where = f"{prefix}.{key}"
+    if isinstance(value, Mapping):
+      flat.update(sweep_axes(value, where))
+      continue
+    path = where.removeprefix("experiment.axes.")
+    if path not in SWEEP_AXES:
+      raise ConfigError(f"{where}: not a sweepable parameter{suggest(path, SWEEP_AXES)}; "
+                        f"axes vmapped in one program are {list(SWEEP_AXES)} (keys that "
+                        "change shapes or the body model, e.g. experiment.n_teachings or "
+                        "experiment.mae.network.hidden_sizes, are Hydra multirun jobs: "
+                        "mjx-musc -m ...)")
+    if (not isinstance(value, (list, tuple)) or not value
+        or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+      raise ConfigError(f"{where}: expected a non-empty list of numbers, got {value!r}")
+    if len(set(value)) != len(value):
+      raise ConfigError(f"{where}: values must be distinct, got {list(value)}")
+    flat[path] = [float(v) for v in value]
+  return flat
+
+
+def validate_sweep(cfg: SweepRunConfig) -> SweepRunConfig:
+  """Range checks of a sweep config (those of the comparison, then the axes).
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  validate_comparison(cfg)
+  e = cfg.experiment
+  axes = sweep_axes(e.axes)
+  if not axes:
+    raise ConfigError("experiment.axes: list at least one parameter axis")
+  if not e.grid and len({len(v) for v in axes.values()}) > 1:
+    raise ConfigError(f"experiment.axes: with experiment.grid=false every axis needs the same "
+                      f"number of values, got {({k: len(v) for k, v in axes.items()})}")
+  for n in e.teachings:
+    if int(n) != n or not 0 < n <= e.n_teachings:
+      raise ConfigError(f"experiment.teachings: each must be in [1, n_teachings = "
+                        f"{e.n_teachings}], got {n}")
+  return cfg
+
+
+
+def sweep_stages(cfg: SweepRunConfig) -> list[str]:
+  """The sweep's stages, in order (the MAE's when it trains one)."""
+  return (["load"] + (list(TRAIN_STAGES) if trains_mae(cfg.experiment) else [])
+          + ["teach", "table", "plot"])
+
+
+def _banner(cfg: SweepRunConfig, where: str) -> str:
+  exp = cfg.experiment
+  axes = sweep_axes(exp.axes)
+  n_points = len(sweep_points(axes, grid=exp.grid))
+  shape = " × ".join(f"{k} [{len(v)}]" for k, v in axes.items())
+  return (f"mjx-musc {exp.name}: {n_points} points ({shape}"
+          f"{'' if exp.grid else ', zipped'}) × "
+          f"{exp.n_teachings} teachings × {len(exp.limiter)} limiter setting(s) × "
+          f"{len(exp.methods)} methods, on {where}")
+
 
 # ------------------------------------------------------------------------ the points
 
@@ -77,7 +201,7 @@ def sweep_points(axes: Mapping[str, Sequence[float]], *, grid: bool = True
   ``k``-th values of every axis together.
 
   Args:
-    axes: ``{dotted config key: values}`` (:func:`mjx_musc.runners.config.sweep_axes`).
+    axes: ``{dotted config key: values}`` (:func:`sweep_axes`).
     grid: Cartesian product (first axis slowest) or zip.
 
   Returns:
@@ -88,7 +212,7 @@ def sweep_points(axes: Mapping[str, Sequence[float]], *, grid: bool = True
   return [dict(zip(keys, map(float, c))) for c in combos]
 
 
-def point_config(cfg: Any, values: Mapping[str, float]) -> Any:
+def point_config(cfg: SweepRunConfig, values: Mapping[str, float]) -> SweepRunConfig:
   """A copy of ``cfg`` with the point's ``{dotted key: value}`` set."""
   out = copy.deepcopy(cfg)
   for key, value in values.items():
@@ -107,7 +231,7 @@ def stack_params(trees: Sequence[SimParams]) -> SimParams:
   return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
 
 
-def point_params(body: Body, cfg: Any, points: Sequence[Mapping[str, float]]
+def point_params(body: Body, cfg: SweepRunConfig, points: Sequence[Mapping[str, float]]
                  ) -> tuple[SimParams, SimParams]:
   """Every point's simulated hardware and the robot's nominal controller constants.
 
@@ -166,12 +290,7 @@ def teaching_counts(n_teachings: int, subsets: Sequence[int]) -> list[int]:
   return sorted({int(n) for n in subsets} | {int(n_teachings)})
 
 
-# ------------------------------------------------------------------------- figures
-
-
 # ------------------------------------------------------------------------- the run
-
-
 
 
 def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
@@ -179,7 +298,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
   """Run a parameter sweep of the comparison (module docstring); write a run directory.
 
   Args:
-    cfg: a :class:`~mjx_musc.runners.config.SweepRunConfig`, or a dict / composed Hydra config.
+    cfg: a :class:`SweepRunConfig`, or a dict / composed Hydra config.
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress and a summary.
 
@@ -190,45 +309,29 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
     ConfigError: bad config (before any directory is made), e.g. an axis that is not a
       traced parameter or a value out of range at some point.
   """
-  t_start = time.perf_counter()
-  cfg = validate_sweep(cfg) if isinstance(cfg, SweepRunConfig) else parse_config(cfg)
-  if not isinstance(cfg, SweepRunConfig):
-    raise TypeError(f"run_sweep needs experiment.kind=sweep, got {cfg.experiment.kind!r}")
+  started = start_run(cfg, schema=SweepRunConfig, validate=validate_sweep, stages=sweep_stages,
+                      banner=_banner, overrides=overrides, verbose=verbose)
+  if isinstance(started, pathlib.Path):
+    return started  # run.resume=true and this run is complete already
+  cfg, progress, backend = started.cfg, started.progress, started.backend
   exp = cfg.experiment
-  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume, verbose=verbose):
-    return done  # run.resume=true and this run is complete already
-  if cfg.run.jax_cache_dir:
-    enable_compilation_cache(cfg.run.jax_cache_dir)
-  progress = Progress(_stage_count(cfg), verbose)
   methods = compensation.get_methods(exp.methods)
   names = [m.name for m in methods]
   limiter = [bool(x) for x in exp.limiter]
   axes = sweep_axes(exp.axes)
   points = sweep_points(axes, grid=exp.grid)
   counts = teaching_counts(exp.n_teachings, exp.teachings)
-  backend = rollouts.resolve_backend(cfg.backend)
-  shape = " × ".join(f"{k} [{len(v)}]" for k, v in axes.items())
-  progress.say(f"mjx-musc {exp.name}: {len(points)} points ({shape}"
-               f"{'' if exp.grid else ', zipped'}) × "
-               f"{exp.n_teachings} teachings × {len(limiter)} limiter setting(s) × "
-               f"{len(methods)} methods, on {jax.default_backend()} "
-               f"({jax.devices()[0].device_kind}), {backend} rollouts")
   with progress.stage("load", "loading body, parameters, points and the motion") as st:
     setup = load_setup(cfg)
     hw, nominal = point_params(setup.body, cfg, points)
     st.note = f"{setup.note}; {len(points)} parameter points"
 
-  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
-                      resume=cfg.run.resume)
-  progress.say(f"      run directory: {run.path}")
-  metrics: dict[str, Any] = {"experiment": exp.name, "backend": jax.default_backend(),
-                             "device": jax.devices()[0].device_kind,
-                             "rollout_backend": backend,
+  metrics: dict[str, Any] = {"experiment": exp.name, "backend": started.platform,
+                             "device": started.device, "rollout_backend": backend,
                              "devices": jax.local_device_count(), "points": len(points),
                              "axes": axes, "grid": exp.grid}
-  with run:
-    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
-    model = body_model_for(run, cfg, setup, progress, metrics)
+  with started.run_dir() as run:
+    model = body_model_for(run, started, setup, metrics)
     metrics["body_model"] = body_model_label(exp)
     spec = setup.spec
     per_point = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
@@ -306,9 +409,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
         files.append(name)
       st.note = ", ".join(files)
 
-    metrics["stage_s"] = dict(progress.seconds)
-    metrics["total_s"] = time.perf_counter() - t_start
-    run.write_json("metrics.json", metrics)
+    started.write_metrics(run, metrics)
 
   if verbose:
     best: dict[str, dict[str, int]] = {}

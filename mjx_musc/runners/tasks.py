@@ -3,31 +3,183 @@ scene and plan (:func:`mjx_musc.protocol.tasks.load_task`), the body model, the 
 one batch of original, teaching and reproductions per variation
 (:func:`mjx_musc.protocol.tasks.teach_and_reproduce_task`), the metrics, tables, figures and
 an optional video, in a run directory.
+
+The experiment's config (:class:`TaskRunConfig`, ``configs/experiment/wiping.yaml`` and
+``drawing.yaml``) and its range checks (:func:`validate_task`) are here; the scene's
+groups (path, IK, guide, variations) are beside their code in
+:mod:`mjx_musc.protocol.tasks`, the video's in :mod:`mjx_musc.report.render`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import pathlib
-import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
-import jax
 import numpy as np
 
-from mjx_musc.errors import NonFiniteRolloutError
-from mjx_musc.protocol.tasks import (TaskResult, TaskSetup, Variations, draw_variations, load_task,
+from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.protocol.compensation import get_methods
+from mjx_musc.protocol.tasks import (GuideConfig, IKConfig, TaskPathConfig, TaskResult, TaskSetup,
+                                     VariationConfig, Variations, check_guide, check_ik,
+                                     check_path, check_variation, draw_variations, load_task,
                                      nonfinite_variations, task_metrics, teach_and_reproduce_task)
 from mjx_musc.report import plotting, sanity
+from mjx_musc.report.render import VideoConfig, check_video, task_video
 from mjx_musc.report.tasks import (bars_figure, drawing_figure, format_task_table, paired_table,
                                    task_table, task_table_markdown, wiping_figure)
-from mjx_musc.runners.comparison import body_model_for, physics_reports
-from mjx_musc.runners.config import TaskRunConfig, parse_config, to_yaml, validate_task
-from mjx_musc.runners.demo import Progress, enable_compilation_cache
-from mjx_musc.runs import RunDir, completed_run
-from mjx_musc.sim import rollouts
+from mjx_musc.runners.comparison import body_model_for, physics_reports, trains_mae
+from mjx_musc.runners.comparison_config import (ComparisonMAEConfig, CtrlSolveConfig,
+                                                check_ctrl_solve, check_mae_source)
+from mjx_musc.runners.lifecycle import RunConfigBase, check_common, start_run
+from mjx_musc.runners.mae import TRAIN_STAGES
+from mjx_musc.schema import check_positive
 from mjx_musc.sim.body import without_contacts
+
+# --------------------------------------------------------------------------- config
+
+
+@dataclasses.dataclass
+class TaskExperimentConfig:
+  """A task experiment (paper §IV-C box wiping, §IV-D drawing; :mod:`mjx_musc.protocol.tasks`).
+
+  Attributes:
+    kind: ``wiping`` or ``drawing``.
+    name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
+    seed: PRNG seed of the variations, the load-cell noise (and the MAE's data).
+    n_variations: random variations (object pose, guidance stiffness and depth, noise).
+    methods: compensation methods (:data:`mjx_musc.protocol.compensation.METHODS`).
+    masked_methods: methods also reproduced with ``masked_muscles`` left out of the
+      compensation (rows ``<method>-mask``; the paper left two elbow muscles out).
+    masked_muscles: the muscles those rows leave out.
+    excluded_muscles: muscles left out of every method's compensation.
+    limiter: the tension limiter during teaching (reproductions run with it off).
+    f_max: the limiter's tension threshold for this task, N (``null``:
+      ``controller.limiter.f_max``).
+    body_model: ``mae`` or ``exact``.
+    batch_size: rollouts per compiled call.
+    object: the scene's mocap body the task works on (its pose varies).
+    window: ``[start, end]`` s: the evaluated part of the motion (wiping: the vertical
+      face's stroke; drawing: the drawing).
+    contact_threshold: normal force above which the tool counts as in contact, N.
+    plot_variation: the variation drawn in the single-variation figures.
+    path: the tool path.
+    ik: its inverse kinematics.
+    guide: the teacher's guidance.
+    variation: the random variations.
+    video: rendered image sequences.
+    ctrl: CTRL's tension solve.
+    mae: the MAE (when ``body_model=mae``); trained on the body with contacts disabled.
+  """
+
+  kind: Literal["wiping", "drawing"] = "wiping"
+  name: str = "wiping"
+  seed: int = 0
+  n_variations: int = 8
+  methods: list[str] = dataclasses.field(default_factory=lambda: [
+      "ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"])
+  masked_methods: list[str] = dataclasses.field(default_factory=list)
+  masked_muscles: list[str] = dataclasses.field(default_factory=list)
+  excluded_muscles: list[str] = dataclasses.field(default_factory=list)
+  limiter: bool = False
+  f_max: float | None = None
+  body_model: str = "mae"
+  batch_size: int = 4096
+  object: str = "box"
+  window: list[float] = dataclasses.field(default_factory=lambda: [6.2, 10.0])
+  contact_threshold: float = 0.5
+  plot_variation: int = 0
+  path: TaskPathConfig = dataclasses.field(default_factory=TaskPathConfig)
+  ik: IKConfig = dataclasses.field(default_factory=IKConfig)
+  guide: GuideConfig = dataclasses.field(default_factory=GuideConfig)
+  variation: VariationConfig = dataclasses.field(default_factory=VariationConfig)
+  video: VideoConfig = dataclasses.field(default_factory=VideoConfig)
+  ctrl: CtrlSolveConfig = dataclasses.field(default_factory=CtrlSolveConfig)
+  mae: ComparisonMAEConfig = dataclasses.field(default_factory=ComparisonMAEConfig)
+
+
+@dataclasses.dataclass
+class TaskRunConfig(RunConfigBase):
+  """Top-level config of a task run (``mjx-musc experiment=wiping`` / ``drawing``)."""
+
+  experiment: TaskExperimentConfig = dataclasses.field(default_factory=TaskExperimentConfig)
+
+
+def _window(where: str, pair: Sequence[float], duration: float) -> None:
+  if len(pair) != 2 or not 0 <= pair[0] < pair[1] <= duration + 1e-9:
+    raise ConfigError(f"{where} must be [start, end] with 0 <= start < end <= "
+                      f"experiment.path.duration ({duration}), got {list(pair)}")
+
+
+
+def validate_task(cfg: TaskRunConfig) -> TaskRunConfig:
+  """Range checks of a task config that need no model; returns ``cfg``.
+
+  Names (sites, the object, muscles) and reachability are checked against the scene
+  when it loads (:func:`mjx_musc.protocol.tasks.load_task`).
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  check_common(cfg)
+  e = cfg.experiment
+  if int(e.n_variations) != e.n_variations or e.n_variations <= 0:
+    raise ConfigError(f"experiment.n_variations must be a positive integer, got "
+                      f"{e.n_variations}")
+  check_positive("experiment.batch_size", e.batch_size)
+  for key in ("methods", "masked_methods"):
+    if key == "methods" and not e.methods:
+      raise ConfigError("experiment.methods: list at least one method")
+    try:
+      get_methods(getattr(e, key))
+    except ConfigError as err:
+      raise ConfigError(f"experiment.{key}: {err}") from None
+  if e.masked_methods and not e.masked_muscles:
+    raise ConfigError("experiment.masked_muscles: list the muscles the masked_methods leave "
+                      "out (or empty masked_methods)")
+  if e.f_max is not None:
+    check_positive("experiment.f_max", e.f_max)
+  check_mae_source(e)
+  if not 0 <= e.plot_variation < e.n_variations:
+    raise ConfigError(f"experiment.plot_variation must be in [0, n_variations), got "
+                      f"{e.plot_variation}")
+  check_positive("experiment.contact_threshold", e.contact_threshold)
+  check_path(e.path, "experiment.path")
+  _window("experiment.window", e.window, e.path.duration)
+  _window("experiment.guide.hold", e.guide.hold, e.path.duration)
+  check_ik(e.ik, "experiment.ik")
+  check_guide(e.guide, "experiment.guide")
+  check_variation(e.variation, "experiment.variation")
+  vid = e.video
+  check_video(vid, "experiment.video")
+  if not 0 <= vid.variation < e.n_variations:
+    raise ConfigError(f"experiment.video.variation must be in [0, n_variations), got "
+                      f"{vid.variation}")
+  unknown = [m for m in vid.methods
+             if m not in e.methods and m not in [f"{x}-mask" for x in e.masked_methods]]
+  if unknown:
+    raise ConfigError(f"experiment.video.methods: {unknown} are not reproduced in this run "
+                      f"(experiment.methods / masked_methods)")
+  check_ctrl_solve(e.ctrl, "experiment.ctrl")
+  return cfg
+
+
+def task_stages(cfg: TaskRunConfig) -> list[str]:
+  """A task run's stages, in order (the MAE's when it trains one)."""
+  return (["load"] + (list(TRAIN_STAGES) if trains_mae(cfg.experiment) else [])
+          + ["teach", "table", "plot", "video"])
+
+
+def _banner(cfg: TaskRunConfig, where: str) -> str:
+  exp = cfg.experiment
+  n_meth = len(exp.methods) + len(exp.masked_methods)
+  return (f"mjx-musc {exp.name} ({exp.kind}): {exp.n_variations} variations × "
+          f"{n_meth} reproductions, limiter {'on' if exp.limiter else 'off'} in teaching, "
+          f"body model {exp.body_model}, on {where}")
+
+
+# -------------------------------------------------------------------------- the run
 
 
 def _metric_order(kind: str) -> list[str]:
@@ -54,43 +206,25 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
     ConfigError: bad config (before any directory is made).
     NonFiniteRolloutError: every variation non-finite (the run is marked ``FAILED``).
   """
-  from mjx_musc.report import render
-
-  t_start = time.perf_counter()
-  cfg = validate_task(cfg) if isinstance(cfg, TaskRunConfig) else parse_config(cfg)
-  if not isinstance(cfg, TaskRunConfig):
-    raise TypeError(f"run_task needs experiment.kind=wiping or drawing, got "
-                    f"{cfg.experiment.kind!r}")
+  started = start_run(cfg, schema=TaskRunConfig, validate=validate_task, stages=task_stages,
+                      banner=_banner, overrides=overrides, verbose=verbose)
+  if isinstance(started, pathlib.Path):
+    return started  # run.resume=true and this run is complete already
+  cfg, progress, backend = started.cfg, started.progress, started.backend
   exp = cfg.experiment
-  if done := completed_run(cfg.run.dir, to_yaml(cfg), resume=cfg.run.resume, verbose=verbose):
-    return done
-  if cfg.run.jax_cache_dir:
-    enable_compilation_cache(cfg.run.jax_cache_dir)
-  train = exp.body_model == "mae" and exp.mae.checkpoint is None
-  backend = rollouts.resolve_backend(cfg.backend)
-  progress = Progress(5 + (3 if train else 0), verbose)
   n_meth = len(exp.methods) + len(exp.masked_methods)
-  progress.say(f"mjx-musc {exp.name} ({exp.kind}): {exp.n_variations} variations × "
-               f"{n_meth} reproductions, limiter {'on' if exp.limiter else 'off'} in teaching, "
-               f"body model {exp.body_model}, on {jax.default_backend()} "
-               f"({jax.devices()[0].device_kind}), {backend} rollouts")
   with progress.stage("load", "loading the scene and planning the path by IK") as st:
     setup = load_task(cfg)
     st.note = setup.note
 
-  run = RunDir.create(cfg.run.dir, root=cfg.run.root, experiment=exp.name,
-                      resume=cfg.run.resume)
-  progress.say(f"      run directory: {run.path}")
   metrics: dict[str, Any] = {"experiment": exp.name, "kind": exp.kind,
-                             "backend": jax.default_backend(),
-                             "device": jax.devices()[0].device_kind,
+                             "backend": started.platform, "device": started.device,
                              "rollout_backend": backend,
                              "ik_max_miss_mm": 1e3 * float(np.max(setup.ik.error[:, 0]))}
-  with run:
-    run.write_metadata(to_yaml(cfg), exp.seed, overrides)
+  with started.run_dir() as run:
     # The body model never sees the scene's objects (its data would hit them).
     free = dataclasses.replace(setup, body=without_contacts(setup.body))
-    model = body_model_for(run, cfg, free, progress, metrics)
+    model = body_model_for(run, started, free, metrics)
 
     n_roll = exp.n_variations * (2 + n_meth)
     with progress.stage("teach", f"original, teaching and reproductions ({n_roll} rollouts "
@@ -145,12 +279,10 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
       st.note = f"{exp.kind}.png, task_bars.png"
 
     with progress.stage("video", "rendering original, teaching and reproductions") as st:
-      metrics["video"] = render.task_video(run.file("video"), exp, setup, var, res)
+      metrics["video"] = task_video(run.file("video"), exp.video, setup, var, res)
       st.note = metrics["video"]["message"]
 
-    metrics["stage_s"] = dict(progress.seconds)
-    metrics["total_s"] = time.perf_counter() - t_start
-    run.write_json("metrics.json", metrics)
+    started.write_metrics(run, metrics)
 
   if verbose:
     print()
@@ -191,7 +323,7 @@ def _arrays(setup: TaskSetup, var: Variations, res: TaskResult, valid: np.ndarra
           "muscle_names": np.asarray(setup.body.spec.muscle_names)}
 
 
-def _summary(exp: Any, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mapping[str, Any]],
+def _summary(exp: TaskExperimentConfig, rows: Sequence[Mapping[str, Any]], paired: Sequence[Mapping[str, Any]],
              values: Mapping[str, np.ndarray], names: Sequence[str], valid: np.ndarray
              ) -> dict[str, Any]:
   """The task's headline numbers (what the paper's figure shows) as lines and values.
