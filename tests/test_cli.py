@@ -151,6 +151,7 @@ def test_cli_subprocess_runs_the_demo(tmp_path):
                         timeout=600)
   assert proc.returncode == 0, proc.stdout + proc.stderr
   assert "[5/5] plotting 1 scenario(s)" in proc.stdout and "Traceback" not in proc.stderr
+  assert proc.stdout.startswith("mjx-musc demo: 2 scenarios")  # no MJX-Warp import lines
   [complete] = _completes(tmp_path)
   path = complete.parent
   assert path.parent == tmp_path / "out" / "demo"
@@ -170,6 +171,17 @@ def test_cli_subprocess_rejects_unknown_key(tmp_path):
   assert not list(tmp_path.iterdir())
 
 
-def test_experiments_entry_point_is_thin():
-  text = (ROOT / "experiments" / "demo.py").read_text()
-  assert "from mjx_musc.cli import main" in text
+def test_experiment_script_runs_the_demo_through_the_library(tmp_path):
+  """``experiments/demo.py``: the registry's config, the demo's runner, the CLI's endings."""
+  script = [sys.executable, str(ROOT / "experiments" / "demo.py")]
+  run_dir = tmp_path / "run"
+  proc = subprocess.run(script + SMALL[1:] + ["experiment.n_plot=1", f"run.dir={run_dir}"],
+                        cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=600)
+  assert proc.returncode == 0, proc.stdout + proc.stderr
+  assert proc.stdout.startswith("mjx-musc demo: 2 scenarios") and "[5/5] plotting" in proc.stdout
+  _check_run_dir(run_dir)
+  bad = subprocess.run(script + ["experiment.n_scenarioz=3"], cwd=tmp_path, env=_env(),
+                       capture_output=True, text=True, timeout=300)
+  assert bad.returncode == 2
+  assert bad.stderr.strip().splitlines() == [bad.stderr.strip()]
+  assert "experiment.n_scenarioz: unknown key; did you mean 'n_scenarios'" in bad.stderr

@@ -149,8 +149,7 @@ def read_table(path: str | os.PathLike) -> list[dict[str, Any]]:
   """The rows of a CSV written by :func:`mjx_musc.runs.write_csv`, with numbers as numbers.
 
   Empty cells (NaN/inf when written) become NaN, so the rows of ``E_table.csv`` or
-  ``sweep.csv`` can go straight into :mod:`mjx_musc.runners.comparison`'s and
-  :mod:`mjx_musc.runners.sweep`'s figure functions.
+  ``sweep.csv`` can go straight into the figure functions of :mod:`mjx_musc.report.figures`.
   """
   with open(path, newline="", encoding="utf-8") as f:
     return [{k: _cell(v) for k, v in row.items()} for row in csv.DictReader(f)]
@@ -324,7 +323,7 @@ def comparison_figures(run: ComparisonRun, teaching: int | None = None
   with the last limiter setting and the ALL, NONE, THETA reproductions),
   ``E_vs_deviation`` (``E`` against the teaching's magnitude ``D`` with the fits
   ``E = a + b·D``, recomputed from the arrays, so runs from before ``deviation_fit``
-  draw it too), by :mod:`mjx_musc.runners.comparison`'s figure functions.
+  draw it too), by the runs' own figure functions (:mod:`mjx_musc.report.figures`).
   """
   k = _check_teaching(run, run.config.experiment.plot_teaching if teaching is None
                       else teaching)

@@ -216,7 +216,7 @@ def sweep_table(E: np.ndarray, valid: np.ndarray, methods: Sequence[str],
 
   Returns:
     Rows ``point, <axis keys...>, n_teachings`` and the columns of
-    :func:`mjx_musc.runners.comparison.e_table` (``limiter, method, n, mean_deg, std_deg,
+    :func:`e_table` (``limiter, method, n, mean_deg, std_deg,
     ci95_low_deg, ci95_high_deg, median_deg, rank, ratio_to_NONE, ratio_none_lo,
     ratio_none_hi, ratio_to_THETA, ratio_theta_lo, ratio_theta_hi``; ``n``: the
     teachings left after non-finite ones are dropped; ``rank`` with the comparison's
