@@ -273,7 +273,7 @@ def _banner(cfg: ComparisonRunConfig, where: str) -> str:
           f"body model {exp.body_model}, on {where}")
 
 
-def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any] | Any, *,
+def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
                    overrides: Sequence[str] | None = None, verbose: bool = True
                    ) -> pathlib.Path:
   """Run the comparison experiment (module docstring) and write a complete run directory.

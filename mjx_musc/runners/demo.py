@@ -253,7 +253,7 @@ def format_table(rows: Sequence[Mapping[str, Any]], max_rows: int = 20) -> str:
   return "\n".join(out)
 
 
-def run_demo(cfg: DemoConfig | Mapping[str, Any] | Any, *, overrides: Sequence[str] | None = None,
+def run_demo(cfg: DemoConfig | Mapping[str, Any], *, overrides: Sequence[str] | None = None,
              verbose: bool = True) -> pathlib.Path:
   """Run the simulation demo and write a complete run directory.
 

@@ -309,7 +309,7 @@ class StartedRun(Generic[C]):
     run.write_json("metrics.json", metrics)
 
 
-def start_run(cfg: C | Mapping[str, Any] | Any, *, schema: type[C],
+def start_run(cfg: C | Mapping[str, Any], *, schema: type[C],
               validate: Callable[[C], C], stages: Callable[[C], Sequence[str]],
               banner: Callable[[C, str], str], overrides: Sequence[str] | None = None,
               verbose: bool = True) -> StartedRun[C] | pathlib.Path:

@@ -512,7 +512,7 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
   return model, metrics, (train_ds, val_ds, test_ds)
 
 
-def run_mae(cfg: MAERunConfig | Mapping[str, Any] | Any, *,
+def run_mae(cfg: MAERunConfig | Mapping[str, Any], *,
             overrides: Sequence[str] | None = None, verbose: bool = True) -> pathlib.Path:
   """Run the MAE experiment (module docstring) and write a complete run directory.
 

@@ -293,7 +293,7 @@ def teaching_counts(n_teachings: int, subsets: Sequence[int]) -> list[int]:
 # ------------------------------------------------------------------------- the run
 
 
-def run_sweep(cfg: SweepRunConfig | Mapping[str, Any] | Any, *,
+def run_sweep(cfg: SweepRunConfig | Mapping[str, Any], *,
               overrides: Sequence[str] | None = None, verbose: bool = True) -> pathlib.Path:
   """Run a parameter sweep of the comparison (module docstring); write a run directory.
 

@@ -190,7 +190,7 @@ def _metric_order(kind: str) -> list[str]:
   return base
 
 
-def run_task(cfg: TaskRunConfig | Mapping[str, Any] | Any, *,
+def run_task(cfg: TaskRunConfig | Mapping[str, Any], *,
              overrides: Sequence[str] | None = None, verbose: bool = True) -> pathlib.Path:
   """Run a task experiment (module docstring) and write a complete run directory.
 
