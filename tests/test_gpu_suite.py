@@ -56,6 +56,7 @@ def _copy(src: pathlib.Path, dst: pathlib.Path) -> pathlib.Path:
   return dst
 
 
+@pytest.mark.slow  # the real --small suite: three compiling subprocesses (~4 min cold)
 def test_small_run_summary(small_run: tuple[pathlib.Path, int, str]) -> None:
   out, rc, printed = small_run
   assert rc == 0, printed[-4000:]
@@ -105,6 +106,7 @@ def test_small_run_summary(small_run: tuple[pathlib.Path, int, str]) -> None:
   assert not pathlib.Path(s["suite"]["work_dir"]).exists()  # the temporary work dir is gone
 
 
+@pytest.mark.slow  # the real --small suite: three compiling subprocesses (~4 min cold)
 def test_recheck_against_itself_passes(suite: ModuleType, small_run, tmp_path: pathlib.Path
                                        ) -> None:
   out = _copy(small_run[0], tmp_path / "run")
@@ -125,6 +127,7 @@ def test_recheck_against_itself_passes(suite: ModuleType, small_run, tmp_path: p
   assert s["suite"]["rechecked_with"][:1] == ["--recheck"]
 
 
+@pytest.mark.slow  # the real --small suite: three compiling subprocesses (~4 min cold)
 def test_doctored_reference_fails(suite: ModuleType, small_run, tmp_path: pathlib.Path,
                                   capsys: pytest.CaptureFixture) -> None:
   out = _copy(small_run[0], tmp_path / "run")
@@ -160,6 +163,7 @@ def test_doctored_reference_fails(suite: ModuleType, small_run, tmp_path: pathli
   assert rc == 1 and "est" in json.loads((out / "summary.json").read_text())["failed_checks"]
 
 
+@pytest.mark.slow  # the real --small suite: three compiling subprocesses (~4 min cold)
 def test_nonfinite_teaching_fails(suite: ModuleType, small_run, tmp_path: pathlib.Path) -> None:
   out = _copy(small_run[0], tmp_path / "run")
   path = out / "stages" / "ablation.json"
@@ -173,6 +177,7 @@ def test_nonfinite_teaching_fails(suite: ModuleType, small_run, tmp_path: pathli
   assert s["checks"]["est"]["status"] == "not applicable (small)"  # still a small run
 
 
+@pytest.mark.slow  # the real --small suite: three compiling subprocesses (~4 min cold)
 def test_record(suite: ModuleType, small_run, tmp_path: pathlib.Path) -> None:
   out = _copy(small_run[0], tmp_path / "run")
   record = tmp_path / "gpu_suite.json"

@@ -109,7 +109,7 @@ def test_sweep_writes_a_tidy_table_and_figures(grid_run):
   assert line == sorted(line)
 
 
-@pytest.mark.parametrize("point", [0, 45])
+@pytest.mark.parametrize("point", [0, pytest.param(45, marks=pytest.mark.slow)])
 def test_sweep_points_equal_separate_runs(grid_run, tmp_path, point):
   """A point of the sweep = a comparison run with that point's values as overrides."""
   pts = _rows(grid_run, "sweep_points.csv")
