@@ -194,7 +194,7 @@ def load(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
 
 
 def body_model(args: argparse.Namespace, cfg: Any, setup: Any) -> tuple[Any, str]:
-  """The robot's body model (as :func:`mjx_musc.runners.comparison.body_model_for`) and a label."""
+  """The robot's body model (as :func:`mjx_musc.runners.body_models.body_model_for`) and a label."""
   from mjx_musc.model import datasets, mae
   from mjx_musc.protocol import teaching
 

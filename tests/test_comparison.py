@@ -21,7 +21,7 @@ from mjx_musc import cli, runs
 from mjx_musc.protocol import compensation
 from mjx_musc.report import ranking, stats, tables
 from mjx_musc.runners import comparison
-from mjx_musc.runners.comparison_config import ComparisonRunConfig
+from mjx_musc.runners.comparison import ComparisonRunConfig
 from mjx_musc.runners.registry import load_config, load_run_config
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from small_configs import SMALL, TINY_MAE  # tests/ is on sys.path

@@ -9,7 +9,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from mjx_musc.errors import ConfigError
-from mjx_musc.runners.comparison_config import ComparisonRunConfig
+from mjx_musc.runners.comparison import ComparisonRunConfig
 from mjx_musc.runners.demo import DemoConfig, DemoExperimentConfig
 from mjx_musc.runners.mae import MAERunConfig
 from mjx_musc.runners.registry import (CONFIG_DIR, EXPERIMENTS, check_override_keys, compose,

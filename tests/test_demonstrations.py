@@ -22,7 +22,7 @@ from mjx_musc.model import scenarios
 from mjx_musc.protocol import compensation, demonstrations
 from mjx_musc.runners import comparison
 from mjx_musc.sim import human
-from mjx_musc.runners.comparison_config import ComparisonRunConfig
+from mjx_musc.runners.comparison import ComparisonRunConfig
 from mjx_musc.runners.registry import load_config
 from mjx_musc.errors import ConfigError
 from small_configs import SMALL  # tests/ is on sys.path

@@ -102,7 +102,7 @@ def test_the_configs_live_beside_their_runners():
   for entry in registry.EXPERIMENTS.values():
     module = entry.schema.__module__
     assert module.startswith("mjx_musc.runners."), module
-    assert entry.run.__module__ == module.removesuffix("_config"), (entry.run, module)
+    assert entry.run.__module__ == module, (entry.run, module)
   from mjx_musc.protocol import tasks as task_protocol
   from mjx_musc.report import render
 

@@ -21,7 +21,7 @@ import pytest
 from mjx_musc import runs
 from mjx_musc.protocol import compensation, oracle
 from mjx_musc.runners import comparison
-from mjx_musc.runners.comparison_config import ComparisonRunConfig
+from mjx_musc.runners.comparison import ComparisonRunConfig
 from mjx_musc.runners.registry import load_config
 from mjx_musc.errors import ConfigError
 from small_configs import SMALL  # tests/ is on sys.path

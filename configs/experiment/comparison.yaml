@@ -2,7 +2,7 @@
 # motion over shoulder and elbow, N random teachings (a simulated human pushes while the
 # motion plays; limiter off and on), every compensation method reproduces every teaching,
 # E = mean_t ||θ_data − θ_rep||₂ (deg) with 95 % CIs. Schema
-# mjx_musc.runners.comparison_config.ComparisonExperimentConfig.
+# mjx_musc.runners.comparison.ComparisonExperimentConfig.
 #   mjx-musc                                             # CPU default (trains the MAE)
 #   mjx-musc experiment.n_teachings=4096 experiment.batch_size=16384    # GPU, paper scale
 #   mjx-musc experiment.mae.checkpoint=runs/comparison/<timestamp>/checkpoint

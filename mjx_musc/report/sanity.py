@@ -32,11 +32,14 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mjx_musc.errors import PhysicsSanityError
+
+if TYPE_CHECKING:  # the type only: importing the sim layer here would import mujoco.mjx
+  from mjx_musc.sim.body import Body
 
 AT_LIMIT_SHARE_OF_LIMIT = 0.98  # a tension this close to f_lim counts as at the limit
 SLACK_TENSION_N = 1.0  # below this a muscle counts as slack
@@ -243,3 +246,19 @@ def record_point_sanity(point_reports: Sequence[Sequence[dict[str, Any]]], *,
                                "run.physics_check=warn goes on regardless")
     say("      WARNING: every point failed the physics check; going on "
         "(run.physics_check=warn): the results below may be meaningless")
+
+
+def physics_reports(body: Body, *, original_tension: np.ndarray, original_theta: np.ndarray,
+                    theta_ref: np.ndarray, teaching_tension: np.ndarray
+                    ) -> list[dict[str, Any]]:
+  """The physics check of a protocol run (comparison, sweep point, task): the original
+  motion against ``θ_ref`` and the teachings' tensions.
+
+  Args:
+    original_tension: ``(..., T, n)`` N; original_theta: ``(..., T, n_joints)`` rad.
+    theta_ref: ``(T, n_joints)`` rad; teaching_tension: ``(..., T, n)`` N.
+  """
+  limit, names = body.unit["motor_tension_limit"], body.spec.muscle_names
+  return [physics_sanity(original_tension, limit, what="original motion",
+                         theta=original_theta, theta_target=theta_ref, muscle_names=names),
+          physics_sanity(teaching_tension, limit, what="teachings", muscle_names=names)]

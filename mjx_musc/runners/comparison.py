@@ -25,6 +25,14 @@
 A teaching whose rollouts hold NaN/inf (in teaching, or in any method's reproduction)
 is left out of every method's statistics — paired, so the methods stay comparable — and
 named in ``metrics.json`` and on the terminal; it is never averaged in.
+
+The experiment's config (:class:`ComparisonRunConfig`, ``configs/experiment/comparison.yaml``)
+and its range checks (:func:`validate_comparison`) are here, beside the runner. Its protocol
+groups (:class:`MotionConfig`, :class:`TeachingConfig`, :class:`OracleConfig`,
+:class:`DemonstrationsConfig`) are here for now; they belong beside
+:mod:`mjx_musc.protocol.teaching`, ``oracle`` and ``demonstrations``. The body model's groups
+(``experiment.mae``, ``experiment.ctrl``), shared with the sweep and the task experiments, are
+in :mod:`mjx_musc.runners.body_models`.
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 from collections.abc import Mapping, Sequence
-from typing import Any, Protocol
+from typing import Any, Literal
 
 import jax
 import numpy as np
@@ -45,17 +53,253 @@ from mjx_musc.report import plotting, sanity
 from mjx_musc.report.figures import (demonstrations_figure, deviation_figure, e_bars_figure,
                                      error_series_figure, oracle_figure, teaching_figure)
 from mjx_musc.report.ranking import identical_commands
+from mjx_musc.report.sanity import physics_reports
 from mjx_musc.report.stats import mean_ci
 from mjx_musc.report.tables import (LIMITER_LABELS, deviation_deg, deviation_fits, e_table,
                                     format_table, paired_table, ranking)
-from mjx_musc.runners.comparison_config import (BodyModelExperiment, ComparisonExperimentConfig,
-                                                ComparisonRunConfig, validate_comparison)
-from mjx_musc.runners.lifecycle import Progress, RunDirConfig, StartedRun, start_run
-from mjx_musc.runners.mae import TRAIN_STAGES, train_body_model
+from mjx_musc.protocol.compensation import get_methods
+from mjx_musc.runners.body_models import (ComparisonMAEConfig, CtrlSolveConfig, body_model_for,
+                                          check_ctrl_solve, check_mae_source, trains_mae)
+from mjx_musc.runners.lifecycle import Progress, RunConfigBase, check_common, start_run
+from mjx_musc.runners.mae import TRAIN_STAGES
 from mjx_musc.runs import RunDir
+from mjx_musc.schema import check_nonneg, check_pair, check_positive
 from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body, load_body
-from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_params
+from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
+
+
+# --------------------------------------------------------------------------- config
+
+
+@dataclasses.dataclass
+class MotionConfig:
+  """The original motion: waypoints joined by minimum-jerk segments
+  (:func:`mjx_musc.protocol.teaching.scripted_motion`).
+
+  Attributes:
+    duration: length of the motion, s (``duration / controller.keyframe_period``
+      keyframes).
+    waypoints: postures as fractions of each joint's posture range (0 = ``posture_low``,
+      1 = ``posture_high``), one value per joint of the body.
+    times: time of each waypoint, s (increasing).
+  """
+
+  duration: float = 14.0
+  waypoints: list[list[float]] = dataclasses.field(default_factory=lambda: [
+      [0.15, 0.85, 0.75, 0.85, 0.3], [0.15, 0.85, 0.75, 0.85, 0.3],
+      [0.5, 0.85, 0.9, 0.5, 0.3], [0.3, 0.95, 0.6, 0.95, 0.3], [0.65, 0.9, 0.95, 0.3, 0.3],
+      [0.15, 0.85, 0.75, 0.85, 0.3], [0.15, 0.85, 0.75, 0.85, 0.3]])
+  times: list[float] = dataclasses.field(
+      default_factory=lambda: [0.0, 1.0, 4.0, 7.0, 10.0, 13.0, 14.0])
+
+
+@dataclasses.dataclass
+class TeachingConfig:
+  """The simulated human's pushes during teaching (one random draw per teaching;
+  :func:`mjx_musc.sim.human.sample_push_profile`).
+
+  Attributes:
+    max_force: largest mean force of a push, N (norm uniform in ``[0, max_force]``,
+      direction uniform on the sphere).
+    n_pushes: pushes per teaching.
+    push_duration: ``[shortest, longest]`` push duration, s.
+    push_bandwidth: highest frequency of the pushes' wobble, Hz.
+    force_scale: multiplies every push (a traced parameter: sweep it without recompiling).
+  """
+
+  max_force: float = 40.0
+  n_pushes: int = 3
+  push_duration: list[float] = dataclasses.field(default_factory=lambda: [1.5, 4.0])
+  push_bandwidth: float = 1.0
+  force_scale: float = 1.0
+
+
+@dataclasses.dataclass
+class OracleConfig:
+  """The ORACLE (:mod:`mjx_musc.protocol.oracle`): ``Δl`` found by gradient descent through the
+  differentiable reproduction with the hidden ``θ_data`` — the lower bound of muscle-length
+  replay, reported beside the methods.
+
+  Attributes:
+    enabled: run it (costly: each step is a forward and a backward rollout).
+    n_teachings: the first ``K`` teachings of each limiter setting get an ORACLE.
+    steps: Adam steps per teaching.
+    learning_rate_mm: Adam's step size on ``Δl``, mm (cosine-decayed).
+    batch_size: reproductions per compiled call of the descent (memory).
+  """
+
+  enabled: bool = False
+  n_teachings: int = 4
+  steps: int = 30
+  learning_rate_mm: float = 0.05
+  batch_size: int = 64
+
+
+@dataclasses.dataclass
+class DemonstrationsConfig:
+  """Multi-demonstration reproduction (:mod:`mjx_musc.protocol.demonstrations`, the paper's future
+  work): each of ``n_corrections`` corrections is taught ``max(counts)`` times, each time
+  with the human's force, direction and timing jittered and fresh load-cell noise; the
+  first ``D`` demonstrations are combined into one compensation for every ``D`` in
+  ``counts``, and ``E`` is measured against the intended correction (its unjittered
+  teaching).
+
+  Attributes:
+    enabled: run it.
+    n_corrections: corrections (the first of the run's pushes).
+    counts: numbers of demonstrations ``D`` combined.
+    methods: the methods reproduced from the combined data.
+    limiter: the limiter setting of the demonstrations.
+    force_jitter: relative standard deviation of a demonstration's push force.
+    direction_jitter_deg: standard deviation of its push direction, deg.
+    timing_jitter: standard deviation of its push start, s.
+  """
+
+  enabled: bool = False
+  n_corrections: int = 8
+  counts: list[int] = dataclasses.field(default_factory=lambda: [1, 2, 4, 8])
+  methods: list[str] = dataclasses.field(default_factory=lambda: ["ALL", "NONE", "THETA"])
+  limiter: bool = False
+  force_jitter: float = 0.15
+  direction_jitter_deg: float = 10.0
+  timing_jitter: float = 0.1
+
+
+@dataclasses.dataclass
+class ComparisonExperimentConfig:
+  """The paper's comparison experiment (§IV-B): N teachings of one motion, every method.
+
+  Attributes:
+    kind: ``comparison``.
+    name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
+    seed: PRNG seed of the pushes, the load-cell noise (and the MAE's data).
+    n_teachings: ``N`` random teachings (each taught with every limiter setting).
+    methods: compensation methods (:data:`mjx_musc.protocol.compensation.METHODS`).
+    limiter: tension-limiter settings of the teachings (``f_max`` etc. from
+      ``controller.limiter``); reproductions run with the limiter off.
+    body_model: ``mae`` (trained or loaded, ``mae``) or ``exact`` (the nominal analytic
+      body: the method's assumptions on the model hold).
+    excluded_muscles: muscles left out of the compensation (their ``Δl`` is 0).
+    batch_size: rollouts per compiled call (memory bound; the batch is chunked).
+    time_chunk: keyframes per rollout segment (``null``: the whole motion in one
+      program); long motions then need device memory for ``time_chunk`` keyframes only.
+    plot_teaching: the teaching drawn in the single-teaching figures.
+    motion: the original motion.
+    teaching: the pushes.
+    ctrl: CTRL's tension solve.
+    mae: the MAE (when ``body_model=mae``).
+    oracle: the ORACLE beside the methods.
+    demonstrations: the multi-demonstration stage.
+  """
+
+  kind: Literal["comparison"] = "comparison"
+  name: str = "comparison"
+  seed: int = 0
+  n_teachings: int = 16
+  methods: list[str] = dataclasses.field(default_factory=lambda: [
+      "ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"])
+  limiter: list[bool] = dataclasses.field(default_factory=lambda: [False, True])
+  body_model: str = "mae"
+  excluded_muscles: list[str] = dataclasses.field(default_factory=list)
+  batch_size: int = 4096
+  time_chunk: int | None = None
+  plot_teaching: int = 0
+  motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
+  teaching: TeachingConfig = dataclasses.field(default_factory=TeachingConfig)
+  ctrl: CtrlSolveConfig = dataclasses.field(default_factory=CtrlSolveConfig)
+  mae: ComparisonMAEConfig = dataclasses.field(default_factory=ComparisonMAEConfig)
+  oracle: OracleConfig = dataclasses.field(default_factory=OracleConfig)
+  demonstrations: DemonstrationsConfig = dataclasses.field(default_factory=DemonstrationsConfig)
+
+
+@dataclasses.dataclass
+class ComparisonRunConfig(RunConfigBase):
+  """Top-level config of the comparison run (``mjx-musc``, the main job)."""
+
+  experiment: ComparisonExperimentConfig = dataclasses.field(
+      default_factory=ComparisonExperimentConfig)
+
+
+
+def check_teaching(t: TeachingConfig, where: str) -> None:
+  """Range checks of the teacher's pushes."""
+  check_nonneg(f"{where}.max_force", t.max_force)
+  check_positive(f"{where}.n_pushes", t.n_pushes)
+  check_nonneg(f"{where}.push_bandwidth", t.push_bandwidth)
+  check_pair(f"{where}.push_duration", t.push_duration, strict_low=True)
+
+
+def check_oracle(o: OracleConfig, where: str, n_teachings: int) -> None:
+  """Range checks of the ORACLE (when enabled), ``n_teachings``: the run's."""
+  if not o.enabled:
+    return
+  if int(o.n_teachings) != o.n_teachings or not 1 <= o.n_teachings <= n_teachings:
+    raise ConfigError(f"{where}.n_teachings must be an integer in [1, "
+                      f"n_teachings={n_teachings}], got {o.n_teachings}")
+  check_positive(f"{where}.steps", o.steps)
+  check_positive(f"{where}.learning_rate_mm", o.learning_rate_mm)
+  check_positive(f"{where}.batch_size", o.batch_size)
+
+
+def check_demonstrations(d: DemonstrationsConfig, where: str, n_teachings: int) -> None:
+  """Range checks of the multi-demonstration stage (when enabled)."""
+  if not d.enabled:
+    return
+  if int(d.n_corrections) != d.n_corrections or not 1 <= d.n_corrections <= n_teachings:
+    raise ConfigError(f"{where}.n_corrections must be an integer in [1, "
+                      f"n_teachings={n_teachings}], got {d.n_corrections}")
+  if (not d.counts or any(int(c) != c or c < 1 for c in d.counts)
+      or list(d.counts) != sorted(set(d.counts))):
+    raise ConfigError(f"{where}.counts must be increasing positive "
+                      f"integers, got {d.counts}")
+  try:
+    get_methods(d.methods)
+  except ConfigError as err:
+    raise ConfigError(f"{where}.methods: {err}") from None
+  for key in ("force_jitter", "direction_jitter_deg", "timing_jitter"):
+    check_nonneg(f"{where}.{key}", getattr(d, key))
+
+
+def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
+  """Range checks of the comparison config that need no model; returns ``cfg``.
+
+  The checkpoint directory must exist (``experiment.mae.checkpoint``); muscle names and
+  the waypoints' length are checked against the body when it loads.
+
+  Raises:
+    ConfigError: naming the field.
+  """
+  check_common(cfg)
+  e = cfg.experiment
+  if int(e.n_teachings) != e.n_teachings or e.n_teachings <= 0:
+    raise ConfigError(f"experiment.n_teachings must be a positive integer, got {e.n_teachings}")
+  check_positive("experiment.batch_size", e.batch_size)
+  if e.time_chunk is not None:
+    check_positive("experiment.time_chunk", e.time_chunk)
+  if not e.methods:
+    raise ConfigError("experiment.methods: list at least one method")
+  try:
+    get_methods(e.methods)
+  except ConfigError as err:
+    raise ConfigError(f"experiment.methods: {err}") from None
+  if not e.limiter or len(set(e.limiter)) != len(e.limiter):
+    raise ConfigError(f"experiment.limiter must list distinct settings (false: off, true: on), "
+                      f"got {e.limiter}")
+  if not 0 <= e.plot_teaching < e.n_teachings:
+    raise ConfigError(f"experiment.plot_teaching must be in [0, n_teachings), got "
+                      f"{e.plot_teaching}")
+  check_positive("experiment.motion.duration", e.motion.duration)
+  check_teaching(e.teaching, "experiment.teaching")
+  check_ctrl_solve(e.ctrl, "experiment.ctrl")
+  check_oracle(e.oracle, "experiment.oracle", e.n_teachings)
+  check_demonstrations(e.demonstrations, "experiment.demonstrations", e.n_teachings)
+  check_mae_source(e)
+  return cfg
+
+
+# -------------------------------------------------------------------------- the run
+
 
 def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
                         ) -> tuple[np.ndarray, list[dict[str, Any]]]:
@@ -83,23 +327,6 @@ def nonfinite_teachings(result: teaching.TeachingResult, names: Sequence[str]
             "reproductions": [names[m] for m in np.nonzero(rep_bad[li, n])[0]]}
            for li, n in zip(*np.nonzero(bad))]
   return bad, where
-
-
-def physics_reports(body: Body, *, original_tension: np.ndarray, original_theta: np.ndarray,
-                    theta_ref: np.ndarray, teaching_tension: np.ndarray
-                    ) -> list[dict[str, Any]]:
-  """The physics check (:mod:`mjx_musc.report.sanity`) of a protocol run: the original motion
-  against ``θ_ref`` and the teachings' tensions.
-
-  Args:
-    original_tension: ``(..., T, n)`` N; original_theta: ``(..., T, n_joints)`` rad.
-    theta_ref: ``(T, n_joints)`` rad; teaching_tension: ``(..., T, n)`` N.
-  """
-  limit, names = body.unit["motor_tension_limit"], body.spec.muscle_names
-  return [sanity.physics_sanity(original_tension, limit, what="original motion",
-                                theta=original_theta, theta_target=theta_ref,
-                                muscle_names=names),
-          sanity.physics_sanity(teaching_tension, limit, what="teachings", muscle_names=names)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,92 +398,6 @@ def teaching_pushes(exp: ComparisonExperimentConfig) -> tuple[Any, jax.Array]:
   return pushes, k_noise
 
 
-def body_model_label(exp: BodyModelExperiment) -> str:
-  """What the robot's body model is, for tables that put several side by side (the
-  ``body_model`` column of a sweep): ``exact``, ``mae: checkpoint <path>`` or the MAE
-  trained in the run with its training pushes, e.g. ``mae: pushes <= 160 N`` or
-  ``mae: no pushes`` (``experiment.mae.data.no_force_fraction = 1``)."""
-  if exp.body_model == "exact":
-    return "exact"
-  if exp.mae.checkpoint is not None:
-    return f"mae: checkpoint {exp.mae.checkpoint}"
-  d = exp.mae.data
-  if d.no_force_fraction >= 1 or d.max_force == 0:
-    return "mae: no pushes"
-  return f"mae: pushes <= {d.max_force:g} N"
-
-
-def trains_mae(exp: BodyModelExperiment) -> bool:
-  """Whether the run trains its MAE (stages :data:`mjx_musc.runners.mae.TRAIN_STAGES`):
-  ``body_model=mae`` without ``mae.checkpoint``."""
-  return exp.body_model == "mae" and exp.mae.checkpoint is None
-
-
-class BodyModelRunConfig(Protocol):
-  """The run configs :func:`body_model_for` serves: comparison, sweep, wiping, drawing."""
-
-  @property
-  def experiment(self) -> BodyModelExperiment: ...
-
-  @property
-  def controller(self) -> ControllerConfig: ...
-
-  @property
-  def run(self) -> RunDirConfig: ...
-
-
-class BodyModelSetup(Protocol):
-  """What :func:`body_model_for` reads of a run's setup (:class:`Setup`,
-  :class:`mjx_musc.protocol.tasks.TaskSetup`)."""
-
-  @property
-  def body(self) -> Body: ...
-
-  @property
-  def params(self) -> SimParams: ...
-
-  @property
-  def nominal(self) -> SimParams: ...
-
-  @property
-  def loaded(self) -> mae.MAEModel | None: ...
-
-
-def body_model_for(run: RunDir, started: StartedRun[Any], setup: BodyModelSetup,
-                   metrics: dict[str, Any]) -> teaching.BodyModel:
-  """The robot's body model: exact, the loaded MAE, or an MAE trained in this run (on
-  the config's simulated hardware; stages collect/train/evaluate when
-  :func:`trains_mae`).
-
-  Args:
-    run: the run directory (the trained MAE's data and ``checkpoint/``).
-    started: the run (its config is a :class:`BodyModelRunConfig`; its progress and
-      rollout backend).
-    setup: the body, the simulated hardware, the nominal parameters, a loaded MAE.
-    metrics: the run's metrics; gets ``mae``.
-  """
-  cfg: BodyModelRunConfig = started.cfg
-  exp = cfg.experiment
-  c = exp.ctrl
-  if exp.body_model == "exact":
-    return teaching.exact_body_model(setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
-                                     iterations=c.iterations)
-  loaded = setup.loaded
-  if loaded is None:
-    loaded, trained, _ = train_body_model(run, setup.body, setup.params, exp.mae.data,
-                                          exp.mae.network, cfg.controller, seed=exp.seed,
-                                          progress=started.progress,
-                                          physics_check=cfg.run.physics_check,
-                                          save_failed=lambda m: run.write_json(
-                                              "metrics.json", {**metrics, "mae": m}),
-                                          backend=started.backend)
-    metrics["mae"] = {"checkpoint": str(run.file("checkpoint")), **trained}
-  else:
-    metrics["mae"] = {"checkpoint": str(exp.mae.checkpoint)}
-  return teaching.mae_body_model(loaded, setup.body, setup.nominal, f_min=c.f_min, reg=c.reg,
-                                 iterations=c.iterations)
-
-
 def comparison_stages(cfg: ComparisonRunConfig) -> list[str]:
   """The comparison's stages, in order: the MAE's when it trains one, the ORACLE's and the
   demonstrations' when enabled."""
@@ -279,8 +420,7 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
   """Run the comparison experiment (module docstring) and write a complete run directory.
 
   Args:
-    cfg: a :class:`~mjx_musc.runners.comparison_config.ComparisonRunConfig`, or a dict /
-      composed Hydra config.
+    cfg: a :class:`ComparisonRunConfig`, or a dict / composed Hydra config.
     overrides: the command-line overrides, recorded in ``overrides.yaml``.
     verbose: print progress and the ``E`` table.
 

@@ -3,7 +3,7 @@
 One table, :data:`EXPERIMENTS`, maps ``experiment.kind`` to its schema (the top-level
 ``<Kind>RunConfig``), its validator (``validate_<kind>``) and its runner (``run_<kind>``);
 each lives beside its runner (:mod:`~mjx_musc.runners.demo`, :mod:`~mjx_musc.runners.mae`,
-:mod:`~mjx_musc.runners.comparison_config` / :mod:`~mjx_musc.runners.comparison`,
+:mod:`~mjx_musc.runners.comparison`,
 :mod:`~mjx_musc.runners.sweep`, :mod:`~mjx_musc.runners.tasks`). The CLI
 (:mod:`mjx_musc.cli`), ``experiments/*.py``, ``notebooks/make_small_results.py`` and the
 tests all go through it; another experiment is added with :func:`register_experiment`.
@@ -41,7 +41,6 @@ from omegaconf.errors import OmegaConfBaseException
 
 from mjx_musc.errors import ConfigError
 from mjx_musc.runners import comparison, demo, mae, sweep, tasks
-from mjx_musc.runners.comparison_config import ComparisonRunConfig, validate_comparison
 from mjx_musc.runners.lifecycle import RunConfig
 from mjx_musc.schema import is_union, plain, suggest, to_dataclass
 
@@ -91,8 +90,8 @@ def register_experiment(kind: str, *, schema: type, validate: Callable[[Any], An
 register_experiment("demo", schema=demo.DemoConfig, validate=demo.validate_demo,
                     run=demo.run_demo)
 register_experiment("mae", schema=mae.MAERunConfig, validate=mae.validate_mae, run=mae.run_mae)
-register_experiment("comparison", schema=ComparisonRunConfig, validate=validate_comparison,
-                    run=comparison.run_comparison)
+register_experiment("comparison", schema=comparison.ComparisonRunConfig,
+                    validate=comparison.validate_comparison, run=comparison.run_comparison)
 register_experiment("sweep", schema=sweep.SweepRunConfig, validate=sweep.validate_sweep,
                     run=sweep.run_sweep)
 for _kind in ("wiping", "drawing"):
@@ -179,7 +178,7 @@ def load_config(overrides: Sequence[str] = (), *, config_dir: str | pathlib.Path
   """Compose ``configs/`` with Hydra overrides and validate it (``experiment=mae`` gives
   an :class:`~mjx_musc.runners.mae.MAERunConfig`, ``experiment=demo`` a
   :class:`~mjx_musc.runners.demo.DemoConfig`, the default a
-  :class:`~mjx_musc.runners.comparison_config.ComparisonRunConfig`).
+  :class:`~mjx_musc.runners.comparison.ComparisonRunConfig`).
 
   Raises:
     ConfigError: one line naming the key: an unknown key or group option

@@ -55,12 +55,12 @@ from mjx_musc.report import plotting, sanity
 from mjx_musc.report.figures import (axis_slice, e_against_axis_figure, e_errorbar,
                                      finish_e_figure, label_panel)
 from mjx_musc.report.ranking import identical_commands
+from mjx_musc.report.sanity import physics_reports
 from mjx_musc.report.tables import LIMITER_LABELS, deviation_deg, sweep_table
-from mjx_musc.runners.comparison import (body_model_for, body_model_label, load_setup,
-                                         nonfinite_teachings, physics_reports, teaching_pushes,
-                                         trains_mae)
-from mjx_musc.runners.comparison_config import (ComparisonExperimentConfig, ComparisonRunConfig,
-                                                validate_comparison)
+from mjx_musc.runners.body_models import body_model_for, body_model_label, trains_mae
+from mjx_musc.runners.comparison import (ComparisonExperimentConfig, ComparisonRunConfig,
+                                         load_setup, nonfinite_teachings, teaching_pushes,
+                                         validate_comparison)
 from mjx_musc.runners.lifecycle import start_run
 from mjx_musc.runners.mae import TRAIN_STAGES
 from mjx_musc.schema import get_value, suggest

@@ -27,11 +27,11 @@ from mjx_musc.protocol.tasks import (GuideConfig, IKConfig, TaskPathConfig, Task
                                      nonfinite_variations, task_metrics, teach_and_reproduce_task)
 from mjx_musc.report import plotting, sanity
 from mjx_musc.report.render import VideoConfig, check_video, task_video
+from mjx_musc.report.sanity import physics_reports
 from mjx_musc.report.tasks import (bars_figure, drawing_figure, format_task_table, paired_table,
                                    task_table, task_table_markdown, wiping_figure)
-from mjx_musc.runners.comparison import body_model_for, physics_reports, trains_mae
-from mjx_musc.runners.comparison_config import (ComparisonMAEConfig, CtrlSolveConfig,
-                                                check_ctrl_solve, check_mae_source)
+from mjx_musc.runners.body_models import (ComparisonMAEConfig, CtrlSolveConfig, body_model_for,
+                                          check_ctrl_solve, check_mae_source, trains_mae)
 from mjx_musc.runners.lifecycle import RunConfigBase, check_common, start_run
 from mjx_musc.runners.mae import TRAIN_STAGES
 from mjx_musc.schema import check_positive
