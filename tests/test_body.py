@@ -13,6 +13,7 @@ import pytest
 
 import mjx_musc as mm
 from mjx_musc.model import body_model, scenarios
+from mjx_musc.sim import body as body_lib
 
 
 def _moment_arms(body, q):
@@ -261,7 +262,7 @@ def test_muscle_actuator_check_names_the_field(body, field, value, match):
   getattr(m, field)[aid[3]] = value
   with pytest.raises(mm.ConfigError,
                      match=rf"body.mjcf: arm.xml: muscle actuator 'muscle:{body.spec.muscle_names[3]}' .*{match}"):
-    mm.body.check_muscle_actuators(m, aid, "arm.xml")
+    body_lib.check_muscle_actuators(m, aid, "arm.xml")
 
 
 def test_muscle_actuator_check_runs_the_physics(body):
@@ -271,7 +272,7 @@ def test_muscle_actuator_check_runs_the_physics(body):
   aid = list(body.spec.actuator_ids)
   m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
   with pytest.raises(mm.ConfigError, match=r"gives actuator_force 0 for ctrl -1"):
-    mm.body.check_muscle_actuators(m, aid, "arm.xml")
+    body_lib.check_muscle_actuators(m, aid, "arm.xml")
 
 
 @pytest.mark.parametrize("cfg, match", [
