@@ -97,3 +97,13 @@ def test_imports_go_one_way():
   upward = [f"{m} -> {d}" for m, deps in sorted(import_graph().items()) for d in sorted(deps)
             if rank[layer_of(d)] > rank[layer_of(m)]]
   assert not upward, "\n".join(upward)
+
+
+MAX_MODULE_LINES = 800
+
+
+def test_no_module_over_800_lines():
+  """A module past 800 lines mixes concerns (issue 18); split it along one."""
+  long = {str(p.relative_to(PACKAGE)): n for p in PACKAGE.rglob("*.py")
+          if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+  assert not long, long
