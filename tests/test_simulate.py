@@ -10,7 +10,7 @@ import pytest
 
 import mjx_musc as mm
 from mjx_musc.model import scenarios
-from mjx_musc.sim import human
+from mjx_musc.sim import human, simulate
 
 HOLD_POSTURES_DEG = [[0, 0, 0, 0, 0], [60, 0, 0, 60, 0], [30, 30, 10, 90, 20],
                      [80, 40, -20, 100, -30]]
@@ -221,9 +221,9 @@ def test_time_chunks_give_the_same_rollout(body, default_params):
   p = default_params.replace(limiter=mm.paper_limiter_params(body.n_muscles, f_max=150.0))
   pb = mm.broadcast_params(p, B)
   keep = ("theta", "f", "delta_l_e", "tension")
-  whole = mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=keep)
-  parts = mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=keep,
-                                           time_chunk=2)
+  whole = simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=keep)
+  parts = simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=keep,
+                                        time_chunk=2)
   # The limiter holds row 1 relaxed across both boundaries (after keyframes 1 and 3).
   assert (whole["delta_l_e"][1, [1, 3]].max(axis=-1) > 1e-3).all()
   atol = {"theta": 5e-5, "f": 0.1, "tension": 0.1, "delta_l_e": 1e-6}  # rad, N, N, m
@@ -231,4 +231,4 @@ def test_time_chunks_give_the_same_rollout(body, default_params):
     assert whole[k].shape == (B, T) + whole[k].shape[2:]
     np.testing.assert_allclose(parts[k], whole[k], rtol=0, atol=atol[k], err_msg=k)
   with pytest.raises(mm.ConfigError, match="keep: unknown"):
-    mm.simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=("nope",))
+    simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=("nope",))
