@@ -37,7 +37,7 @@ FILE_COST = {"test_simulate.py": 400, "test_comparison.py": 300, "test_body.py":
              "test_cli.py": 75, "test_tasks.py": 240, "test_ik.py": 40,
              "test_notebooks.py": 150, "test_analysis.py": 30,
              "test_oracle.py": 200, "test_demonstrations.py": 150, "test_byo_mjcf.py": 150,
-             "test_sanity.py": 120}
+             "test_sanity.py": 120, "test_static_state.py": 250}
 
 
 def pytest_configure(config):
