@@ -144,6 +144,13 @@ def test_entry_points_configure_the_process():
 
   for path in [*sorted((ROOT / "benchmarks").glob("*.py")), ROOT / "mjx_musc" / "cli.py"]:
     tree = ast.parse(path.read_text())
+    if path.name == "gpu_suite.py":
+      # The GPU suite only orchestrates: its stages are the CLI and the benchmarks above,
+      # each in its own process (which configures itself); it never imports the library.
+      assert not any(isinstance(n, (ast.Import, ast.ImportFrom)) and "mjx_musc" in (
+          getattr(n, "module", None) or " ".join(a.name for a in n.names))
+          for n in ast.walk(tree)), path
+      continue
     mains = [n for n in tree.body if isinstance(n, ast.FunctionDef)
              and n.name in ("main", "_app", "collect_main")]
     assert all(calls_configure(fn) for fn in mains), path
