@@ -99,8 +99,8 @@ def test_drawing_end_to_end_with_the_elbow_mask(tmp_path):
   table, metrics = _check_run(path, "drawing", rows)
   for metric in ("trace_distance_mm", "circularity_error", "circle_radius_mm"):
     assert ("ALL-mask", metric) in table
-  # The taught trace is its own reference.
-  assert float(table[("teaching", "trace_distance_mm")]["mean"]) == 0.0
+  # The taught trace is its own reference (zero up to the rounding of the distance sums).
+  assert abs(float(table[("teaching", "trace_distance_mm")]["mean"])) <= 1e-9
   with np.load(path / "task.npz", allow_pickle=False) as z:
     # The masked ALL differs from ALL only where the two elbow muscles are left out.
     assert not np.allclose(z["theta"][:, rows.index("ALL")], z["theta"][:, rows.index("ALL-mask")])
