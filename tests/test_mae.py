@@ -217,12 +217,17 @@ def test_checkpoint_errors(trained, tmp_path):
 
 
 def test_config_validation():
-  with pytest.raises(mm.ConfigError, match="activation"):
-    mae.MAEConfig(activation="sigmoidish")
-  with pytest.raises(mm.ConfigError, match="mask_probs"):
-    mae.MAEConfig(mask_probs=(1.0,))
+  # One style: the dataclass only normalises types; check_mae_config names the key.
+  with pytest.raises(mm.ConfigError, match=r"experiment\.network\.activation"):
+    mae.check_mae_config(mae.MAEConfig(activation="sigmoidish"), "experiment.network")
+  with pytest.raises(mm.ConfigError, match=r"mae\.mask_probs"):
+    mae.check_mae_config(mae.MAEConfig(mask_probs=(1.0,)))
   with pytest.raises(mm.ConfigError, match="masks"):
-    mae.MAEConfig(masks=((1, 2, 0),), mask_probs=(1.0,))
+    mae.check_mae_config(mae.MAEConfig(masks=((1, 2, 0),), mask_probs=(1.0,)))
+  with pytest.raises(mm.ConfigError, match=r"mae\.epochs"):  # init_model checks its config
+    mae.init_model(mae.MAEConfig(epochs=0), None, n_joints=1, n_muscles=1)
+  with pytest.raises(mm.ConfigError, match=r"^checkpoint x: mae\.hidden_sizes"):
+    mae.MAEConfig.from_dict({"hidden_sizes": [0]}, where="checkpoint x")
   with pytest.raises(mm.ConfigError, match="unknown"):
     mae.MAEConfig.from_dict({"hidden": [3]})
   cfg = mae.MAEConfig.from_dict(json.loads(json.dumps(SMALL_NET.to_dict())))

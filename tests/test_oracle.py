@@ -80,8 +80,10 @@ def test_smooth_error_is_the_reproduction_error_in_radians():
                                        ({"learning_rate_mm": 0.0}, "oracle.learning_rate_mm"),
                                        ({"learning_rate_mm": -1.0}, "oracle.learning_rate_mm")])
 def test_settings_reject_bad_values(kw, field):
+  """Checked by the descent before any compute (no body, no data needed)."""
   with pytest.raises(ConfigError, match=re.escape(field)):
-    oracle.OracleSettings(**kw)
+    oracle.fit_delta_l(None, None, None, np.zeros((1, 2, 3)), None, spec=None,
+                       settings=oracle.OracleSettings(**kw))
 
 
 def test_oracle_reproduction_checks_its_arguments():

@@ -19,7 +19,7 @@ import mjx_musc as mm
 from mjx_musc.model import body_model, scenarios
 from mjx_musc.protocol import compensation, teaching
 from mjx_musc.sim import simulate
-from mjx_musc.runners.comparison import MotionConfig
+from mjx_musc.protocol.teaching import MotionConfig
 from mjx_musc.errors import ConfigError
 from mjx_musc.sim.params import ControllerConfig, LimiterConfig
 

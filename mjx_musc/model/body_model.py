@@ -26,9 +26,35 @@ from flax import struct
 from mujoco import mjx
 
 from mjx_musc import batching
+from mjx_musc.schema import check_nonneg, check_positive
 from mjx_musc.sim import control, muscle
 from mjx_musc.sim.body import Body
 from mjx_musc.sim.params import SimParams
+
+
+@dataclasses.dataclass
+class CtrlSolveConfig:
+  """CTRL's tension solve (:func:`mjx_musc.model.body_model.tension_solve`).
+
+  Attributes:
+    f_min: lower tension bound, N.
+    iterations: projected-gradient iterations.
+    reg: ``λ`` of ``‖f‖²``, (N·m)²/N². Small, so that ``f_ref`` balances the gravity
+      torque: an unbalanced remainder moves the arm off ``θ_ref`` without any push, and
+      the muscle-based methods then compensate that tension difference too.
+  """
+
+  f_min: float = 20.0
+  iterations: int = 400
+  reg: float = 1.0e-8
+
+
+def check_ctrl_solve(c: CtrlSolveConfig, where: str) -> None:
+  """Range checks of CTRL's tension solve."""
+  check_nonneg(f"{where}.f_min", c.f_min)
+  check_positive(f"{where}.iterations", c.iterations)
+  check_nonneg(f"{where}.reg", c.reg)
+
 
 Array = jax.Array
 HL = Callable[[Array, Array], Array]  # h_l(θ, f) -> l

@@ -51,11 +51,65 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_musc import batching, runs
+from mjx_musc.schema import check_nonneg, check_pair, check_positive
 from mjx_musc.model import body_model, scenarios
 from mjx_musc.sim import human, muscle, rollouts, simulate
 from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.sim.params import ControllerConfig, SimParams, broadcast_params, validate_params
+
+
+@dataclasses.dataclass
+class MAEDataConfig:
+  """Training data of the MAE (:func:`mjx_musc.model.datasets.collect`).
+
+  Attributes:
+    n_scenarios: rollouts of random keyframed motions with pushes and rest phases.
+    n_keyframes: keyframes per rollout (one ``(θ, f, l)`` sample each).
+    batch_size: rollouts per compiled batch.
+    keyframes_per_target: keyframes per random target posture.
+    move_keyframes: keyframes the command takes to reach a new target.
+    f_min_range: ``[lo, hi]`` range of the per-target co-contraction level, N.
+    max_force: largest push norm, N.
+    no_force_fraction: share of rollouts without pushes.
+    n_pushes: pushes per rollout.
+    split: ``[train, val, test]`` fractions, split by rollout (scenario).
+    analytic_samples: samples of the nominal geometric model ``l = L(θ) − g⁻¹(f)``
+      added to the training set (the paper's initial MAE comes from the geometric
+      model); 0 trains on the rollouts alone.
+  """
+
+  n_scenarios: int = 384
+  n_keyframes: int = 50
+  batch_size: int = 128
+  keyframes_per_target: int = 5
+  move_keyframes: int = 2
+  f_min_range: list[float] = dataclasses.field(default_factory=lambda: [15.0, 60.0])
+  max_force: float = 50.0
+  no_force_fraction: float = 0.25
+  n_pushes: int = 3
+  split: list[float] = dataclasses.field(default_factory=lambda: [0.8, 0.1, 0.1])
+  analytic_samples: int = 20000
+
+
+def check_mae_data(d: MAEDataConfig, where: str) -> None:
+  """Range checks of the MAE's training data (``where``: its dotted key)."""
+  for key in ("n_scenarios", "n_keyframes", "batch_size", "keyframes_per_target", "n_pushes"):
+    check_positive(f"{where}.{key}", getattr(d, key))
+  for key in ("move_keyframes", "max_force", "analytic_samples"):
+    check_nonneg(f"{where}.{key}", getattr(d, key))
+  if d.move_keyframes > d.keyframes_per_target:
+    raise ConfigError(f"{where}.move_keyframes must be <= keyframes_per_target "
+                      f"({d.keyframes_per_target}), got {d.move_keyframes}")
+  if not 0 <= d.no_force_fraction <= 1:
+    raise ConfigError(f"{where}.no_force_fraction must be in [0, 1], got "
+                      f"{d.no_force_fraction}")
+  check_pair(f"{where}.f_min_range", d.f_min_range, strict_low=False)
+  if (len(d.split) != 3 or any(v < 0 for v in d.split) or abs(sum(d.split) - 1) > 1e-6
+          or d.split[0] <= 0 or d.split[2] <= 0):
+    raise ConfigError(f"{where}.split must be [train, val, test] fractions >= 0 "
+                      f"summing to 1 with train, test > 0, got {d.split}")
+
 
 Array = jax.Array
 FORMAT = "mjx_musc.dataset/1"

@@ -120,6 +120,8 @@ class MAEConfig:
   seed: int = 0
 
   def __post_init__(self):
+    # Normalises types only (lists from YAML/JSON → tuples, hashable for jit); the range
+    # checks are :func:`check_mae_config`, called by the validators and :func:`init_model`.
     object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
     object.__setattr__(self, "masks", tuple(tuple(int(v) for v in m) for m in self.masks))
     object.__setattr__(self, "mask_probs", tuple(float(p) for p in self.mask_probs))
@@ -127,36 +129,6 @@ class MAEConfig:
       v = getattr(self, name)
       if isinstance(v, float) and v.is_integer():  # 256.0 from code: an int
         object.__setattr__(self, name, int(v))
-    self.validate()
-
-  def validate(self) -> None:
-    """Raise :class:`ConfigError` naming the first bad field."""
-    if not self.hidden_sizes or any(h <= 0 for h in self.hidden_sizes):
-      raise ConfigError(f"mae.hidden_sizes must be positive widths, got {self.hidden_sizes}")
-    if self.activation not in ACTIVATIONS:
-      raise ConfigError(f"mae.activation must be one of {sorted(ACTIVATIONS)}, got "
-                        f"{self.activation!r}")
-    for name in ("learning_rate", "online_learning_rate"):
-      if not getattr(self, name) > 0:
-        raise ConfigError(f"mae.{name} must be > 0, got {getattr(self, name)}")
-    for name in ("batch_size", "epochs"):
-      if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) <= 0:
-        raise ConfigError(f"mae.{name} must be a positive integer, got {getattr(self, name)}")
-    for name in ("warmup_steps", "weight_decay", "grad_clip", "given_weight",
-                 "final_learning_rate_fraction"):
-      if not getattr(self, name) >= 0:
-        raise ConfigError(f"mae.{name} must be >= 0, got {getattr(self, name)}")
-    if not self.masks:
-      raise ConfigError("mae.masks must list at least one mask")
-    for m in self.masks:
-      if len(m) != 3 or any(v not in (0, 1) for v in m):
-        raise ConfigError(f"mae.masks: each mask is three 0/1 values (θ, f, l), got {m}")
-    if len(self.mask_probs) != len(self.masks):
-      raise ConfigError(f"mae.mask_probs: {len(self.mask_probs)} values for "
-                        f"{len(self.masks)} masks")
-    if any(p < 0 for p in self.mask_probs) or sum(self.mask_probs) <= 0:
-      raise ConfigError(f"mae.mask_probs must be >= 0 with a positive sum, got "
-                        f"{self.mask_probs}")
 
   def to_dict(self) -> dict[str, Any]:
     d = dataclasses.asdict(self)
@@ -179,11 +151,50 @@ class MAEConfig:
       if k in kw:
         kw[k] = tuple(kw[k])
     try:
-      return cls(**kw)
+      cfg = cls(**kw)
     except (TypeError, ValueError) as e:
       if isinstance(e, ConfigError):
         raise ConfigError(f"{where}: {e}") from e
       raise ConfigError(f"{where}: bad MAE config: {e}") from e
+    try:
+      check_mae_config(cfg)
+    except ConfigError as e:  # from a file: name the file, then the field
+      if where == "mae":
+        raise
+      raise ConfigError(f"{where}: {e}") from None
+    return cfg
+
+
+def check_mae_config(cfg: MAEConfig, where: str = "mae") -> None:
+  """Range checks of the network and training hyperparameters; raise :class:`ConfigError`
+  naming the first bad field as ``<where>.<field>`` (called by the experiments' validators,
+  :meth:`MAEConfig.from_dict` and :func:`init_model`)."""
+  if not cfg.hidden_sizes or any(h <= 0 for h in cfg.hidden_sizes):
+    raise ConfigError(f"{where}.hidden_sizes must be positive widths, got {cfg.hidden_sizes}")
+  if cfg.activation not in ACTIVATIONS:
+    raise ConfigError(f"{where}.activation must be one of {sorted(ACTIVATIONS)}, got "
+                      f"{cfg.activation!r}")
+  for name in ("learning_rate", "online_learning_rate"):
+    if not getattr(cfg, name) > 0:
+      raise ConfigError(f"{where}.{name} must be > 0, got {getattr(cfg, name)}")
+  for name in ("batch_size", "epochs"):
+    if int(getattr(cfg, name)) != getattr(cfg, name) or getattr(cfg, name) <= 0:
+      raise ConfigError(f"{where}.{name} must be a positive integer, got {getattr(cfg, name)}")
+  for name in ("warmup_steps", "weight_decay", "grad_clip", "given_weight",
+               "final_learning_rate_fraction"):
+    if not getattr(cfg, name) >= 0:
+      raise ConfigError(f"{where}.{name} must be >= 0, got {getattr(cfg, name)}")
+  if not cfg.masks:
+    raise ConfigError(f"{where}.masks must list at least one mask")
+  for m in cfg.masks:
+    if len(m) != 3 or any(v not in (0, 1) for v in m):
+      raise ConfigError(f"{where}.masks: each mask is three 0/1 values (θ, f, l), got {m}")
+  if len(cfg.mask_probs) != len(cfg.masks):
+    raise ConfigError(f"{where}.mask_probs: {len(cfg.mask_probs)} values for "
+                      f"{len(cfg.masks)} masks")
+  if any(p < 0 for p in cfg.mask_probs) or sum(cfg.mask_probs) <= 0:
+    raise ConfigError(f"{where}.mask_probs must be >= 0 with a positive sum, got "
+                      f"{cfg.mask_probs}")
 
 
 # -------------------------------------------------------------------------- normaliser
@@ -274,7 +285,8 @@ def _net(cfg: MAEConfig, n_joints: int, n_muscles: int) -> MAENet:
 def init_model(cfg: MAEConfig, normalizer: Normalizer, *, n_joints: int, n_muscles: int,
                joint_names: Sequence[str] = (), muscle_names: Sequence[str] = ()
                ) -> MAEModel:
-  """A freshly initialised :class:`MAEModel` (``cfg.seed``)."""
+  """A freshly initialised :class:`MAEModel` (``cfg.seed``); ``cfg`` is range-checked."""
+  check_mae_config(cfg)
   x = jnp.zeros((1, n_joints + 2 * n_muscles + 3), jnp.float32)
   params = _net(cfg, n_joints, n_muscles).init(jax.random.PRNGKey(cfg.seed), x)["params"]
   return MAEModel(params=params, normalizer=normalizer, config=cfg, n_joints=n_joints,

@@ -14,6 +14,7 @@ the 15 lengths. Adam(W) with warm-up + cosine decay; one jitted ``lax.scan`` per
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -25,10 +26,51 @@ import numpy as np
 import optax
 
 from mjx_musc.errors import ConfigError
+from mjx_musc.schema import check_positive
 from mjx_musc.model import mae
 from mjx_musc.model.datasets import Dataset
 from mjx_musc.model.mae import (MAEConfig, MAEModel, Normalizer, fit_normalizer, init_model,
                                 mask_name)
+
+
+@dataclasses.dataclass
+class MAEOnlineConfig:
+  """Online update after the elastic elements degrade (:func:`mjx_musc.model.mae_training.online_update`).
+
+  Attributes:
+    enabled: run this stage.
+    elastic_degradation: stiffness loss of the simulated elements (the realism knob).
+    n_scenarios: rollouts gathered on the degraded arm (half for the update, half for
+      the before/after test).
+    n_keyframes: keyframes per rollout.
+    steps: gradient steps of the update.
+    replay_fraction: share of each minibatch replayed from the original training
+      rollouts. The learning rate is ``network.online_learning_rate``.
+  """
+
+  enabled: bool = True
+  elastic_degradation: float = 0.2
+  n_scenarios: int = 96
+  n_keyframes: int = 50
+  steps: int = 1500
+  replay_fraction: float = 0.5
+
+
+def check_online(o: MAEOnlineConfig, where: str) -> None:
+  """Range checks of the online update (when enabled; ``where``: its dotted key)."""
+  if not o.enabled:
+    return
+  if not 0 < o.elastic_degradation < 1:
+    raise ConfigError(f"{where}.elastic_degradation must be in (0, 1), got "
+                      f"{o.elastic_degradation}")
+  for key in ("n_scenarios", "n_keyframes", "steps"):
+    check_positive(f"{where}.{key}", getattr(o, key))
+  if o.n_scenarios < 2:
+    raise ConfigError(f"{where}.n_scenarios must be >= 2 (update and test halves), got "
+                      f"{o.n_scenarios}")
+  if not 0 <= o.replay_fraction < 1:
+    raise ConfigError(f"{where}.replay_fraction must be in [0, 1), got {o.replay_fraction}")
+
 
 Array = jax.Array
 

@@ -17,6 +17,7 @@ The demonstrations are nested (``D = 2`` uses the first two of ``D = 4``), so th
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 
@@ -25,11 +26,63 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from mjx_musc.errors import ConfigError
 from mjx_musc.model.body_model import BodyModel
 from mjx_musc.protocol import compensation, teaching
 from mjx_musc.sim import human, rollouts, simulate
 from mjx_musc.sim.body import Body
+from mjx_musc.schema import check_nonneg
 from mjx_musc.sim.params import SimParams
+
+
+@dataclasses.dataclass
+class DemonstrationsConfig:
+  """Multi-demonstration reproduction (:mod:`mjx_musc.protocol.demonstrations`, the paper's future
+  work): each of ``n_corrections`` corrections is taught ``max(counts)`` times, each time
+  with the human's force, direction and timing jittered and fresh load-cell noise; the
+  first ``D`` demonstrations are combined into one compensation for every ``D`` in
+  ``counts``, and ``E`` is measured against the intended correction (its unjittered
+  teaching).
+
+  Attributes:
+    enabled: run it.
+    n_corrections: corrections (the first of the run's pushes).
+    counts: numbers of demonstrations ``D`` combined.
+    methods: the methods reproduced from the combined data.
+    limiter: the limiter setting of the demonstrations.
+    force_jitter: relative standard deviation of a demonstration's push force.
+    direction_jitter_deg: standard deviation of its push direction, deg.
+    timing_jitter: standard deviation of its push start, s.
+  """
+
+  enabled: bool = False
+  n_corrections: int = 8
+  counts: list[int] = dataclasses.field(default_factory=lambda: [1, 2, 4, 8])
+  methods: list[str] = dataclasses.field(default_factory=lambda: ["ALL", "NONE", "THETA"])
+  limiter: bool = False
+  force_jitter: float = 0.15
+  direction_jitter_deg: float = 10.0
+  timing_jitter: float = 0.1
+
+
+def check_demonstrations(d: DemonstrationsConfig, where: str, n_teachings: int) -> None:
+  """Range checks of the multi-demonstration stage (when enabled)."""
+  if not d.enabled:
+    return
+  if int(d.n_corrections) != d.n_corrections or not 1 <= d.n_corrections <= n_teachings:
+    raise ConfigError(f"{where}.n_corrections must be an integer in [1, "
+                      f"n_teachings={n_teachings}], got {d.n_corrections}")
+  if (not d.counts or any(int(c) != c or c < 1 for c in d.counts)
+      or list(d.counts) != sorted(set(d.counts))):
+    raise ConfigError(f"{where}.counts must be increasing positive "
+                      f"integers, got {d.counts}")
+  try:
+    compensation.get_methods(d.methods)
+  except ConfigError as err:
+    raise ConfigError(f"{where}.methods: {err}") from None
+  for key in ("force_jitter", "direction_jitter_deg", "timing_jitter"):
+    check_nonneg(f"{where}.{key}", getattr(d, key))
+
 
 Array = jax.Array
 

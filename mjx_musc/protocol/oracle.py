@@ -50,7 +50,42 @@ from mjx_musc.protocol import compensation, teaching
 from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
+from mjx_musc.schema import check_positive
 from mjx_musc.sim.params import SimParams
+
+
+@dataclasses.dataclass
+class OracleConfig:
+  """The ORACLE (:mod:`mjx_musc.protocol.oracle`): ``Δl`` found by gradient descent through the
+  differentiable reproduction with the hidden ``θ_data`` — the lower bound of muscle-length
+  replay, reported beside the methods.
+
+  Attributes:
+    enabled: run it (costly: each step is a forward and a backward rollout).
+    n_teachings: the first ``K`` teachings of each limiter setting get an ORACLE.
+    steps: Adam steps per teaching.
+    learning_rate_mm: Adam's step size on ``Δl``, mm (cosine-decayed).
+    batch_size: reproductions per compiled call of the descent (memory).
+  """
+
+  enabled: bool = False
+  n_teachings: int = 4
+  steps: int = 30
+  learning_rate_mm: float = 0.05
+  batch_size: int = 64
+
+
+def check_oracle(o: OracleConfig, where: str, n_teachings: int) -> None:
+  """Range checks of the ORACLE (when enabled), ``n_teachings``: the run's."""
+  if not o.enabled:
+    return
+  if int(o.n_teachings) != o.n_teachings or not 1 <= o.n_teachings <= n_teachings:
+    raise ConfigError(f"{where}.n_teachings must be an integer in [1, "
+                      f"n_teachings={n_teachings}], got {o.n_teachings}")
+  check_positive(f"{where}.steps", o.steps)
+  check_positive(f"{where}.learning_rate_mm", o.learning_rate_mm)
+  check_positive(f"{where}.batch_size", o.batch_size)
+
 
 Array = jax.Array
 
@@ -67,11 +102,13 @@ class OracleSettings:
   steps: int = 30
   learning_rate_mm: float = 0.05
 
-  def __post_init__(self):
-    if self.steps < 1:
-      raise ConfigError(f"oracle.steps must be >= 1, got {self.steps}")
-    if not self.learning_rate_mm > 0:
-      raise ConfigError(f"oracle.learning_rate_mm must be > 0, got {self.learning_rate_mm}")
+
+def check_settings(settings: OracleSettings, where: str = "oracle") -> None:
+  """Range checks of the descent's settings (``<where>.steps``, ``<where>.learning_rate_mm``);
+  :func:`fit_delta_l` calls it before any compute."""
+  if int(settings.steps) != settings.steps or settings.steps < 1:
+    raise ConfigError(f"{where}.steps must be an integer >= 1, got {settings.steps}")
+  check_positive(f"{where}.learning_rate_mm", settings.learning_rate_mm)
 
 
 @jax.custom_vjp
@@ -185,7 +222,11 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
 
   Returns:
     The :class:`OracleFit` (host arrays).
+
+  Raises:
+    ConfigError: bad ``settings`` (:func:`check_settings`).
   """
+  check_settings(settings)
   data0 = simulate.initial_data(body)
   fn = lambda p, s, th, d: _fit_jit(body.mjx_model, data0, p, s, th, d, spec, settings)
   b = int(np.shape(theta_data)[0])
@@ -255,8 +296,9 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
       descent is differentiated, so it always runs in MJX.
 
   Raises:
-    ConfigError: ``n_teachings`` outside ``[1, N]``.
+    ConfigError: ``n_teachings`` outside ``[1, N]``; bad ``settings``.
   """
+  check_settings(settings)
   say = say or (lambda _: None)
   n_lim, n_teach = result.theta_rep.shape[:2]
   if not 1 <= n_teachings <= n_teach:

@@ -27,6 +27,7 @@ arrays traced.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -43,7 +44,60 @@ from mjx_musc.protocol import compensation
 from mjx_musc.sim import control, human, rollouts, simulate
 from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
+from mjx_musc.schema import check_nonneg, check_pair, check_positive
 from mjx_musc.sim.params import SimParams, broadcast_params
+
+
+@dataclasses.dataclass
+class MotionConfig:
+  """The original motion: waypoints joined by minimum-jerk segments
+  (:func:`mjx_musc.protocol.teaching.scripted_motion`).
+
+  Attributes:
+    duration: length of the motion, s (``duration / controller.keyframe_period``
+      keyframes).
+    waypoints: postures as fractions of each joint's posture range (0 = ``posture_low``,
+      1 = ``posture_high``), one value per joint of the body.
+    times: time of each waypoint, s (increasing).
+  """
+
+  duration: float = 14.0
+  waypoints: list[list[float]] = dataclasses.field(default_factory=lambda: [
+      [0.15, 0.85, 0.75, 0.85, 0.3], [0.15, 0.85, 0.75, 0.85, 0.3],
+      [0.5, 0.85, 0.9, 0.5, 0.3], [0.3, 0.95, 0.6, 0.95, 0.3], [0.65, 0.9, 0.95, 0.3, 0.3],
+      [0.15, 0.85, 0.75, 0.85, 0.3], [0.15, 0.85, 0.75, 0.85, 0.3]])
+  times: list[float] = dataclasses.field(
+      default_factory=lambda: [0.0, 1.0, 4.0, 7.0, 10.0, 13.0, 14.0])
+
+
+@dataclasses.dataclass
+class TeachingConfig:
+  """The simulated human's pushes during teaching (one random draw per teaching;
+  :func:`mjx_musc.sim.human.sample_push_profile`).
+
+  Attributes:
+    max_force: largest mean force of a push, N (norm uniform in ``[0, max_force]``,
+      direction uniform on the sphere).
+    n_pushes: pushes per teaching.
+    push_duration: ``[shortest, longest]`` push duration, s.
+    push_bandwidth: highest frequency of the pushes' wobble, Hz.
+    force_scale: multiplies every push (a traced parameter: sweep it without recompiling).
+  """
+
+  max_force: float = 40.0
+  n_pushes: int = 3
+  push_duration: list[float] = dataclasses.field(default_factory=lambda: [1.5, 4.0])
+  push_bandwidth: float = 1.0
+  force_scale: float = 1.0
+
+
+def check_teaching(t: TeachingConfig, where: str) -> None:
+  """Range checks of the teacher's pushes."""
+  check_nonneg(f"{where}.max_force", t.max_force)
+  check_positive(f"{where}.n_pushes", t.n_pushes)
+  check_nonneg(f"{where}.push_bandwidth", t.push_bandwidth)
+  check_pair(f"{where}.push_duration", t.push_duration, strict_low=True)
+
 
 Array = jax.Array
 #: Teaching rows per call of the compensation terms (one compiled shape for every run).

@@ -1,10 +1,10 @@
 """The robot's body model of a run: exact, an MAE loaded from ``experiment.mae.checkpoint``,
 or an MAE trained in the run — what the comparison, the sweep and the task experiments
 share (:func:`body_model_for`), with its config groups (``experiment.mae``,
-``experiment.ctrl``) and their checks.
-
-:class:`CtrlSolveConfig` belongs beside :mod:`mjx_musc.protocol.teaching` (CTRL's tension
-solve); it is here for now.
+``experiment.ctrl``) and their checks. ``experiment.ctrl`` is
+:class:`~mjx_musc.model.body_model.CtrlSolveConfig`, beside the tension solve it configures;
+``experiment.mae.data`` is :class:`~mjx_musc.model.datasets.MAEDataConfig`, beside the
+collection.
 """
 
 from __future__ import annotations
@@ -15,33 +15,16 @@ from typing import Any, Protocol
 
 from mjx_musc.errors import ConfigError
 from mjx_musc.model import body_model, mae
-from mjx_musc.model.body_model import BodyModel
+from mjx_musc.model.body_model import BodyModel, CtrlSolveConfig
+from mjx_musc.model.datasets import MAEDataConfig, check_mae_data
 from mjx_musc.model.mae import MAEConfig
 from mjx_musc.runners.lifecycle import RunDirConfig, StartedRun
-from mjx_musc.runners.mae import MAEDataConfig, check_mae_data, train_body_model
+from mjx_musc.runners.mae import train_body_model
 from mjx_musc.runs import RunDir
-from mjx_musc.schema import check_nonneg, check_positive
 from mjx_musc.sim.body import Body
 from mjx_musc.sim.params import ControllerConfig, SimParams
 
 # --------------------------------------------------------------------------- config
-
-
-@dataclasses.dataclass
-class CtrlSolveConfig:
-  """CTRL's tension solve (:func:`mjx_musc.model.body_model.tension_solve`).
-
-  Attributes:
-    f_min: lower tension bound, N.
-    iterations: projected-gradient iterations.
-    reg: ``λ`` of ``‖f‖²``, (N·m)²/N². Small, so that ``f_ref`` balances the gravity
-      torque: an unbalanced remainder moves the arm off ``θ_ref`` without any push, and
-      the muscle-based methods then compensate that tension difference too.
-  """
-
-  f_min: float = 20.0
-  iterations: int = 400
-  reg: float = 1.0e-8
 
 
 @dataclasses.dataclass
@@ -77,13 +60,6 @@ class BodyModelExperiment(Protocol):
   def mae(self) -> ComparisonMAEConfig: ...
 
 
-def check_ctrl_solve(c: CtrlSolveConfig, where: str) -> None:
-  """Range checks of CTRL's tension solve."""
-  check_nonneg(f"{where}.f_min", c.f_min)
-  check_positive(f"{where}.iterations", c.iterations)
-  check_nonneg(f"{where}.reg", c.reg)
-
-
 def check_mae_source(e: BodyModelExperiment) -> None:
   """``experiment.body_model`` and, for ``mae``, a checkpoint that exists or the data to
   train one."""
@@ -98,6 +74,7 @@ def check_mae_source(e: BodyModelExperiment) -> None:
                           "or leave it null to train in this run")
     else:
       check_mae_data(e.mae.data, "experiment.mae.data")
+      mae.check_mae_config(e.mae.network, "experiment.mae.network")
 
 
 # ------------------------------------------------------------------- the body model

@@ -28,9 +28,10 @@ named in ``metrics.json`` and on the terminal; it is never averaged in.
 
 The experiment's config (:class:`ComparisonRunConfig`, ``configs/experiment/comparison.yaml``)
 and its range checks (:func:`validate_comparison`) are here, beside the runner. Its protocol
-groups (:class:`MotionConfig`, :class:`TeachingConfig`, :class:`OracleConfig`,
-:class:`DemonstrationsConfig`) are here for now; they belong beside
-:mod:`mjx_musc.protocol.teaching`, ``oracle`` and ``demonstrations``. The body model's groups
+groups sit beside their components (:class:`~mjx_musc.protocol.teaching.MotionConfig` and
+``TeachingConfig`` in :mod:`mjx_musc.protocol.teaching`, ``OracleConfig`` in
+:mod:`~mjx_musc.protocol.oracle`, ``DemonstrationsConfig`` in
+:mod:`~mjx_musc.protocol.demonstrations`, each with its ``check_*``). The body model's groups
 (``experiment.mae``, ``experiment.ctrl``), shared with the sweep and the task experiments, are
 in :mod:`mjx_musc.runners.body_models`.
 """
@@ -47,7 +48,7 @@ import numpy as np
 
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.model import mae, scenarios
-from mjx_musc.model.body_model import BodyModel
+from mjx_musc.model.body_model import BodyModel, CtrlSolveConfig, check_ctrl_solve
 from mjx_musc.protocol import compensation, demonstrations, oracle, teaching
 from mjx_musc.protocol.setup import load_checkpoint, muscle_mask
 from mjx_musc.report import plotting, sanity
@@ -59,112 +60,21 @@ from mjx_musc.report.stats import mean_ci
 from mjx_musc.report.tables import (LIMITER_LABELS, deviation_deg, deviation_fits, e_table,
                                     format_table, paired_table, ranking)
 from mjx_musc.protocol.compensation import get_methods
-from mjx_musc.runners.body_models import (ComparisonMAEConfig, CtrlSolveConfig, body_model_for,
-                                          check_ctrl_solve, check_mae_source, trains_mae)
+from mjx_musc.protocol.demonstrations import DemonstrationsConfig, check_demonstrations
+from mjx_musc.protocol.oracle import OracleConfig, check_oracle
+from mjx_musc.protocol.teaching import MotionConfig, TeachingConfig, check_teaching
+from mjx_musc.runners.body_models import (ComparisonMAEConfig, body_model_for, check_mae_source,
+                                          trains_mae)
 from mjx_musc.runners.lifecycle import Progress, RunConfigBase, check_common, start_run
 from mjx_musc.runners.mae import TRAIN_STAGES
 from mjx_musc.runs import RunDir
-from mjx_musc.schema import check_nonneg, check_pair, check_positive
+from mjx_musc.schema import check_positive
 from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body, load_body
 from mjx_musc.sim.params import RealismConfig, SimParams, sim_params
 
 
 # --------------------------------------------------------------------------- config
-
-
-@dataclasses.dataclass
-class MotionConfig:
-  """The original motion: waypoints joined by minimum-jerk segments
-  (:func:`mjx_musc.protocol.teaching.scripted_motion`).
-
-  Attributes:
-    duration: length of the motion, s (``duration / controller.keyframe_period``
-      keyframes).
-    waypoints: postures as fractions of each joint's posture range (0 = ``posture_low``,
-      1 = ``posture_high``), one value per joint of the body.
-    times: time of each waypoint, s (increasing).
-  """
-
-  duration: float = 14.0
-  waypoints: list[list[float]] = dataclasses.field(default_factory=lambda: [
-      [0.15, 0.85, 0.75, 0.85, 0.3], [0.15, 0.85, 0.75, 0.85, 0.3],
-      [0.5, 0.85, 0.9, 0.5, 0.3], [0.3, 0.95, 0.6, 0.95, 0.3], [0.65, 0.9, 0.95, 0.3, 0.3],
-      [0.15, 0.85, 0.75, 0.85, 0.3], [0.15, 0.85, 0.75, 0.85, 0.3]])
-  times: list[float] = dataclasses.field(
-      default_factory=lambda: [0.0, 1.0, 4.0, 7.0, 10.0, 13.0, 14.0])
-
-
-@dataclasses.dataclass
-class TeachingConfig:
-  """The simulated human's pushes during teaching (one random draw per teaching;
-  :func:`mjx_musc.sim.human.sample_push_profile`).
-
-  Attributes:
-    max_force: largest mean force of a push, N (norm uniform in ``[0, max_force]``,
-      direction uniform on the sphere).
-    n_pushes: pushes per teaching.
-    push_duration: ``[shortest, longest]`` push duration, s.
-    push_bandwidth: highest frequency of the pushes' wobble, Hz.
-    force_scale: multiplies every push (a traced parameter: sweep it without recompiling).
-  """
-
-  max_force: float = 40.0
-  n_pushes: int = 3
-  push_duration: list[float] = dataclasses.field(default_factory=lambda: [1.5, 4.0])
-  push_bandwidth: float = 1.0
-  force_scale: float = 1.0
-
-
-@dataclasses.dataclass
-class OracleConfig:
-  """The ORACLE (:mod:`mjx_musc.protocol.oracle`): ``Δl`` found by gradient descent through the
-  differentiable reproduction with the hidden ``θ_data`` — the lower bound of muscle-length
-  replay, reported beside the methods.
-
-  Attributes:
-    enabled: run it (costly: each step is a forward and a backward rollout).
-    n_teachings: the first ``K`` teachings of each limiter setting get an ORACLE.
-    steps: Adam steps per teaching.
-    learning_rate_mm: Adam's step size on ``Δl``, mm (cosine-decayed).
-    batch_size: reproductions per compiled call of the descent (memory).
-  """
-
-  enabled: bool = False
-  n_teachings: int = 4
-  steps: int = 30
-  learning_rate_mm: float = 0.05
-  batch_size: int = 64
-
-
-@dataclasses.dataclass
-class DemonstrationsConfig:
-  """Multi-demonstration reproduction (:mod:`mjx_musc.protocol.demonstrations`, the paper's future
-  work): each of ``n_corrections`` corrections is taught ``max(counts)`` times, each time
-  with the human's force, direction and timing jittered and fresh load-cell noise; the
-  first ``D`` demonstrations are combined into one compensation for every ``D`` in
-  ``counts``, and ``E`` is measured against the intended correction (its unjittered
-  teaching).
-
-  Attributes:
-    enabled: run it.
-    n_corrections: corrections (the first of the run's pushes).
-    counts: numbers of demonstrations ``D`` combined.
-    methods: the methods reproduced from the combined data.
-    limiter: the limiter setting of the demonstrations.
-    force_jitter: relative standard deviation of a demonstration's push force.
-    direction_jitter_deg: standard deviation of its push direction, deg.
-    timing_jitter: standard deviation of its push start, s.
-  """
-
-  enabled: bool = False
-  n_corrections: int = 8
-  counts: list[int] = dataclasses.field(default_factory=lambda: [1, 2, 4, 8])
-  methods: list[str] = dataclasses.field(default_factory=lambda: ["ALL", "NONE", "THETA"])
-  limiter: bool = False
-  force_jitter: float = 0.15
-  direction_jitter_deg: float = 10.0
-  timing_jitter: float = 0.1
 
 
 @dataclasses.dataclass
@@ -220,46 +130,6 @@ class ComparisonRunConfig(RunConfigBase):
 
   experiment: ComparisonExperimentConfig = dataclasses.field(
       default_factory=ComparisonExperimentConfig)
-
-
-
-def check_teaching(t: TeachingConfig, where: str) -> None:
-  """Range checks of the teacher's pushes."""
-  check_nonneg(f"{where}.max_force", t.max_force)
-  check_positive(f"{where}.n_pushes", t.n_pushes)
-  check_nonneg(f"{where}.push_bandwidth", t.push_bandwidth)
-  check_pair(f"{where}.push_duration", t.push_duration, strict_low=True)
-
-
-def check_oracle(o: OracleConfig, where: str, n_teachings: int) -> None:
-  """Range checks of the ORACLE (when enabled), ``n_teachings``: the run's."""
-  if not o.enabled:
-    return
-  if int(o.n_teachings) != o.n_teachings or not 1 <= o.n_teachings <= n_teachings:
-    raise ConfigError(f"{where}.n_teachings must be an integer in [1, "
-                      f"n_teachings={n_teachings}], got {o.n_teachings}")
-  check_positive(f"{where}.steps", o.steps)
-  check_positive(f"{where}.learning_rate_mm", o.learning_rate_mm)
-  check_positive(f"{where}.batch_size", o.batch_size)
-
-
-def check_demonstrations(d: DemonstrationsConfig, where: str, n_teachings: int) -> None:
-  """Range checks of the multi-demonstration stage (when enabled)."""
-  if not d.enabled:
-    return
-  if int(d.n_corrections) != d.n_corrections or not 1 <= d.n_corrections <= n_teachings:
-    raise ConfigError(f"{where}.n_corrections must be an integer in [1, "
-                      f"n_teachings={n_teachings}], got {d.n_corrections}")
-  if (not d.counts or any(int(c) != c or c < 1 for c in d.counts)
-      or list(d.counts) != sorted(set(d.counts))):
-    raise ConfigError(f"{where}.counts must be increasing positive "
-                      f"integers, got {d.counts}")
-  try:
-    get_methods(d.methods)
-  except ConfigError as err:
-    raise ConfigError(f"{where}.methods: {err}") from None
-  for key in ("force_jitter", "direction_jitter_deg", "timing_jitter"):
-    check_nonneg(f"{where}.{key}", getattr(d, key))
 
 
 def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:

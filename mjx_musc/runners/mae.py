@@ -29,9 +29,14 @@ in any rollout stops the run naming the scenarios (the run directory is marked
 ``FAILED``).
 
 The experiment's config (:class:`MAERunConfig`, ``configs/experiment/mae.yaml``) and its
-range checks (:func:`validate_mae`) are here, beside the runner; the comparison and the
-task experiments reuse :class:`MAEDataConfig` (with :func:`check_mae_data`) and
-:func:`train_body_model` when they train their MAE.
+range checks (:func:`validate_mae`) are here, beside the runner, with the closed-loop CTRL
+check's group (:class:`MAECtrlConfig`, beside :func:`closed_loop_ctrl`). The other groups sit
+beside their components: ``experiment.data`` (:class:`~mjx_musc.model.datasets.MAEDataConfig`,
+:func:`~mjx_musc.model.datasets.check_mae_data`), ``experiment.network``
+(:class:`~mjx_musc.model.mae.MAEConfig`, :func:`~mjx_musc.model.mae.check_mae_config`),
+``experiment.online`` (:class:`~mjx_musc.model.mae_training.MAEOnlineConfig`,
+:func:`~mjx_musc.model.mae_training.check_online`). The comparison and the task experiments
+reuse :func:`train_body_model` when they train their MAE.
 """
 
 from __future__ import annotations
@@ -47,14 +52,15 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc.errors import ConfigError
 from mjx_musc.model import datasets, mae, mae_training, scenarios
+from mjx_musc.model.datasets import MAEDataConfig, check_mae_data
 from mjx_musc.model.mae import MAEConfig
+from mjx_musc.model.mae_training import MAEOnlineConfig
 from mjx_musc.report import plotting, sanity
 from mjx_musc.runners.demo import simulate_batch
 from mjx_musc.runners.lifecycle import Progress, RunConfigBase, check_common, start_run
 from mjx_musc.runs import RunDir
-from mjx_musc.schema import check_nonneg, check_pair, check_positive
+from mjx_musc.schema import check_nonneg, check_positive
 from mjx_musc.sim import human, simulate
 from mjx_musc.sim.body import Body, load_body
 from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_params
@@ -63,39 +69,6 @@ from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_
 TRAIN_STAGES = ("collect", "train", "evaluate")
 
 # --------------------------------------------------------------------------- config
-
-
-@dataclasses.dataclass
-class MAEDataConfig:
-  """Training data of the MAE (:func:`mjx_musc.model.datasets.collect`).
-
-  Attributes:
-    n_scenarios: rollouts of random keyframed motions with pushes and rest phases.
-    n_keyframes: keyframes per rollout (one ``(θ, f, l)`` sample each).
-    batch_size: rollouts per compiled batch.
-    keyframes_per_target: keyframes per random target posture.
-    move_keyframes: keyframes the command takes to reach a new target.
-    f_min_range: ``[lo, hi]`` range of the per-target co-contraction level, N.
-    max_force: largest push norm, N.
-    no_force_fraction: share of rollouts without pushes.
-    n_pushes: pushes per rollout.
-    split: ``[train, val, test]`` fractions, split by rollout (scenario).
-    analytic_samples: samples of the nominal geometric model ``l = L(θ) − g⁻¹(f)``
-      added to the training set (the paper's initial MAE comes from the geometric
-      model); 0 trains on the rollouts alone.
-  """
-
-  n_scenarios: int = 384
-  n_keyframes: int = 50
-  batch_size: int = 128
-  keyframes_per_target: int = 5
-  move_keyframes: int = 2
-  f_min_range: list[float] = dataclasses.field(default_factory=lambda: [15.0, 60.0])
-  max_force: float = 50.0
-  no_force_fraction: float = 0.25
-  n_pushes: int = 3
-  split: list[float] = dataclasses.field(default_factory=lambda: [0.8, 0.1, 0.1])
-  analytic_samples: int = 20000
 
 
 @dataclasses.dataclass
@@ -119,27 +92,12 @@ class MAECtrlConfig:
   settle_keyframes: int = 15
 
 
-@dataclasses.dataclass
-class MAEOnlineConfig:
-  """Online update after the elastic elements degrade (:func:`mjx_musc.model.mae_training.online_update`).
-
-  Attributes:
-    enabled: run this stage.
-    elastic_degradation: stiffness loss of the simulated elements (the realism knob).
-    n_scenarios: rollouts gathered on the degraded arm (half for the update, half for
-      the before/after test).
-    n_keyframes: keyframes per rollout.
-    steps: gradient steps of the update.
-    replay_fraction: share of each minibatch replayed from the original training
-      rollouts. The learning rate is ``network.online_learning_rate``.
-  """
-
-  enabled: bool = True
-  elastic_degradation: float = 0.2
-  n_scenarios: int = 96
-  n_keyframes: int = 50
-  steps: int = 1500
-  replay_fraction: float = 0.5
+def check_closed_loop(c: MAECtrlConfig, where: str) -> None:
+  """Range checks of the closed-loop CTRL check (``where``: its dotted key)."""
+  for key in ("n_postures", "iterations", "settle_keyframes"):
+    check_positive(f"{where}.{key}", getattr(c, key))
+  for key in ("f_min", "reg", "move_keyframes"):
+    check_nonneg(f"{where}.{key}", getattr(c, key))
 
 
 @dataclasses.dataclass
@@ -174,26 +132,6 @@ class MAERunConfig(RunConfigBase):
   experiment: MAEExperimentConfig = dataclasses.field(default_factory=MAEExperimentConfig)
 
 
-def check_mae_data(d: MAEDataConfig, where: str) -> None:
-  """Range checks of the MAE's training data (``where``: its dotted key)."""
-  for key in ("n_scenarios", "n_keyframes", "batch_size", "keyframes_per_target", "n_pushes"):
-    check_positive(f"{where}.{key}", getattr(d, key))
-  for key in ("move_keyframes", "max_force", "analytic_samples"):
-    check_nonneg(f"{where}.{key}", getattr(d, key))
-  if d.move_keyframes > d.keyframes_per_target:
-    raise ConfigError(f"{where}.move_keyframes must be <= keyframes_per_target "
-                      f"({d.keyframes_per_target}), got {d.move_keyframes}")
-  if not 0 <= d.no_force_fraction <= 1:
-    raise ConfigError(f"{where}.no_force_fraction must be in [0, 1], got "
-                      f"{d.no_force_fraction}")
-  check_pair(f"{where}.f_min_range", d.f_min_range, strict_low=False)
-  if (len(d.split) != 3 or any(v < 0 for v in d.split) or abs(sum(d.split) - 1) > 1e-6
-          or d.split[0] <= 0 or d.split[2] <= 0):
-    raise ConfigError(f"{where}.split must be [train, val, test] fractions >= 0 "
-                      f"summing to 1 with train, test > 0, got {d.split}")
-
-
-
 def validate_mae(cfg: MAERunConfig) -> MAERunConfig:
   """Range checks of the MAE run config that need no model; returns ``cfg``.
 
@@ -202,27 +140,12 @@ def validate_mae(cfg: MAERunConfig) -> MAERunConfig:
   """
   check_common(cfg)
   e = cfg.experiment
-  d, c, o = e.data, e.ctrl, e.online
-  check_mae_data(d, "experiment.data")
-  for key in ("n_postures", "iterations", "settle_keyframes"):
-    check_positive(f"experiment.ctrl.{key}", getattr(c, key))
-  for key in ("f_min", "reg", "move_keyframes"):
-    check_nonneg(f"experiment.ctrl.{key}", getattr(c, key))
-  if o.enabled:
-    if not 0 < o.elastic_degradation < 1:
-      raise ConfigError(f"experiment.online.elastic_degradation must be in (0, 1), got "
-                        f"{o.elastic_degradation}")
-    for key in ("n_scenarios", "n_keyframes", "steps"):
-      check_positive(f"experiment.online.{key}", getattr(o, key))
-    if o.n_scenarios < 2:
-      raise ConfigError(f"experiment.online.n_scenarios must be >= 2 (update and test "
-                        f"halves), got {o.n_scenarios}")
-    if not 0 <= o.replay_fraction < 1:
-      raise ConfigError(f"experiment.online.replay_fraction must be in [0, 1), got "
-                        f"{o.replay_fraction}")
+  check_mae_data(e.data, "experiment.data")
+  mae.check_mae_config(e.network, "experiment.network")
+  check_closed_loop(e.ctrl, "experiment.ctrl")
+  mae_training.check_online(e.online, "experiment.online")
   check_nonneg("experiment.n_plot", e.n_plot)
   return cfg
-
 
 
 def mae_stages(cfg: MAERunConfig) -> list[str]:

@@ -20,6 +20,7 @@ from typing import Any, Literal
 import numpy as np
 
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
+from mjx_musc.model.body_model import CtrlSolveConfig, check_ctrl_solve
 from mjx_musc.protocol.compensation import get_methods
 from mjx_musc.protocol.tasks import (GuideConfig, IKConfig, TaskPathConfig, TaskResult, TaskSetup,
                                      VariationConfig, Variations, check_guide, check_ik,
@@ -30,8 +31,8 @@ from mjx_musc.report.render import VideoConfig, check_video, task_video
 from mjx_musc.report.sanity import physics_reports
 from mjx_musc.report.tasks import (bars_figure, drawing_figure, format_task_table, paired_table,
                                    task_table, task_table_markdown, wiping_figure)
-from mjx_musc.runners.body_models import (ComparisonMAEConfig, CtrlSolveConfig, body_model_for,
-                                          check_ctrl_solve, check_mae_source, trains_mae)
+from mjx_musc.runners.body_models import (ComparisonMAEConfig, body_model_for, check_mae_source,
+                                          trains_mae)
 from mjx_musc.runners.lifecycle import RunConfigBase, check_common, start_run
 from mjx_musc.runners.mae import TRAIN_STAGES
 from mjx_musc.schema import check_positive
