@@ -83,7 +83,7 @@ def test_wiping_end_to_end(tmp_path):
   # The teacher presses the hand onto the vertical face for the whole stroke.
   assert float(table[("teaching", "contact_fraction")]["mean"]) > 0.8
   assert float(table[("teaching", "mean_normal_force_n")]["mean"]) > 5.0
-  assert float(table[("teaching", "path_error_mm")]["mean"]) == 0.0  # the reference
+  assert abs(float(table[("teaching", "path_error_mm")]["mean"])) <= 1e-9  # the reference (up to rounding)
   assert any("vertical-face contact, ALL" in line for line in metrics["summary"]["lines"])
   split = metrics["summary"]["split"]  # the variations by the original's contact
   assert split["original_off_face"]["n"] + split["original_on_face"]["n"] == 2
