@@ -125,6 +125,7 @@ def _finite_positive(x: object) -> bool:
   return isinstance(x, (int, float)) and math.isfinite(x) and x > 0
 
 
+@pytest.mark.slow  # an end-to-end benchmark run (~30-110 s on 2 cores); the tiniest rollout and tension-solve runs stay in the default run
 @pytest.mark.parametrize("script_module", [(ABLATION_SCRIPT, "bench_ablation")], indirect=True)
 def test_ablation_tiny_run(script_module: ModuleType, tmp_path: pathlib.Path, capsys) -> None:
   path = tmp_path / "bench" / "ablation.json"
@@ -171,6 +172,7 @@ def test_ablation_tiny_run(script_module: ModuleType, tmp_path: pathlib.Path, ca
     script_module.parse_args(["--checkpoint", "x", "--random-mae"])
 
 
+@pytest.mark.slow  # an end-to-end benchmark run (~30-110 s on 2 cores); the tiniest rollout and tension-solve runs stay in the default run
 @pytest.mark.parametrize("script_module", [(MEMORY_SCRIPT, "bench_memory")], indirect=True)
 def test_memory_tiny_run(script_module: ModuleType, tmp_path: pathlib.Path, capsys) -> None:
   path = tmp_path / "memory.json"

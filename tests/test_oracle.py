@@ -129,6 +129,7 @@ def _csv(path):
     return list(csv.DictReader(f))
 
 
+@pytest.mark.slow  # the ORACLE run: its reverse-mode rollout program compiles for ~4 min on 2 cores
 def test_run_writes_the_oracle_files(oracle_run):
   path = oracle_run
   for name in ("oracle_table.csv", "oracle_paired.csv", "oracle.npz", "oracle.png",
@@ -161,6 +162,7 @@ def test_run_writes_the_oracle_files(oracle_run):
   np.testing.assert_array_equal(z["E_methods"], rep["E"][:, :K])
 
 
+@pytest.mark.slow  # the ORACLE run: its reverse-mode rollout program compiles for ~4 min on 2 cores
 def test_oracle_beats_where_it_started(oracle_run):
   z = runs.load_npz(oracle_run / "oracle.npz")
   names = list(z["methods"])
@@ -224,6 +226,7 @@ def test_oracle_beats_where_it_started(oracle_run):
     assert (moved_mm[~kept] > 1e-4).mean() > 0.5
 
 
+@pytest.mark.slow  # the ORACLE run: its reverse-mode rollout program compiles for ~4 min on 2 cores
 def test_oracle_is_never_worse_than_the_best_method_on_other_teachings(oracle_call,
                                                                       monkeypatch):
   """Teachings 2 and 3 of the run in the place of 0 and 1 (the same compiled programs: 2
@@ -273,6 +276,7 @@ def _with_row(x, row: int, value: float) -> np.ndarray:
   return y
 
 
+@pytest.mark.slow  # the ORACLE run: its reverse-mode rollout program compiles for ~4 min on 2 cores
 def test_metrics_summarise_the_oracle(oracle_run):
   m = json.loads((oracle_run / "metrics.json").read_text())
   o = m["oracle"]

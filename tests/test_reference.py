@@ -275,6 +275,7 @@ def test_numpy_law_matches_jax_functions(body, default_params):
           rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.slow  # the task scenes in MJX and C (~70 s each on 2 cores); the default arm is checked in the default run
 def test_contact_scene_matches():
   """Box scene (MuJoCo contact constraints): MJX, C and the Batch agree, contact forces too.
 
@@ -370,6 +371,7 @@ TOL_WHITEBOARD = {**TOL, "theta": 1e-3, "tension": 0.75, "f": 0.75, "l": 2e-5,
                   "tendon_length": 4e-5, "site_pos": 5e-4, "contact_force": 0.25}
 
 
+@pytest.mark.slow  # the task scenes in MJX and C (~70 s each on 2 cores); the default arm is checked in the default run
 def test_whiteboard_scene_backends_agree():
   """The pen held against the whiteboard (contact in every keyframe), default realism:
   no push, 10 N into the board, 10 N sideways; C backend vs MJX, contact forces too."""

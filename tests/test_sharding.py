@@ -14,6 +14,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 from cli_helpers import JAX_CACHE, ROOT, env
 
 SCRIPT = textwrap.dedent("""
@@ -43,6 +45,7 @@ SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # a subprocess with 4 host devices compiles the sharded programs (~100 s on 2 cores)
 def test_four_devices_equal_one_device():
   e = env()
   e["XLA_FLAGS"] = (e.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4").strip()

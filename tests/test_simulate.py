@@ -194,6 +194,7 @@ def test_thousand_random_rollouts_have_no_nan(body, default_params, data0):
   assert 20.0 < peak <= 50.0 + 1e-3  # the pushes really happened, within the limit
 
 
+@pytest.mark.slow  # two rollout programs of the same horizon (~90 s on 2 cores)
 def test_time_chunks_give_the_same_rollout(body, default_params):
   """A horizon run in segments of 2 keyframes (state carried) = the whole horizon, up to
   float rounding (the segments are other XLA programs than the whole horizon)."""
