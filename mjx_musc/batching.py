@@ -19,6 +19,18 @@ import numpy as np
 CHUNK = 256
 
 
+def uncommitted(tree: Any) -> Any:
+  """``tree``'s concrete arrays as host NumPy arrays (tracers unchanged).
+
+  A jitted program is lowered anew when an argument that was placed on the device by the
+  host (uncommitted) comes next as the output of another program (committed to its
+  device): the same function then compiles twice. Entry points whose inputs come from both
+  (CTRL's targets: a motion from the host, ``θ_est`` from the device) pass them through
+  this first, so they are always uncommitted.
+  """
+  return jax.tree.map(lambda x: x if isinstance(x, jax.core.Tracer) else np.asarray(x), tree)
+
+
 def map_chunks(fn: Callable[..., Any], *batched: Any, chunk: int = CHUNK, host: bool = False
                ) -> Any:
   """``fn(*batched)`` computed ``chunk`` rows at a time (leading axis of every leaf).

@@ -64,6 +64,7 @@ def test_bad_arguments_exit(bench):
 SOLVE_SCRIPT = SCRIPT.parent / "tension_solve.py"
 
 
+@pytest.mark.slow  # an end-to-end benchmark run (~45 s on 2 cores)
 def test_tension_solve_tiniest_run(tmp_path, capsys):
   spec = importlib.util.spec_from_file_location("bench_tension_solve", SOLVE_SCRIPT)
   module = importlib.util.module_from_spec(spec)

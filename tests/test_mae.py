@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc.model import body_model, datasets, mae, mae_training
+from mjx_musc.model import body_model, datasets, elastic, mae, mae_training
 
 # As tests/test_datasets.py's SMALL: the same compiled rollout serves both.
 ROLLOUTS = dict(n_scenarios=12, n_keyframes=2, batch_size=3, keyframes_per_target=1,
@@ -233,3 +233,90 @@ def test_config_validation():
   cfg = mae.MAEConfig.from_dict(json.loads(json.dumps(SMALL_NET.to_dict())))
   assert cfg == SMALL_NET and hash(cfg) == hash(SMALL_NET)
   assert mae.mask_name((0, 1, 1)) == "theta_from_f_l" and mae.mask_name((0, 0, 1)) == "mask_001"
+
+
+# --------------------------------------------------------------- elastic correction
+
+
+def test_elastic_correction_is_piecewise_linear_with_linear_ends():
+  knots = jnp.array([0.0, 10.0, 30.0])
+  corr = elastic.ElasticCorrection(knots=knots, offsets=jnp.array([[0.0, 1.0, 3.0],
+                                                                   [2.0, 2.0, 0.0]]))
+  f = jnp.array([[5.0, 20.0], [-10.0, 40.0], [30.0, 0.0]])
+  np.testing.assert_allclose(np.asarray(corr(f)), [[0.5, 1.0], [-1.0, -1.0], [3.0, 2.0]],
+                             rtol=1e-6, atol=1e-6)
+  basis = elastic.hat_basis(np.asarray(f)[:, 0], np.asarray(knots))
+  np.testing.assert_allclose(basis @ np.array([0.0, 1.0, 3.0]), np.asarray(corr(f))[:, 0],
+                             rtol=1e-6, atol=1e-6)
+
+
+def _linear_body(n_joints: int = 3, n: int = 6, seed: int = 0):
+  """A hand-built linear body: ``l = b + A θ − f / k`` (moment arms ``A``, springs ``k``)."""
+  rng = np.random.default_rng(seed)
+  a = rng.uniform(-0.03, 0.03, (n, n_joints)).astype(np.float32)
+  b = rng.uniform(0.2, 0.3, n).astype(np.float32)
+  k = rng.uniform(1e4, 3e4, n).astype(np.float32)
+  return lambda k_: (lambda theta, f: b + theta @ a.T - f / k_), a, k
+
+
+def test_elastic_update_on_a_linear_body_lowers_ctrl_error_on_the_degraded_element_only():
+  """One element of a linear body 40 % softer: a(f) fitted to its samples removes CTRL's
+  length error at CTRL's own (θ_ref, f_ref) on that muscle and changes no other muscle,
+  nor the moment arms G."""
+  h, a_true, k = _linear_body()
+  soft = k.copy()
+  soft[2] *= 0.6
+  model_hl, body_hl = h(jnp.asarray(k)), h(jnp.asarray(soft))
+  rng = np.random.default_rng(1)
+  theta = rng.uniform(-1.0, 1.0, (400, 3)).astype(np.float32)
+  f = rng.uniform(10.0, 200.0, (400, 6)).astype(np.float32)
+  corr, info = elastic.fit_elastic_correction(model_hl, theta, f, body_hl(theta, f))
+  assert info["residual_rms_after_mm"][2] < 0.02 * info["residual_rms_before_mm"][2]
+  # CTRL on the linear body: f_ref balancing a torque at each target (G = A), l_ref = h_l.
+  targets = rng.uniform(-1.0, 1.0, (32, 3)).astype(np.float32)
+  tau = jnp.asarray(rng.uniform(-2.0, 2.0, (32, 3)), jnp.float32)
+  f_ref = jax.vmap(lambda t: body_model.tension_solve(jnp.asarray(a_true), t, f_min=20.0))(tau)
+  truth = body_hl(targets, f_ref)
+  before = np.abs(np.asarray(model_hl(targets, f_ref) - truth)).mean(0)
+  after = np.abs(np.asarray(model_hl(targets, f_ref) + corr(f_ref) - truth)).mean(0)
+  assert before[2] > 5e-4 and after[2] < 0.02 * before[2], (before, after)
+  others = np.arange(6) != 2
+  np.testing.assert_allclose(after[others], before[others], atol=2e-6)  # ≤ 2 µm: unchanged
+  g = lambda fn: np.asarray(body_model.muscle_jacobian(fn, jnp.asarray(targets[0]), f_ref[0]))
+  np.testing.assert_allclose(g(lambda th, ff: model_hl(th, ff) + corr(ff)), g(model_hl),
+                             atol=1e-6)
+
+
+def test_mae_with_an_elastic_correction_applies_it_to_every_relation(trained, static_data):
+  """h_l + a(f); EST of l − a(f); h_f by the fixed point; the correction fitted on top of the
+  MAE lowers its h_l error on the degraded arm's samples."""
+  model, _ = trained
+  updated, info = mae_training.fit_elastic_correction(model, static_data["d_train"])
+  assert np.mean(info["residual_rms_after_mm"]) < np.mean(info["residual_rms_before_mm"])
+  te = static_data["d_test"]
+  th, f, l = (jnp.asarray(x) for x in (te.theta, te.f, te.l))
+  a = updated.elastic
+  np.testing.assert_allclose(np.asarray(mae.h_l(updated)(th, f)),
+                             np.asarray(mae.h_l(model)(th, f) + a(f)), atol=1e-6)
+  np.testing.assert_allclose(np.asarray(mae.est(updated, f, l)),
+                             np.asarray(mae.est(model, f, l - a(f))), atol=1e-6)
+  f_fixed = jnp.zeros_like(f)  # h_f: f is not given, the passes start from 0
+  for _ in range(mae.ELASTIC_PASSES):
+    f_fixed = mae.h_f(model)(th, l - a(f_fixed))
+  np.testing.assert_allclose(np.asarray(mae.h_f(updated)(th, l)), np.asarray(f_fixed),
+                             rtol=1e-5, atol=1e-3)
+  assert mae.evaluate(updated, te)["h_l_mean_mm"] < mae.evaluate(model, te)["h_l_mean_mm"]
+
+
+def test_elastic_model_round_trips_and_refuses_a_network_update(trained, static_data,
+                                                                tmp_path, body):
+  model, _ = trained
+  updated, _ = mae_training.fit_elastic_correction(model, static_data["d_train"])
+  loaded = mae.load_mae(mae.save_mae(tmp_path / "mae", updated), body=body)
+  te = static_data["d_test"]
+  np.testing.assert_array_equal(np.asarray(mae.est(loaded, te.f, te.l)),
+                                np.asarray(mae.est(updated, te.f, te.l)))
+  with pytest.raises(mm.ConfigError, match="elastic correction"):
+    mae_training.online_update(updated, static_data["d_train"], steps=1)
+  with pytest.raises(mm.ConfigError, match="knot_spacing"):
+    mae_training.fit_elastic_correction(model, static_data["d_train"], knot_spacing=0.0)

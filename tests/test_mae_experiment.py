@@ -33,7 +33,7 @@ SMALL = ["experiment=mae", "run.jax_cache_dir=null",
          "experiment.ctrl.n_postures=3", "experiment.ctrl.iterations=50",
          "experiment.ctrl.move_keyframes=1", "experiment.ctrl.settle_keyframes=1",
          "experiment.online.n_scenarios=4", "experiment.online.n_keyframes=2",
-         "experiment.online.steps=20", "experiment.n_plot=2"]
+         "experiment.online.steps=20", "experiment.online.curve=[1,2]", "experiment.n_plot=2"]
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +49,9 @@ def test_run_writes_everything(mae_run, body):
   for name in ["config.yaml", "versions.json", "seed", "metrics.json", "loss_curves.csv",
                "loss_curves.png", "ctrl.csv", "ctrl.npz", "ctrl.png", "ctrl_joint_angles.png",
                "online_curve.csv", "online_curve.png", "data_train.npz", "data_val.npz",
-               "data_test.npz", "data_online_update.npz", "data_online_test.npz",
+               "data_test.npz", "data_online_uniform_update.npz",
+               "data_online_uniform_test.npz", "data_online_single_muscle_update.npz",
+               "data_online_single_muscle_test.npz",
                runs.COMPLETE]:
     assert (path / name).is_file(), name
   assert not (path / runs.FAILED).exists()
@@ -88,10 +90,26 @@ def test_metrics_are_measured(mae_run, body):
     err = np.rad2deg(np.abs(f["theta"] - f["theta_ref"])).mean(axis=1)
   assert err.mean() == pytest.approx(c["theta_err_mean_deg"], rel=1e-5)
   o = m["online"]
-  assert o["elastic_degradation"] == 0.2 and o["steps"] == 20
-  for k in ("before", "after", "ctrl_before", "ctrl_after", "nominal_test_after"):
-    assert o[k], k
-  assert mae.load_mae(mae_run / "checkpoint_online", body=body).config == model.config
+  assert o["elastic_degradation"] == 0.2 and o["method"] == "elastic"
+  assert o["ctrl_nominal_deg"] == c["theta_err_mean_deg"]
+  assert set(o["changes"]) == {"uniform", "single_muscle"}
+  for ch in o["changes"].values():
+    assert [p["n_rollouts"] for p in ch["curve"]] == [1, 2]
+    assert set(ch["other_methods"]) == {"full"}
+    for point in [ch["before"], *ch["curve"], ch["other_methods"]["full"]]:
+      assert np.isfinite([point[k] for k in ("ctrl_deg", "est_deg", "h_l_mm",
+                                             "est_nominal_deg", "h_l_at_ctrl_mm",
+                                             "G_rel_error_at_ctrl")]).all()
+  u = o["changes"]["uniform"]
+  assert o["ctrl_degraded_before_deg"] == u["before"]["ctrl_deg"]
+  assert o["ctrl_degraded_after_deg"] == u["curve"][-1]["ctrl_deg"]
+  assert o["est_nominal_before_deg"] == pytest.approx(t["est_mean_deg"], rel=1e-5)
+  assert [p["n_rollouts"] for p in o["curve"]] == [1, 2]
+  with open(mae_run / "online_curve.csv") as f:
+    rows = list(csv.DictReader(f))
+  assert len(rows) == 2 * (1 + 2 + 1)  # per change: before, the curve, full
+  online = mae.load_mae(mae_run / "checkpoint_online", body=body)
+  assert online.config == model.config and online.elastic is not None
   assert m["training"]["train_s"] > 0 and m["training"]["n_analytic_samples"] == 256
 
 
@@ -101,8 +119,11 @@ def test_completed_run_is_never_overwritten(mae_run):
 
 
 @pytest.mark.parametrize("override, match", [
-    ("experiment.network.hidden_sizes=[0]", r"experiment\.network: .*hidden_sizes"),
-    ("experiment.network.activation=sigmoidish", r"experiment\.network: .*activation"),
+    ("experiment.network.hidden_sizes=[0]", r"experiment\.network\.hidden_sizes"),
+    ("experiment.network.activation=sigmoidish", r"experiment\.network\.activation"),
+    ("experiment.online.curve=[8,64]", r"experiment\.online\.curve"),
+    ("experiment.online.methods=[elastic,magic]", r"experiment\.online\.methods"),
+    ("experiment.online.fault_softening=1.0", r"experiment\.online\.fault_softening"),
     ("experiment.data.split=[0.5,0.5]", r"experiment\.data\.split"),
     ("experiment.data.move_keyframes=9", r"experiment\.data\.move_keyframes"),
     ("experiment.online.elastic_degradation=1.5", r"experiment\.online\.elastic_degradation"),

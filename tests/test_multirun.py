@@ -212,6 +212,7 @@ def test_basic_sweep_resumes(tmp_path):
   assert after == before
 
 
+@pytest.mark.slow  # two sweeps through submitit's local executor, four subprocess jobs (~50 s on 2 cores); the basic launcher's resume test stays in the default run
 def test_submitit_local_sweep_resumes(tmp_path):
   pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
   sweep = tmp_path / "sweep"

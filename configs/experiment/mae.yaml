@@ -41,12 +41,18 @@ ctrl:
   reg: 1.0e-06         # λ of ‖f‖²
   move_keyframes: 2    # from a random start posture to l_ref
   settle_keyframes: 15 # 3 s of settling before θ is measured
-online:
+online:                # the arm changes, the MAE is updated from the changed arm's rollouts
   enabled: true
-  elastic_degradation: 0.2  # elements lose 20 % of their stiffness
-  n_scenarios: 96      # rollouts of the degraded arm: half update, half test
+  methods: [elastic, full]  # the first is the update; the others are measured beside it
+  elastic_degradation: 0.2  # change 1: every elastic element loses 20 % of its stiffness
+  fault_muscle: biceps      # change 2: this muscle's element alone ... (null: no change 2)
+  fault_softening: 0.4      # ... loses 40 %
+  n_scenarios: 96      # rollouts of each changed arm: half update, half test
   n_keyframes: 50
-  steps: 1500
-  replay_fraction: 0.5 # share of each minibatch replayed from the original training rollouts
-  # (learning rate: network.online_learning_rate)
+  curve: [8, 16, 32, 48]  # update rollouts of the curve (the last is the update)
+  knot_spacing: 10.0   # elastic: N between the knots of a(f)
+  smoothness: 0.01     # elastic: weight of a(f)'s second differences
+  steps: 1500          # full: gradient steps
+  replay_fraction: 0.5 # full: share of each minibatch replayed from the original training rollouts
+  # (full: learning rate network.online_learning_rate)
 n_plot: 4              # closed-loop targets drawn in ctrl_joint_angles.png

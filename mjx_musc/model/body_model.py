@@ -343,7 +343,9 @@ class BodyModel:
     (one compiled program per kind, settings and body spec, in chunks of
     :data:`CTRL_CHUNK`)."""
     fn = lambda th: _ctrl_chunk(self, th)
-    return batching.map_chunks(fn, jnp.asarray(thetas, jnp.float32), chunk=CTRL_CHUNK)
+    # Targets from the host and from the device (θ_est) share one program.
+    thetas = batching.uncommitted(jnp.asarray(thetas, jnp.float32))
+    return batching.map_chunks(fn, thetas, chunk=CTRL_CHUNK)
 
 
 @jax.jit

@@ -46,6 +46,7 @@ from flax import struct
 
 from mjx_musc import runs
 from mjx_musc.model import body_model
+from mjx_musc.model.elastic import ElasticCorrection
 from mjx_musc.sim.body import Body
 from mjx_musc.model.datasets import Dataset
 from mjx_musc.errors import ConfigError
@@ -266,6 +267,11 @@ class MAEModel:
     n_muscles: ``f`` and ``l`` size (static).
     joint_names: joint names of the body it was trained on (static).
     muscle_names: muscle names (static).
+    elastic: a change of the elastic elements learnt online
+      (:class:`~mjx_musc.model.elastic.ElasticCorrection` ``a(f)``; ``None``: the body the
+      network was trained on). :func:`predict` then feeds the network ``l − a(f)`` and
+      returns ``l̂ + a(f)``: ``h_l(θ, f) + a(f)``, ``h_θ(f, l − a(f))``, ``h_f`` by a
+      fixed-point iteration on ``f``.
   """
 
   params: Any
@@ -275,6 +281,7 @@ class MAEModel:
   n_muscles: int = struct.field(pytree_node=False)
   joint_names: tuple[str, ...] = struct.field(pytree_node=False, default=())
   muscle_names: tuple[str, ...] = struct.field(pytree_node=False, default=())
+  elastic: ElasticCorrection | None = None
 
 
 def _net(cfg: MAEConfig, n_joints: int, n_muscles: int) -> MAENet:
@@ -324,12 +331,35 @@ def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Seq
   Returns:
     ``(θ̂, f̂, l̂)``.
   """
+  if model.elastic is not None:
+    return _predict_elastic(model, theta, f, l, mask)
   nz = model.normalizer
   zt, zf, zl = nz.normalize(jnp.asarray(theta, jnp.float32), jnp.asarray(f, jnp.float32),
                             jnp.asarray(l, jnp.float32))
   y = forward_z(model.params, model.config, model.n_joints, model.n_muscles, zt, zf, zl,
                  jnp.asarray(mask))
   return nz.denormalize(*y)
+
+
+#: Passes of the fixed point ``f ← h_f(θ, l − a(f))`` when an elastic correction is on and
+#: ``f`` is predicted (each pass one forward of the network; where ``f`` is given the first
+#: pass is already exact and the others repeat it).
+ELASTIC_PASSES = 3
+
+
+def _predict_elastic(model: MAEModel, theta: Array, f: Array, l: Array,
+                     mask: Array | Sequence[int]) -> tuple[Array, Array, Array]:
+  """:func:`predict` of an MAE with an elastic correction ``a`` (:attr:`MAEModel.elastic`)."""
+  base, a = model.replace(elastic=None), model.elastic
+  mask = jnp.asarray(mask)
+  f = jnp.asarray(f, jnp.float32)
+  l = jnp.asarray(l, jnp.float32)
+  f_given = mask[..., 1:2] > 0.5
+  f_used = f
+  for _ in range(ELASTIC_PASSES):
+    theta_hat, f_hat, l_hat = predict(base, theta, f, l - a(f_used), mask)
+    f_used = jnp.where(f_given, f, f_hat)
+  return theta_hat, f_hat, l_hat + a(f_used)
 
 
 def h_l(model: MAEModel) -> Callable[[Array, Array], Array]:
@@ -484,14 +514,20 @@ def evaluate(model: MAEModel, test_ds: Dataset) -> dict[str, Any]:
 
 def _state_tree(model: MAEModel) -> dict[str, Any]:
   nz = model.normalizer
-  return {"params": model.params,
+  tree = {"params": model.params,
           "normalizer": {f.name: getattr(nz, f.name) for f in dataclasses.fields(nz)}}
+  if model.elastic is not None:
+    tree["elastic"] = {"knots": model.elastic.knots, "offsets": model.elastic.offsets}
+  return tree
 
 
 def _header(model: MAEModel) -> dict[str, Any]:
-  return {"format": FORMAT, "config": model.config.to_dict(), "n_joints": model.n_joints,
-          "n_muscles": model.n_muscles, "joint_names": list(model.joint_names),
-          "muscle_names": list(model.muscle_names)}
+  header = {"format": FORMAT, "config": model.config.to_dict(), "n_joints": model.n_joints,
+            "n_muscles": model.n_muscles, "joint_names": list(model.joint_names),
+            "muscle_names": list(model.muscle_names)}
+  if model.elastic is not None:
+    header["elastic_knots"] = model.elastic.n_knots
+  return header
 
 
 def save_mae(path: str | os.PathLike, model: MAEModel, *, overwrite: bool = False
@@ -598,6 +634,10 @@ def load_mae(path: str | os.PathLike, *, n_joints: int | None = None,
   template = init_model(cfg, Normalizer(zeros(nj), zeros(nj), zeros(n), zeros(n), zeros(n),
                                         zeros(n)), n_joints=nj, n_muscles=n,
                         joint_names=names_j, muscle_names=names_m)
+  k = header.get("elastic_knots")
+  if k is not None:  # an MAE updated online with an elastic correction
+    template = template.replace(elastic=ElasticCorrection(zeros(int(k)),
+                                                          jnp.zeros((n, int(k)), jnp.float32)))
   want = _state_tree(template)
   try:
     state = ocp.PyTreeCheckpointer().restore(path / STATE_DIR)
@@ -619,7 +659,8 @@ def load_mae(path: str | os.PathLike, *, n_joints: int | None = None,
       jax.tree_util.tree_structure(want),
       [jnp.asarray(got_leaves[k], jnp.float32) for k, _ in _flat(want)])
   nz = Normalizer(**restored["normalizer"])
-  return template.replace(params=restored["params"], normalizer=nz)
+  elastic = None if k is None else ElasticCorrection(**restored["elastic"])
+  return template.replace(params=restored["params"], normalizer=nz, elastic=elastic)
 
 
 def _flat(tree: Any) -> list[tuple[str, Any]]:

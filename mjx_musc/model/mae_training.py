@@ -9,7 +9,10 @@ paper's three relations plus full autoencoding) and minimises, per sample,
 i.e. every output is trained (an autoencoder), the predicted ones weighted fully; each
 modality's error is a mean over its features, so the 5 joint angles weigh as much as
 the 15 lengths. Adam(W) with warm-up + cosine decay; one jitted ``lax.scan`` per epoch.
-:func:`online_update` continues training on new samples mixed with replayed old ones.
+:func:`online_update` continues training on new samples mixed with replayed old ones;
+:func:`fit_elastic_correction` instead keeps the network and fits a change of the elastic
+elements, ``a(f)`` of :mod:`mjx_musc.model.elastic`, to the new samples (the online update
+of ``online.method=elastic``; docs/mae.md says why).
 """
 
 from __future__ import annotations
@@ -29,45 +32,82 @@ from mjx_musc.errors import ConfigError
 from mjx_musc.schema import check_positive
 from mjx_musc.model import mae
 from mjx_musc.model.datasets import Dataset
+from mjx_musc.model.elastic import fit_elastic_correction as fit_elastic
 from mjx_musc.model.mae import (MAEConfig, MAEModel, Normalizer, fit_normalizer, init_model,
                                 mask_name)
 
 
+#: The online updates of the MAE experiment: ``elastic`` fits ``a(f)`` with the network
+#: fixed (:func:`fit_elastic_correction`), ``full`` keeps training the network on the new
+#: samples with replay (:func:`online_update`).
+ONLINE_METHODS = ("elastic", "full")
+
+
 @dataclasses.dataclass
 class MAEOnlineConfig:
-  """Online update after the elastic elements degrade (:func:`mjx_musc.model.mae_training.online_update`).
+  """Online update after the arm changes (``experiment.online`` of ``experiment=mae``).
+
+  Two changes of the simulated arm, each measured before and after the update: every
+  elastic element loses ``elastic_degradation`` of its stiffness, and (unless
+  ``fault_muscle`` is null) one muscle's element alone loses ``fault_softening`` (a
+  single-muscle fault, as after a rupture and repair). The robot gathers
+  ``n_scenarios`` rollouts of the changed arm: half update the MAE (the first ``n`` of
+  them for each ``n`` of ``curve``), half test it.
 
   Attributes:
     enabled: run this stage.
-    elastic_degradation: stiffness loss of the simulated elements (the realism knob).
-    n_scenarios: rollouts gathered on the degraded arm (half for the update, half for
-      the before/after test).
+    methods: online updates, the first one the headline (:data:`ONLINE_METHODS`); the
+      others are measured beside it at the largest amount of data.
+    elastic_degradation: stiffness loss of every element in the first change.
+    fault_muscle: the muscle of the single-muscle fault (``null``: that change is left out).
+    fault_softening: its element's stiffness loss.
+    n_scenarios: rollouts of each changed arm (half update, half test).
     n_keyframes: keyframes per rollout.
-    steps: gradient steps of the update.
-    replay_fraction: share of each minibatch replayed from the original training
-      rollouts. The learning rate is ``network.online_learning_rate``.
+    curve: numbers of update rollouts of the curve (each ≤ ``n_scenarios // 2``).
+    knot_spacing: ``elastic``: tension between the knots of ``a(f)``, N.
+    smoothness: ``elastic``: weight of ``a``'s second differences.
+    steps: ``full``: gradient steps.
+    replay_fraction: ``full``: share of each minibatch replayed from the original training
+      rollouts (learning rate ``network.online_learning_rate``).
   """
 
   enabled: bool = True
+  methods: list[str] = dataclasses.field(default_factory=lambda: ["elastic", "full"])
   elastic_degradation: float = 0.2
+  fault_muscle: str | None = "biceps"
+  fault_softening: float = 0.4
   n_scenarios: int = 96
   n_keyframes: int = 50
+  curve: list[int] = dataclasses.field(default_factory=lambda: [8, 16, 32, 48])
+  knot_spacing: float = 10.0
+  smoothness: float = 1e-2
   steps: int = 1500
   replay_fraction: float = 0.5
 
 
 def check_online(o: MAEOnlineConfig, where: str) -> None:
-  """Range checks of the online update (when enabled; ``where``: its dotted key)."""
+  """Range checks of the online update (when enabled; ``where``: its dotted key). The
+  fault muscle's name is checked when the body loads."""
   if not o.enabled:
     return
-  if not 0 < o.elastic_degradation < 1:
-    raise ConfigError(f"{where}.elastic_degradation must be in (0, 1), got "
-                      f"{o.elastic_degradation}")
-  for key in ("n_scenarios", "n_keyframes", "steps"):
+  if not o.methods or any(m not in ONLINE_METHODS for m in o.methods) or len(
+      set(o.methods)) != len(o.methods):
+    raise ConfigError(f"{where}.methods must list distinct methods of "
+                      f"{list(ONLINE_METHODS)}, got {o.methods}")
+  for key in ("elastic_degradation", "fault_softening"):
+    if not 0 < getattr(o, key) < 1:
+      raise ConfigError(f"{where}.{key} must be in (0, 1), got {getattr(o, key)}")
+  for key in ("n_scenarios", "n_keyframes", "steps", "knot_spacing"):
     check_positive(f"{where}.{key}", getattr(o, key))
   if o.n_scenarios < 2:
     raise ConfigError(f"{where}.n_scenarios must be >= 2 (update and test halves), got "
                       f"{o.n_scenarios}")
+  if (not o.curve or any(int(c) != c or not 1 <= c <= o.n_scenarios // 2 for c in o.curve)
+      or list(o.curve) != sorted(set(o.curve))):
+    raise ConfigError(f"{where}.curve must be increasing integers in [1, n_scenarios // 2 = "
+                      f"{o.n_scenarios // 2}], got {o.curve}")
+  if o.smoothness < 0:
+    raise ConfigError(f"{where}.smoothness must be >= 0, got {o.smoothness}")
   if not 0 <= o.replay_fraction < 1:
     raise ConfigError(f"{where}.replay_fraction must be in [0, 1), got {o.replay_fraction}")
 
@@ -293,6 +333,10 @@ def online_update(
   """
   cfg = model.config
   nj, n = model.n_joints, model.n_muscles
+  if model.elastic is not None:
+    raise ConfigError("online_update: the model carries an elastic correction, which this "
+                      "update of the network would ignore; update the network before "
+                      "fit_elastic_correction, or refit the correction")
   mae.check_compatible(new_data, nj, n, "online_update: new_data")
   if len(new_data) == 0:
     raise ConfigError("online_update: new_data is empty")
@@ -337,3 +381,29 @@ def history_columns(history: Sequence[Mapping[str, float]]) -> list[str]:
     cols += [k for k in row if k not in cols]
   return cols
 
+
+
+def fit_elastic_correction(model: MAEModel, new_data: Dataset, *, knot_spacing: float = 10.0,
+                           smoothness: float = 1e-2, ridge: float = 1e-4
+                           ) -> tuple[MAEModel, dict[str, Any]]:
+  """The online update of the elastic elements: ``a(f)``
+  (:func:`mjx_musc.model.elastic.fit_elastic_correction`) fitted to samples of the changed
+  arm on top of the MAE's own ``h_l``, the network unchanged.
+
+  Replaying the old data is not needed: the network is not touched, so nothing of it is
+  forgotten, and the moment arms ``∂h_l/∂θ`` stay the network's.
+
+  Returns:
+    ``(updated model, info)`` (``info`` as :func:`mjx_musc.model.elastic.fit_elastic_correction`).
+
+  Raises:
+    ConfigError: empty or incompatible data, bad weights.
+  """
+  mae.check_compatible(new_data, model.n_joints, model.n_muscles,
+                       "fit_elastic_correction: new_data")
+  if len(new_data) == 0:
+    raise ConfigError("fit_elastic_correction: new_data is empty")
+  a, info = fit_elastic(mae.h_l(model.replace(elastic=None)), new_data.theta, new_data.f,
+                        new_data.l, knot_spacing=knot_spacing, smoothness=smoothness,
+                        ridge=ridge)
+  return model.replace(elastic=a), info

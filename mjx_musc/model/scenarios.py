@@ -67,6 +67,7 @@ def batch_posture_commands(body: Body, params: SimParams, thetas: Array,
   """
   thetas = jnp.asarray(thetas, jnp.float32)
   f_mins = jnp.broadcast_to(jnp.asarray(f_min, jnp.float32), thetas.shape[:1])
+  thetas, f_mins = batching.uncommitted((thetas, f_mins))  # one program, wherever they come from
   return batching.map_chunks(lambda th, fm: _posture_commands_chunk(body, params, th, fm),
                              thetas, f_mins)
 

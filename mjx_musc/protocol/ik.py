@@ -67,10 +67,12 @@ def site_positions(body: Body, theta: Array, sites: tuple[int, ...]) -> Array:
   return d.site_xpos[np.asarray(sites)]
 
 
-@functools.partial(jax.jit, static_argnames=("sites", "iterations"))
-def _solve_path(body: Body, targets: Array, theta0: Array, theta_rest: Array, weights: Array,
-                damping: Array, rest_gain: Array, *, sites: tuple[int, ...], iterations: int
+@functools.partial(jax.jit, static_argnames=("sites",))
+def _solve_path(body: Body, targets: Array, iterations: Array, theta0: Array, theta_rest: Array,
+                weights: Array, damping: Array, rest_gain: Array, *, sites: tuple[int, ...]
                 ) -> IKResult:
+  """``iterations`` ``(K,)``: Gauss–Newton steps at each target (traced: one program for any
+  counts of the same ``K``)."""
   lo = jnp.asarray(body.spec.posture_low, jnp.float32)
   hi = jnp.asarray(body.spec.posture_high, jnp.float32)
   pos = lambda th: site_positions(body, th, sites)
@@ -86,11 +88,12 @@ def _solve_path(body: Body, targets: Array, theta0: Array, theta_rest: Array, we
     dq = dq + rest_gain * null @ (theta_rest - theta)
     return jnp.clip(theta + dq, lo, hi), None
 
-  def solve_one(theta: Array, target: Array) -> tuple[Array, tuple[Array, Array]]:
-    theta, _ = jax.lax.scan(lambda th, _: step(th, target), theta, None, length=iterations)
+  def solve_one(theta: Array, point: tuple[Array, Array]) -> tuple[Array, tuple[Array, Array]]:
+    target, n_iter = point
+    theta = jax.lax.fori_loop(0, n_iter, lambda _, th: step(th, target)[0], theta)
     return theta, (theta, pos(theta))
 
-  _, (theta, position) = jax.lax.scan(solve_one, theta0, targets)
+  _, (theta, position) = jax.lax.scan(solve_one, theta0, (targets, iterations))
   return IKResult(theta=theta, target=targets, position=position,
                   error=jnp.linalg.norm(position - targets, axis=-1))
 
@@ -98,7 +101,8 @@ def _solve_path(body: Body, targets: Array, theta0: Array, theta_rest: Array, we
 def solve_ik(body: Body, targets: Array, *, sites: Sequence[str],
              weights: Sequence[float] | None = None, theta_init: Array | None = None,
              theta_rest: Array | None = None, damping: float = 0.02,
-             rest_gain: float = 0.05, iterations: int = 60) -> IKResult:
+             rest_gain: float = 0.05, iterations: int = 60,
+             first_iterations: int | None = None) -> IKResult:
   """Joint angles that put ``sites`` on ``targets``, one target set after the other.
 
   Args:
@@ -113,6 +117,8 @@ def solve_ik(body: Body, targets: Array, *, sites: Sequence[str],
     damping: ``λ``, m (damped least squares: bounded steps near singularities).
     rest_gain: ``α`` of the null-space pull toward ``theta_rest``, per iteration.
     iterations: Gauss–Newton iterations per target.
+    first_iterations: iterations at the first target instead (e.g. more, to converge from
+      the rest posture before following the path); default ``iterations``.
 
   Returns:
     The :class:`IKResult`.
@@ -126,8 +132,11 @@ def solve_ik(body: Body, targets: Array, *, sites: Sequence[str],
   rest = jnp.asarray(0.5 * (lo + hi) if theta_rest is None else theta_rest, jnp.float32)
   init = rest if theta_init is None else jnp.asarray(theta_init, jnp.float32)
   w = jnp.ones(len(ids)) if weights is None else jnp.asarray(weights, jnp.float32)
-  return _solve_path(body, targets, init, rest, w, jnp.float32(damping),
-                     jnp.float32(rest_gain), sites=ids, iterations=int(iterations))
+  n_iter = np.full(targets.shape[0], int(iterations), np.int32)
+  if first_iterations is not None:
+    n_iter[0] = int(first_iterations)
+  return _solve_path(body, targets, jnp.asarray(n_iter), init, rest, w, jnp.float32(damping),
+                     jnp.float32(rest_gain), sites=ids)
 
 
 def check_reachable(result: IKResult, tolerance: Sequence[float], *, field: str,

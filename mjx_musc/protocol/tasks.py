@@ -428,13 +428,11 @@ def load_task(cfg: TaskRun) -> TaskSetup:
   if exp.ik.rest is not None and len(exp.ik.rest) != len(lo):
     raise ConfigError(f"experiment.ik.rest: {len(lo)} fractions (joints "
                       f"{list(body.spec.joint_names)}), got {len(exp.ik.rest)}")
-  # Converge on the first point from the rest posture before following the path.
-  first = ik.solve_ik(body, targets[:1], sites=exp.ik.sites, weights=exp.ik.weights,
-                      theta_rest=rest, damping=exp.ik.damping, rest_gain=exp.ik.rest_gain,
-                      iterations=4 * exp.ik.iterations)
+  # Converge on the first point from the rest posture (5× the iterations) before
+  # following the path.
   sol = ik.solve_ik(body, targets, sites=exp.ik.sites, weights=exp.ik.weights,
-                    theta_init=first.theta[0], theta_rest=rest, damping=exp.ik.damping,
-                    rest_gain=exp.ik.rest_gain, iterations=exp.ik.iterations)
+                    theta_rest=rest, damping=exp.ik.damping, rest_gain=exp.ik.rest_gain,
+                    iterations=exp.ik.iterations, first_iterations=5 * exp.ik.iterations)
   sol = jax.device_get(sol)
   ik.check_reachable(sol, exp.ik.tolerance, field="experiment.path.waypoints",
                      sites=exp.ik.sites, times=period * (1 + np.arange(n_kf)))

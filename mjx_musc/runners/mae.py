@@ -18,19 +18,20 @@ with its wall time:
    which starts at rest at another random posture, moves over ``ctrl.move_keyframes``
    and settles for ``ctrl.settle_keyframes``; ``|θ − θ_ref|`` at the end, the tensions,
    and the solve's torque residual ``|τ + Gᵀf_ref| / |τ|`` (``ctrl.csv``, ``ctrl.png``);
-6. online update (``online.enabled``): the elastic elements lose
-   ``online.elastic_degradation`` of their stiffness; rollouts of the degraded arm are
-   split in two, one half updates the MAE (:func:`mjx_musc.model.mae_training.online_update`, replaying
-   the original training data), the other measures EST/``h_l`` and the closed-loop CTRL
-   error before and after (``checkpoint_online/``, ``online_curve.{csv,png}``).
+6. online update (``online.enabled``; :func:`mjx_musc.runners.mae_online.online_stage`): the
+   simulated arm changes (every elastic element softer; one muscle's element softer),
+   half of the changed arm's rollouts update the MAE (``online.methods``), the other half
+   and the closed-loop CTRL check measure it before and after, against the amount of
+   update data (``online_curve.{csv,png}``, ``checkpoint_online/``).
 
 Every number in ``metrics.json`` is measured in this run; nothing is asserted. A NaN
 in any rollout stops the run naming the scenarios (the run directory is marked
 ``FAILED``).
 
 The experiment's config (:class:`MAERunConfig`, ``configs/experiment/mae.yaml``) and its
-range checks (:func:`validate_mae`) are here, beside the runner, with the closed-loop CTRL
-check's group (:class:`MAECtrlConfig`, beside :func:`closed_loop_ctrl`). The other groups sit
+range checks (:func:`validate_mae`) are here, beside the runner; the closed-loop CTRL check's
+group (``experiment.ctrl``, :class:`~mjx_musc.runners.mae_online.MAECtrlConfig`) is beside
+:func:`~mjx_musc.runners.mae_online.closed_loop_ctrl`. The other groups sit
 beside their components: ``experiment.data`` (:class:`~mjx_musc.model.datasets.MAEDataConfig`,
 :func:`~mjx_musc.model.datasets.check_mae_data`), ``experiment.network``
 (:class:`~mjx_musc.model.mae.MAEConfig`, :func:`~mjx_musc.model.mae.check_mae_config`),
@@ -47,21 +48,19 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc.model import datasets, mae, mae_training, scenarios
+from mjx_musc.model import datasets, mae, mae_training
 from mjx_musc.model.datasets import MAEDataConfig, check_mae_data
 from mjx_musc.model.mae import MAEConfig
 from mjx_musc.model.mae_training import MAEOnlineConfig
 from mjx_musc.report import plotting, sanity
-from mjx_musc.runners.demo import simulate_batch
 from mjx_musc.runners.lifecycle import Progress, RunConfigBase, check_common, start_run
+from mjx_musc.runners.mae_online import (MAECtrlConfig, arm_changes, check_closed_loop,
+                                         closed_loop_ctrl, collect_rollouts, online_stage)
 from mjx_musc.runs import RunDir
-from mjx_musc.schema import check_nonneg, check_positive
-from mjx_musc.sim import human, simulate
+from mjx_musc.schema import check_nonneg
 from mjx_musc.sim.body import Body, load_body
 from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_params
 
@@ -69,35 +68,6 @@ from mjx_musc.sim.params import ControllerConfig, RealismConfig, SimParams, sim_
 TRAIN_STAGES = ("collect", "train", "evaluate")
 
 # --------------------------------------------------------------------------- config
-
-
-@dataclasses.dataclass
-class MAECtrlConfig:
-  """Closed-loop check of CTRL (:func:`mjx_musc.model.body_model.ctrl` through the MAE).
-
-  Attributes:
-    n_postures: random reachable targets ``θ_ref``.
-    f_min: lower tension bound of the tension solve, N.
-    iterations: projected-gradient iterations of the solve.
-    reg: ``λ`` of the solve's ``‖f‖²`` term.
-    move_keyframes: keyframes the command takes from the start posture to ``l_ref``.
-    settle_keyframes: keyframes held at ``l_ref`` before ``θ`` is measured.
-  """
-
-  n_postures: int = 100
-  f_min: float = 20.0
-  iterations: int = 400
-  reg: float = 1e-6
-  move_keyframes: int = 2
-  settle_keyframes: int = 15
-
-
-def check_closed_loop(c: MAECtrlConfig, where: str) -> None:
-  """Range checks of the closed-loop CTRL check (``where``: its dotted key)."""
-  for key in ("n_postures", "iterations", "settle_keyframes"):
-    check_positive(f"{where}.{key}", getattr(c, key))
-  for key in ("f_min", "reg", "move_keyframes"):
-    check_nonneg(f"{where}.{key}", getattr(c, key))
 
 
 @dataclasses.dataclass
@@ -159,120 +129,6 @@ def _banner(cfg: MAERunConfig, where: str) -> str:
           f"{exp.data.n_keyframes * cfg.controller.keyframe_period:g} s on {where}")
 
 
-# --------------------------------------------------------------------- closed-loop CTRL
-
-
-def closed_loop_scenarios(body: Body, params: SimParams, l_ref: np.ndarray,
-                          theta_start: np.ndarray, *, move_keyframes: int,
-                          settle_keyframes: int, f_min: float, seed: int) -> simulate.Scenario:
-  """Scenarios that start at rest at ``theta_start`` and are commanded to ``l_ref``.
-
-  The arm starts balanced at ``theta_start`` ``(B, n_joints)`` with the exact-model
-  commands of that posture (as after an earlier motion); the keyframed command then
-  moves linearly to ``l_ref`` ``(B, n)`` over ``move_keyframes`` keyframes and holds it
-  for ``settle_keyframes``. No external force.
-  """
-  batch = l_ref.shape[0]
-  l_start, l0, _ = jax.device_get(
-      scenarios.batch_posture_commands(body, params, jnp.asarray(theta_start), f_min))
-  n_kf = move_keyframes + settle_keyframes
-  w = np.minimum(1.0, (np.arange(n_kf) + 1) / max(move_keyframes, 1))[None, :, None]
-  commands = (l_start[:, None, :] + w * (l_ref[:, None, :] - l_start[:, None, :])).astype(
-      np.float32)
-  return simulate.Scenario(
-      qpos0=jax.vmap(lambda th: scenarios.full_qpos(body, th))(jnp.asarray(theta_start)),
-      l0=jnp.asarray(l0), commands=jnp.asarray(commands),
-      push=jax.vmap(lambda _: human.no_push())(jnp.arange(batch)),
-      hand=jax.vmap(lambda _: human.no_hand(n_kf))(jnp.arange(batch)),
-      key=jax.random.split(jax.random.PRNGKey(seed), batch),
-      delta_l_e0=jnp.zeros_like(jnp.asarray(l0)))
-
-
-def closed_loop_ctrl(model: mae.MAEModel, body: Body, params: SimParams,
-                     nominal: SimParams, ctrl_cfg: MAECtrlConfig, *, seed: int,
-                     controller: ControllerConfig | None = None, backend: str = "mjx"
-                     ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, np.ndarray]]:
-  """Send CTRL's ``l_ref`` for random ``θ_ref`` to the simulated arm and let it settle.
-
-  Args:
-    model: the MAE whose ``h_l`` CTRL uses.
-    body: the body.
-    params: the simulated hardware (realism knobs, possibly degraded elements).
-    nominal: nominal parameters (stiffness-control constants of CTRL and the
-      exact-model commands of the start postures).
-    ctrl_cfg: targets, solve constants, move and settle keyframes.
-    seed: targets and start postures.
-    controller: control and keyframe periods (default :class:`ControllerConfig`).
-    backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.sim.rollouts`).
-
-  Returns:
-    ``(summary, rows, arrays)``: the summary statistics (degrees, N, fractions), one
-    row per target, and the arrays behind them (``theta_ref``, ``theta_start``,
-    ``theta``, ``tension``, ``l_ref``, ``f_ref``, ``residual``, ``tau``).
-
-  Raises:
-    NonFiniteRolloutError: naming the scenarios whose rollout holds NaN/inf.
-  """
-  c = ctrl_cfg
-  k_ref, k_start, k_noise = jax.random.split(jax.random.PRNGKey(seed), 3)
-  theta_ref = scenarios.random_postures(k_ref, body, c.n_postures)
-  theta_start = np.asarray(scenarios.random_postures(k_start, body, c.n_postures))
-  sol = jax.device_get(mae.batch_ctrl(model, body, nominal, theta_ref, f_min=c.f_min,
-                                      reg=c.reg, iterations=c.iterations))
-  scen = closed_loop_scenarios(body, nominal, np.asarray(sol.l_ref), theta_start,
-                               move_keyframes=c.move_keyframes,
-                               settle_keyframes=c.settle_keyframes, f_min=c.f_min,
-                               seed=int(jax.random.randint(k_noise, (), 0, 2**31 - 1)))
-  spec = simulate.rollout_spec(body, c.move_keyframes + c.settle_keyframes, controller)
-  rec, timing = simulate_batch(body, params, scen, spec, backend=backend)
-  simulate.check_finite(rec, context="the closed-loop CTRL rollout")
-  theta_ref = np.asarray(theta_ref)
-  theta = np.asarray(rec.theta)[:, -1]
-  tension = np.asarray(rec.tension)[:, -1]
-  err = np.rad2deg(np.abs(theta - theta_ref))  # (B, n_joints)
-  err_mean = err.mean(axis=1)
-  tau_n = np.linalg.norm(sol.tau, axis=1)
-  res_rel = np.linalg.norm(sol.residual, axis=1) / np.maximum(tau_n, 1e-9)
-  speed = np.rad2deg(np.abs(np.asarray(rec.qvel)[:, -1])).max(axis=1)
-  pct = lambda x, q: float(np.percentile(x, q))
-  summary = {
-      "n_postures": int(c.n_postures),
-      "theta_err_mean_deg": float(err_mean.mean()),
-      "theta_err_median_deg": pct(err_mean, 50),
-      "theta_err_p90_deg": pct(err_mean, 90),
-      "theta_err_max_deg": float(err_mean.max()),
-      "theta_err_worst_joint_mean_deg": float(err.max(axis=1).mean()),
-      "theta_err_per_joint_mean_deg": {j: float(err[:, i].mean())
-                                       for i, j in enumerate(body.spec.joint_names)},
-      "theta_err_hist_deg": np.histogram(err_mean, bins=[0, 0.5, 1, 2, 3, 5, 10, 1e9])[0]
-      .tolist(),
-      "theta_err_hist_edges_deg": [0, 0.5, 1, 2, 3, 5, 10, "inf"],
-      "f_ref_min_n": float(np.min(sol.f_ref)),
-      "f_ref_all_ge_f_min": bool(np.all(sol.f_ref >= c.f_min - 1e-3)),
-      "settled_tension_min_n": float(tension.min()),
-      "settled_tension_ge_f_min_fraction": float(np.mean(tension.min(axis=1) >= c.f_min)),
-      # Model error shows first as slack muscles: share of (target, muscle) below 1 N.
-      "settled_slack_fraction": float(np.mean(tension < 1.0)),
-      "torque_residual_mean_rel": float(res_rel.mean()),
-      "torque_residual_p90_rel": pct(res_rel, 90),
-      "final_joint_speed_max_dps": float(speed.max()),
-      "rollout_compile_s": timing["compile_s"],
-      "rollout_run_s": timing["run_s"],
-  }
-  rows = [{"target": b, "theta_err_mean_deg": float(err_mean[b]),
-           "theta_err_max_deg": float(err[b].max()),
-           "torque_residual_rel": float(res_rel[b]), "tau_norm_nm": float(tau_n[b]),
-           "f_ref_min_n": float(sol.f_ref[b].min()), "f_ref_max_n": float(sol.f_ref[b].max()),
-           "settled_tension_min_n": float(tension[b].min()),
-           "final_joint_speed_dps": float(speed[b])}
-          for b in range(c.n_postures)]
-  arrays = {"theta_ref": theta_ref, "theta_start": theta_start, "theta": theta,
-            "tension": tension, "l_ref": np.asarray(sol.l_ref),
-            "f_ref": np.asarray(sol.f_ref), "residual": np.asarray(sol.residual),
-            "tau": np.asarray(sol.tau), "theta_trajectory": np.asarray(rec.theta)}
-  return summary, rows, arrays
-
-
 # ------------------------------------------------------------------------------ figures
 
 
@@ -325,17 +181,6 @@ def ctrl_figure(err_mean_deg: np.ndarray, residual_rel: np.ndarray, *, limit_deg
   return fig
 
 
-def online_figure(history: Sequence[Mapping[str, float]]) -> Figure:
-  fig = Figure(figsize=(5, 3.2), layout="constrained")
-  ax = fig.subplots()
-  ax.semilogy([r["step"] for r in history], [r["loss"] for r in history], marker="o")
-  ax.set_xlabel("online-update step")
-  ax.set_ylabel("minibatch loss (new + replay)")
-  ax.grid(alpha=0.3)
-  fig.suptitle("online update after elastic degradation")
-  return fig
-
-
 # ----------------------------------------------------------------------------- the run
 
 
@@ -352,20 +197,6 @@ def _analytic_training_samples(body: Body, n: int, seed: int) -> datasets.Datase
 def _short(ev: Mapping[str, Any]) -> str:
   return (f"EST {ev['est_mean_deg']:.2f}° mean ({ev['est_p95_deg']:.2f}° p95), "
           f"h_l {ev['h_l_mean_mm']:.3f} mm, h_f {ev['h_f_mean_N']:.2f} N")
-
-
-def _collect(body: Body, params: SimParams, d: MAEDataConfig, controller: ControllerConfig, *,
-             n_scenarios: int, n_keyframes: int, seed: int, progress: Progress,
-             backend: str) -> datasets.Dataset:
-  return datasets.collect(
-      body, params, n_scenarios=n_scenarios, n_keyframes=n_keyframes, seed=seed,
-      batch_size=d.batch_size, keyframes_per_target=d.keyframes_per_target,
-      move_keyframes=d.move_keyframes, f_min_range=tuple(d.f_min_range),
-      max_force=d.max_force, no_force_fraction=d.no_force_fraction, n_pushes=d.n_pushes,
-      controller=controller, verbose=False, backend=backend,
-      callback=lambda info: progress.say(
-          f"      chunk {info['chunk']}/{info['n_chunks']}: {info['scenarios_done']} "
-          f"rollouts, {info['samples']} samples, {info['elapsed_s']:.1f} s"))
 
 
 def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataConfig,
@@ -391,7 +222,7 @@ def train_body_model(run: RunDir, body: Body, params: SimParams, data: MAEDataCo
   """
   metrics: dict[str, Any] = {}
   with progress.stage("collect", f"collecting {data.n_scenarios} rollouts") as st:
-    ds = _collect(body, params, data, controller, n_scenarios=data.n_scenarios,
+    ds = collect_rollouts(body, params, data, controller, n_scenarios=data.n_scenarios,
                   n_keyframes=data.n_keyframes, seed=seed, progress=progress,
                   backend=backend)
     train_ds, val_ds, test_ds = datasets.split(ds, tuple(data.split), seed=seed)
@@ -462,6 +293,8 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any], *,
     body = load_body(cfg.body)
     params = sim_params(body, cfg.controller, cfg.realism)
     st.note = f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} joints"
+    if exp.online.enabled:
+      arm_changes(body, exp.online)  # a fault muscle the body lacks: fail before any work
 
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": started.platform,
                              "device": started.device, "rollout_backend": backend}
@@ -497,15 +330,17 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any], *,
 
     if exp.online.enabled:
       o = exp.online
-      with progress.stage("online", f"online update after {o.elastic_degradation:.0%} "
-                          "elastic degradation") as st:
-        metrics["online"] = _online_stage(run, body, cfg, model, train_ds, test_ds,
-                                           metrics["test"], nominal, progress, backend)
-        b, a = metrics["online"]["before"], metrics["online"]["after"]
-        st.note = (f"EST {b['est_mean_deg']:.2f}° → {a['est_mean_deg']:.2f}°, h_l "
-                   f"{b['h_l_mean_mm']:.3f} → {a['h_l_mean_mm']:.3f} mm, CTRL "
-                   f"{metrics['online']['ctrl_before']['theta_err_mean_deg']:.2f}° → "
-                   f"{metrics['online']['ctrl_after']['theta_err_mean_deg']:.2f}°")
+      with progress.stage("online", f"online update ({o.methods[0]}) after the arm changes"
+                          ) as st:
+        on = metrics["online"] = online_stage(
+            run, body, model, o, data=exp.data, ctrl_cfg=exp.ctrl, params=params,
+            nominal=nominal, replay=train_ds, nominal_test=test_ds,
+            ctrl_nominal_deg=summary["theta_err_mean_deg"], seed=exp.seed,
+            controller=cfg.controller, progress=progress, backend=backend)
+        st.note = (f"every element {o.elastic_degradation:.0%} softer: CTRL "
+                   f"{on['ctrl_degraded_before_deg']:.2f}° → {on['ctrl_degraded_after_deg']:.2f}° "
+                   f"(nominal arm {on['ctrl_nominal_deg']:.2f}°), nominal-arm EST "
+                   f"{on['est_nominal_before_deg']:.2f}° → {on['est_nominal_after_deg']:.2f}°")
 
     started.write_metrics(run, metrics)
 
@@ -523,52 +358,3 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any], *,
     print(f"training {metrics['training']['train_s']:.1f} s; done in "
           f"{metrics['total_s']:.1f} s: {run.path}")
   return run.path
-
-
-def _online_stage(run: RunDir, body: Body, cfg: MAERunConfig, model: mae.MAEModel,
-                  replay: datasets.Dataset, nominal_test: datasets.Dataset,
-                  nominal_before: Mapping[str, Any], nominal: SimParams, progress: Progress,
-                  backend: str) -> dict[str, Any]:
-  """Degrade the elastic elements, gather rollouts, update the MAE; before/after numbers."""
-  exp, o = cfg.experiment, cfg.experiment.online
-  # The elements degrade whatever the realism switch says (with realism off the knob
-  # would be ignored and the "degraded" arm would be the nominal one).
-  params = sim_params(body, cfg.controller, cfg.realism)
-  degraded = params.replace(muscle=params.muscle.replace(
-      stiffness_scale=jnp.full_like(params.muscle.stiffness_scale,
-                                    1.0 - o.elastic_degradation)))
-  new = _collect(body, degraded, exp.data, cfg.controller, n_scenarios=o.n_scenarios,
-                 n_keyframes=o.n_keyframes, seed=exp.seed + 3, progress=progress,
-                 backend=backend)
-  update_ds, test_ds = datasets.split(new, (0.5, 0.5), seed=exp.seed + 3)
-  datasets.save_dataset(run.file("data_online_update.npz"), update_ds)
-  datasets.save_dataset(run.file("data_online_test.npz"), test_ds)
-  before = mae.evaluate(model, test_ds)
-  ctrl_before, _, _ = closed_loop_ctrl(model, body, degraded, nominal, exp.ctrl,
-                                       seed=exp.seed + 4, controller=cfg.controller,
-                                       backend=backend)
-  t0 = time.perf_counter()
-  updated, history = mae_training.online_update(
-      model, update_ds, replay, steps=o.steps, replay_fraction=o.replay_fraction,
-      learning_rate=None, seed=exp.seed + 5,  # experiment.network.online_learning_rate
-      log_every=max(1, min(100, o.steps)))
-  update_s = time.perf_counter() - t0
-  after = mae.evaluate(updated, test_ds)
-  ctrl_after, _, _ = closed_loop_ctrl(updated, body, degraded, nominal, exp.ctrl,
-                                      seed=exp.seed + 4, controller=cfg.controller,
-                                      backend=backend)
-  mae.save_mae(run.file("checkpoint_online"), updated)
-  run.write_csv("online_curve.csv", history)
-  plotting.save_figure(online_figure(history), run.file("online_curve.png"))
-  pick = ("est_mean_deg", "est_p95_deg", "h_l_mean_mm", "h_l_p95_mm", "h_f_mean_N")
-  keep_ctrl = ("theta_err_mean_deg", "theta_err_median_deg", "theta_err_max_deg",
-               "torque_residual_mean_rel", "settled_tension_min_n", "settled_slack_fraction")
-  return {"elastic_degradation": o.elastic_degradation, "n_update_samples": len(update_ds),
-          "n_test_samples": len(test_ds), "steps": o.steps, "update_s": update_s,
-          "before": {k: before[k] for k in pick}, "after": {k: after[k] for k in pick},
-          "ctrl_before": {k: ctrl_before[k] for k in keep_ctrl},
-          "ctrl_after": {k: ctrl_after[k] for k in keep_ctrl},
-          # Forgetting: the updated MAE on the nominal arm's test rollouts.
-          "nominal_test_before": {k: nominal_before[k] for k in pick},
-          "nominal_test_after": {k: v for k, v in mae.evaluate(updated, nominal_test).items()
-                                 if k in pick}}
