@@ -300,11 +300,9 @@ def test_mae_with_an_elastic_correction_applies_it_to_every_relation(trained, st
                              np.asarray(mae.h_l(model)(th, f) + a(f)), atol=1e-6)
   np.testing.assert_allclose(np.asarray(mae.est(updated, f, l)),
                              np.asarray(mae.est(model, f, l - a(f))), atol=1e-6)
-  f_fixed = jnp.zeros_like(f)  # h_f: f is not given, the passes start from 0
-  for _ in range(mae.ELASTIC_PASSES):
-    f_fixed = mae.h_f(model)(th, l - a(f_fixed))
-  np.testing.assert_allclose(np.asarray(mae.h_f(updated)(th, l)), np.asarray(f_fixed),
-                             rtol=1e-5, atol=1e-3)
+  f0 = mae.h_f(model)(th, l)  # h_f: the network's f̂₀ of l stands in for f inside a
+  np.testing.assert_allclose(np.asarray(mae.h_f(updated)(th, l)),
+                             np.asarray(mae.h_f(model)(th, l - a(f0))), rtol=1e-5, atol=1e-3)
   assert mae.evaluate(updated, te)["h_l_mean_mm"] < mae.evaluate(model, te)["h_l_mean_mm"]
 
 

@@ -90,7 +90,7 @@ def test_metrics_are_measured(mae_run, body):
     err = np.rad2deg(np.abs(f["theta"] - f["theta_ref"])).mean(axis=1)
   assert err.mean() == pytest.approx(c["theta_err_mean_deg"], rel=1e-5)
   o = m["online"]
-  assert o["elastic_degradation"] == 0.2 and o["method"] == "elastic"
+  assert o["elastic_degradation"] == 0.8 and o["method"] == "elastic"
   assert o["ctrl_nominal_deg"] == c["theta_err_mean_deg"]
   assert set(o["changes"]) == {"uniform", "single_muscle"}
   for ch in o["changes"].values():

@@ -44,7 +44,7 @@ ctrl:
 online:                # the arm changes, the MAE is updated from the changed arm's rollouts
   enabled: true
   methods: [elastic, full]  # the first is the update; the others are measured beside it
-  elastic_degradation: 0.2  # change 1: every elastic element loses 20 % of its stiffness
+  elastic_degradation: 0.8  # change 1: every elastic element loses 80 % of its stiffness (docs/mae.md: the least loss at which CTRL errs 1.5× the nominal arm)
   fault_muscle: biceps      # change 2: this muscle's element alone ... (null: no change 2)
   fault_softening: 0.4      # ... loses 40 %
   n_scenarios: 96      # rollouts of each changed arm: half update, half test

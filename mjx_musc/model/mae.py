@@ -270,8 +270,7 @@ class MAEModel:
     elastic: a change of the elastic elements learnt online
       (:class:`~mjx_musc.model.elastic.ElasticCorrection` ``a(f)``; ``None``: the body the
       network was trained on). :func:`predict` then feeds the network ``l − a(f)`` and
-      returns ``l̂ + a(f)``: ``h_l(θ, f) + a(f)``, ``h_θ(f, l − a(f))``, ``h_f`` by a
-      fixed-point iteration on ``f``.
+      returns ``l̂ + a(f)``: ``h_l(θ, f) + a(f)``, ``h_θ(f, l − a(f))``, ``h_f(θ, l − a(f̂₀))``.
   """
 
   params: Any
@@ -341,25 +340,22 @@ def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Seq
   return nz.denormalize(*y)
 
 
-#: Passes of the fixed point ``f ← h_f(θ, l − a(f))`` when an elastic correction is on and
-#: ``f`` is predicted (each pass one forward of the network; where ``f`` is given the first
-#: pass is already exact and the others repeat it).
-ELASTIC_PASSES = 3
-
-
 def _predict_elastic(model: MAEModel, theta: Array, f: Array, l: Array,
                      mask: Array | Sequence[int]) -> tuple[Array, Array, Array]:
-  """:func:`predict` of an MAE with an elastic correction ``a`` (:attr:`MAEModel.elastic`)."""
+  """:func:`predict` of an MAE with an elastic correction ``a`` (:attr:`MAEModel.elastic`):
+  the network sees ``l − a(f)`` and its ``l̂`` gets ``+ a(f)``. Where ``f`` is predicted
+  (``h_f``) the network's own ``f̂₀`` of ``l`` stands in for ``f`` inside ``a`` (one pass:
+  iterating ``f ← h_f(θ, l − a(f))`` diverges once ``|a'(f)·∂f/∂l| > 1``, and Newton's
+  method on the learnt relation did not converge either; docs/mae.md)."""
   base, a = model.replace(elastic=None), model.elastic
-  mask = jnp.asarray(mask)
   f = jnp.asarray(f, jnp.float32)
   l = jnp.asarray(l, jnp.float32)
+  mask = jnp.asarray(mask)
   f_given = mask[..., 1:2] > 0.5
-  f_used = f
-  for _ in range(ELASTIC_PASSES):
-    theta_hat, f_hat, l_hat = predict(base, theta, f, l - a(f_used), mask)
-    f_used = jnp.where(f_given, f, f_hat)
-  return theta_hat, f_hat, l_hat + a(f_used)
+  _, f0, _ = predict(base, theta, f, l, mask)
+  f_in = jnp.where(f_given, f, f0)
+  theta_hat, f_hat, l_hat = predict(base, theta, f, l - a(f_in), mask)
+  return theta_hat, f_hat, l_hat + a(jnp.where(f_given, f, f_hat))
 
 
 def h_l(model: MAEModel) -> Callable[[Array, Array], Array]:

@@ -73,7 +73,7 @@ class MAEOnlineConfig:
 
   enabled: bool = True
   methods: list[str] = dataclasses.field(default_factory=lambda: ["elastic", "full"])
-  elastic_degradation: float = 0.2
+  elastic_degradation: float = 0.8
   fault_muscle: str | None = "biceps"
   fault_softening: float = 0.4
   n_scenarios: int = 96
