@@ -91,7 +91,8 @@ def test_metrics_are_measured(mae_run, body):
   assert err.mean() == pytest.approx(c["theta_err_mean_deg"], rel=1e-5)
   o = m["online"]
   assert o["elastic_degradation"] == 0.8 and o["method"] == "elastic"
-  assert o["ctrl_nominal_deg"] == c["theta_err_mean_deg"]
+  assert np.isfinite(o["ctrl_nominal_deg"]) and o["ctrl_degraded_target_deg"] == pytest.approx(
+      o["ctrl_nominal_deg"] + 0.3 * (o["ctrl_degraded_before_deg"] - o["ctrl_nominal_deg"]))
   assert set(o["changes"]) == {"uniform", "single_muscle"}
   for ch in o["changes"].values():
     assert [p["n_rollouts"] for p in ch["curve"]] == [1, 2]
@@ -144,3 +145,15 @@ def test_cli_rejects_unknown_mae_key():
                        capture_output=True, text=True, env=env(), timeout=300)
   assert out.returncode == 2
   assert "experiment.network.epoch: unknown key; did you mean 'epochs'" in out.stderr
+
+
+def test_gap_closed_known_answers():
+  from mjx_musc.runners.mae_online import gap_closed
+  g = gap_closed(np.array([1.0, 1.0, 1.0]), np.array([3.0, 3.0, 3.0]), np.array([2.0, 2.0, 2.0]))
+  assert g == {"fraction": 0.5, "ci95_lo": 0.5, "ci95_hi": 0.5}
+  rng = np.random.default_rng(0)
+  nominal, before = rng.uniform(0.5, 1.0, 100), rng.uniform(1.5, 2.5, 100)
+  g = gap_closed(nominal, before, nominal + 0.3 * (before - nominal))
+  assert g["fraction"] == pytest.approx(0.7)
+  assert g["ci95_lo"] == pytest.approx(0.7) and g["ci95_hi"] == pytest.approx(0.7)
+  assert gap_closed(before, nominal, nominal)["fraction"] is None  # no gap opened

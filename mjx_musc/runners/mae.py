@@ -334,8 +334,7 @@ def run_mae(cfg: MAERunConfig | Mapping[str, Any], *,
                           ) as st:
         on = metrics["online"] = online_stage(
             run, body, model, o, data=exp.data, ctrl_cfg=exp.ctrl, params=params,
-            nominal=nominal, replay=train_ds, nominal_test=test_ds,
-            ctrl_nominal_deg=summary["theta_err_mean_deg"], seed=exp.seed,
+            nominal=nominal, replay=train_ds, nominal_test=test_ds, seed=exp.seed,
             controller=cfg.controller, progress=progress, backend=backend)
         st.note = (f"every element {o.elastic_degradation:.0%} softer: CTRL "
                    f"{on['ctrl_degraded_before_deg']:.2f}° → {on['ctrl_degraded_after_deg']:.2f}° "

@@ -268,10 +268,11 @@ def _measure(model: mae.MAEModel, body: Body, changed: SimParams, truth: SimPara
              nominal_test: datasets.Dataset, *, seed: int, controller: ControllerConfig,
              backend: str) -> dict[str, Any]:
   """Everything measured of one MAE on one changed arm (module docstring)."""
-  summary, _, arrays = closed_loop_ctrl(model, body, changed, nominal, ctrl_cfg, seed=seed,
-                                        controller=controller, backend=backend)
+  summary, rows, arrays = closed_loop_ctrl(model, body, changed, nominal, ctrl_cfg, seed=seed,
+                                           controller=controller, backend=backend)
   ev, ev_nominal = mae.evaluate(model, test), mae.evaluate(model, nominal_test)
-  return {"ctrl_deg": summary["theta_err_mean_deg"],
+  return {"per_target_deg": np.asarray([r["theta_err_mean_deg"] for r in rows]),
+          "ctrl_deg": summary["theta_err_mean_deg"],
           "ctrl_median_deg": summary["theta_err_median_deg"],
           "ctrl_p90_deg": summary["theta_err_p90_deg"],
           "settled_slack_fraction": summary["settled_slack_fraction"],
@@ -279,6 +280,33 @@ def _measure(model: mae.MAEModel, body: Body, changed: SimParams, truth: SimPara
           "est_deg": ev["est_mean_deg"], "h_l_mm": ev["h_l_mean_mm"], "h_f_n": ev["h_f_mean_N"],
           "est_nominal_deg": ev_nominal["est_mean_deg"],
           "h_l_nominal_mm": ev_nominal["h_l_mean_mm"]}
+
+
+def gap_closed(nominal: np.ndarray, before: np.ndarray, after: np.ndarray, *,
+               n_resamples: int = 2000, seed: int = 0) -> dict[str, float | None]:
+  """Share of the CTRL gap to the nominal arm that an update closes,
+  ``(mean before − mean after) / (mean before − mean nominal)``, with a bootstrap 95 % CI
+  over targets (the three on the same targets, resampled together); ``None`` where the
+  change opened no gap."""
+  gap = float(before.mean() - nominal.mean())
+  if gap <= 0:
+    return {"fraction": None, "ci95_lo": None, "ci95_hi": None}
+  idx = np.random.default_rng(seed).integers(0, before.size, (n_resamples, before.size))
+  num = before[idx].mean(1) - after[idx].mean(1)
+  den = before[idx].mean(1) - nominal[idx].mean(1)
+  ok = den > 0
+  lo, hi = np.percentile(num[ok] / den[ok], [2.5, 97.5])
+  return {"fraction": float((before.mean() - after.mean()) / gap), "ci95_lo": float(lo),
+          "ci95_hi": float(hi)}
+
+
+def _csv_row(change: str, method: str, point: Mapping[str, Any]) -> dict[str, Any]:
+  """One row of ``online_curve.csv`` (the same columns for every row)."""
+  gap = point.get("gap_closed") or {}
+  return {"change": change, "method": method,
+          **{k: v for k, v in point.items() if k != "gap_closed"},
+          "gap_closed_fraction": gap.get("fraction"), "gap_closed_ci95_lo": gap.get("ci95_lo"),
+          "gap_closed_ci95_hi": gap.get("ci95_hi")}
 
 
 def update_mae(model: mae.MAEModel, method: str, new: datasets.Dataset,
@@ -298,7 +326,7 @@ def update_mae(model: mae.MAEModel, method: str, new: datasets.Dataset,
 def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfig, *,
                  data: MAEDataConfig, ctrl_cfg: MAECtrlConfig, params: SimParams,
                  nominal: SimParams, replay: datasets.Dataset, nominal_test: datasets.Dataset,
-                 ctrl_nominal_deg: float, seed: int, controller: ControllerConfig,
+                 seed: int, controller: ControllerConfig,
                  progress: Progress, backend: str) -> dict[str, Any]:
   """The online stage (module docstring); its ``metrics.json`` part.
 
@@ -307,6 +335,9 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
   ``online_curve.png`` and ``checkpoint_online/`` (the headline method on every element's
   change, all the update rollouts).
 
+  The closed-loop targets are drawn with ``seed + 4`` for the nominal arm, every changed arm
+  and every update alike (the ``ctrl`` stage's own targets use ``seed + 2``).
+
   Returns:
     ``online``: per change (``changes.<key>``) the rows above, the exact floor, the gap
     closed; at the top the uniform change's headline numbers (``ctrl_nominal_deg``,
@@ -314,6 +345,12 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
     ``est_nominal_after_deg``, ``curve``).
   """
   head = o.methods[0]
+  # The nominal arm's CTRL error on the same targets as every changed arm's (paired).
+  ctrl_nominal, _nominal_rows, _ = closed_loop_ctrl(
+      model, body, params, nominal, ctrl_cfg, seed=seed + 4, controller=controller,
+      backend=backend)
+  ctrl_nominal_deg = ctrl_nominal["theta_err_mean_deg"]
+  nominal_targets = np.asarray([r["theta_err_mean_deg"] for r in _nominal_rows])
   out: dict[str, Any] = {"methods": list(o.methods), "ctrl_nominal_deg": ctrl_nominal_deg,
                          "n_update_rollouts": list(o.curve), "changes": {}}
   rows: list[dict[str, Any]] = []
@@ -336,16 +373,18 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
     floor, _, _ = closed_loop_ctrl(exact, body, changed, nominal, ctrl_cfg, seed=seed + 4,
                                    controller=controller, backend=backend)
     before = measure(model)
-    rows.append({"change": change.key, "method": "none", "n_rollouts": 0, "n_samples": 0,
-                 **before})
+    per_target = {"before": before.pop("per_target_deg")}
+    rows.append(_csv_row(change.key, "none", {"n_rollouts": 0, "n_samples": 0, **before}))
     ids = np.unique(update_ds.scenario)
     curve, beside = [], {}
     for n in o.curve:
       sub = update_ds.subset(np.isin(update_ds.scenario, ids[:n]))
       updated, info = update_mae(model, head, sub, replay, o, seed=seed + 5)
       point = {"n_rollouts": int(n), "n_samples": len(sub), **measure(updated)}
+      per_target[n] = point.pop("per_target_deg")
+      point["gap_closed"] = gap_closed(nominal_targets, per_target["before"], per_target[n])
       curve.append(point)
-      rows.append({"change": change.key, "method": head, **point})
+      rows.append(_csv_row(change.key, head, point))
       progress.say(f"      {head}, {n} rollouts: CTRL {point['ctrl_deg']:.2f}°, EST "
                    f"{point['est_deg']:.2f}° (nominal arm {point['est_nominal_deg']:.2f}°)")
     if change.key == "uniform":
@@ -353,7 +392,9 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
     for method in o.methods[1:]:
       other, _ = update_mae(model, method, sub, replay, o, seed=seed + 5)
       beside[method] = {"n_rollouts": int(o.curve[-1]), "n_samples": len(sub), **measure(other)}
-      rows.append({"change": change.key, "method": method, **beside[method]})
+      beside[method]["gap_closed"] = gap_closed(nominal_targets, per_target["before"],
+                                                beside[method].pop("per_target_deg"))
+      rows.append(_csv_row(change.key, method, beside[method]))
       progress.say(f"      {method}, {o.curve[-1]} rollouts: CTRL "
                    f"{beside[method]['ctrl_deg']:.2f}°")
     after = curve[-1]
@@ -365,6 +406,7 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
         "ctrl_before_over_nominal": before["ctrl_deg"] / ctrl_nominal_deg,
         "gap_closed_fraction": ((before["ctrl_deg"] - after["ctrl_deg"]) / gap if gap > 0
                                 else None),
+        "gap_closed": after["gap_closed"],
         "before": before, "curve": curve, "other_methods": beside}
   u = out["changes"]["uniform"]
   out.update({"method": head, "elastic_degradation": o.elastic_degradation,
