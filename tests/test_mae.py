@@ -270,7 +270,7 @@ def test_elastic_update_on_a_linear_body_lowers_ctrl_error_on_the_degraded_eleme
   rng = np.random.default_rng(1)
   theta = rng.uniform(-1.0, 1.0, (400, 3)).astype(np.float32)
   f = rng.uniform(10.0, 200.0, (400, 6)).astype(np.float32)
-  corr, info = elastic.fit_elastic_correction(model_hl, theta, f, body_hl(theta, f))
+  corr, info = elastic.fit_elastic_correction(f, body_hl(theta, f) - model_hl(theta, f))
   assert info["residual_rms_after_mm"][2] < 0.02 * info["residual_rms_before_mm"][2]
   # CTRL on the linear body: f_ref balancing a torque at each target (G = A), l_ref = h_l.
   targets = rng.uniform(-1.0, 1.0, (32, 3)).astype(np.float32)

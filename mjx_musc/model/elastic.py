@@ -14,7 +14,7 @@ do not change (``∂a/∂θ = 0``). :class:`ElasticCorrection` is ``a``: piecewi
 ``f_i`` between shared tension knots, extrapolated linearly beyond the end knots; an MAE
 carrying one (:attr:`mjx_musc.model.mae.MAEModel.elastic`) applies it to all three
 derived functions (``h_l``, EST ``h_θ``, ``h_f``). Fitting it to data of the changed arm
-is :func:`fit_elastic_correction` for any body model's ``h_l``
+is :func:`fit_elastic_correction` on any body model's ``h_l`` residual
 (:func:`mjx_musc.model.mae_training.fit_elastic_correction` for an MAE).
 
 Symbols: ``a`` (:attr:`ElasticCorrection.offsets` at :attr:`ElasticCorrection.knots`),
@@ -23,7 +23,6 @@ Symbols: ``a`` (:attr:`ElasticCorrection.offsets` at :attr:`ElasticCorrection.kn
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import jax
@@ -79,10 +78,9 @@ def hat_basis(f: np.ndarray, knots: np.ndarray) -> np.ndarray:
   return basis
 
 
-def fit_elastic_correction(h_l: Callable[[Array, Array], Array], theta: np.ndarray,
-                           f: np.ndarray, l: np.ndarray, *, knot_spacing: float = 10.0,
-                           smoothness: float = 1e-2, ridge: float = 1e-4, batch: int = 8192
-                           ) -> tuple[ElasticCorrection, dict[str, Any]]:
+def fit_elastic_correction(f: np.ndarray, residual: np.ndarray, *, knot_spacing: float = 10.0,
+                           f_max: float | None = None, smoothness: float = 1e-2,
+                           ridge: float = 1e-4) -> tuple[ElasticCorrection, dict[str, Any]]:
   """``a(f)`` that best explains samples of the changed arm on top of a body model's ``h_l``.
 
   Per muscle ``i``, with the residual ``r = l − h_l(θ, f)`` of the ``N`` samples (lengths in
@@ -92,50 +90,52 @@ def fit_elastic_correction(h_l: Callable[[Array, Array], Array], theta: np.ndarr
 
   ``B`` the piecewise-linear hat basis (:func:`hat_basis`), ``D₂`` second differences across
   knots (where the data hold no tension the correction continues the neighbouring slope),
-  solved in closed form (``K × K`` per muscle). Knots every ``knot_spacing`` N from 0 to the
-  largest tension of the samples (at least two).
+  solved in closed form (``K × K`` per muscle). Knots every ``knot_spacing`` N from 0 to
+  ``f_max`` (default: the largest tension of the samples); a fixed ``f_max`` (e.g. the
+  motors' tension limit) gives every fit the same ``K``, hence one compiled program for
+  every corrected model.
 
   Args:
-    h_l: the body model's ``h_l(θ, f) → l`` (leading axes batched), without correction.
-    theta: ``(N, n_joints)`` joint angles, rad.
     f: ``(N, n)`` tensions (what the load cells read), N.
-    l: ``(N, n)`` muscle lengths, m.
+    residual: ``(N, n)`` ``l − h_l(θ, f)`` of the body model being corrected, m.
     knot_spacing: N between knots.
+    f_max: the last knot, N.
     smoothness: weight of the second differences (mm², per the formula).
     ridge: weight of ``‖w‖²`` (keeps knots with neither data nor neighbours at 0).
-    batch: samples per call of ``h_l``.
 
   Returns:
     ``(a, info)``: ``info`` has ``knots`` (N), ``offsets_mm`` ``(n, K)`` and per muscle
     ``residual_rms_before_mm`` / ``residual_rms_after_mm`` on the samples.
 
   Raises:
-    ConfigError: no samples, non-positive ``knot_spacing``, negative weights.
+    ConfigError: no samples, mismatched shapes, non-positive ``knot_spacing``, negative
+      weights.
   """
-  theta, f, l = (np.asarray(a, np.float32) for a in (theta, f, l))
-  if f.ndim != 2 or len(f) == 0:
-    raise ConfigError(f"fit_elastic_correction: no samples (f has shape {f.shape})")
+  f = np.asarray(f, np.float64)
+  r_mm = 1e3 * np.asarray(residual, np.float64)
+  if f.ndim != 2 or len(f) == 0 or r_mm.shape != f.shape:
+    raise ConfigError(f"fit_elastic_correction: no samples or mismatched shapes (f "
+                      f"{f.shape}, residual {r_mm.shape})")
   if not knot_spacing > 0:
     raise ConfigError(f"fit_elastic_correction: knot_spacing must be > 0, got {knot_spacing}")
   if smoothness < 0 or ridge < 0:
     raise ConfigError(f"fit_elastic_correction: smoothness and ridge must be >= 0, got "
                       f"{smoothness}, {ridge}")
-  hl = jax.jit(h_l)
-  pred = np.concatenate([np.asarray(hl(jnp.asarray(theta[i:i + batch]),
-                                       jnp.asarray(f[i:i + batch])))
-                         for i in range(0, len(f), batch)])
-  r_mm = 1e3 * (l - pred).astype(np.float64)  # (N, n)
-  knots = np.arange(0.0, max(float(np.max(f)), knot_spacing) + knot_spacing, knot_spacing)
+  top = max(float(np.max(f)) if f_max is None else float(f_max), knot_spacing)
+  knots = np.arange(0.0, top + 0.5 * knot_spacing, knot_spacing)
+  if knots[-1] < top:
+    knots = np.append(knots, knots[-1] + knot_spacing)
   k = knots.size
   d2 = np.diff(np.eye(k), 2, axis=0)
   reg = smoothness * d2.T @ d2 + ridge * np.eye(k)
   offsets_mm = np.zeros((f.shape[1], k))
+  after_mm = np.empty_like(r_mm)
   for i in range(f.shape[1]):
     b = hat_basis(f[:, i], knots)
     offsets_mm[i] = np.linalg.solve(b.T @ b / len(f) + reg, b.T @ r_mm[:, i] / len(f))
+    after_mm[:, i] = r_mm[:, i] - b @ offsets_mm[i]
   a = ElasticCorrection(knots=jnp.asarray(knots, jnp.float32),
                         offsets=jnp.asarray(1e-3 * offsets_mm, jnp.float32))
-  after_mm = r_mm - 1e3 * np.asarray(a(jnp.asarray(f)), np.float64)
   info = {"knots": knots.tolist(), "offsets_mm": offsets_mm.tolist(),
           "residual_rms_before_mm": np.sqrt(np.mean(r_mm ** 2, axis=0)).tolist(),
           "residual_rms_after_mm": np.sqrt(np.mean(after_mm ** 2, axis=0)).tolist()}

@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from mjx_musc import batching
 from mjx_musc.errors import ConfigError
 from mjx_musc.schema import check_positive
 from mjx_musc.model import mae
@@ -383,15 +384,28 @@ def history_columns(history: Sequence[Mapping[str, float]]) -> list[str]:
 
 
 
+@jax.jit
+def _h_l_rows(model: MAEModel, theta: Array, f: Array) -> Array:
+  """``h_l`` of a batch, the model traced (one program for every MAE of one config)."""
+  return mae.h_l(model)(theta, f)
+
+
 def fit_elastic_correction(model: MAEModel, new_data: Dataset, *, knot_spacing: float = 10.0,
-                           smoothness: float = 1e-2, ridge: float = 1e-4
+                           f_max: float | None = None, smoothness: float = 1e-2,
+                           ridge: float = 1e-4, batch: int = 1024
                            ) -> tuple[MAEModel, dict[str, Any]]:
   """The online update of the elastic elements: ``a(f)``
   (:func:`mjx_musc.model.elastic.fit_elastic_correction`) fitted to samples of the changed
-  arm on top of the MAE's own ``h_l``, the network unchanged.
+  arm on the residual of the MAE's own ``h_l``, the network unchanged.
 
   Replaying the old data is not needed: the network is not touched, so nothing of it is
   forgotten, and the moment arms ``∂h_l/∂θ`` stay the network's.
+
+  Args:
+    model: the MAE (a correction it carries is replaced).
+    new_data: samples of the changed arm.
+    knot_spacing, f_max, smoothness, ridge: of the fit.
+    batch: samples per call of ``h_l`` (a fixed shape: one compiled program).
 
   Returns:
     ``(updated model, info)`` (``info`` as :func:`mjx_musc.model.elastic.fit_elastic_correction`).
@@ -403,7 +417,10 @@ def fit_elastic_correction(model: MAEModel, new_data: Dataset, *, knot_spacing: 
                        "fit_elastic_correction: new_data")
   if len(new_data) == 0:
     raise ConfigError("fit_elastic_correction: new_data is empty")
-  a, info = fit_elastic(mae.h_l(model.replace(elastic=None)), new_data.theta, new_data.f,
-                        new_data.l, knot_spacing=knot_spacing, smoothness=smoothness,
-                        ridge=ridge)
+  base = model.replace(elastic=None)
+  fn = lambda th, ff: _h_l_rows(base, th, ff)
+  pred = batching.map_chunks(fn, np.asarray(new_data.theta, np.float32),
+                             np.asarray(new_data.f, np.float32), chunk=batch, host=True)
+  a, info = fit_elastic(new_data.f, np.asarray(new_data.l) - pred, knot_spacing=knot_spacing,
+                        f_max=f_max, smoothness=smoothness, ridge=ridge)
   return model.replace(elastic=a), info

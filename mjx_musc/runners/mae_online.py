@@ -43,6 +43,8 @@ from mjx_musc.sim import human, simulate
 from mjx_musc.sim.body import Body
 from mjx_musc.sim.params import ControllerConfig, SimParams
 
+Array = jax.Array
+
 @dataclasses.dataclass
 class MAECtrlConfig:
   """Closed-loop check of CTRL (:func:`mjx_musc.model.body_model.ctrl` through the MAE).
@@ -245,17 +247,25 @@ def _with_scale(p: SimParams, scale: np.ndarray) -> SimParams:
   return p.replace(muscle=p.muscle.replace(stiffness_scale=jnp.asarray(scale, jnp.float32)))
 
 
+@jax.jit
+def _lengths_and_moment_arms(model: mae.MAEModel, body: Body, truth: SimParams, theta: Array,
+                             f: Array) -> tuple[Array, Array, Array, Array]:
+  """``h_l`` and ``G`` of the MAE and of ``truth``'s exact static relation at ``(θ, f)``
+  ``(P, ·)`` (the models traced: one program per MAE structure)."""
+  h, h_true = mae.h_l(model), body_model.analytic_h_l(body, truth)
+  jac = lambda fn: jax.vmap(lambda t, ff: body_model.muscle_jacobian(fn, t, ff))(theta, f)
+  return h(theta, f), h_true(theta, f), jac(h), jac(h_true)
+
+
 def ctrl_point_errors(model: mae.MAEModel, body: Body, truth: SimParams,
                       arrays: Mapping[str, np.ndarray]) -> dict[str, float]:
   """``h_l``'s and ``G``'s errors at CTRL's own ``(θ_ref, f_ref)`` against the exact static
   relation of ``truth`` (``l = L(θ) − g⁻¹(f)`` with its elastic elements): mean over
   targets and muscles of ``|h_l − l|`` in mm, and mean over targets of
   ``‖G − G_true‖_F / ‖G_true‖_F``."""
-  theta, f = jnp.asarray(arrays["theta_ref"]), jnp.asarray(arrays["f_ref"])
-  h, h_true = mae.h_l(model), body_model.analytic_h_l(body, truth)
-  hl_err = np.abs(np.asarray(h(theta, f)) - np.asarray(h_true(theta, f)))
-  g = np.asarray(jax.vmap(lambda t, ff: body_model.muscle_jacobian(h, t, ff))(theta, f))
-  g_true = np.asarray(jax.vmap(lambda t, ff: body_model.muscle_jacobian(h_true, t, ff))(theta, f))
+  l, l_true, g, g_true = (np.asarray(x) for x in _lengths_and_moment_arms(
+      model, body, truth, jnp.asarray(arrays["theta_ref"]), jnp.asarray(arrays["f_ref"])))
+  hl_err = np.abs(l - l_true)
   rel = np.linalg.norm(g - g_true, axis=(1, 2)) / np.linalg.norm(g_true, axis=(1, 2))
   return {"h_l_at_ctrl_mm": float(1e3 * hl_err.mean()),
           "h_l_at_ctrl_p90_mm": float(1e3 * np.percentile(hl_err, 90)),
@@ -310,13 +320,14 @@ def _csv_row(change: str, method: str, point: Mapping[str, Any]) -> dict[str, An
 
 
 def update_mae(model: mae.MAEModel, method: str, new: datasets.Dataset,
-               replay: datasets.Dataset, o: MAEOnlineConfig, *, seed: int
+               replay: datasets.Dataset, o: MAEOnlineConfig, *, seed: int, f_max: float
                ) -> tuple[mae.MAEModel, dict[str, Any]]:
   """One online update of ``model`` from ``new`` samples of the changed arm (``method`` of
-  :data:`~mjx_musc.model.mae_training.ONLINE_METHODS`); ``(updated, info)``."""
+  :data:`~mjx_musc.model.mae_training.ONLINE_METHODS`; ``f_max``: the last knot of ``a(f)``,
+  the motors' tension limit, so every correction has the same shape); ``(updated, info)``."""
   if method == "elastic":
     return mae_training.fit_elastic_correction(model, new, knot_spacing=o.knot_spacing,
-                                               smoothness=o.smoothness)
+                                               f_max=f_max, smoothness=o.smoothness)
   updated, history = mae_training.online_update(
       model, new, replay, steps=o.steps, replay_fraction=o.replay_fraction,
       learning_rate=None, seed=seed, log_every=max(1, min(100, o.steps)))
@@ -345,6 +356,7 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
     ``est_nominal_after_deg``, ``curve``).
   """
   head = o.methods[0]
+  f_max = float(np.max(np.asarray(params.muscle.motor_tension_limit)))
   # The nominal arm's CTRL error on the same targets as every changed arm's (paired).
   ctrl_nominal, _nominal_rows, _ = closed_loop_ctrl(
       model, body, params, nominal, ctrl_cfg, seed=seed + 4, controller=controller,
@@ -379,7 +391,7 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
     curve, beside = [], {}
     for n in o.curve:
       sub = update_ds.subset(np.isin(update_ds.scenario, ids[:n]))
-      updated, info = update_mae(model, head, sub, replay, o, seed=seed + 5)
+      updated, info = update_mae(model, head, sub, replay, o, seed=seed + 5, f_max=f_max)
       point = {"n_rollouts": int(n), "n_samples": len(sub), **measure(updated)}
       per_target[n] = point.pop("per_target_deg")
       point["gap_closed"] = gap_closed(nominal_targets, per_target["before"], per_target[n])
@@ -390,7 +402,7 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
     if change.key == "uniform":
       mae.save_mae(run.file("checkpoint_online"), updated)
     for method in o.methods[1:]:
-      other, _ = update_mae(model, method, sub, replay, o, seed=seed + 5)
+      other, _ = update_mae(model, method, sub, replay, o, seed=seed + 5, f_max=f_max)
       beside[method] = {"n_rollouts": int(o.curve[-1]), "n_samples": len(sub), **measure(other)}
       beside[method]["gap_closed"] = gap_closed(nominal_targets, per_target["before"],
                                                 beside[method].pop("per_target_deg"))
