@@ -1,0 +1,2 @@
+- experiment=mae
+- run.dir=/tmp/mae_online_run
