@@ -12,7 +12,7 @@ Range checks are functions, one style everywhere: ``validate_<kind>(cfg)`` of a 
 config (in its runner module) calls ``check_<group>(cfg.<group>, where)`` of each group
 (beside the group's dataclass) and the cross-group checks; all raise
 :class:`~mjx_musc.errors.ConfigError` naming the full dotted key, with the helpers
-:func:`check_positive`, :func:`check_nonneg`, :func:`check_pair` and :func:`check_vector`.
+:func:`check_positive`, :func:`check_nonneg`, :func:`check_count`, :func:`check_pair` and :func:`check_vector`.
 """
 
 from __future__ import annotations
@@ -208,6 +208,13 @@ def check_positive(where: str, value: float) -> None:
   """``value > 0``, else a :class:`ConfigError` naming ``where``."""
   if not value > 0:
     raise ConfigError(f"{where} must be > 0, got {value}")
+
+
+def check_count(where: str, value: float, upper: int, upper_name: str) -> None:
+  """``value`` an integer in ``[1, upper]``, else a :class:`ConfigError` naming ``where`` and
+  the bound (``upper_name=upper``)."""
+  if int(value) != value or not 1 <= value <= upper:
+    raise ConfigError(f"{where} must be an integer in [1, {upper_name}={upper}], got {value}")
 
 
 def check_nonneg(where: str, value: float) -> None:

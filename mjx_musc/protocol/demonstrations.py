@@ -31,7 +31,7 @@ from mjx_musc.model.body_model import BodyModel
 from mjx_musc.protocol import compensation, teaching
 from mjx_musc.sim import human, rollouts, simulate
 from mjx_musc.sim.body import Body
-from mjx_musc.schema import check_nonneg
+from mjx_musc.schema import check_count, check_nonneg
 from mjx_musc.sim.params import SimParams
 
 
@@ -69,9 +69,7 @@ def check_demonstrations(d: DemonstrationsConfig, where: str, n_teachings: int) 
   """Range checks of the multi-demonstration stage (when enabled)."""
   if not d.enabled:
     return
-  if int(d.n_corrections) != d.n_corrections or not 1 <= d.n_corrections <= n_teachings:
-    raise ConfigError(f"{where}.n_corrections must be an integer in [1, "
-                      f"n_teachings={n_teachings}], got {d.n_corrections}")
+  check_count(f"{where}.n_corrections", d.n_corrections, n_teachings, "n_teachings")
   if (not d.counts or any(int(c) != c or c < 1 for c in d.counts)
       or list(d.counts) != sorted(set(d.counts))):
     raise ConfigError(f"{where}.counts must be increasing positive "

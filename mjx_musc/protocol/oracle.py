@@ -50,7 +50,7 @@ from mjx_musc.protocol import compensation, teaching
 from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
-from mjx_musc.schema import check_positive
+from mjx_musc.schema import check_count, check_positive
 from mjx_musc.sim.params import SimParams
 
 
@@ -79,9 +79,7 @@ def check_oracle(o: OracleConfig, where: str, n_teachings: int) -> None:
   """Range checks of the ORACLE (when enabled), ``n_teachings``: the run's."""
   if not o.enabled:
     return
-  if int(o.n_teachings) != o.n_teachings or not 1 <= o.n_teachings <= n_teachings:
-    raise ConfigError(f"{where}.n_teachings must be an integer in [1, "
-                      f"n_teachings={n_teachings}], got {o.n_teachings}")
+  check_count(f"{where}.n_teachings", o.n_teachings, n_teachings, "n_teachings")
   check_positive(f"{where}.steps", o.steps)
   check_positive(f"{where}.learning_rate_mm", o.learning_rate_mm)
   check_positive(f"{where}.batch_size", o.batch_size)

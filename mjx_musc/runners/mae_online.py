@@ -358,11 +358,11 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
   head = o.methods[0]
   f_max = float(np.max(np.asarray(params.muscle.motor_tension_limit)))
   # The nominal arm's CTRL error on the same targets as every changed arm's (paired).
-  ctrl_nominal, _nominal_rows, _ = closed_loop_ctrl(
+  ctrl_nominal, nominal_rows, _ = closed_loop_ctrl(
       model, body, params, nominal, ctrl_cfg, seed=seed + 4, controller=controller,
       backend=backend)
   ctrl_nominal_deg = ctrl_nominal["theta_err_mean_deg"]
-  nominal_targets = np.asarray([r["theta_err_mean_deg"] for r in _nominal_rows])
+  nominal_targets = np.asarray([r["theta_err_mean_deg"] for r in nominal_rows])
   out: dict[str, Any] = {"methods": list(o.methods), "ctrl_nominal_deg": ctrl_nominal_deg,
                          "n_update_rollouts": list(o.curve), "changes": {}}
   rows: list[dict[str, Any]] = []
@@ -391,7 +391,7 @@ def online_stage(run: RunDir, body: Body, model: mae.MAEModel, o: MAEOnlineConfi
     curve, beside = [], {}
     for n in o.curve:
       sub = update_ds.subset(np.isin(update_ds.scenario, ids[:n]))
-      updated, info = update_mae(model, head, sub, replay, o, seed=seed + 5, f_max=f_max)
+      updated, _ = update_mae(model, head, sub, replay, o, seed=seed + 5, f_max=f_max)
       point = {"n_rollouts": int(n), "n_samples": len(sub), **measure(updated)}
       per_target[n] = point.pop("per_target_deg")
       point["gap_closed"] = gap_closed(nominal_targets, per_target["before"], per_target[n])
