@@ -95,14 +95,24 @@ if os.environ.get("MJX_MUSC_TEST_COMPILE_LOG"):
 
   class _CompileLog(logging.Handler):
     def emit(self, record):
-      m = re.match(r"Finished XLA compilation of (.*) in ([0-9.e-]+) sec", record.getMessage())
+      msg = record.getMessage()
+      name = os.environ.get("PYTEST_XDIST_WORKER", "main")
+      m = re.match(r"Finished XLA compilation of (.*) in ([0-9.e-]+) sec", msg)
       if m:
-        name = os.environ.get("PYTEST_XDIST_WORKER", "main")
         with open(_LOG / f"{name}.tsv", "a") as f:
           f.write(f"{_current[0]}\t{m.group(1)}\t{m.group(2)}\n")
+      # Which programs share a persistent-cache entry across files (<worker>.keys.tsv):
+      # test id, hit or miss, program, cache key.
+      m = re.match(r"(Persistent compilation cache hit|PERSISTENT COMPILATION CACHE MISS) "
+                   r"for '(.*)' with key '(.*)'", msg)
+      if m:
+        with open(_LOG / f"{name}.keys.tsv", "a") as f:
+          kind = "hit" if m.group(1).endswith("hit") else "miss"
+          f.write(f"{_current[0]}\t{kind}\t{m.group(2)}\t{m.group(3)}\n")
 
   jax.config.update("jax_log_compiles", True)
   logging.getLogger("jax").addHandler(_CompileLog())
+  logging.getLogger("jax._src.compiler").setLevel(logging.DEBUG)  # cache misses and keys
 
   @pytest.hookimpl(wrapper=True)
   def pytest_runtest_protocol(item, nextitem):

@@ -82,6 +82,28 @@ def test_reachable_postures_are_holdable(body, exact_params):
   assert f.min() >= 20.0 - 1e-4 and f.max() < 400.0
 
 
+def test_holding_torque_is_inverse_dynamics_at_rest(body):
+  """CTRL's ``τ(θ)`` equals C MuJoCo's ``mj_inverse`` at rest (float32 against float64:
+  within 1e-4 N·m + 1e-5 relative). The default arm has nothing to subtract from the bias
+  force (no springs, limits or contacts), so τ comes from ``rne`` alone; the task scenes
+  (contacts) and an arm with joint springs go through MJX's full inverse dynamics."""
+  assert body.spec.rest_torque_is_gravity
+  th = np.asarray(scenarios.random_postures(jax.random.PRNGKey(4), body, 6))
+  tau = np.asarray(jax.jit(jax.vmap(lambda t: body_model.gravity_torque(body, t)))(th))
+  m = body.mj_model
+  d = mujoco.MjData(m)
+  for q, t in zip(th, tau):
+    d.qpos[:] = m.qpos0
+    d.qpos[list(body.spec.qpos_adr)] = q
+    d.qvel[:], d.qacc[:] = 0.0, 0.0
+    mujoco.mj_inverse(m, d)
+    np.testing.assert_allclose(t, d.qfrc_inverse[list(body.spec.dof_adr)], rtol=1e-5, atol=1e-4)
+  assert not mm.load_body(mm.BodyConfig(mjcf="arm_box")).spec.rest_torque_is_gravity
+  springy = copy.deepcopy(body.mj_model)
+  springy.jnt_stiffness[:] = 1.0
+  assert not mm.sim.body._rest_torque_is_gravity(springy)
+
+
 def test_moment_arms_match_finite_differences(body, exact_params):
   """``G = ∂h_l/∂θ`` of the exact body is finite everywhere — also at postures where a
   wrapped path is non-smooth (at a wrap/no-wrap switch ``L`` has a cusp or a jump) and

@@ -80,7 +80,8 @@ def run_everything(body) -> dict[str, np.ndarray]:
   rec = simulate.batch_rollout(body.mjx_model, simulate.initial_data(body),
                                mm.broadcast_params(params, 3), sc, spec)
   thetas = sc.qpos0[:, np.asarray(body.spec.qpos_adr)]
-  exact = body_model.exact_body_model(body, nominal).ctrl(thetas)
+  # The comparison's CTRL settings (reg 1e-8, its config's default): the suite's programs.
+  exact = body_model.exact_body_model(body, nominal, reg=1e-8).ctrl(thetas)
   model = mae.mae_body_model(tiny_mae(body, nominal), body, nominal)
   learned = model.ctrl(thetas)
   f = jnp.broadcast_to(learned.f_ref, (2,) + learned.f_ref.shape)

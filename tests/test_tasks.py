@@ -220,10 +220,11 @@ def test_bad_scene_config_is_named(override, message):
 
 def test_unreachable_path_is_an_error_not_a_clip():
   far = "experiment.path.waypoints=[[0.0,0.0,0.2],[0.0,0.0,0.2],[0.9,0.0,0.2],[0.9,0.0,0.2]]"
-  with pytest.raises(ConfigError, match=r"experiment.path.waypoints: \d+ of 60 targets are "
+  # The wiping run's path shape (20 targets): its IK program, no compile of its own.
+  with pytest.raises(ConfigError, match=r"experiment.path.waypoints: \d+ of 20 targets are "
                      r"out of reach; worst: site 'hand'"):
-    tasks.load_task(load_config(["experiment=wiping", far,
-                                 "experiment.path.times=[0.0,2.0,8.0,12.0]"]))
+    tasks.load_task(load_config(["experiment=wiping", far, "experiment.path.duration=4.0",
+                                 "experiment.path.times=[0.0,1.0,2.0,4.0]"]))
 
 
 @pytest.mark.parametrize("override, field", [

@@ -71,8 +71,11 @@ def _protocol(body, realism: bool, max_force: float, seed: int, *, f_max: float 
                                    N_KF * 0.2, max_force, n_pushes=1, duration=(3.0, 4.0),
                                    bandwidth=0.2)
   methods = compensation.get_methods()
+  # C MuJoCo rollouts, the CPU default (MJX equals C: test_reference.py): no MJX program
+  # to compile for this file's shapes.
   res = teaching.teach_and_reproduce(body, params, nominal, model, theta_ref, pushes, methods,
-                                     key=jax.random.PRNGKey(seed + 1), spec=spec, chunk=8)
+                                     key=jax.random.PRNGKey(seed + 1), spec=spec, chunk=8,
+                                     backend="c")
   return res, [m.name for m in methods]
 
 

@@ -115,8 +115,14 @@ def gravity_torque(body: Body, theta: Array) -> Array:
   """
   m = body.mjx_model
   d = _with_joints(body, mjx.make_data(m), theta)
-  d = mjx.inverse(m, d)
-  return d.qfrc_inverse[np.asarray(body.spec.dof_adr)]
+  dofs = np.asarray(body.spec.dof_adr)
+  if body.spec.rest_torque_is_gravity:
+    # The same number as inverse dynamics (nothing to subtract from the bias force here),
+    # without its collision and constraint pipeline: a third of the trace and compile
+    # time of every CTRL program.
+    d = mjx.com_vel(m, mjx.com_pos(m, mjx.kinematics(m, d)))
+    return mjx.rne(m, d).qfrc_bias[dofs]
+  return mjx.inverse(m, d).qfrc_inverse[dofs]
 
 
 def analytic_h_l(body: Body, params: SimParams) -> HL:

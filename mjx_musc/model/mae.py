@@ -439,7 +439,9 @@ class MAEBodyModel(body_model.BodyModel):
 
 def mae_body_model(model: MAEModel, body: Body, nominal: SimParams, *, f_min: float = 20.0,
                    reg: float = 1e-6, iterations: int = 400) -> MAEBodyModel:
-  """The trained MAE as the robot's body model (CTRL as :func:`batch_ctrl`)."""
+  """The trained MAE as the robot's body model: CTRL in the body models' one chunked
+  program (:meth:`~mjx_musc.model.body_model.BodyModel.ctrl`; the same solve as
+  :func:`batch_ctrl`, whose program is per batch size)."""
   return MAEBodyModel(body=body, nominal=nominal, mae=model,
                       settings=body_model.CtrlSettings(f_min=f_min, reg=reg,
                                                        iterations=iterations))

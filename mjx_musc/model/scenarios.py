@@ -15,6 +15,9 @@ from mjx_musc.sim.body import Body
 from mjx_musc.sim.params import SimParams
 from mjx_musc.sim.simulate import Scenario
 
+#: Keys per call of the push sampler (:func:`sample_pushes`).
+PUSH_CHUNK = 64
+
 Array = jax.Array
 
 
@@ -112,16 +115,28 @@ def random_push_scenarios(
   return scen.replace(key=jax.random.split(k_noise, batch))
 
 
-@functools.partial(jax.jit, static_argnames=("n_pushes", "duration", "bandwidth"))
+@functools.partial(jax.jit, static_argnames=("n_pushes",))
+def _sample_pushes_chunk(keys: Array, horizon: Array, max_force: Array, duration: Array,
+                         bandwidth: Array, *, n_pushes: int) -> human.PushProfile:
+  return jax.vmap(lambda k, m: human.sample_push_profile(
+      k, horizon=horizon, max_force=m, n_pushes=n_pushes, duration=(duration[0], duration[1]),
+      bandwidth=bandwidth))(keys, max_force)
+
+
 def sample_pushes(keys: Array, horizon: float | Array, max_force: float | Array, *,
                   n_pushes: int, duration: tuple[float, float], bandwidth: float
                   ) -> human.PushProfile:
   """Batched :func:`mjx_musc.sim.human.sample_push_profile`, one per key ``(B, 2)``.
 
-  ``horizon`` (s) and ``max_force`` (N; a scalar or ``(B,)``, one per scenario) are
-  traced: a force sweep does not recompile.
+  ``horizon`` (s), ``max_force`` (N; a scalar or ``(B,)``, one per scenario), ``duration``
+  and ``bandwidth`` are traced and the keys go in chunks of :data:`PUSH_CHUNK`: one
+  compiled program per push count ``n_pushes`` serves every batch size, force, horizon and
+  duration (the threefry sampler takes seconds to compile on a CPU). Each push depends on
+  its key alone, so a push is the same whatever the batch it is drawn in.
   """
-  max_force = jnp.broadcast_to(jnp.asarray(max_force, jnp.float32), keys.shape[:1])
-  return jax.vmap(lambda k, m: human.sample_push_profile(
-      k, horizon=horizon, max_force=m, n_pushes=n_pushes, duration=duration,
-      bandwidth=bandwidth))(keys, max_force)
+  f32 = lambda x: jnp.asarray(x, jnp.float32)
+  max_force = jnp.broadcast_to(f32(max_force), np.shape(keys)[:1])
+  return batching.map_chunks(
+      lambda k, m: _sample_pushes_chunk(k, f32(horizon), m, f32(duration), f32(bandwidth),
+                                        n_pushes=n_pushes),
+      keys, max_force, chunk=PUSH_CHUNK)

@@ -134,11 +134,10 @@ def closed_loop_ctrl(model: mae.MAEModel | BodyModel, body: Body, params: SimPar
   k_ref, k_start, k_noise = jax.random.split(jax.random.PRNGKey(seed), 3)
   theta_ref = scenarios.random_postures(k_ref, body, c.n_postures)
   theta_start = np.asarray(scenarios.random_postures(k_start, body, c.n_postures))
-  if isinstance(model, BodyModel):
-    sol = jax.device_get(model.ctrl(theta_ref))
-  else:
-    sol = jax.device_get(mae.batch_ctrl(model, body, nominal, theta_ref, f_min=c.f_min,
-                                        reg=c.reg, iterations=c.iterations))
+  if not isinstance(model, BodyModel):  # an MAE: CTRL through it, the solve's constants of c
+    model = mae.mae_body_model(model, body, nominal, f_min=c.f_min, reg=c.reg,
+                               iterations=c.iterations)
+  sol = jax.device_get(model.ctrl(theta_ref))
   scen = closed_loop_scenarios(body, nominal, np.asarray(sol.l_ref), theta_start,
                                move_keyframes=c.move_keyframes,
                                settle_keyframes=c.settle_keyframes, f_min=c.f_min,

@@ -111,6 +111,9 @@ class BodySpec:
   posture_low: tuple[float, ...]  # rad
   posture_high: tuple[float, ...]
   n_mocap: int = 0  # mocap bodies (scene objects a scenario may place)
+  # Nothing to add to the bias force at rest (no springs, gravity compensation, equality,
+  # limit or contact constraint): the holding torque is gravity alone (body_model).
+  rest_torque_is_gravity: bool = False
 
   @property
   def n_muscles(self) -> int:
@@ -469,8 +472,20 @@ def load_body(cfg: BodyConfig | None = None) -> Body:
       posture_low=tuple(low),
       posture_high=tuple(high),
       n_mocap=int(m.nmocap),
+      rest_torque_is_gravity=_rest_torque_is_gravity(m),
   )
   return Body(config=cfg, mj_model=m, mjx_model=mjx.put_model(m), spec=body_spec, unit=unit)
+
+
+def _rest_torque_is_gravity(m: mujoco.MjModel) -> bool:
+  """Whether inverse dynamics at rest (``q̇ = q̈ = 0``) is the bias force ``qfrc_bias``
+  alone: no joint or tendon springs or gravity compensation (``qfrc_passive``) and no
+  equality, limit or contact rows (``qfrc_constraint``) to subtract."""
+  springs = np.any(m.jnt_stiffness) or np.any(m.tendon_stiffness) or np.any(m.body_gravcomp)
+  limits = m.neq > 0 or np.any(m.jnt_limited) or np.any(m.tendon_limited)
+  contacts = not (m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT) and (
+      mjx.make_data(m)._impl.contact.dist.shape[0] > 0)
+  return not (springs or limits or contacts)
 
 
 def without_contacts(body: Body) -> Body:
