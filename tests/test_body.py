@@ -67,16 +67,10 @@ def test_muscles_antagonistic_redundant_and_biarticular(body):
 def test_reachable_postures_are_holdable(body, exact_params):
   """Random postures of the sampling range can be held with 20 N ≤ f ≤ 400 N: the exact
   tension solve balances gravity to within 2 % of |τ| (or 0.05 N·m)."""
-  h_l = body_model.analytic_h_l(body, exact_params)
-
-  def solve(th):
-    tau = body_model.gravity_torque(body, th)
-    G = body_model.muscle_jacobian(h_l, th, jnp.full((body.n_muscles,), 30.0))
-    f = body_model.tension_solve(G, tau)
-    return tau, tau + G.T @ f, f
-
-  th = scenarios.random_postures(jax.random.PRNGKey(1), body, 32)
-  tau, res, f = (np.asarray(x) for x in jax.jit(jax.vmap(solve))(th))
+  # The exact body model's CTRL with the comparison's settings: the suite's program.
+  sol = body_model.exact_body_model(body, exact_params, reg=1e-8).ctrl(
+      scenarios.random_postures(jax.random.PRNGKey(1), body, 32))
+  tau, res, f = (np.asarray(x) for x in (sol.tau, sol.residual, sol.f_ref))
   res_n, tau_n = np.linalg.norm(res, axis=1), np.linalg.norm(tau, axis=1)
   assert (res_n <= np.maximum(0.02 * tau_n, 0.05)).all(), (res_n, tau_n)
   assert f.min() >= 20.0 - 1e-4 and f.max() < 400.0
@@ -89,7 +83,8 @@ def test_holding_torque_is_inverse_dynamics_at_rest(body):
   (contacts) and an arm with joint springs go through MJX's full inverse dynamics."""
   assert body.spec.rest_torque_is_gravity
   th = np.asarray(scenarios.random_postures(jax.random.PRNGKey(4), body, 6))
-  tau = np.asarray(jax.jit(jax.vmap(lambda t: body_model.gravity_torque(body, t)))(th))
+  nominal = mm.sim_params(body, realism=mm.RealismConfig(enabled=False))
+  tau = np.asarray(body_model.exact_body_model(body, nominal, reg=1e-8).ctrl(th).tau)
   m = body.mj_model
   d = mujoco.MjData(m)
   for q, t in zip(th, tau):

@@ -224,7 +224,8 @@ def test_unreachable_path_is_an_error_not_a_clip():
   with pytest.raises(ConfigError, match=r"experiment.path.waypoints: \d+ of 20 targets are "
                      r"out of reach; worst: site 'hand'"):
     tasks.load_task(load_config(["experiment=wiping", far, "experiment.path.duration=4.0",
-                                 "experiment.path.times=[0.0,1.0,2.0,4.0]"]))
+                                 "experiment.path.times=[0.0,1.0,2.0,4.0]",
+                                 "experiment.window=[2.2,4.0]", "experiment.guide.hold=[1.6,4.0]"]))
 
 
 @pytest.mark.parametrize("override, field", [
