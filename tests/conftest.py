@@ -26,24 +26,21 @@ from mjx_musc import runtime  # noqa: E402
 runtime.configure()
 
 
-# The order files are handed to the workers (`--dist loadfile`: a file runs on one worker).
-# Measured cold on 2 cores (docs/design.md §6.8), the costly files go out first (longest
-# processing time first), and a file that reuses another's compiled programs through the
-# persistent cache goes out after it, not beside it: two workers compiling the same
-# program at once both pay for it. test_comparison compiles the default arm's CTRL (exact
-# and MAE), compensation terms, posture commands and push sampler; test_tasks compiles
-# only its scenes' programs, so they start together. test_simulate's posture commands
-# are test_comparison's (its first stage); test_teaching, test_demonstrations,
-# test_mae_experiment, test_static_state (also test_simulate's rollout and test_ik's IK)
-# and test_notebooks (also test_sweep's programs) come once those have run. Unlisted
-# files: cheap, last.
-FILE_ORDER = ["test_comparison.py", "test_tasks.py", "test_simulate.py", "test_sweep.py",
-              "test_body.py", "test_mae.py", "test_datasets.py", "test_ik.py",
-              "test_reference.py", "test_benchmarks.py", "test_mae_experiment.py",
-              "test_teaching.py", "test_demonstrations.py", "test_static_state.py",
-              "test_notebooks.py", "test_cli.py", "test_multirun.py", "test_analysis.py",
-              "test_sanity.py", "test_oracle.py", "test_byo_mjcf.py", "test_sharding.py",
-              "test_lifecycle.py"]
+# Seconds per file of a cold run on 2 cores (compiles, mostly), roughly. With
+# `--dist loadfile` each file runs on one worker, so the heavy files go out first (longest
+# processing time first) and the light ones fill in at the end; otherwise a heavy file
+# handed out last becomes the critical path. Unlisted files: cheap, last.
+# An order that hands out a file reusing another's programs after it (test_comparison and
+# test_tasks first, test_teaching etc. later) measured slower cold on 2 cores (pytest
+# 1 008 s against 863 s, 2026-12-18), so costliest-first stays.
+FILE_COST = {"test_simulate.py": 400, "test_comparison.py": 300, "test_body.py": 260,
+             "test_sweep.py": 230, "test_datasets.py": 220, "test_benchmarks.py": 190,
+             "test_teaching.py": 160, "test_sharding.py": 150, "test_multirun.py": 150,
+             "test_reference.py": 110, "test_mae.py": 100, "test_mae_experiment.py": 80,
+             "test_cli.py": 75, "test_tasks.py": 240, "test_ik.py": 40,
+             "test_notebooks.py": 150, "test_analysis.py": 30,
+             "test_oracle.py": 200, "test_demonstrations.py": 150, "test_byo_mjcf.py": 150,
+             "test_sanity.py": 120, "test_static_state.py": 250}
 
 
 def pytest_configure(config):
@@ -52,8 +49,7 @@ def pytest_configure(config):
 
 
 def pytest_collection_modifyitems(session, config, items):
-  rank = {name: i for i, name in enumerate(FILE_ORDER)}
-  items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable within a file
+  items.sort(key=lambda item: -FILE_COST.get(item.path.name, 0))  # stable within a file
 
 
 @pytest.fixture(autouse=True, scope="module")
