@@ -88,7 +88,9 @@ def data0(body):
 
 if os.environ.get("MJX_MUSC_TEST_COMPILE_LOG"):
   # Measuring aid: MJX_MUSC_TEST_COMPILE_LOG=<dir> appends every XLA compile (test id,
-  # program, seconds) to <dir>/<worker>.tsv, to see which tests compile what.
+  # program, seconds) to <dir>/<worker>.tsv, to see which tests compile what, and every
+  # persistent-cache hit and miss (test id, hit|miss, program, key) to <worker>.keys.tsv,
+  # to see which files share a program.
   import logging
   import re
 

@@ -137,6 +137,15 @@ def test_config_errors_name_the_field(override, match):
     load_config(["experiment=mae", override])
 
 
+def test_a_fault_muscle_the_body_lacks_fails_before_any_work(tmp_path):
+  path = tmp_path / "run"
+  with pytest.raises(ConfigError, match=r"^experiment\.online\.fault_muscle: unknown muscle "
+                                        r"'bicep' \(did you mean biceps\?\)"):
+    run_mae(load_config(SMALL + ["experiment.online.fault_muscle=bicep", f"run.dir={path}"]),
+            verbose=False)
+  assert not (path / "data_train.npz").exists()
+
+
 def test_yaml_defaults_equal_dataclass_defaults():
   assert load_config(["experiment=mae", "run.jax_cache_dir=null"]) == MAERunConfig()
 

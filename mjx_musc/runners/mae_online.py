@@ -29,7 +29,6 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjx_musc.errors import ConfigError
 from mjx_musc.model import body_model, datasets, mae, mae_training, scenarios
 from mjx_musc.model.body_model import BodyModel
 from mjx_musc.model.datasets import MAEDataConfig
@@ -40,7 +39,7 @@ from mjx_musc.runners.lifecycle import Progress
 from mjx_musc.runs import RunDir
 from mjx_musc.schema import check_nonneg, check_positive
 from mjx_musc.sim import human, simulate
-from mjx_musc.sim.body import Body
+from mjx_musc.sim.body import Body, unknown_name
 from mjx_musc.sim.params import ControllerConfig, SimParams
 
 Array = jax.Array
@@ -232,8 +231,7 @@ def arm_changes(body: Body, o: MAEOnlineConfig) -> list[ArmChange]:
   if o.fault_muscle is not None:
     names = list(body.spec.muscle_names)
     if o.fault_muscle not in names:
-      raise ConfigError(f"experiment.online.fault_muscle: {o.fault_muscle!r} is not a muscle "
-                        f"of {body.spec.name}; muscles: {names}")
+      raise unknown_name("experiment.online.fault_muscle", "muscle", o.fault_muscle, names)
     scale = np.ones(n, np.float32)
     scale[names.index(o.fault_muscle)] = 1.0 - o.fault_softening
     changes.append(ArmChange("single_muscle",
