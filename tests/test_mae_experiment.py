@@ -30,7 +30,8 @@ SMALL = ["experiment=mae", "run.jax_cache_dir=null",
          "experiment.data.split=[0.5,0.17,0.33]", "experiment.data.analytic_samples=256",
          "experiment.network.hidden_sizes=[32,32]", "experiment.network.epochs=4",
          "experiment.network.batch_size=64", "experiment.network.warmup_steps=2",
-         # CTRL's solve as the comparison's (tests/small_configs.py): the same programs.
+         # CTRL's solve as the comparison's (tests/small_configs.py): the exact floor's
+         # CTRL is its program.
          "experiment.ctrl.n_postures=3", "experiment.ctrl.reg=1e-8",
          "experiment.ctrl.move_keyframes=1", "experiment.ctrl.settle_keyframes=1",
          "experiment.online.n_scenarios=4", "experiment.online.n_keyframes=2",

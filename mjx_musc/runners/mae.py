@@ -14,7 +14,7 @@ with its wall time:
    initial MAE); loss curves ``loss_curves.{csv,png}``, checkpoint ``checkpoint/``;
 4. EST/``h_l``/``h_f`` errors on the held-out test rollouts (``metrics.json`` ``test``);
 5. CTRL in closed loop: for ``ctrl.n_postures`` random reachable ``θ_ref`` the MAE's
-   commands ``l_ref`` (:func:`mjx_musc.model.mae.mae_body_model`'s CTRL) are sent to the simulated arm,
+   commands ``l_ref`` (:func:`mjx_musc.model.mae.batch_ctrl`) are sent to the simulated arm,
    which starts at rest at another random posture, moves over ``ctrl.move_keyframes``
    and settles for ``ctrl.settle_keyframes``; ``|θ − θ_ref|`` at the end, the tensions,
    and the solve's torque residual ``|τ + Gᵀf_ref| / |τ|`` (``ctrl.csv``, ``ctrl.png``);

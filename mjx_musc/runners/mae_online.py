@@ -133,10 +133,14 @@ def closed_loop_ctrl(model: mae.MAEModel | BodyModel, body: Body, params: SimPar
   k_ref, k_start, k_noise = jax.random.split(jax.random.PRNGKey(seed), 3)
   theta_ref = scenarios.random_postures(k_ref, body, c.n_postures)
   theta_start = np.asarray(scenarios.random_postures(k_start, body, c.n_postures))
-  if not isinstance(model, BodyModel):  # an MAE: CTRL through it, the solve's constants of c
-    model = mae.mae_body_model(model, body, nominal, f_min=c.f_min, reg=c.reg,
-                               iterations=c.iterations)
-  sol = jax.device_get(model.ctrl(theta_ref))
+  if isinstance(model, BodyModel):
+    sol = jax.device_get(model.ctrl(theta_ref))
+  else:
+    # Not through mae_body_model(...).ctrl, the chunked program the comparison runs: its
+    # other batch shape moves this experiment's CTRL errors by up to 0.05° (float32
+    # rounding, amplified in closed loop), and docs/runs/mae_online_cpu is this program's.
+    sol = jax.device_get(mae.batch_ctrl(model, body, nominal, theta_ref, f_min=c.f_min,
+                                        reg=c.reg, iterations=c.iterations))
   scen = closed_loop_scenarios(body, nominal, np.asarray(sol.l_ref), theta_start,
                                move_keyframes=c.move_keyframes,
                                settle_keyframes=c.settle_keyframes, f_min=c.f_min,
