@@ -13,7 +13,7 @@ import pytest
 
 import mjx_musc as mm
 from mjx_musc.model import body_model, scenarios
-from mjx_musc.sim.body import check_muscle_actuators
+from mjx_musc.sim.body import _rest_torque_is_gravity, check_muscle_actuators
 
 
 def _moment_arms(body, q):
@@ -76,15 +76,14 @@ def test_reachable_postures_are_holdable(body, exact_params):
   assert f.min() >= 20.0 - 1e-4 and f.max() < 400.0
 
 
-def test_holding_torque_is_inverse_dynamics_at_rest(body):
+def test_holding_torque_is_inverse_dynamics_at_rest(body, exact_params):
   """CTRL's ``τ(θ)`` equals C MuJoCo's ``mj_inverse`` at rest (float32 against float64:
   within 1e-4 N·m + 1e-5 relative). The default arm has nothing to subtract from the bias
   force (no springs, limits or contacts), so τ comes from ``rne`` alone; the task scenes
   (contacts) and an arm with joint springs go through MJX's full inverse dynamics."""
   assert body.spec.rest_torque_is_gravity
   th = np.asarray(scenarios.random_postures(jax.random.PRNGKey(4), body, 6))
-  nominal = mm.sim_params(body, realism=mm.RealismConfig(enabled=False))
-  tau = np.asarray(body_model.exact_body_model(body, nominal, reg=1e-8).ctrl(th).tau)
+  tau = np.asarray(body_model.exact_body_model(body, exact_params, reg=1e-8).ctrl(th).tau)
   m = body.mj_model
   d = mujoco.MjData(m)
   for q, t in zip(th, tau):
@@ -96,7 +95,7 @@ def test_holding_torque_is_inverse_dynamics_at_rest(body):
   assert not mm.load_body(mm.BodyConfig(mjcf="arm_box")).spec.rest_torque_is_gravity
   springy = copy.deepcopy(body.mj_model)
   springy.jnt_stiffness[:] = 1.0
-  assert not mm.sim.body._rest_torque_is_gravity(springy)
+  assert not _rest_torque_is_gravity(springy)
 
 
 def test_moment_arms_match_finite_differences(body, exact_params):
