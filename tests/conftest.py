@@ -60,8 +60,31 @@ def _fresh_executables_per_file():
   executable into the cache, reproducibly after one such sequence of files and never
   in a fresh process."""
   yield
-  jax.clear_caches()
+  _drop_executables()
   gc.collect()
+
+
+def _drop_executables() -> None:
+  """``jax.clear_caches()`` except the traced programs (``pjit._infer_params_cached``).
+
+  The executables go (what grew the worker), the jaxprs stay: tracing a program again
+  in each file cost more than lowering it and loading it from the persistent cache
+  (CTRL ≈ 3.5 s, an MJX rollout ≈ 5.7 s, the exact EST ≈ 8 s to trace on 2 cores; a
+  warm run of four files 129 → 115 s). JAX internals: where they are not as in jax
+  0.10, everything is cleared."""
+  try:
+    from jax._src import pjit, util
+    from jax._src.lib import _jax
+    keep, caches = pjit._infer_params_cached, list(util._caches)
+  except (ImportError, AttributeError):
+    jax.clear_caches()
+    return
+  for cache in caches:
+    if cache is not keep:
+      cache.cache_clear()
+  pjit._cpp_pjit_cache_fun_only.clear()
+  pjit._cpp_pjit_cache_explicit_attributes.clear()
+  _jax.PjitFunctionCache.clear_all()
 
 
 @pytest.fixture(scope="session")
