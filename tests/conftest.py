@@ -113,7 +113,8 @@ if os.environ.get("MJX_MUSC_TEST_COMPILE_LOG"):
   # Measuring aid: MJX_MUSC_TEST_COMPILE_LOG=<dir> appends every XLA compile (test id,
   # program, seconds) to <dir>/<worker>.tsv, to see which tests compile what, and every
   # persistent-cache hit and miss (test id, hit|miss, program, key) to <worker>.keys.tsv,
-  # to see which files share a program.
+  # to see which files share a program, and every trace of a program taking ≥ 0.05 s
+  # (test id, program, seconds) to <worker>.trace.tsv.
   import logging
   import re
 
@@ -138,6 +139,14 @@ if os.environ.get("MJX_MUSC_TEST_COMPILE_LOG"):
           kind = "hit" if m.group(1).endswith("hit") else "miss"
           f.write(f"{_current[0]}\t{kind}\t{m.group(2)}\t{m.group(3)}\n")
 
+  def _trace_log(event: str, duration: float, **kw) -> None:
+    # Tracing is paid in every process whatever the persistent cache holds.
+    if event == "/jax/core/compile/jaxpr_trace_duration" and duration >= 0.05:
+      name = os.environ.get("PYTEST_XDIST_WORKER", "main")
+      with open(_LOG / f"{name}.trace.tsv", "a") as f:
+        f.write(f"{_current[0]}\t{kw.get('fun_name')}\t{duration:.3f}\n")
+
+  jax.monitoring.register_event_duration_secs_listener(_trace_log)
   jax.config.update("jax_log_compiles", True)
   logging.getLogger("jax").addHandler(_CompileLog())
   logging.getLogger("jax._src.compiler").setLevel(logging.DEBUG)  # cache misses and keys

@@ -19,10 +19,11 @@ def _c_site(body, theta, site):
 
 
 def test_reaches_a_path_inside_the_posture_range(body):
-  # Targets: where known postures put the hand (reachable by construction).
+  # Targets: where known postures put the hand (reachable by construction). Two of them,
+  # the first from the rest posture and the next from the first: the shape of the
+  # unreachable-target test and test_static_state's, one compiled program for all three.
   lo, hi = np.asarray(body.spec.posture_low), np.asarray(body.spec.posture_high)
-  postures = lo + np.array([[0.3, 0.4, 0.5, 0.6, 0.5], [0.35, 0.45, 0.5, 0.55, 0.5],
-                            [0.4, 0.5, 0.5, 0.5, 0.5]]) * (hi - lo)
+  postures = lo + np.array([[0.3, 0.4, 0.5, 0.6, 0.5], [0.4, 0.5, 0.5, 0.5, 0.5]]) * (hi - lo)
   targets = np.stack([_c_site(body, p, "hand") for p in postures])[:, None]
   res = ik.solve_ik(body, targets, sites=["hand"], iterations=80)
   theta = np.asarray(res.theta)

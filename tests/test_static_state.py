@@ -129,7 +129,8 @@ def test_other_array_values_share_programs_and_keep_their_results(body, exact_pa
   sc = scenarios.random_push_scenarios(jax.random.PRNGKey(3), body, mm.sim_params(body), 3, 2,
                                        max_force=40.0)
   spec = mm.rollout_spec(body, 2)
-  ctrl = lambda b: body_model.exact_body_model(b, nominal(b)).ctrl(thetas)
+  # reg 1e-8 as in run_everything: the program the first test compiled.
+  ctrl = lambda b: body_model.exact_body_model(b, nominal(b), reg=1e-8).ctrl(thetas)
   learned = lambda scale: mae.mae_body_model(tiny_mae(body, exact_params, scale), body,
                                              exact_params).ctrl(thetas)
   rollout = lambda b: simulate.batch_rollout(b.mjx_model, simulate.initial_data(b),
