@@ -348,9 +348,10 @@ class BodyModel:
     """CTRL of ``(P, n_joints)`` targets → :class:`CtrlSolution` with leading axis ``P``
     (one compiled program per kind, settings and body spec, in chunks of
     :data:`CTRL_CHUNK`)."""
-    fn = lambda th: _ctrl_chunk(self, th)
-    # Targets from the host and from the device (θ_est) share one program.
-    thetas = batching.uncommitted(jnp.asarray(thetas, jnp.float32))
+    # Targets from the host and from the device (θ_est), and models whose arrays came
+    # from either, share one program (committed arguments lower another module).
+    model, thetas = batching.uncommitted((self, jnp.asarray(thetas, jnp.float32)))
+    fn = lambda th: _ctrl_chunk(model, th)
     return batching.map_chunks(fn, thetas, chunk=CTRL_CHUNK)
 
 

@@ -70,7 +70,8 @@ def batch_posture_commands(body: Body, params: SimParams, thetas: Array,
   """
   thetas = jnp.asarray(thetas, jnp.float32)
   f_mins = jnp.broadcast_to(jnp.asarray(f_min, jnp.float32), thetas.shape[:1])
-  thetas, f_mins = batching.uncommitted((thetas, f_mins))  # one program, wherever they come from
+  # One program wherever the postures and the body's arrays come from (host or device).
+  body, params, thetas, f_mins = batching.uncommitted((body, params, thetas, f_mins))
   return batching.map_chunks(lambda th, fm: _posture_commands_chunk(body, params, th, fm),
                              thetas, f_mins)
 

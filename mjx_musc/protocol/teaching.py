@@ -355,9 +355,10 @@ def _terms(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
   b = int(l_data.shape[0])
   per_row = jax.tree.map(lambda x: jnp.broadcast_to(f32(x), (b,) + jnp.shape(x)[-1:])[:, None],
                          stiffness)  # (B, 1, n): broadcasts over keyframes
-  # Teaching data from C MuJoCo (host) and from MJX (device) share one program.
-  per_row, l_data, f_data, f_ref, delta_l_e = batching.uncommitted(
-      (per_row, f32(l_data), f32(f_data), f32(f_ref), f32(delta_l_e)))
+  # Teaching data from C MuJoCo (host) and from MJX (device), and models whose arrays
+  # came from either, share one program (committed arguments lower another module).
+  model, per_row, l_data, f_data, f_ref, delta_l_e = batching.uncommitted(
+      (model, per_row, f32(l_data), f32(f_data), f32(f_ref), f32(delta_l_e)))
   fn = lambda k, l, f, e: _terms_jit(model, k, l, f, f_ref, e)
   return batching.map_chunks(fn, per_row, l_data, f_data, delta_l_e, chunk=TERMS_CHUNK)
 
