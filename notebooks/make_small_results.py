@@ -99,7 +99,8 @@ def run_in_process(overrides: Sequence[str], *, quiet: bool = False) -> pathlib.
 
 
 def make_small_results(out: str | os.PathLike, *, in_process: bool = False,
-                       quiet: bool = False) -> dict[str, pathlib.Path]:
+                       quiet: bool = False, only: Sequence[str] | None = None
+                       ) -> dict[str, pathlib.Path]:
   """Write the small comparison and sweep runs into ``out``.
 
   Args:
@@ -107,13 +108,17 @@ def make_small_results(out: str | os.PathLike, *, in_process: bool = False,
     in_process: run the experiments in this process (the tests: compiled programs are
       shared between the two runs) instead of two ``mjx-musc`` subprocesses.
     quiet: print the runs' output only when they fail (CLI) / not at all (in process).
+    only: the runs to make (default both; ``["comparison"]``: the comparison alone).
 
   Returns:
-    ``{"comparison": <out>/comparison, "sweep": <out>/sweep}`` (complete run directories).
+    ``{"comparison": <out>/comparison, "sweep": <out>/sweep}`` (complete run directories;
+    the runs of ``only``).
   """
   out = pathlib.Path(out).expanduser().resolve()
   paths = {}
   for name, overrides in run_overrides(out).items():
+    if only is not None and name not in only:
+      continue
     t0 = time.perf_counter()
     if in_process:
       run_in_process(overrides, quiet=quiet)

@@ -60,8 +60,7 @@ def _fresh_executables_per_file():
   executable into the cache, reproducibly after one such sequence of files and never
   in a fresh process."""
   yield
-  if not os.environ.get("MJX_MUSC_TEST_KEEP_ALL"):
-    _drop_executables()
+  _drop_executables()
   gc.collect()
 
 

@@ -6,9 +6,15 @@ these shapes compiles the same rollout programs, so the persistent cache serves 
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import importlib.util
+import os
 import pathlib
+from collections.abc import Iterator, Sequence
 from types import ModuleType
+
+import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -28,3 +34,27 @@ START: str = _SCRIPT.START
 SMALL: list[str] = ["run.jax_cache_dir=null", "experiment.n_teachings=4"] + _SCRIPT.MOTION
 #: A tiny MAE: seconds to train, poor on purpose.
 TINY_MAE: list[str] = list(_SCRIPT.TINY_MAE)
+
+
+@contextlib.contextmanager
+def _session_lock(path: pathlib.Path) -> Iterator[None]:
+  path.parent.mkdir(parents=True, exist_ok=True)
+  with open(path, "w") as f:
+    fcntl.flock(f, fcntl.LOCK_EX)  # released when the file closes
+    yield
+
+
+def shared_small_results(tmp_path_factory: pytest.TempPathFactory,
+                         only: Sequence[str] | None = None) -> dict[str, pathlib.Path]:
+  """``make_small_results``' runs, made once per test session for every xdist worker.
+
+  test_comparison.py's trained-MAE run and the notebooks' comparison are the same run:
+  the first file that needs it makes it (under a lock, in its process), the other finds
+  it complete (``run.resume=true``). The directory is the session's shared temporary
+  directory (the workers' base temporary directories sit in it).
+  """
+  base = tmp_path_factory.getbasetemp()
+  shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+  out = shared / "shared_small_results"
+  with _session_lock(shared / "shared_small_results.lock"):
+    return _SCRIPT.make_small_results(out, in_process=True, quiet=True, only=only)

@@ -130,6 +130,7 @@ def test_moment_arms_match_finite_differences(body, exact_params):
   assert np.abs(G0 - fine)[smooth].max() < 6e-4
 
 
+@pytest.mark.slow  # its own EST and h_l programs (~35 s on 2 cores); the exact EST inside the compensation terms is checked by test_teaching's ALL-nearly-exact test
 def test_exact_est_inverts_the_static_relation(body, exact_params):
   """``analytic_h_theta`` recovers random postures from ``l = L(θ) − g⁻¹(f)`` at random
   tensions (within 0.01°), batched over leading axes."""

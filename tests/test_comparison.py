@@ -24,7 +24,8 @@ from mjx_musc.runners import comparison
 from mjx_musc.runners.comparison import ComparisonRunConfig
 from mjx_musc.runners.registry import load_config, load_run_config
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from small_configs import SMALL, TINY_MAE  # tests/ is on sys.path
+import small_configs  # tests/ is on sys.path
+from small_configs import SMALL
 
 METHODS = ["ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"]
 FILES = ["config.yaml", "versions.json", "seed", "metrics.json", "E_table.csv", "E_table.md",
@@ -42,7 +43,8 @@ def _run(tmp_path, name, extra=()):
 
 @pytest.fixture(scope="module")
 def mae_run(tmp_path_factory):
-  return _run(tmp_path_factory.mktemp("cmp"), "mae", TINY_MAE)
+  # SMALL + TINY_MAE: the notebooks' comparison, made once for both files.
+  return small_configs.shared_small_results(tmp_path_factory, only=["comparison"])["comparison"]
 
 
 @pytest.fixture(scope="module")

@@ -109,15 +109,18 @@ def test_mae_plugs_into_the_body_model(trained, body, default_params):
   model, _ = trained
   h = mae.h_l(model)
   theta = jnp.deg2rad(jnp.array([30.0, 15.0, 0.0, 60.0, 0.0]))
-  G = body_model.muscle_jacobian(h, theta, jnp.full((body.n_muscles,), 30.0))
+  f = jnp.full((body.n_muscles,), 30.0)
+  # Jitted: eagerly, the Jacobians through the network and MJX's tendons were ~850 small
+  # programs compiled one by one (25 s on 2 cores).
+  G = jax.jit(lambda th: body_model.muscle_jacobian(h, th, f))(theta)
   assert G.shape == (body.n_muscles, len(body.spec.joint_names))
   assert np.isfinite(np.asarray(G)).all()
   # Reverse mode agrees with forward mode.
-  G_rev = jax.jacrev(h, argnums=0)(theta, jnp.full((body.n_muscles,), 30.0))
+  G_rev = jax.jit(lambda th: jax.jacrev(h, argnums=0)(th, f))(theta)
   np.testing.assert_allclose(G, G_rev, rtol=1e-4, atol=1e-6)
   # The learned Jacobian resembles the exact one (moment arms, m/rad).
-  G_exact = body_model.muscle_jacobian(body_model.analytic_h_l(body, default_params), theta,
-                                       jnp.full((body.n_muscles,), 30.0))
+  G_exact = jax.jit(lambda th: body_model.muscle_jacobian(
+      body_model.analytic_h_l(body, default_params), th, f))(theta)
   assert np.abs(np.asarray(G - G_exact)).mean() < 0.5 * np.abs(np.asarray(G_exact)).mean()
   l_ref, f_ref = jax.jit(lambda th: body_model.ctrl(body, default_params, h, th))(theta)
   assert l_ref.shape == f_ref.shape == (body.n_muscles,)

@@ -1,10 +1,11 @@
 """The analysis notebooks (``notebooks/*.ipynb``): executed on small real results, paired
 with their jupytext percent scripts, stored without outputs.
 
-The results come from ``notebooks/make_small_results.py`` once for the module, run in this
-process (the same overrides and run functions as its ``mjx-musc`` commands): a comparison
-with a tiny MAE on tests/test_comparison.py's shapes (the compile cache serves both) and a
-2 × 2 sweep that loads that MAE. Each notebook then runs in a fresh ``python3`` kernel of
+The results come from ``notebooks/make_small_results.py`` once for the test session, run
+in a test process (the same overrides and run functions as its ``mjx-musc`` commands): a
+comparison with a tiny MAE — test_comparison.py's trained-MAE run, the same run, made by
+whichever file needs it first (``small_configs.shared_small_results``) — and a 2 × 2 sweep
+that loads that MAE. Each notebook then runs in a fresh ``python3`` kernel of
 this Python with its environment variables pointing at them, and must write its figures.
 
 Needs the ``notebooks`` extra (``pip install -e '.[notebooks]'``); without it the tests
@@ -59,8 +60,7 @@ def _script() -> ModuleType:
 def small_results(tmp_path_factory) -> dict[str, pathlib.Path]:
   for module in ("nbformat", "nbclient", "ipykernel", "jupytext"):
     _need(module)  # fail before minutes of runs
-  return _script().make_small_results(tmp_path_factory.mktemp("small"), in_process=True,
-                                      quiet=True)
+  return small_configs.shared_small_results(tmp_path_factory)  # test_comparison's run too
 
 
 @pytest.mark.parametrize("name", list(CASES))

@@ -129,14 +129,28 @@ def test_push_with_limiter_relaxes_overloaded_muscles(body, exact_params, settle
   np.testing.assert_allclose(rec.l[1, :PEAK + 1], pred[:PEAK + 1], atol=1e-3)
 
 
-def test_batched_equals_unbatched_and_seed_reproducible(body, default_params, data0):
+def _pushed_batch(body, default_params, data0):
   key = jax.random.PRNGKey(3)
   sc = scenarios.random_push_scenarios(key, body, default_params, 3, 2, max_force=40.0)
   spec = mm.rollout_spec(body, 2)
   rec = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(default_params, 3), sc, spec)
+  return key, sc, spec, rec
+
+
+def test_batched_rollouts_and_scenarios_are_seed_reproducible(body, default_params, data0):
+  key, sc, spec, rec = _pushed_batch(body, default_params, data0)
   again = mm.batch_rollout(body.mjx_model, data0, mm.broadcast_params(default_params, 3), sc, spec)
   for a, b in zip(jax.tree.leaves(rec), jax.tree.leaves(again)):
     np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+  # The same seed gives the same scenarios (and so the same numbers).
+  sc2 = scenarios.random_push_scenarios(key, body, default_params, 3, 2, max_force=40.0)
+  for a, b in zip(jax.tree.leaves(sc), jax.tree.leaves(sc2)):
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+@pytest.mark.slow  # the unbatched rollout is a program of its own (~25 s on 2 cores); MJX against C row by row stays in the default run (test_reference)
+def test_batched_equals_unbatched(body, default_params, data0):
+  _, sc, spec, rec = _pushed_batch(body, default_params, data0)
   one = jax.jit(mm.rollout, static_argnames="spec")(
       body.mjx_model, data0, default_params, jax.tree.map(lambda x: x[1], sc), spec=spec)
   # Equal up to float32 reassociation in the batched kernels (the stiff muscle loop
@@ -144,10 +158,6 @@ def test_batched_equals_unbatched_and_seed_reproducible(body, default_params, da
   for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(rec)):
     b = np.asarray(b)[1]
     np.testing.assert_allclose(np.asarray(a), b, rtol=1e-3, atol=3e-4 * max(1.0, np.abs(b).max(initial=0.0)))
-  # The same seed gives the same scenarios (and so the same numbers).
-  sc2 = scenarios.random_push_scenarios(key, body, default_params, 3, 2, max_force=40.0)
-  for a, b in zip(jax.tree.leaves(sc), jax.tree.leaves(sc2)):
-    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
 def test_changing_traced_parameters_does_not_recompile(body, default_params, data0):

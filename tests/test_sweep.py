@@ -26,15 +26,17 @@ START = "[0.15,0.85,0.75,0.85,0.3]"
 # backend=mjx: what this file checks (one compiled program) is MJX's; on a CPU the
 # default (auto) would step C MuJoCo, which compiles no rollout program.
 BASE = ["backend=mjx", "run.jax_cache_dir=null", "experiment.n_teachings=2", "experiment.teachings=[1]",
-        "experiment.motion.duration=1.0", f"experiment.motion.waypoints=[{START}]",
+        "experiment.motion.duration=4.0", f"experiment.motion.waypoints=[{START}]",
         "experiment.motion.times=[0.0]", "experiment.teaching.n_pushes=1",
         "experiment.teaching.push_duration=[0.5,1.0]", "experiment.teaching.max_force=30",
         "experiment.body_model=exact", "experiment.methods=[ALL,NONE]",
         "experiment.limiter=[true]", "experiment.batch_size=3"]
-# 3 axes × 4 values: 64 points.
-AXES = ["experiment.axes.controller.limiter.f_max=[40,60,80,100]",
-        "experiment.axes.controller.stiffness=[2.5e4,5e4,1e5,2e5]",
+# 2 × 2 × 4 values: 16 points. The motion is test_comparison's length (4 s, 20 keyframes):
+# with the exact body model its compensation-terms program is the comparison's.
+AXES = ["experiment.axes.controller.limiter.f_max=[40,100]",
+        "experiment.axes.controller.stiffness=[5e4,2e5]",
         "experiment.axes.experiment.teaching.force_scale=[0.5,1,1.5,2]"]
+N_POINTS = 16
 
 
 def _sweep(path, extra=()):
@@ -53,17 +55,17 @@ def grid_run(tmp_path_factory):
   return _sweep(tmp_path_factory.mktemp("sweep") / "grid", AXES)
 
 
-def test_sweep_of_64_points_compiles_one_rollout_program(grid_run, tmp_path):
+def test_sweep_of_16_points_compiles_one_rollout_program(grid_run, tmp_path):
   metrics = json.loads((grid_run / "metrics.json").read_text())
-  assert metrics["points"] == 64
+  assert metrics["points"] == N_POINTS
   assert metrics["teaching"]["rollout_programs_compiled"] == 1
   # Other values and another number of points: the same program, nothing compiled.
   again = _sweep(tmp_path / "other", [
       "experiment.axes.controller.limiter.f_max=[50,90]",
-      "experiment.axes.controller.stiffness=[3e4,8e4]",
-      "experiment.axes.experiment.teaching.force_scale=[0.8,1.2]"])
+      "experiment.axes.controller.stiffness=[8e4]",
+      "experiment.axes.experiment.teaching.force_scale=[1.2]"])
   m2 = json.loads((again / "metrics.json").read_text())
-  assert m2["points"] == 8 and m2["teaching"]["rollout_programs_compiled"] == 0
+  assert m2["points"] == 2 and m2["teaching"]["rollout_programs_compiled"] == 0
 
 
 def test_sweep_writes_a_tidy_table_and_figures(grid_run):
@@ -73,7 +75,7 @@ def test_sweep_writes_a_tidy_table_and_figures(grid_run):
     assert (grid_run / name).is_file(), name
   rows = _rows(grid_run)
   # point × n_teachings {1, 2} × limiter {on} × method {ALL, NONE}
-  assert len(rows) == 64 * 2 * 1 * 2
+  assert len(rows) == N_POINTS * 2 * 1 * 2
   keys = {"point", "controller.limiter.f_max", "controller.stiffness",
           "experiment.teaching.force_scale", "n_teachings", "limiter", "method", "n",
           "mean_deg", "ci95_low_deg", "ci95_high_deg", "median_deg", "rank", "ratio_to_NONE",
@@ -87,11 +89,11 @@ def test_sweep_writes_a_tidy_table_and_figures(grid_run):
     assert lo <= ratio <= hi and (r["method"] != "NONE" or lo == hi == 1.0)
   points = {(r["controller.limiter.f_max"], r["controller.stiffness"],
              r["experiment.teaching.force_scale"]) for r in rows}
-  assert len(points) == 64
+  assert len(points) == N_POINTS
   arrays = runs.load_npz(grid_run / "E.npz")
-  assert arrays["E"].shape == (64, 1, 2, 2) and arrays["valid"].all()
+  assert arrays["E"].shape == (N_POINTS, 1, 2, 2) and arrays["valid"].all()
   # D per teaching in E.npz; sweep.csv holds its mean over the row's teachings.
-  assert arrays["deviation_deg"].shape == (64, 1, 2)
+  assert arrays["deviation_deg"].shape == (N_POINTS, 1, 2)
   for r in full[:4]:
     d = arrays["deviation_deg"][int(r["point"]), 0]
     assert float(r["deviation_deg"]) == pytest.approx(d.mean(), rel=1e-5)  # CSV: 6 digits
@@ -109,7 +111,7 @@ def test_sweep_writes_a_tidy_table_and_figures(grid_run):
   assert line == sorted(line)
 
 
-@pytest.mark.parametrize("point", [0, pytest.param(45, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("point", [0, pytest.param(13, marks=pytest.mark.slow)])
 def test_sweep_points_equal_separate_runs(grid_run, tmp_path, point):
   """A point of the sweep = a comparison run with that point's values as overrides."""
   pts = _rows(grid_run, "sweep_points.csv")

@@ -93,6 +93,7 @@ def test_wiping_end_to_end(tmp_path):
   assert all(abs(float(r["object_dx_mm"])) <= 15.0 for r in per)  # within ±position[0]
 
 
+@pytest.mark.slow  # the whiteboard scene's own programs (CTRL, IK: ~60 s on 2 cores); the wiping run stays in the default run, the muscle mask is checked in test_teaching
 def test_drawing_end_to_end_with_the_elbow_mask(tmp_path):
   path = _run(DRAWING, tmp_path, "drawing")
   rows = ["original", "teaching", "ALL", "NONE", "THETA", "ALL-mask"]
