@@ -278,6 +278,10 @@ def test_rankings_mark_ties():
   valid = np.ones((1, 2), bool)
   identical = comparison.identical_commands(methods, terms, valid)
   assert identical == [{frozenset({"ALL", "W-HS"}), frozenset({"W-ES", "W-S"})}]
+  # The -O twins: identical among themselves as their paper counterparts are, never to them.
+  twins = compensation.get_methods(names[:2] + ["ALL-O", "W-HS-O"])
+  assert comparison.identical_commands(twins, terms, valid) == [
+      {frozenset({"ALL", "W-HS"}), frozenset({"ALL-O", "W-HS-O"})}]
   rows = tables.e_table(E, names, [False], valid, identical=identical)
   assert [r["rank"] for r in rows] == [1, 1, 3, 3, 5]
   assert tables.ranking(rows, "off") == "W-HS ≈ ALL > W-ES ≈ W-S > NONE"
@@ -350,3 +354,10 @@ def test_config_errors_before_any_directory(tmp_path):
     load_config(["experiment.limiter=[true,true]"])
   with pytest.raises(ConfigError, match="experiment.plot_teaching"):
     load_config(["experiment.n_teachings=2", "experiment.plot_teaching=2"])
+  # The -O methods need the measured original, which the ORACLE's start and the
+  # demonstrations stage do not keep; the comparison itself takes them.
+  load_config(["experiment.methods=[ALL,ALL-O,NONE]"])
+  with pytest.raises(ConfigError, match=r"experiment.methods: \['ALL-O'\] .* ORACLE"):
+    load_config(["experiment.methods=[ALL,ALL-O]", "experiment.oracle.enabled=true"])
+  with pytest.raises(ConfigError, match=r"experiment.demonstrations.methods: \['W-H-O'\]"):
+    load_config(["experiment.demonstrations.enabled=true", "experiment.demonstrations.methods=[W-H-O]"])

@@ -234,6 +234,7 @@ def test_unreachable_path_is_an_error_not_a_clip():
     ("experiment.window=[6.0,20.0]", "experiment.window"),
     ("experiment.n_variations=0", "experiment.n_variations"),
     ("experiment.video.methods=[ALL-mask]", "experiment.video.methods"),
+    ("experiment.methods=[ALL,ALL-O]", "experiment.methods"),
     ("experiment.path.times=[0.0,1.0]", "experiment.path.times"),
     ("experiment.ik.weights=[1.0,1.0]", "experiment.ik.weights"),
     ("experiment.variation.position_center=[0.02,0.0]", "experiment.variation.position_center"),

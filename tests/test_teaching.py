@@ -199,3 +199,50 @@ def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
   # Δl_s = (f_data − f_ref)/K with K = 50 N/mm.
   np.testing.assert_allclose(np.asarray(terms.delta_l_s),
                              np.asarray((f_data - sol.f_ref) / 5e4), rtol=1e-5)
+
+
+def test_original_relative_methods_take_the_measured_original(body, exact_params):
+  """The -O methods' terms are relative to each row's measured unpushed original
+  (``f_orig``, ``Δl_e,orig``): a teaching equal to its original gives ``Δl = 0``; the
+  paper's methods are unchanged beside them; without the original they are refused."""
+  n, nj, B, T = 15, 5, 3, 4
+  model = _linear_model(body, exact_params, n, nj)
+  rng = np.random.default_rng(2)
+  theta_ref = jnp.asarray(rng.uniform(0.2, 0.8, size=(T, nj)), jnp.float32)
+  sol = model.ctrl(theta_ref)
+  original = teaching.Original(theta_ref=theta_ref, l_ref=sol.l_ref, f_ref=sol.f_ref,
+                               qpos0=jnp.zeros(7), l0=sol.l_ref[0])
+  f_data = jnp.asarray(30.0 + rng.uniform(0, 50, size=(B, T, n)), jnp.float32)
+  l_data = jnp.asarray(sol.l_ref + rng.normal(size=(B, T, n)) * 1e-3, jnp.float32)
+  dle = jnp.asarray(rng.uniform(0, 1e-3, size=(B, T, n)), jnp.float32)
+  methods = compensation.get_methods(["ALL", "W-S", "ALL-O", "W-S-O", "W-E-O"])
+  assert [m.reference for m in methods] == ["ref", "ref", "orig", "orig", "orig"]
+  assert methods[2].terms == methods[0].terms
+  paper = np.asarray(teaching.reproduction_commands(methods[:2], model, exact_params, original,
+                                                    l_data, f_data, dle).commands)
+  # The teaching is its own original: every -O method sends l_ref (up to float32 rounding
+  # of h_l(θ, f) − h_l(θ, f) in two fused kernels: < 1 nm).
+  same = np.asarray(teaching.reproduction_commands(
+      methods, model, exact_params, original, l_data, f_data, dle,
+      measured_original=(f_data, dle)).commands)
+  np.testing.assert_array_equal(same[:2], paper)
+  np.testing.assert_allclose(same[2:], np.broadcast_to(np.asarray(sol.l_ref), (3, B, T, n)),
+                             rtol=0, atol=1e-9)
+  # Another original: Δl_s = (f_data − f_orig)/K and Δl_e = Δl_e,data − Δl_e,orig.
+  f_orig = jnp.asarray(30.0 + rng.uniform(0, 50, size=(B, T, n)), jnp.float32)
+  dle_orig = jnp.asarray(rng.uniform(0, 1e-3, size=(B, T, n)), jnp.float32)
+  c = np.asarray(teaching.reproduction_commands(
+      methods, model, exact_params, original, l_data, f_data, dle,
+      measured_original=(f_orig, dle_orig)).commands)
+  np.testing.assert_array_equal(c[:2], paper)
+  # (commands − l_ref: float32 commands of ≈ 0.3 m carry 3e-8 m of rounding)
+  np.testing.assert_allclose(c[3] - np.asarray(sol.l_ref), np.asarray((f_data - f_orig) / 5e4),
+                             rtol=1e-4, atol=6e-8)
+  np.testing.assert_allclose(c[4] - np.asarray(sol.l_ref), np.asarray(dle - dle_orig),
+                             rtol=1e-4, atol=6e-8)
+  with pytest.raises(ConfigError, match=r"\['ALL-O', 'W-S-O', 'W-E-O'\] need the measured"):
+    teaching.reproduction_commands(methods, model, exact_params, original, l_data, f_data, dle)
+  with pytest.raises(ConfigError, match=r"experiment.methods: \['ALL-O'\] take their terms "
+                     r"relative to the measured unpushed original, which the task protocol"):
+    compensation.check_paper_references(["ALL", "ALL-O"], "experiment.methods",
+                                        "the task protocol")

@@ -14,6 +14,16 @@ three terms computed from muscle lengths and tensions only:
 The methods compared by the paper are sums of these terms (:data:`METHODS`, one entry
 each); ``THETA`` is joint-based instead: ``CTRL(EST(teaching data))``, i.e. the commands
 of the estimated joint angles, and is built by the caller with CTRL.
+
+Beyond the paper, each muscle-based method has an ``-O`` twin (``ALL-O``, ``W-HS-O`` …)
+whose terms are taken relative to the *measured* unpushed original instead of CTRL's
+``f_ref``: ``Δl_h = −(h_l(θ_est, f_data) − h_l(θ_est, f_orig))``,
+``Δl_s = −(l_comp(f_data) − l_comp(f_orig))``, ``Δl_e = Δl_e,data − Δl_e,orig``, with
+``f_orig``, ``Δl_e,orig`` the load cells and limiter of the original motion played
+without force (same commands, same limiter setting). Where the body model's ``h_l`` is
+not exact, the unpushed arm's tensions differ from ``f_ref`` and the paper's terms
+compensate that difference as if the human had caused it; the ``-O`` terms are zero
+without a push (up to sensor noise).
 """
 
 from __future__ import annotations
@@ -42,38 +52,58 @@ class Method:
     terms: which of ``Δl_e`` (``"e"``), ``Δl_h`` (``"h"``), ``Δl_s`` (``"s"``) it adds.
     joint_based: ``THETA``: the reproduction commands are CTRL of ``θ_est`` instead of
       ``l_ref + Δl`` (``terms`` is then empty).
+    reference: what the terms are relative to: ``"ref"`` CTRL's ``f_ref`` (the paper),
+      ``"orig"`` the measured unpushed original (``f_orig``, ``Δl_e,orig``; the ``-O``
+      methods).
   """
 
   name: str
   terms: frozenset[str]
   joint_based: bool = False
+  reference: str = "ref"
 
 
 def _method(name: str, terms: str = "", joint_based: bool = False) -> Method:
   return Method(name=name, terms=frozenset(terms), joint_based=joint_based)
 
 
-#: The paper's nine methods (§IV-B), in its order. Adding a method is one entry.
-METHODS: dict[str, Method] = {m.name: m for m in (
-    _method("ALL", "ehs"), _method("W-HS", "hs"), _method("W-ES", "es"),
-    _method("W-HE", "he"), _method("W-H", "h"), _method("W-E", "e"), _method("W-S", "s"),
-    _method("NONE"), _method("THETA", joint_based=True))}
+_PAPER = (_method("ALL", "ehs"), _method("W-HS", "hs"), _method("W-ES", "es"),
+          _method("W-HE", "he"), _method("W-H", "h"), _method("W-E", "e"), _method("W-S", "s"),
+          _method("NONE"), _method("THETA", joint_based=True))
+#: The paper's nine methods (§IV-B), in its order, then the ``-O`` twin of every one with
+#: terms (relative to the measured original; ``ALL-O`` …). Adding a method is one entry.
+METHODS: dict[str, Method] = {m.name: m for m in _PAPER + tuple(
+    Method(name=f"{m.name}-O", terms=m.terms, reference="orig")
+    for m in _PAPER if m.terms)}
 
 
 def get_methods(names: Sequence[str] | None = None) -> tuple[Method, ...]:
-  """The methods named (default: all of :data:`METHODS`, in order).
+  """The methods named (default: the paper's nine, in its order).
 
   Raises:
     ConfigError: for an unknown name, listing the known ones.
   """
   if names is None:
-    return tuple(METHODS.values())
+    return _PAPER
   unknown = [n for n in names if n not in METHODS]
   if unknown:
     raise ConfigError(f"unknown compensation method(s) {unknown}; known: {list(METHODS)}")
   if len(set(names)) != len(names):
     raise ConfigError(f"compensation methods listed twice: {list(names)}")
   return tuple(METHODS[n] for n in names)
+
+
+def check_paper_references(names: Sequence[str] | None, key: str, protocol: str) -> None:
+  """Reject the ``-O`` methods where ``protocol`` has no measured unpushed original.
+
+  Raises:
+    ConfigError: naming ``key`` and the methods.
+  """
+  orig = [m.name for m in get_methods(names) if m.reference == "orig"]
+  if orig:
+    raise ConfigError(f"{key}: {orig} take their terms relative to the measured unpushed "
+                      f"original, which {protocol} does not have; use the paper's methods "
+                      "(without -O) here")
 
 
 @struct.dataclass
@@ -170,10 +200,29 @@ def method_matrix(methods: Sequence[Method]) -> np.ndarray:
 
 
 def all_delta_l(methods: Sequence[Method], terms: CompensationTerms,
-                muscle_mask: Array | None = None) -> Array:
-  """``Δl`` of every method at once, ``(M, ..., T, n)`` (zeros for joint-based ones)."""
-  stacked = jnp.stack([terms.delta_l_e, terms.delta_l_h, terms.delta_l_s])  # (3, ..., T, n)
-  out = jnp.tensordot(jnp.asarray(method_matrix(methods)), stacked, axes=1)
+                muscle_mask: Array | None = None,
+                terms_orig: CompensationTerms | None = None) -> Array:
+  """``Δl`` of every method at once, ``(M, ..., T, n)`` (zeros for joint-based ones).
+
+  ``terms_orig``: the terms relative to the measured original, for the ``-O`` methods
+  (required when there are any).
+
+  Raises:
+    ConfigError: ``-O`` methods without ``terms_orig``.
+  """
+  def matrix_term(group: Sequence[Method], t: CompensationTerms) -> Array:
+    stacked = jnp.stack([t.delta_l_e, t.delta_l_h, t.delta_l_s])  # (3, ..., T, n)
+    return jnp.tensordot(jnp.asarray(method_matrix(group)), stacked, axes=1)
+
+  orig = np.asarray([m.reference == "orig" for m in methods])
+  if orig.any() and terms_orig is None:
+    raise ConfigError(f"method(s) {[m.name for m, o in zip(methods, orig) if o]} need the "
+                      "measured unpushed original (f_orig), which this protocol does not play")
+  out = matrix_term(methods, terms)
+  if orig.any():
+    # The -O rows from the original-relative terms; the others exactly as before.
+    out = jnp.where(jnp.asarray(orig).reshape((-1,) + (1,) * (out.ndim - 1)),
+                    matrix_term(methods, terms_orig), out)
   if muscle_mask is not None:
     out = out * jnp.asarray(muscle_mask, out.dtype)
   return out

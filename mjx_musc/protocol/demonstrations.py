@@ -78,6 +78,8 @@ def check_demonstrations(d: DemonstrationsConfig, where: str, n_teachings: int) 
     compensation.get_methods(d.methods)
   except ConfigError as err:
     raise ConfigError(f"{where}.methods: {err}") from None
+  compensation.check_paper_references(d.methods, f"{where}.methods",
+                                      "the demonstrations stage")
   for key in ("force_jitter", "direction_jitter_deg", "timing_jitter"):
     check_nonneg(f"{where}.{key}", getattr(d, key))
 

@@ -309,7 +309,9 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
                           nominal: SimParams, original: Original, l_data: Array, f_data: Array,
                           delta_l_e: Array, *, muscle_mask: Array | None = None,
                           l_ref: Array | None = None,
-                          terms: compensation.CompensationTerms | None = None) -> Reproduction:
+                          terms: compensation.CompensationTerms | None = None,
+                          measured_original: tuple[Array, Array] | None = None
+                          ) -> Reproduction:
   """Reproduction commands of every method from teaching data ``(B, T, n)``.
 
   Muscle-based methods send ``l_ref + Δl`` with ``Δl`` the sum of their terms
@@ -322,11 +324,19 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
     l_ref: the original commands of each row ``(B, T, n)`` (default ``original.l_ref``).
     terms: the compensation terms of this teaching data, if computed already (e.g. by a
       call with another ``muscle_mask``); computed here otherwise.
+    measured_original: ``(f_orig, Δl_e,orig)``, each ``(B, T, n)``: the load cells and
+      limiter state of each row's original motion played without force — the reference of
+      the ``-O`` methods (required when ``methods`` has any).
   """
   stiffness = nominal.stiffness
   if terms is None:
     terms = _terms(model, stiffness, l_data, f_data, original.f_ref, delta_l_e)
-  delta = compensation.all_delta_l(methods, terms, muscle_mask)  # (M, B, T, n)
+  terms_orig = None
+  if any(m.reference == "orig" for m in methods) and measured_original is not None:
+    f_orig, dle_orig = measured_original
+    terms_orig = _terms(model, stiffness, l_data, f_data, f_orig,
+                        jnp.asarray(delta_l_e) - jnp.asarray(dle_orig))
+  delta = compensation.all_delta_l(methods, terms, muscle_mask, terms_orig)  # (M, B, T, n)
   commands = (original.l_ref if l_ref is None else l_ref) + delta
   if any(m.joint_based for m in methods):
     theta_est = terms.theta_est
@@ -359,6 +369,10 @@ def _terms(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
   # came from either, share one program (committed arguments lower another module).
   model, per_row, l_data, f_data, f_ref, delta_l_e = batching.uncommitted(
       (model, per_row, f32(l_data), f32(f_data), f32(f_ref), f32(delta_l_e)))
+  if f_ref.ndim == l_data.ndim:  # a reference per row (the -O methods' f_orig): chunked too
+    fn = lambda k, l, f, e, r: _terms_jit(model, k, l, f, r, e)
+    return batching.map_chunks(fn, per_row, l_data, f_data, delta_l_e, f_ref,
+                               chunk=TERMS_CHUNK)
   fn = lambda k, l, f, e: _terms_jit(model, k, l, f, f_ref, e)
   return batching.map_chunks(fn, per_row, l_data, f_data, delta_l_e, chunk=TERMS_CHUNK)
 
@@ -569,10 +583,13 @@ def sweep_teach_and_reproduce(
   seconds["teaching"] = time.perf_counter() - t0
 
   t0 = time.perf_counter()
+  # Each teaching row's own original (same point and limiter setting), for the -O methods.
+  measured = tuple(np.repeat(np.asarray(orig[k]), n_teach, axis=0) for k in ("f", "delta_l_e"))
   rep = reproduction_commands(methods, model, point_rows(nominal_points, per_point), original,
                               jnp.asarray(teach["l"]), jnp.asarray(teach["f"]),
                               jnp.asarray(teach["delta_l_e"]), muscle_mask=muscle_mask,
-                              l_ref=point_rows(original.l_ref, per_point))
+                              l_ref=point_rows(original.l_ref, per_point),
+                              measured_original=measured)
   commands = jax.device_get(rep.commands)  # (M, P·L·N, T, n)
   terms = jax.device_get(rep.terms)
   seconds["compensation"] = time.perf_counter() - t0

@@ -46,7 +46,12 @@ def identical_commands(methods: Sequence[compensation.Method],
     pairs = set()
     for i, a in enumerate(methods):
       for b in methods[i + 1:]:
-        if not (a.joint_based or b.joint_based) and all(zero[t] for t in a.terms ^ b.terms):
+        # Methods with other references (ALL and ALL-O) differ even with equal terms. Two
+        # -O methods are judged on the paper's terms: the only one that can be zero is
+        # Δl_e, and Δl_e,data = 0 on every teaching means the limiter never engaged, so
+        # neither did it in the lighter unpushed original (Δl_e,orig = 0).
+        if (not (a.joint_based or b.joint_based) and a.reference == b.reference
+            and all(zero[t] for t in a.terms ^ b.terms)):
           pairs.add(frozenset((a.name, b.name)))
     out.append(pairs)
   return out

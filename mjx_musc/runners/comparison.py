@@ -59,7 +59,7 @@ from mjx_musc.report.sanity import physics_reports
 from mjx_musc.report.stats import mean_ci
 from mjx_musc.report.tables import (LIMITER_LABELS, deviation_deg, deviation_fits, e_table,
                                     format_table, paired_table, ranking)
-from mjx_musc.protocol.compensation import get_methods
+from mjx_musc.protocol.compensation import check_paper_references, get_methods
 from mjx_musc.protocol.demonstrations import DemonstrationsConfig, check_demonstrations
 from mjx_musc.protocol.oracle import OracleConfig, check_oracle
 from mjx_musc.protocol.teaching import MotionConfig, TeachingConfig, check_teaching
@@ -164,6 +164,8 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   check_teaching(e.teaching, "experiment.teaching")
   check_ctrl_solve(e.ctrl, "experiment.ctrl")
   check_oracle(e.oracle, "experiment.oracle", e.n_teachings)
+  if e.oracle.enabled:  # the ORACLE starts from the methods' commands, kept with the paper's terms
+    check_paper_references(e.methods, "experiment.methods", "the ORACLE's start")
   check_demonstrations(e.demonstrations, "experiment.demonstrations", e.n_teachings)
   check_mae_source(e)
   return cfg

@@ -21,7 +21,7 @@ import numpy as np
 
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.model.body_model import CtrlSolveConfig, check_ctrl_solve
-from mjx_musc.protocol.compensation import get_methods
+from mjx_musc.protocol.compensation import check_paper_references, get_methods
 from mjx_musc.protocol.tasks import (GuideConfig, IKConfig, TaskPathConfig, TaskResult, TaskSetup,
                                      VariationConfig, Variations, check_guide, check_ik,
                                      check_path, check_variation, draw_variations, load_task,
@@ -136,6 +136,7 @@ def validate_task(cfg: TaskRunConfig) -> TaskRunConfig:
       get_methods(getattr(e, key))
     except ConfigError as err:
       raise ConfigError(f"experiment.{key}: {err}") from None
+    check_paper_references(getattr(e, key), f"experiment.{key}", "the task protocol")
   if e.masked_methods and not e.masked_muscles:
     raise ConfigError("experiment.masked_muscles: list the muscles the masked_methods leave "
                       "out (or empty masked_methods)")
