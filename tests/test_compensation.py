@@ -52,9 +52,12 @@ def test_terms_equal_their_formulas():
 def test_method_table_and_sums():
   paper = ["ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"]
   assert [m.name for m in comp.get_methods()] == paper
-  # Then the -O twin of every method with terms (the same terms, the measured original).
-  assert list(comp.METHODS) == paper + [f"{m}-O" for m in paper[:7]]
-  assert all(comp.METHODS[f"{m}-O"].terms == comp.METHODS[m].terms for m in paper[:7])
+  # Then the twins of every method with terms (the same terms): -O relative to the
+  # measured original, -T to CTRL's tensions at θ_est.
+  assert list(comp.METHODS) == (paper + [f"{m}-O" for m in paper[:7]]
+                                + [f"{m}-T" for m in paper[:7]])
+  assert all(comp.METHODS[f"{m}-{x}"].terms == comp.METHODS[m].terms
+             for m in paper[:7] for x in "OT")
   theta, f_ref, f_data, l_data, dle = _teaching()
   terms = comp.compensation_terms(h_l, h_theta, STIFF, l_data=jnp.asarray(l_data),
                                   f_data=jnp.asarray(f_data), f_ref=jnp.asarray(f_ref),

@@ -242,7 +242,18 @@ def test_original_relative_methods_take_the_measured_original(body, exact_params
                              rtol=1e-4, atol=6e-8)
   with pytest.raises(ConfigError, match=r"\['ALL-O', 'W-S-O', 'W-E-O'\] need the measured"):
     teaching.reproduction_commands(methods, model, exact_params, original, l_data, f_data, dle)
+  # -T: relative to f_T = CTRL(θ_est).f_ref, the tensions that hold the taught posture.
+  taught = compensation.get_methods(["W-S-T", "W-E-T", "THETA"])
+  rep = teaching.reproduction_commands(taught, model, exact_params, original, l_data, f_data,
+                                       dle)
+  f_t = np.asarray(model.ctrl(rep.terms.theta_est.reshape(-1, nj)).f_ref).reshape(B, T, n)
+  c = np.asarray(rep.commands)
+  np.testing.assert_allclose(c[0] - np.asarray(sol.l_ref), np.asarray((f_data - f_t) / 5e4),
+                             rtol=1e-4, atol=6e-8)
+  np.testing.assert_array_equal(c[1], np.asarray(sol.l_ref + dle))  # Δl_e: the paper's
   with pytest.raises(ConfigError, match=r"experiment.methods: \['ALL-O'\] take their terms "
-                     r"relative to the measured unpushed original, which the task protocol"):
-    compensation.check_paper_references(["ALL", "ALL-O"], "experiment.methods",
-                                        "the task protocol")
+                     r"relative to the measured unpushed original \(f_orig\), which the task"):
+    compensation.check_paper_references(["ALL", "ALL-O", "ALL-T"], "experiment.methods",
+                                        "the task protocol", also=("taught",))
+  with pytest.raises(ConfigError, match=r"\['W-H-T'\] take their terms relative to CTRL's"):
+    compensation.check_paper_references(["W-H-T"], "experiment.methods", "the ORACLE's start")

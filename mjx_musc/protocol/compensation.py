@@ -24,6 +24,13 @@ without force (same commands, same limiter setting). Where the body model's ``h_
 not exact, the unpushed arm's tensions differ from ``f_ref`` and the paper's terms
 compensate that difference as if the human had caused it; the ``-O`` terms are zero
 without a push (up to sensor noise).
+
+The ``-T`` twins (``ALL-T`` …) drop the paper's assumption (i), that the reproduction's
+tensions return to ``f_ref``: they take the terms relative to ``f_T``, CTRL's tensions at
+the taught posture ``θ_est`` (what gravity needs there). Then
+``l_ref + Δl_e + Δl_s + Δl_h = h_l(θ_est, f_T) + l_comp(f_T)`` up to ``h_l``'s error at
+``f_data`` — the commands that hold ``θ_est`` with ``f_T`` — using only ``h_l``'s
+differences, where THETA uses its absolute value.
 """
 
 from __future__ import annotations
@@ -54,7 +61,8 @@ class Method:
       ``l_ref + Δl`` (``terms`` is then empty).
     reference: what the terms are relative to: ``"ref"`` CTRL's ``f_ref`` (the paper),
       ``"orig"`` the measured unpushed original (``f_orig``, ``Δl_e,orig``; the ``-O``
-      methods).
+      methods), ``"taught"`` the tensions ``f_T = CTRL(θ_est).f_ref`` that hold the
+      taught posture (the ``-T`` methods; ``Δl_e`` as the paper's).
   """
 
   name: str
@@ -71,10 +79,12 @@ _PAPER = (_method("ALL", "ehs"), _method("W-HS", "hs"), _method("W-ES", "es"),
           _method("W-HE", "he"), _method("W-H", "h"), _method("W-E", "e"), _method("W-S", "s"),
           _method("NONE"), _method("THETA", joint_based=True))
 #: The paper's nine methods (§IV-B), in its order, then the ``-O`` twin of every one with
-#: terms (relative to the measured original; ``ALL-O`` …). Adding a method is one entry.
+#: terms (relative to the measured original; ``ALL-O`` …) and the ``-T`` twin (relative to
+#: the tensions CTRL gives the taught posture ``θ_est``; ``ALL-T`` …). Adding a method is
+#: one entry.
 METHODS: dict[str, Method] = {m.name: m for m in _PAPER + tuple(
-    Method(name=f"{m.name}-O", terms=m.terms, reference="orig")
-    for m in _PAPER if m.terms)}
+    Method(name=f"{m.name}-{suffix}", terms=m.terms, reference=ref)
+    for suffix, ref in (("O", "orig"), ("T", "taught")) for m in _PAPER if m.terms)}
 
 
 def get_methods(names: Sequence[str] | None = None) -> tuple[Method, ...]:
@@ -93,17 +103,24 @@ def get_methods(names: Sequence[str] | None = None) -> tuple[Method, ...]:
   return tuple(METHODS[n] for n in names)
 
 
-def check_paper_references(names: Sequence[str] | None, key: str, protocol: str) -> None:
-  """Reject the ``-O`` methods where ``protocol`` has no measured unpushed original.
+_REFERENCE_NEEDS = {"orig": "the measured unpushed original (f_orig)",
+                    "taught": "CTRL's tensions at θ_est from the teaching data"}
+
+
+def check_paper_references(names: Sequence[str] | None, key: str, protocol: str, *,
+                           also: Sequence[str] = ()) -> None:
+  """Reject the methods whose terms need what ``protocol`` does not have: the ``-O``
+  methods the measured original, the ``-T`` methods the teaching data itself (``also``:
+  the references it does support besides the paper's).
 
   Raises:
     ConfigError: naming ``key`` and the methods.
   """
-  orig = [m.name for m in get_methods(names) if m.reference == "orig"]
-  if orig:
-    raise ConfigError(f"{key}: {orig} take their terms relative to the measured unpushed "
-                      f"original, which {protocol} does not have; use the paper's methods "
-                      "(without -O) here")
+  for ref, what in _REFERENCE_NEEDS.items():
+    bad = [m.name for m in get_methods(names) if m.reference == ref and ref not in also]
+    if bad:
+      raise ConfigError(f"{key}: {bad} take their terms relative to {what}, which "
+                        f"{protocol} does not have; use the paper's methods here")
 
 
 @struct.dataclass
@@ -201,11 +218,13 @@ def method_matrix(methods: Sequence[Method]) -> np.ndarray:
 
 def all_delta_l(methods: Sequence[Method], terms: CompensationTerms,
                 muscle_mask: Array | None = None,
-                terms_orig: CompensationTerms | None = None) -> Array:
+                terms_orig: CompensationTerms | None = None,
+                terms_taught: CompensationTerms | None = None) -> Array:
   """``Δl`` of every method at once, ``(M, ..., T, n)`` (zeros for joint-based ones).
 
-  ``terms_orig``: the terms relative to the measured original, for the ``-O`` methods
-  (required when there are any).
+  ``terms_orig``: the terms relative to the measured original, for the ``-O`` methods;
+  ``terms_taught``: relative to CTRL's tensions at ``θ_est``, for the ``-T`` methods
+  (each required when there are such methods).
 
   Raises:
     ConfigError: ``-O`` methods without ``terms_orig``.
@@ -214,15 +233,19 @@ def all_delta_l(methods: Sequence[Method], terms: CompensationTerms,
     stacked = jnp.stack([t.delta_l_e, t.delta_l_h, t.delta_l_s])  # (3, ..., T, n)
     return jnp.tensordot(jnp.asarray(method_matrix(group)), stacked, axes=1)
 
-  orig = np.asarray([m.reference == "orig" for m in methods])
-  if orig.any() and terms_orig is None:
-    raise ConfigError(f"method(s) {[m.name for m, o in zip(methods, orig) if o]} need the "
-                      "measured unpushed original (f_orig), which this protocol does not play")
   out = matrix_term(methods, terms)
-  if orig.any():
-    # The -O rows from the original-relative terms; the others exactly as before.
-    out = jnp.where(jnp.asarray(orig).reshape((-1,) + (1,) * (out.ndim - 1)),
-                    matrix_term(methods, terms_orig), out)
+  for ref, other, what in (("orig", terms_orig, "the measured unpushed original (f_orig), "
+                            "which this protocol does not play"),
+                           ("taught", terms_taught, "CTRL's tensions at θ_est")):
+    rows = np.asarray([m.reference == ref for m in methods])
+    if not rows.any():
+      continue
+    if other is None:
+      raise ConfigError(f"method(s) {[m.name for m, o in zip(methods, rows) if o]} need "
+                        f"{what}")
+    # These rows from their own terms; the others exactly as before.
+    out = jnp.where(jnp.asarray(rows).reshape((-1,) + (1,) * (out.ndim - 1)),
+                    matrix_term(methods, other), out)
   if muscle_mask is not None:
     out = out * jnp.asarray(muscle_mask, out.dtype)
   return out

@@ -331,16 +331,21 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
   stiffness = nominal.stiffness
   if terms is None:
     terms = _terms(model, stiffness, l_data, f_data, original.f_ref, delta_l_e)
-  terms_orig = None
+  terms_orig = terms_taught = sol = None
   if any(m.reference == "orig" for m in methods) and measured_original is not None:
     f_orig, dle_orig = measured_original
     terms_orig = _terms(model, stiffness, l_data, f_data, f_orig,
                         jnp.asarray(delta_l_e) - jnp.asarray(dle_orig))
-  delta = compensation.all_delta_l(methods, terms, muscle_mask, terms_orig)  # (M, B, T, n)
+  if any(m.joint_based or m.reference == "taught" for m in methods):
+    theta_est = terms.theta_est  # CTRL of θ_est: THETA's commands, the -T methods' f_T
+    sol = model.ctrl(theta_est.reshape(-1, theta_est.shape[-1]))
+  if any(m.reference == "taught" for m in methods):
+    terms_taught = _terms(model, stiffness, l_data, f_data, sol.f_ref.reshape(l_data.shape),
+                          delta_l_e)
+  delta = compensation.all_delta_l(methods, terms, muscle_mask, terms_orig,
+                                   terms_taught)  # (M, B, T, n)
   commands = (original.l_ref if l_ref is None else l_ref) + delta
   if any(m.joint_based for m in methods):
-    theta_est = terms.theta_est
-    sol = model.ctrl(theta_est.reshape(-1, theta_est.shape[-1]))
     if jnp.ndim(stiffness.stiffness) == 2:
       stiffness = jax.tree.map(lambda x: x[:, None, :], stiffness)  # (B, 1, n)
     theta_cmd = retarget_commands(sol.l_ref.reshape(l_data.shape),

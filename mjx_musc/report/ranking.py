@@ -46,10 +46,11 @@ def identical_commands(methods: Sequence[compensation.Method],
     pairs = set()
     for i, a in enumerate(methods):
       for b in methods[i + 1:]:
-        # Methods with other references (ALL and ALL-O) differ even with equal terms. Two
-        # -O methods are judged on the paper's terms: the only one that can be zero is
-        # Δl_e, and Δl_e,data = 0 on every teaching means the limiter never engaged, so
-        # neither did it in the lighter unpushed original (Δl_e,orig = 0).
+        # Methods with other references (ALL, ALL-O, ALL-T) differ even with equal terms.
+        # Two -O or two -T methods are judged on the paper's terms: the only one that can
+        # be zero is Δl_e (the -T methods' own; for -O, Δl_e,data = 0 on every teaching
+        # means the limiter never engaged, so neither did it in the lighter unpushed
+        # original, Δl_e,orig = 0).
         if (not (a.joint_based or b.joint_based) and a.reference == b.reference
             and all(zero[t] for t in a.terms ^ b.terms)):
           pairs.add(frozenset((a.name, b.name)))

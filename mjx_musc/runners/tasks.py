@@ -136,7 +136,8 @@ def validate_task(cfg: TaskRunConfig) -> TaskRunConfig:
       get_methods(getattr(e, key))
     except ConfigError as err:
       raise ConfigError(f"experiment.{key}: {err}") from None
-    check_paper_references(getattr(e, key), f"experiment.{key}", "the task protocol")
+    check_paper_references(getattr(e, key), f"experiment.{key}", "the task protocol",
+                           also=("taught",))
   if e.masked_methods and not e.masked_muscles:
     raise ConfigError("experiment.masked_muscles: list the muscles the masked_methods leave "
                       "out (or empty masked_methods)")
