@@ -185,11 +185,16 @@ def load(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
   from mjx_musc.runners import comparison
   from mjx_musc.runners.registry import load_config
 
+  from mjx_musc.protocol.compensation import check_paper_references
+
   ov = config_overrides(args)
   cfg = load_config(ov)
   if args.duration is not None:
     ov = config_overrides(args, float(cfg.experiment.motion.times[-1]))
     cfg = load_config(ov)
+  # The C baseline's rows rebuild the commands without the measured originals.
+  check_paper_references(cfg.experiment.methods, "--methods", "the ablation benchmark",
+                         also=("taught",))
   return cfg, comparison.load_setup(cfg), ov
 
 

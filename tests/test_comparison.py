@@ -359,5 +359,7 @@ def test_config_errors_before_any_directory(tmp_path):
   load_config(["experiment.methods=[ALL,ALL-O,NONE]"])
   with pytest.raises(ConfigError, match=r"experiment.methods: \['ALL-O'\] .* ORACLE"):
     load_config(["experiment.methods=[ALL,ALL-O]", "experiment.oracle.enabled=true"])
+  with pytest.raises(ConfigError, match=r"experiment.methods: \['ALL-T'\] .* ORACLE"):
+    load_config(["experiment.methods=[ALL,ALL-T]", "experiment.oracle.enabled=true"])
   with pytest.raises(ConfigError, match=r"experiment.demonstrations.methods: \['W-H-O'\]"):
     load_config(["experiment.demonstrations.enabled=true", "experiment.demonstrations.methods=[W-H-O]"])

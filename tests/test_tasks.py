@@ -250,3 +250,12 @@ def test_cli_bad_task_overrides(override, field, tmp_path, monkeypatch, capsys):
   err = capsys.readouterr().err
   assert field in err and "Traceback" not in err
   assert not list(tmp_path.rglob("config.yaml"))
+
+
+def test_task_methods_may_take_the_taught_reference_not_the_original():
+  """-T methods need only the teaching data, which the task protocol has; -O methods the
+  measured original, which it does not pass to the compensation: refused, naming the key."""
+  load_config(WIPING + ["experiment.methods=[ALL,ALL-T,NONE]"])
+  with pytest.raises(ConfigError, match=r"experiment.masked_methods: \['ALL-O'\] take their"):
+    load_config(WIPING + ["experiment.masked_methods=[ALL-O]",
+                          "experiment.masked_muscles=[biceps]"])

@@ -15,7 +15,8 @@ name: comparison       # runs go to <run.root>/<name>/<timestamp>
 seed: 0
 n_teachings: 16        # random teachings (CPU default; 4096 on a GPU), each taught off and on
 # The paper's nine. Each muscle-based one also has an -O twin (ALL-O, W-HS-O, W-H-O, ...):
-# its terms relative to the measured unpushed original instead of CTRL's f_ref.
+# its terms relative to the measured unpushed original instead of CTRL's f_ref, and a -T
+# twin (ALL-T, ...): relative to CTRL's tensions at the taught posture θ_est.
 methods: [ALL, W-HS, W-ES, W-HE, W-H, W-E, W-S, NONE, THETA]
 limiter: [false, true] # teaching with the tension limiter off / on (f_max: controller.limiter)
 body_model: mae        # mae: the trained MAE; exact: the nominal analytic body

@@ -120,7 +120,8 @@ def check_paper_references(names: Sequence[str] | None, key: str, protocol: str,
     bad = [m.name for m in get_methods(names) if m.reference == ref and ref not in also]
     if bad:
       raise ConfigError(f"{key}: {bad} take their terms relative to {what}, which "
-                        f"{protocol} does not have; use the paper's methods here")
+                        f"{protocol} does not pass to the compensation; use the paper's "
+                        "methods here")
 
 
 @struct.dataclass
@@ -196,11 +197,15 @@ def method_delta_l(method: Method, terms: CompensationTerms,
       (the paper's drawing task leaves two elbow muscles out); default all.
 
   Raises:
-    ConfigError: for a joint-based method (THETA has no ``Δl``).
+    ConfigError: for a joint-based method (THETA has no ``Δl``), or an ``-O``/``-T`` one
+      (its terms are not the paper's: :func:`all_delta_l` with its own terms).
   """
   if method.joint_based:
     raise ConfigError(f"method {method.name} is joint-based: its commands come from CTRL of "
                       "θ_est, not from l_ref + Δl")
+  if method.reference != "ref":
+    raise ConfigError(f"method {method.name} takes its terms relative to "
+                      f"{_REFERENCE_NEEDS[method.reference]}, not f_ref: use all_delta_l")
   total = jnp.zeros_like(terms.delta_l_e)
   for t in TERMS:
     if t in method.terms:
@@ -227,7 +232,8 @@ def all_delta_l(methods: Sequence[Method], terms: CompensationTerms,
   (each required when there are such methods).
 
   Raises:
-    ConfigError: ``-O`` methods without ``terms_orig``.
+    ConfigError: ``-O`` methods without ``terms_orig``, ``-T`` ones without
+      ``terms_taught``.
   """
   def matrix_term(group: Sequence[Method], t: CompensationTerms) -> Array:
     stacked = jnp.stack([t.delta_l_e, t.delta_l_h, t.delta_l_s])  # (3, ..., T, n)
