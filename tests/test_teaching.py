@@ -169,11 +169,16 @@ def _linear_model(body, nominal, n: int, nj: int) -> LinearBodyModel:
   return LinearBodyModel(body=body, nominal=nominal, settings=body_model.CtrlSettings(), G=G)
 
 
-def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
-  """``l_ref + Δl`` of each method; masked muscles keep ``l_ref``; THETA is CTRL(θ_est)."""
-  n, nj, B, T = 15, 5, 3, 4
+#: (muscles, joints, teachings, keyframes) of the linear-body teachings below.
+LINEAR_SHAPE = (15, 5, 3, 4)
+
+
+def _linear_teaching(body, exact_params, seed: int):
+  """The linear body model, CTRL of a random motion as the original, and random teaching
+  data ``(B, T, n)`` (``f_data``, ``l_data``, ``Δl_e``); the generator, to draw more."""
+  n, nj, B, T = LINEAR_SHAPE
   model = _linear_model(body, exact_params, n, nj)
-  rng = np.random.default_rng(1)
+  rng = np.random.default_rng(seed)
   theta_ref = jnp.asarray(rng.uniform(0.2, 0.8, size=(T, nj)), jnp.float32)
   sol = model.ctrl(theta_ref)
   original = teaching.Original(theta_ref=theta_ref, l_ref=sol.l_ref, f_ref=sol.f_ref,
@@ -181,6 +186,13 @@ def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
   f_data = jnp.asarray(30.0 + rng.uniform(0, 50, size=(B, T, n)), jnp.float32)
   l_data = jnp.asarray(sol.l_ref + rng.normal(size=(B, T, n)) * 1e-3, jnp.float32)
   dle = jnp.asarray(rng.uniform(0, 1e-3, size=(B, T, n)), jnp.float32)
+  return model, sol, original, f_data, l_data, dle, rng
+
+
+def test_reproduction_commands_per_method_and_muscle_mask(body, exact_params):
+  """``l_ref + Δl`` of each method; masked muscles keep ``l_ref``; THETA is CTRL(θ_est)."""
+  n, nj, B, T = LINEAR_SHAPE
+  model, sol, original, f_data, l_data, dle, rng = _linear_teaching(body, exact_params, 1)
   methods = compensation.get_methods(["ALL", "W-S", "NONE", "THETA"])
   mask = np.ones(n, np.float32)
   mask[[8, 10]] = 0.0  # biceps, brachialis left out
@@ -205,16 +217,8 @@ def test_original_relative_methods_take_the_measured_original(body, exact_params
   """The -O methods' terms are relative to each row's measured unpushed original
   (``f_orig``, ``Δl_e,orig``): a teaching equal to its original gives ``Δl = 0``; the
   paper's methods are unchanged beside them; without the original they are refused."""
-  n, nj, B, T = 15, 5, 3, 4
-  model = _linear_model(body, exact_params, n, nj)
-  rng = np.random.default_rng(2)
-  theta_ref = jnp.asarray(rng.uniform(0.2, 0.8, size=(T, nj)), jnp.float32)
-  sol = model.ctrl(theta_ref)
-  original = teaching.Original(theta_ref=theta_ref, l_ref=sol.l_ref, f_ref=sol.f_ref,
-                               qpos0=jnp.zeros(7), l0=sol.l_ref[0])
-  f_data = jnp.asarray(30.0 + rng.uniform(0, 50, size=(B, T, n)), jnp.float32)
-  l_data = jnp.asarray(sol.l_ref + rng.normal(size=(B, T, n)) * 1e-3, jnp.float32)
-  dle = jnp.asarray(rng.uniform(0, 1e-3, size=(B, T, n)), jnp.float32)
+  n, nj, B, T = LINEAR_SHAPE
+  model, sol, original, f_data, l_data, dle, rng = _linear_teaching(body, exact_params, 2)
   methods = compensation.get_methods(["ALL", "W-S", "ALL-O", "W-S-O", "W-E-O"])
   assert [m.reference for m in methods] == ["ref", "ref", "orig", "orig", "orig"]
   assert methods[2].terms == methods[0].terms
