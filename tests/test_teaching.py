@@ -261,3 +261,26 @@ def test_original_relative_methods_take_the_measured_original(body, exact_params
                                         "the task protocol", also=("taught",))
   with pytest.raises(ConfigError, match=r"\['W-H-T'\] take their terms relative to CTRL's"):
     compensation.check_paper_references(["W-H-T"], "experiment.methods", "the ORACLE's start")
+
+
+def test_each_teaching_row_pairs_with_its_own_original(body, exact_params):
+  """teaching_row_originals puts each teaching row (point, limiter, teaching) beside the
+  force-free original of its own point and limiter setting (the -O methods' reference)."""
+  n_pt, n_teach = 2, 3
+  lim = np.asarray([0.0, 1.0], np.float32)
+  _, _, original, _, _, _, _ = _linear_teaching(body, exact_params, 3)
+  per_point = original.replace(l_ref=jnp.stack([original.l_ref, original.l_ref + 1e-3]),
+                               l0=jnp.stack([original.l0, original.l0 + 1e-3]))
+  points = mm.broadcast_params(exact_params, n_pt).replace(force_scale=jnp.asarray([1.0, 2.0]))
+  pushes = scenarios.sample_pushes(jax.random.split(jax.random.PRNGKey(0), n_teach), 0.8, 30.0,
+                                  n_pushes=1, duration=(0.2, 0.4), bandwidth=1.0)
+  params, sc = teaching.teaching_batch(per_point, points, pushes, lim, jax.random.PRNGKey(1),
+                                       jax.random.PRNGKey(2))
+  rows = n_pt * len(lim) * n_teach
+  first = lambda x: np.asarray(x).reshape(np.shape(x)[0], -1)[:, 0]
+  label = np.stack([first(params.force_scale), first(params.limiter.enabled),
+                    first(sc.commands)], axis=-1)  # the row's point, limiter and l_ref
+  assert label.shape[0] == rows + n_pt * len(lim)
+  paired = teaching.teaching_row_originals(label[rows:], n_teach)
+  np.testing.assert_array_equal(paired, label[:rows])
+  assert len({tuple(r) for r in label[rows:]}) == n_pt * len(lim)  # every original distinct

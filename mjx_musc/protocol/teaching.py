@@ -419,6 +419,20 @@ def teaching_batch(original: Original, points: SimParams, pushes: human.PushProf
   return (with_limiter(params, jnp.asarray(on)), motion_scenarios(original, commands, keys, push))
 
 
+def teaching_row_originals(original_rows: np.ndarray, n_teachings: int) -> np.ndarray:
+  """Each teaching row's own force-free original, in :func:`teaching_batch`'s row order.
+
+  Args:
+    original_rows: ``(P · L, ...)`` a signal of the originals (rows ``(point, limiter)``).
+    n_teachings: ``N``.
+
+  Returns:
+    ``(P · L · N, ...)``: rows ``(point, limiter, teaching)``, the teaching's own point and
+    limiter setting (the ``-O`` methods' reference).
+  """
+  return np.repeat(np.asarray(original_rows), n_teachings, axis=0)
+
+
 def reproduction_batch(original: Original, points: SimParams, commands: np.ndarray,
                        pushes: human.PushProfile, n_limiter: int, key: Array
                        ) -> tuple[SimParams, simulate.Scenario]:
@@ -589,7 +603,7 @@ def sweep_teach_and_reproduce(
 
   t0 = time.perf_counter()
   # Each teaching row's own original (same point and limiter setting), for the -O methods.
-  measured = tuple(np.repeat(np.asarray(orig[k]), n_teach, axis=0) for k in ("f", "delta_l_e"))
+  measured = tuple(teaching_row_originals(orig[k], n_teach) for k in ("f", "delta_l_e"))
   rep = reproduction_commands(methods, model, point_rows(nominal_points, per_point), original,
                               jnp.asarray(teach["l"]), jnp.asarray(teach["f"]),
                               jnp.asarray(teach["delta_l_e"]), muscle_mask=muscle_mask,
