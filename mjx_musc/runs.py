@@ -36,7 +36,7 @@ import subprocess
 import sys
 import tempfile
 import traceback
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from importlib import metadata
 from typing import Any, NamedTuple
 
@@ -72,6 +72,41 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> pathlib.Path:
   except BaseException:
     with contextlib.suppress(OSError):
       os.unlink(tmp)
+    raise
+  return path
+
+
+def atomic_write_dir(path: str | os.PathLike, write: Callable[[pathlib.Path], None], *,
+                     overwrite: bool = False, what: str = "directory") -> pathlib.Path:
+  """Build a directory with ``write(tmp)`` under a temporary name beside ``path`` and rename
+  it into place, so a reader never sees half of it (checkpoints); an existing ``path`` is
+  replaced only with ``overwrite``, and put back if the rename fails.
+
+  Raises:
+    ConfigError: ``path`` exists and ``overwrite`` is false (naming ``what``).
+  """
+  path = pathlib.Path(path).expanduser().resolve()
+  if path.exists() and not overwrite:
+    raise ConfigError(f"{what} {path} exists (pass overwrite=True to replace it)")
+  path.parent.mkdir(parents=True, exist_ok=True)
+  tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+  try:
+    write(tmp)
+    if path.exists():
+      old = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old",
+                                          dir=path.parent))
+      os.replace(path, old / "x")
+      try:
+        os.replace(tmp, path)
+      except BaseException:
+        os.replace(old / "x", path)  # put the old one back
+        shutil.rmtree(old, ignore_errors=True)
+        raise
+      shutil.rmtree(old, ignore_errors=True)
+    else:
+      os.replace(tmp, path)
+  except BaseException:
+    shutil.rmtree(tmp, ignore_errors=True)
     raise
   return path
 

@@ -354,12 +354,10 @@ def test_config_errors_before_any_directory(tmp_path):
     load_config(["experiment.limiter=[true,true]"])
   with pytest.raises(ConfigError, match="experiment.plot_teaching"):
     load_config(["experiment.n_teachings=2", "experiment.plot_teaching=2"])
-  # The -O methods need the measured original, which the ORACLE's start and the
-  # demonstrations stage do not keep; the comparison itself takes them.
+  # The -O methods need the measured original, which the demonstrations stage does not
+  # keep; the comparison takes them, and the ORACLE starts from them too (it recomputes
+  # every method's commands from the teachings' data and originals).
   load_config(["experiment.methods=[ALL,ALL-O,NONE]"])
-  with pytest.raises(ConfigError, match=r"experiment.methods: \['ALL-O'\] .* ORACLE"):
-    load_config(["experiment.methods=[ALL,ALL-O]", "experiment.oracle.enabled=true"])
-  with pytest.raises(ConfigError, match=r"experiment.methods: \['ALL-T'\] .* ORACLE"):
-    load_config(["experiment.methods=[ALL,ALL-T]", "experiment.oracle.enabled=true"])
+  load_config(["experiment.methods=[ALL,ALL-O,ALL-T]", "experiment.oracle.enabled=true"])
   with pytest.raises(ConfigError, match=r"experiment.demonstrations.methods: \['W-H-O'\]"):
     load_config(["experiment.demonstrations.enabled=true", "experiment.demonstrations.methods=[W-H-O]"])

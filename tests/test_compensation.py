@@ -53,9 +53,10 @@ def test_method_table_and_sums():
   paper = ["ALL", "W-HS", "W-ES", "W-HE", "W-H", "W-E", "W-S", "NONE", "THETA"]
   assert [m.name for m in comp.get_methods()] == paper
   # Then the twins of every method with terms (the same terms): -O relative to the
-  # measured original, -T to CTRL's tensions at θ_est.
+  # measured original, -T to CTRL's tensions at θ_est; last the compensation network.
   assert list(comp.METHODS) == (paper + [f"{m}-O" for m in paper[:7]]
-                                + [f"{m}-T" for m in paper[:7]])
+                                + [f"{m}-T" for m in paper[:7]] + ["LEARNED"])
+  assert comp.METHODS["LEARNED"].reference == "learned" and not comp.METHODS["LEARNED"].terms
   assert all(comp.METHODS[f"{m}-{x}"].terms == comp.METHODS[m].terms
              for m in paper[:7] for x in "OT")
   theta, f_ref, f_data, l_data, dle = _teaching()

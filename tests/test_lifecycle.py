@@ -22,7 +22,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_every_kind_is_registered_once_with_its_schema():
-  assert list(registry.EXPERIMENTS) == ["demo", "mae", "comparison", "sweep", "wiping",
+  assert list(registry.EXPERIMENTS) == ["demo", "mae", "comparison", "sweep",
+                                        "learn_compensation", "wiping",
                                         "drawing"]
   for kind, entry in registry.EXPERIMENTS.items():
     assert entry.kind == kind

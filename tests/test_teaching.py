@@ -17,7 +17,7 @@ from flax import struct
 
 import mjx_musc as mm
 from mjx_musc.model import body_model, scenarios
-from mjx_musc.protocol import compensation, teaching
+from mjx_musc.protocol import compensation, learned, teaching
 from mjx_musc.sim import simulate
 from mjx_musc.protocol.teaching import MotionConfig
 from mjx_musc.errors import ConfigError
@@ -261,6 +261,45 @@ def test_original_relative_methods_take_the_measured_original(body, exact_params
                                         "the task protocol", also=("taught",))
   with pytest.raises(ConfigError, match=r"\['W-H-T'\] take their terms relative to CTRL's"):
     compensation.check_paper_references(["W-H-T"], "experiment.methods", "the ORACLE's start")
+
+
+def test_learned_sends_its_networks_delta_l(body, exact_params):
+  """LEARNED: ``l_ref + Δl_base + s·g_φ(x)`` from the teaching data and the measured
+  original (untrained: its base ALL-O's commands); refused without its network or the
+  original."""
+  n, nj, B, T = LINEAR_SHAPE
+  model, sol, original, f_data, l_data, dle, rng = _linear_teaching(body, exact_params, 4)
+  f_orig = jnp.asarray(30.0 + rng.uniform(0, 50, size=(B, T, n)), jnp.float32)
+  dle_orig = jnp.asarray(rng.uniform(0, 1e-3, size=(B, T, n)), jnp.float32)
+  methods = compensation.get_methods(["ALL-O", "LEARNED", "NONE"])
+  names = (tuple(body.spec.muscle_names), tuple(body.spec.joint_names))
+  net = learned.init_learned(learned.LearnedNetworkConfig(hidden_sizes=[8]),
+                             muscle_names=names[0], joint_names=names[1])
+  run = lambda lc: teaching.reproduction_commands(
+      methods, model, exact_params, original, l_data, f_data, dle,
+      measured_original=(f_orig, dle_orig), learned=lc)
+  rep = run(net)
+  c = np.asarray(rep.commands)
+  np.testing.assert_allclose(c[1], c[0], rtol=0, atol=1e-9)
+  np.testing.assert_array_equal(c[2], np.broadcast_to(np.asarray(sol.l_ref), (B, T, n)))
+  leaves, tree = jax.tree.flatten(net.params)
+  moved = net.replace(params=jax.tree.unflatten(tree, [x + 0.05 for x in leaves]))
+  terms_orig = teaching.reproduction_commands(  # the -O terms, as LEARNED reads them
+      compensation.get_methods(["ALL-O"]), model, exact_params, original, l_data, f_data,
+      dle, measured_original=(f_orig, dle_orig)).commands
+  want = learned.delta_l(moved, rep.terms, teaching._terms(
+      model, exact_params.stiffness, l_data, f_data, f_orig, dle - dle_orig),
+      original.theta_ref)
+  c2 = np.asarray(run(moved).commands)
+  np.testing.assert_allclose(c2[1] - np.asarray(sol.l_ref), np.asarray(want), rtol=1e-4,
+                             atol=6e-8)
+  np.testing.assert_array_equal(c2[0], np.asarray(terms_orig)[0])
+  assert np.abs(c2[1] - c2[0]).max() > 1e-5  # the network moved it
+  with pytest.raises(ConfigError, match=r"\['LEARNED'\] need a compensation network"):
+    run(None)
+  with pytest.raises(ConfigError, match="LEARNED needs the measured unpushed original"):
+    teaching.reproduction_commands(methods, model, exact_params, original, l_data, f_data,
+                                   dle, learned=net)
 
 
 def test_each_teaching_row_pairs_with_its_own_original(body, exact_params):

@@ -65,3 +65,5 @@ demonstrations:        # multi-demonstration reproduction (mjx_musc.protocol.dem
   force_jitter: 0.15   # relative sd of a demonstration's push force
   direction_jitter_deg: 10.0
   timing_jitter: 0.1   # s, sd of the push start
+compensation:          # LEARNED, the compensation network (experiment=learn_compensation)
+  checkpoint: null     # <learn_compensation run>/compensation: adds LEARNED to the methods

@@ -33,8 +33,6 @@ import functools
 import json
 import os
 import pathlib
-import shutil
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -542,32 +540,11 @@ def save_mae(path: str | os.PathLike, model: MAEModel, *, overwrite: bool = Fals
   """
   import orbax.checkpoint as ocp
 
-  path = pathlib.Path(path).expanduser().resolve()
-  if path.exists() and not overwrite:
-    raise ConfigError(f"MAE checkpoint {path} exists (pass overwrite=True to replace it)")
-  path.parent.mkdir(parents=True, exist_ok=True)
-  tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
-  try:
-    ckptr = ocp.PyTreeCheckpointer()
-    ckptr.save(tmp / STATE_DIR, jax.device_get(_state_tree(model)))
+  def write(tmp: pathlib.Path) -> None:
+    ocp.PyTreeCheckpointer().save(tmp / STATE_DIR, jax.device_get(_state_tree(model)))
     runs.write_json(tmp / CONFIG_FILE, _header(model))
-    if path.exists():
-      old = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old",
-                                          dir=path.parent))
-      os.replace(path, old / "x")
-      try:
-        os.replace(tmp, path)
-      except BaseException:
-        os.replace(old / "x", path)  # put the old checkpoint back
-        shutil.rmtree(old, ignore_errors=True)
-        raise
-      shutil.rmtree(old, ignore_errors=True)
-    else:
-      os.replace(tmp, path)
-  except BaseException:
-    shutil.rmtree(tmp, ignore_errors=True)
-    raise
-  return path
+
+  return runs.atomic_write_dir(path, write, overwrite=overwrite, what="MAE checkpoint")
 
 
 def load_mae(path: str | os.PathLike, *, n_joints: int | None = None,

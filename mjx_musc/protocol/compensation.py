@@ -62,7 +62,8 @@ class Method:
     reference: what the terms are relative to: ``"ref"`` CTRL's ``f_ref`` (the paper),
       ``"orig"`` the measured unpushed original (``f_orig``, ``Δl_e,orig``; the ``-O``
       methods), ``"taught"`` the tensions ``f_T = CTRL(θ_est).f_ref`` that hold the
-      taught posture (the ``-T`` methods; ``Δl_e`` as the paper's).
+      taught posture (the ``-T`` methods; ``Δl_e`` as the paper's), ``"learned"`` a
+      compensation network's output (``LEARNED``; ``terms`` empty).
   """
 
   name: str
@@ -82,9 +83,11 @@ _PAPER = (_method("ALL", "ehs"), _method("W-HS", "hs"), _method("W-ES", "es"),
 #: terms (relative to the measured original; ``ALL-O`` …) and the ``-T`` twin (relative to
 #: the tensions CTRL gives the taught posture ``θ_est``; ``ALL-T`` …). Adding a method is
 #: one entry.
+#: Last, ``LEARNED``: a compensation network's ``Δl`` (:mod:`mjx_musc.protocol.learned`).
 METHODS: dict[str, Method] = {m.name: m for m in _PAPER + tuple(
     Method(name=f"{m.name}-{suffix}", terms=m.terms, reference=ref)
-    for suffix, ref in (("O", "orig"), ("T", "taught")) for m in _PAPER if m.terms)}
+    for suffix, ref in (("O", "orig"), ("T", "taught")) for m in _PAPER if m.terms)
+    + (Method(name="LEARNED", terms=frozenset(), reference="learned"),)}
 
 
 def get_methods(names: Sequence[str] | None = None) -> tuple[Method, ...]:
@@ -104,7 +107,8 @@ def get_methods(names: Sequence[str] | None = None) -> tuple[Method, ...]:
 
 
 _REFERENCE_NEEDS = {"orig": "the measured unpushed original (f_orig)",
-                    "taught": "CTRL's tensions at θ_est from the teaching data"}
+                    "taught": "CTRL's tensions at θ_est from the teaching data",
+                    "learned": "a compensation network and the measured unpushed original"}
 
 
 def check_paper_references(names: Sequence[str] | None, key: str, protocol: str, *,
@@ -224,16 +228,18 @@ def method_matrix(methods: Sequence[Method]) -> np.ndarray:
 def all_delta_l(methods: Sequence[Method], terms: CompensationTerms,
                 muscle_mask: Array | None = None,
                 terms_orig: CompensationTerms | None = None,
-                terms_taught: CompensationTerms | None = None) -> Array:
+                terms_taught: CompensationTerms | None = None,
+                learned: Array | None = None) -> Array:
   """``Δl`` of every method at once, ``(M, ..., T, n)`` (zeros for joint-based ones).
 
   ``terms_orig``: the terms relative to the measured original, for the ``-O`` methods;
-  ``terms_taught``: relative to CTRL's tensions at ``θ_est``, for the ``-T`` methods
-  (each required when there are such methods).
+  ``terms_taught``: relative to CTRL's tensions at ``θ_est``, for the ``-T`` methods;
+  ``learned``: ``(..., T, n)`` the compensation network's ``Δl``, for ``LEARNED`` (each
+  required when there are such methods).
 
   Raises:
     ConfigError: ``-O`` methods without ``terms_orig``, ``-T`` ones without
-      ``terms_taught``.
+      ``terms_taught``, ``LEARNED`` without ``learned``.
   """
   def matrix_term(group: Sequence[Method], t: CompensationTerms) -> Array:
     stacked = jnp.stack([t.delta_l_e, t.delta_l_h, t.delta_l_s])  # (3, ..., T, n)
@@ -252,6 +258,13 @@ def all_delta_l(methods: Sequence[Method], terms: CompensationTerms,
     # These rows from their own terms; the others exactly as before.
     out = jnp.where(jnp.asarray(rows).reshape((-1,) + (1,) * (out.ndim - 1)),
                     matrix_term(methods, other), out)
+  rows = np.asarray([m.reference == "learned" for m in methods])
+  if rows.any():
+    if learned is None:
+      raise ConfigError(f"method(s) {[m.name for m, o in zip(methods, rows) if o]} need a "
+                        "compensation network (experiment.compensation.checkpoint)")
+    out = jnp.where(jnp.asarray(rows).reshape((-1,) + (1,) * (out.ndim - 1)),
+                    jnp.asarray(learned, out.dtype)[None], out)
   if muscle_mask is not None:
     out = out * jnp.asarray(muscle_mask, out.dtype)
   return out

@@ -46,7 +46,7 @@ from flax import struct
 
 from mjx_musc import batching
 from mjx_musc.model.body_model import BodyModel
-from mjx_musc.protocol import compensation, teaching
+from mjx_musc.protocol import compensation, learned as learned_lib, teaching
 from mjx_musc.sim import rollouts, simulate
 from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
@@ -269,7 +269,9 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
                         rollout_chunk: int = 4096, time_chunk: int | None = None,
                         muscle_mask: Array | None = None,
                         say: Callable[[str], None] | None = None,
-                        backend: str = "mjx") -> OracleResult:
+                        backend: str = "mjx",
+                        learned: learned_lib.LearnedCompensation | None = None
+                        ) -> OracleResult:
   """The ORACLE on the first ``n_teachings`` teachings of a :func:`teach_and_reproduce` run.
 
   Args:
@@ -292,6 +294,7 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
     say: progress printer.
     backend: the engine of the evaluation rollouts (the run's: ``"mjx"`` or ``"c"``); the
       descent is differentiated, so it always runs in MJX.
+    learned: its compensation network, when ``methods`` has ``LEARNED``.
 
   Raises:
     ConfigError: ``n_teachings`` outside ``[1, N]``; bad ``settings``.
@@ -306,25 +309,25 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
   rows = n_lim * k
   flat = lambda x: np.asarray(x).reshape((rows,) + np.shape(x)[2:])
   # Every method's commands on these teachings (THETA's too: it also sends muscle
-  # lengths), as Δl from l_ref: the descent starts from the best of them per teaching.
+  # lengths; the -O, -T methods and LEARNED from the teachings' data and originals), as Δl
+  # from l_ref: the descent starts from the best of them per teaching.
   terms = jax.tree.map(lambda x: flat(np.asarray(x)[:, :k]), result.terms)  # (L·K, T, ...)
+  data = {s: jnp.asarray(flat(np.asarray(result.teaching[s])[:, :k]))
+          for s in ("l", "f", "delta_l_e")}
+  measured = tuple(jnp.asarray(teaching.teaching_row_originals(result.original_sensed[s], k))
+                   for s in ("f", "delta_l_e"))
   l_ref = np.asarray(result.original.l_ref)
-  dummy = jnp.zeros((rows,) + l_ref.shape, jnp.float32)  # shapes only: terms given
   commands = np.asarray(teaching.reproduction_commands(
-      methods, model, nominal, result.original, dummy, dummy, dummy, muscle_mask=muscle_mask,
-      terms=terms).commands)  # (M, L·K, T, n)
+      methods, model, nominal, result.original, data["l"], data["f"], data["delta_l_e"],
+      muscle_mask=muscle_mask, terms=terms, measured_original=measured,
+      learned=learned).commands)  # (M, L·K, T, n)
   E = np.asarray(result.error.E)[:, :k]  # (L, K, M)
   start = np.argmin(np.where(np.isfinite(E), E, np.inf), axis=-1)  # (L, K)
   delta0 = commands[start.ravel(), np.arange(rows)] - l_ref  # (L·K, T, n)
   theta_data = np.asarray(result.teaching["theta"])[:, :k]  # (L, K, T, nj)
 
-  # The methods' reproduction rows for these teachings, commands l_ref (one "method").
-  points = jax.tree.map(lambda x: jnp.asarray(x)[None], params)
-  push_k = jax.tree.map(lambda x: x[:k], pushes)
-  base = np.broadcast_to(l_ref, (1, rows) + l_ref.shape).astype(np.float32)
-  _, _, k_rep = jax.random.split(key, 3)  # as teaching.sweep_teach_and_reproduce
-  row_params, row_scen = teaching.reproduction_batch(result.original, points, base, push_k,
-                                                     n_lim, k_rep)
+  # The methods' reproduction rows for these teachings, commands l_ref.
+  row_params, row_scen = teaching.replay_rows(result.original, params, pushes, n_lim, k, key)
 
   t0 = time.perf_counter()
   say(f"      ORACLE: {rows} reproductions × {settings.steps} gradient steps")

@@ -40,7 +40,7 @@ from flax import struct
 from mjx_musc import batching
 from mjx_musc.model import scenarios
 from mjx_musc.model.body_model import BodyModel
-from mjx_musc.protocol import compensation
+from mjx_musc.protocol import compensation, learned as learned_lib
 from mjx_musc.sim import control, human, rollouts, simulate
 from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
@@ -310,7 +310,8 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
                           delta_l_e: Array, *, muscle_mask: Array | None = None,
                           l_ref: Array | None = None,
                           terms: compensation.CompensationTerms | None = None,
-                          measured_original: tuple[Array, Array] | None = None
+                          measured_original: tuple[Array, Array] | None = None,
+                          learned: learned_lib.LearnedCompensation | None = None
                           ) -> Reproduction:
   """Reproduction commands of every method from teaching data ``(B, T, n)``.
 
@@ -326,13 +327,14 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
       call with another ``muscle_mask``); computed here otherwise.
     measured_original: ``(f_orig, Δl_e,orig)``, each ``(B, T, n)``: the load cells and
       limiter state of each row's original motion played without force — the reference of
-      the ``-O`` methods (required when ``methods`` has any).
+      the ``-O`` methods and of LEARNED's features (required when ``methods`` has any).
+    learned: the compensation network of ``LEARNED`` (required when it is in ``methods``).
   """
   stiffness = nominal.stiffness
   if terms is None:
     terms = _terms(model, stiffness, l_data, f_data, original.f_ref, delta_l_e)
-  terms_orig = terms_taught = sol = None
-  if any(m.reference == "orig" for m in methods) and measured_original is not None:
+  terms_orig = terms_taught = sol = learned_dl = None
+  if any(m.reference in ("orig", "learned") for m in methods) and measured_original is not None:
     f_orig, dle_orig = measured_original
     terms_orig = _terms(model, stiffness, l_data, f_data, f_orig,
                         jnp.asarray(delta_l_e) - jnp.asarray(dle_orig))
@@ -342,8 +344,13 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
   if any(m.reference == "taught" for m in methods):
     terms_taught = _terms(model, stiffness, l_data, f_data, sol.f_ref.reshape(l_data.shape),
                           delta_l_e)
+  if any(m.reference == "learned" for m in methods) and learned is not None:
+    if terms_orig is None:
+      raise ConfigError("LEARNED needs the measured unpushed original (its features), which "
+                        "this protocol does not pass to the compensation")
+    learned_dl = learned_delta_l(learned, terms, terms_orig, original.theta_ref)
   delta = compensation.all_delta_l(methods, terms, muscle_mask, terms_orig,
-                                   terms_taught)  # (M, B, T, n)
+                                   terms_taught, learned_dl)  # (M, B, T, n)
   commands = (original.l_ref if l_ref is None else l_ref) + delta
   if any(m.joint_based for m in methods):
     if jnp.ndim(stiffness.stiffness) == 2:
@@ -380,6 +387,21 @@ def _terms(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
                                chunk=TERMS_CHUNK)
   fn = lambda k, l, f, e: _terms_jit(model, k, l, f, f_ref, e)
   return batching.map_chunks(fn, per_row, l_data, f_data, delta_l_e, chunk=TERMS_CHUNK)
+
+
+@jax.jit
+def _learned_jit(lc: learned_lib.LearnedCompensation, terms, terms_orig, theta_ref):
+  return learned_lib.delta_l(lc, terms, terms_orig, theta_ref)
+
+
+def learned_delta_l(lc: learned_lib.LearnedCompensation,
+                    terms: compensation.CompensationTerms,
+                    terms_orig: compensation.CompensationTerms, theta_ref: Array) -> Array:
+  """LEARNED's ``Δl`` ``(B, T, n)`` of ``B`` teachings (:func:`mjx_musc.protocol.learned.delta_l`),
+  in chunks of ``TERMS_CHUNK`` rows: one compiled program whatever ``B``."""
+  lc, theta_ref = batching.uncommitted((lc, jnp.asarray(theta_ref, jnp.float32)))
+  fn = lambda t, o: _learned_jit(lc, t, o, theta_ref)
+  return batching.map_chunks(fn, *batching.uncommitted((terms, terms_orig)), chunk=TERMS_CHUNK)
 
 
 def teaching_batch(original: Original, points: SimParams, pushes: human.PushProfile,
@@ -433,6 +455,46 @@ def teaching_row_originals(original_rows: np.ndarray, n_teachings: int) -> np.nd
   return np.repeat(np.asarray(original_rows), n_teachings, axis=0)
 
 
+def replay_rows(original: Original, params: SimParams, pushes: human.PushProfile,
+                n_limiter: int, n_teachings: int, key: Array
+                ) -> tuple[SimParams, simulate.Scenario]:
+  """The reproduction rows of the first ``K`` teachings of each limiter setting of a
+  :func:`teach_and_reproduce` run, commanding ``l_ref``: what the ORACLE and LEARNED's
+  training add their ``Δl`` to (same load-cell noise draws as the methods' reproductions).
+
+  Args:
+    original: the run's original motion (one point).
+    params: the run's simulated hardware (one point).
+    pushes: the run's pushes (their tree shapes).
+    n_limiter: ``L``.
+    n_teachings: ``K``.
+    key: the run's noise key (``teach_and_reproduce``'s ``key``).
+
+  Returns:
+    ``(params, scenarios)`` with ``L · K`` rows ``(limiter, teaching)``.
+  """
+  points = jax.tree.map(lambda x: jnp.asarray(x)[None], params)
+  push_k = jax.tree.map(lambda x: x[:n_teachings], pushes)
+  l_ref = np.asarray(original.l_ref)
+  base = np.broadcast_to(l_ref, (1, n_limiter * n_teachings) + l_ref.shape).astype(np.float32)
+  _, _, k_rep = jax.random.split(key, 3)  # as sweep_teach_and_reproduce
+  return reproduction_batch(original, points, base, push_k, n_limiter, k_rep)
+
+
+def measured_original_terms(model: BodyModel, nominal: SimParams, result: TeachingResult,
+                            n_teachings: int | None = None) -> compensation.CompensationTerms:
+  """The ``-O`` terms (relative to each teaching's own measured unpushed original) of the
+  first ``K`` teachings of a :func:`teach_and_reproduce` result, rows ``(limiter,
+  teaching)``: leaves ``(L · K, T, ...)``."""
+  n_lim, n_teach = np.shape(result.theta_rep)[:2]
+  k = n_teach if n_teachings is None else int(n_teachings)
+  flat = lambda x: jnp.asarray(np.asarray(x)[:, :k].reshape((n_lim * k,) + np.shape(x)[2:]))
+  f_orig, dle_orig = (teaching_row_originals(result.original_sensed[s], k)
+                      for s in ("f", "delta_l_e"))
+  return _terms(model, nominal.stiffness, flat(result.teaching["l"]), flat(result.teaching["f"]),
+                jnp.asarray(f_orig), flat(result.teaching["delta_l_e"]) - jnp.asarray(dle_orig))
+
+
 def reproduction_batch(original: Original, points: SimParams, commands: np.ndarray,
                        pushes: human.PushProfile, n_limiter: int, key: Array
                        ) -> tuple[SimParams, simulate.Scenario]:
@@ -477,6 +539,8 @@ class TeachingResult:
     original_theta: ``(L, T, n_joints)`` the original motion without force (teaching
       commands, the limiter setting of ``L``), rad.
     original_tension: ``(L, T, n)`` its true tensions, N.
+    original_sensed: ``{"f", "delta_l_e"}``, each ``(L, T, n)``: what the robot measured
+      in it (load cells, limiter state) — the ``-O`` methods' reference.
     terms: compensation terms, leaves ``(L, N, T, ...)``.
     theta_rep: ``(L, N, M, T, n_joints)`` reproductions, rad.
     tension_rep: ``(L, N, M, T, n)`` true tensions in reproduction, N.
@@ -489,6 +553,7 @@ class TeachingResult:
   teaching: dict[str, np.ndarray]
   original_theta: np.ndarray
   original_tension: np.ndarray
+  original_sensed: dict[str, np.ndarray]
   terms: compensation.CompensationTerms
   theta_rep: np.ndarray
   tension_rep: np.ndarray
@@ -502,7 +567,8 @@ def teach_and_reproduce(
     limiter_enabled: Sequence[bool] = (False, True), key: Array,
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
     devices: Sequence[jax.Device] | None = None, time_chunk: int | None = None,
-    say: Callable[[str], None] | None = None, backend: str = "mjx") -> TeachingResult:
+    say: Callable[[str], None] | None = None, backend: str = "mjx",
+    learned: learned_lib.LearnedCompensation | None = None) -> TeachingResult:
   """The whole protocol for ``N`` teachings × limiter settings × methods.
 
   Args:
@@ -527,6 +593,7 @@ def teach_and_reproduce(
       :func:`mjx_musc.sim.simulate.batch_rollout_chunks`): device memory independent of ``T``.
     say: progress printer.
     backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.sim.rollouts`).
+    learned: the compensation network, when ``methods`` has ``LEARNED``.
 
   Returns:
     The :class:`TeachingResult`.
@@ -536,11 +603,12 @@ def teach_and_reproduce(
       body, one(params), one(nominal), model, theta_ref, pushes, methods,
       limiter_enabled=limiter_enabled, key=key, spec=spec, chunk=chunk,
       muscle_mask=muscle_mask, devices=devices, time_chunk=time_chunk, say=say,
-      backend=backend)
+      backend=backend, learned=learned)
   first = lambda tree: jax.tree.map(lambda x: x[0], tree)
   return res.replace(original=res.original.replace(l_ref=res.original.l_ref[0]),
                      teaching=first(res.teaching), original_theta=res.original_theta[0],
                      original_tension=res.original_tension[0],
+                     original_sensed=first(res.original_sensed),
                      terms=first(res.terms), theta_rep=res.theta_rep[0],
                      tension_rep=res.tension_rep[0], error=first(res.error))
 
@@ -551,7 +619,8 @@ def sweep_teach_and_reproduce(
     limiter_enabled: Sequence[bool] = (False, True), key: Array,
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
     devices: Sequence[jax.Device] | None = None, time_chunk: int | None = None,
-    say: Callable[[str], None] | None = None, backend: str = "mjx") -> TeachingResult:
+    say: Callable[[str], None] | None = None, backend: str = "mjx",
+    learned: learned_lib.LearnedCompensation | None = None) -> TeachingResult:
   """:func:`teach_and_reproduce` at ``P`` parameter points in one batch.
 
   Every point replays the same original motion with the same ``N`` pushes and the same
@@ -608,7 +677,7 @@ def sweep_teach_and_reproduce(
                               jnp.asarray(teach["l"]), jnp.asarray(teach["f"]),
                               jnp.asarray(teach["delta_l_e"]), muscle_mask=muscle_mask,
                               l_ref=point_rows(original.l_ref, per_point),
-                              measured_original=measured)
+                              measured_original=measured, learned=learned)
   commands = jax.device_get(rep.commands)  # (M, P·L·N, T, n)
   terms = jax.device_get(rep.terms)
   seconds["compensation"] = time.perf_counter() - t0
@@ -631,6 +700,7 @@ def sweep_teach_and_reproduce(
       teaching={k: shape(v, n_pt, n_lim, n_teach) for k, v in teach.items()},
       original_theta=shape(orig["theta"], n_pt, n_lim),
       original_tension=shape(orig["tension"], n_pt, n_lim),
+      original_sensed={k: shape(orig[k], n_pt, n_lim) for k in ("f", "delta_l_e")},
       terms=jax.tree.map(lambda x: shape(np.asarray(x), n_pt, n_lim, n_teach), terms),
       theta_rep=theta_rep, tension_rep=shape(out["tension"], n_pt, n_lim, n_teach, n_meth),
       error=jax.tree.map(np.asarray, error), seconds=seconds)

@@ -167,6 +167,28 @@ def oracle_figure(rows: Sequence[Mapping[str, Any]], loss: np.ndarray, names: Se
   return fig
 
 
+def learning_curve_figure(history: Sequence[Mapping[str, float]], references: Mapping[str, float],
+                          best_epoch: int) -> Figure:
+  """LEARNED's training: ``E`` per epoch on the training minibatches (through the
+  differentiated program) and on the validation teachings (the methods' program), with
+  the reference methods' ``E`` on the validation teachings as horizontal lines
+  (``references``: ``{"E_<method>_deg": value}``) and the kept epoch marked."""
+  fig = Figure(figsize=(6.4, 3.8), layout="constrained")
+  ax = fig.subplots()
+  epoch = np.asarray([r["epoch"] for r in history])
+  ax.plot(epoch[1:], [r["train_loss_deg"] for r in history[1:]], "o-", label="training")
+  ax.plot(epoch, [r["val_E_deg"] for r in history], "s-", label="validation")
+  for i, (key, value) in enumerate(references.items()):
+    ax.axhline(value, color=f"C{i + 2}", ls="--", lw=1, label=key[2:-4] + " (validation)")
+  ax.axvline(best_epoch, color="0.5", lw=0.8, ls=":", label=f"kept: epoch {best_epoch}")
+  ax.set_xlabel("epoch (0: untrained, its base method)")
+  ax.set_ylabel("E (deg)")
+  ax.grid(alpha=0.3)
+  ax.legend(fontsize="small")
+  fig.suptitle("LEARNED: compensation network trained through the reproduction")
+  return fig
+
+
 def demonstrations_figure(rows: Sequence[Mapping[str, Any]], names: Sequence[str],
                           deviation: np.ndarray) -> Figure:
   """``E`` (mean, 95 % CI) against the number of combined demonstrations per method; the

@@ -49,7 +49,7 @@ import numpy as np
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.model import mae, scenarios
 from mjx_musc.model.body_model import BodyModel, CtrlSolveConfig, check_ctrl_solve
-from mjx_musc.protocol import compensation, demonstrations, oracle, teaching
+from mjx_musc.protocol import compensation, demonstrations, learned, oracle, teaching
 from mjx_musc.protocol.setup import load_checkpoint, muscle_mask
 from mjx_musc.report import plotting, sanity
 from mjx_musc.report.figures import (demonstrations_figure, deviation_figure, e_bars_figure,
@@ -59,7 +59,7 @@ from mjx_musc.report.sanity import physics_reports
 from mjx_musc.report.stats import mean_ci
 from mjx_musc.report.tables import (LIMITER_LABELS, deviation_deg, deviation_fits, e_table,
                                     format_table, paired_table, ranking)
-from mjx_musc.protocol.compensation import check_paper_references, get_methods
+from mjx_musc.protocol.compensation import get_methods
 from mjx_musc.protocol.demonstrations import DemonstrationsConfig, check_demonstrations
 from mjx_musc.protocol.oracle import OracleConfig, check_oracle
 from mjx_musc.protocol.teaching import MotionConfig, TeachingConfig, check_teaching
@@ -102,6 +102,7 @@ class ComparisonExperimentConfig:
     mae: the MAE (when ``body_model=mae``).
     oracle: the ORACLE beside the methods.
     demonstrations: the multi-demonstration stage.
+    compensation: a trained compensation network: its checkpoint adds ``LEARNED``.
   """
 
   kind: Literal["comparison"] = "comparison"
@@ -122,6 +123,17 @@ class ComparisonExperimentConfig:
   mae: ComparisonMAEConfig = dataclasses.field(default_factory=ComparisonMAEConfig)
   oracle: OracleConfig = dataclasses.field(default_factory=OracleConfig)
   demonstrations: DemonstrationsConfig = dataclasses.field(default_factory=DemonstrationsConfig)
+  compensation: learned.LearnedSourceConfig = dataclasses.field(
+      default_factory=learned.LearnedSourceConfig)
+
+
+def comparison_methods(exp: ComparisonExperimentConfig) -> list[str]:
+  """The methods of the run: ``experiment.methods``, with ``LEARNED`` last when
+  ``experiment.compensation.checkpoint`` is set and the list does not name it."""
+  names = list(exp.methods)
+  if exp.compensation.checkpoint is not None and "LEARNED" not in names:
+    names.append("LEARNED")
+  return names
 
 
 @dataclasses.dataclass
@@ -164,8 +176,14 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   check_teaching(e.teaching, "experiment.teaching")
   check_ctrl_solve(e.ctrl, "experiment.ctrl")
   check_oracle(e.oracle, "experiment.oracle", e.n_teachings)
-  if e.oracle.enabled:  # the ORACLE starts from the methods' commands, kept with the paper's terms
-    check_paper_references(e.methods, "experiment.methods", "the ORACLE's start")
+  if e.compensation.checkpoint is None and "LEARNED" in e.methods:
+    raise ConfigError("experiment.methods: LEARNED needs experiment.compensation.checkpoint "
+                      "(compensation/ of an experiment=learn_compensation run)")
+  if e.compensation.checkpoint is not None:
+    try:
+      learned.read_header(e.compensation.checkpoint)
+    except ConfigError as err:
+      raise ConfigError(f"experiment.compensation.checkpoint: {err}") from None
   check_demonstrations(e.demonstrations, "experiment.demonstrations", e.n_teachings)
   check_mae_source(e)
   return cfg
@@ -215,6 +233,7 @@ class Setup:
     spec: static rollout settings.
     loaded: the MAE of ``experiment.mae.checkpoint``, if given.
     note: one line describing it.
+    learned: the compensation network of ``experiment.compensation.checkpoint``, if given.
   """
 
   body: Body
@@ -225,6 +244,7 @@ class Setup:
   spec: simulate.RolloutSpec
   loaded: mae.MAEModel | None
   note: str
+  learned: learned.LearnedCompensation | None = None
 
 
 def load_setup(cfg: ComparisonRunConfig) -> Setup:
@@ -250,11 +270,20 @@ def load_setup(cfg: ComparisonRunConfig) -> Setup:
                                        keyframe_period=cfg.controller.keyframe_period)
   spec = simulate.rollout_spec(body, n_kf, cfg.controller)
   loaded = load_checkpoint(exp, body)
+  source = getattr(exp, "compensation", None)
+  net = None
+  if source is not None and source.checkpoint is not None:
+    try:
+      net = learned.load_learned(source.checkpoint, muscle_names=body.spec.muscle_names,
+                                 joint_names=body.spec.joint_names)
+    except ConfigError as err:
+      raise ConfigError(f"experiment.compensation.checkpoint: {err}") from None
   note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
           f"joints; {n_kf} keyframes, {spec.physics_steps} physics steps per rollout"
-          + (f"; MAE from {exp.mae.checkpoint}" if loaded is not None else ""))
+          + (f"; MAE from {exp.mae.checkpoint}" if loaded is not None else "")
+          + (f"; LEARNED from {source.checkpoint}" if net is not None else ""))
   return Setup(body=body, params=params, nominal=nominal, mask=mask, theta_ref=theta_ref,
-               spec=spec, loaded=loaded, note=note)
+               spec=spec, loaded=loaded, note=note, learned=net)
 
 
 def teaching_pushes(exp: ComparisonExperimentConfig) -> tuple[Any, jax.Array]:
@@ -283,7 +312,7 @@ def comparison_stages(cfg: ComparisonRunConfig) -> list[str]:
 def _banner(cfg: ComparisonRunConfig, where: str) -> str:
   exp = cfg.experiment
   return (f"mjx-musc {exp.name}: {exp.n_teachings} teachings × {len(exp.limiter)} limiter "
-          f"setting(s) × {len(exp.methods)} methods, {exp.motion.duration:g} s motion, "
+          f"setting(s) × {len(comparison_methods(exp))} methods, {exp.motion.duration:g} s motion, "
           f"body model {exp.body_model}, on {where}")
 
 
@@ -313,7 +342,7 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
     return started  # run.resume=true and this run is complete already
   cfg, progress, backend = started.cfg, started.progress, started.backend
   exp = cfg.experiment
-  methods = compensation.get_methods(exp.methods)
+  methods = compensation.get_methods(comparison_methods(exp))
   names = [m.name for m in methods]
   limiter = [bool(x) for x in exp.limiter]
   with progress.stage("load", "loading body, parameters and the original motion") as st:
@@ -325,6 +354,9 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
                              "device": started.device, "rollout_backend": backend}
   with started.run_dir() as run:
     model = body_model_for(run, started, setup, metrics)
+    if setup.learned is not None:
+      metrics["compensation"] = _learned_record(exp.compensation.checkpoint, metrics,
+                                                progress)
 
     n_roll = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
     with progress.stage("teach", f"original, {exp.n_teachings * len(limiter)} teachings "
@@ -335,7 +367,7 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
           body, params, nominal, model, setup.theta_ref, pushes, methods,
           limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
           muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say,
-          backend=backend)
+          backend=backend, learned=setup.learned)
       steps = n_roll * spec.physics_steps
       run_s = result.seconds["teaching"] + result.seconds["reproduction"]
       metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
@@ -422,6 +454,21 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
       print(f"limiter {label}: {metrics['ranking'][label]}")
     print(f"done in {metrics['total_s']:.1f} s: {run.path}")
   return run.path
+
+
+def _learned_record(checkpoint: str, metrics: dict[str, Any], progress: Progress
+                    ) -> dict[str, Any]:
+  """What the run's LEARNED was trained on (its checkpoint's ``trained_on``), and a warning
+  when that was another MAE than this run's: its features are this MAE's terms."""
+  trained_on = learned.read_header(checkpoint).get("trained_on", {})
+  here = metrics.get("mae", {}).get("checkpoint")
+  there = trained_on.get("mae_checkpoint")
+  same = (here is not None and there is not None
+          and pathlib.Path(here).expanduser().resolve() == pathlib.Path(there).expanduser().resolve())
+  if not same:
+    progress.say(f"      WARNING: LEARNED was trained with the body model {there or 'exact'}, "
+                 f"this run's is {here or 'exact'}")
+  return {"checkpoint": str(checkpoint), "trained_on": trained_on, "same_body_model": same}
 
 
 def _per_teaching_rows(result: teaching.TeachingResult, body: Body, names: Sequence[str],
@@ -532,7 +579,8 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
       key=key, spec=setup.spec, n_teachings=o.n_teachings,
       settings=oracle.OracleSettings(steps=o.steps, learning_rate_mm=o.learning_rate_mm),
       chunk=o.batch_size, rollout_chunk=exp.batch_size, time_chunk=exp.time_chunk,
-      muscle_mask=setup.mask, say=progress.say, backend=rollouts.resolve_backend(cfg.backend))
+      muscle_mask=setup.mask, say=progress.say, backend=rollouts.resolve_backend(cfg.backend),
+      learned=setup.learned)
   k = o.n_teachings
   E = np.concatenate([result.error.E[:, :k], res.error.E[..., None]], axis=-1)  # (L, K, M+1)
   ok = valid[:, :k] & np.isfinite(res.error.E)

@@ -4,7 +4,8 @@ One table, :data:`EXPERIMENTS`, maps ``experiment.kind`` to its schema (the top-
 ``<Kind>RunConfig``), its validator (``validate_<kind>``) and its runner (``run_<kind>``);
 each lives beside its runner (:mod:`~mjx_musc.runners.demo`, :mod:`~mjx_musc.runners.mae`,
 :mod:`~mjx_musc.runners.comparison`,
-:mod:`~mjx_musc.runners.sweep`, :mod:`~mjx_musc.runners.tasks`). The CLI
+:mod:`~mjx_musc.runners.sweep`, :mod:`~mjx_musc.runners.tasks`,
+:mod:`~mjx_musc.runners.learn_compensation`). The CLI
 (:mod:`mjx_musc.cli`), ``experiments/*.py``, ``notebooks/make_small_results.py`` and the
 tests all go through it; another experiment is added with :func:`register_experiment`.
 
@@ -40,7 +41,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from mjx_musc.errors import ConfigError
-from mjx_musc.runners import comparison, demo, mae, sweep, tasks
+from mjx_musc.runners import comparison, demo, learn_compensation, mae, sweep, tasks
 from mjx_musc.runners.lifecycle import RunConfig
 from mjx_musc.schema import is_union, plain, suggest, to_dataclass
 
@@ -94,6 +95,10 @@ register_experiment("comparison", schema=comparison.ComparisonRunConfig,
                     validate=comparison.validate_comparison, run=comparison.run_comparison)
 register_experiment("sweep", schema=sweep.SweepRunConfig, validate=sweep.validate_sweep,
                     run=sweep.run_sweep)
+register_experiment("learn_compensation",
+                    schema=learn_compensation.LearnCompensationRunConfig,
+                    validate=learn_compensation.validate_learn_compensation,
+                    run=learn_compensation.run_learn_compensation)
 for _kind in ("wiping", "drawing"):
   register_experiment(_kind, schema=tasks.TaskRunConfig, validate=tasks.validate_task,
                       run=tasks.run_task)

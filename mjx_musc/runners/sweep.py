@@ -59,6 +59,7 @@ from mjx_musc.report.sanity import physics_reports
 from mjx_musc.report.tables import LIMITER_LABELS, deviation_deg, sweep_table
 from mjx_musc.runners.body_models import body_model_for, body_model_label, trains_mae
 from mjx_musc.runners.comparison import (ComparisonExperimentConfig, ComparisonRunConfig,
+                                         comparison_methods,
                                          load_setup, nonfinite_teachings, teaching_pushes,
                                          validate_comparison)
 from mjx_musc.runners.lifecycle import start_run
@@ -189,7 +190,7 @@ def _banner(cfg: SweepRunConfig, where: str) -> str:
   return (f"mjx-musc {exp.name}: {n_points} points ({shape}"
           f"{'' if exp.grid else ', zipped'}) × "
           f"{exp.n_teachings} teachings × {len(exp.limiter)} limiter setting(s) × "
-          f"{len(exp.methods)} methods, on {where}")
+          f"{len(comparison_methods(exp))} methods, on {where}")
 
 
 # ------------------------------------------------------------------------ the points
@@ -315,7 +316,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any], *,
     return started  # run.resume=true and this run is complete already
   cfg, progress, backend = started.cfg, started.progress, started.backend
   exp = cfg.experiment
-  methods = compensation.get_methods(exp.methods)
+  methods = compensation.get_methods(comparison_methods(exp))
   names = [m.name for m in methods]
   limiter = [bool(x) for x in exp.limiter]
   axes = sweep_axes(exp.axes)
@@ -345,7 +346,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any], *,
           setup.body, hw, nominal, model, setup.theta_ref, pushes, methods,
           limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
           muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say,
-          backend=backend)
+          backend=backend, learned=setup.learned)
       steps = n_roll * spec.physics_steps
       run_s = result.seconds["teaching"] + result.seconds["reproduction"]
       metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,

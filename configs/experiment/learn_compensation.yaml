@@ -1,0 +1,59 @@
+# LEARNED (beyond the paper): a compensation network trained end to end through the
+# differentiable MJX reproduction on simulated teachings; the teachings of the
+# comparison's default seed 0 are not among them. Schema
+# mjx_musc.runners.learn_compensation.LearnCompensationExperimentConfig.
+#   mjx-musc experiment=learn_compensation experiment.mae.checkpoint=<mae run>/checkpoint
+#   mjx-musc experiment.mae.checkpoint=<mae run>/checkpoint \
+#     experiment.compensation.checkpoint=<this run>/compensation   # LEARNED rows in a comparison
+# Cost: every gradient step is a forward and a backward reproduction of batch_size
+# teachings (≈ 7 s per teaching of the 14 s motion on a 2-core CPU).
+defaults:
+  - mae_training@mae: default
+  - _self_
+
+kind: learn_compensation
+name: learn_compensation
+seed: 1                # training teachings (and an MAE trained in the run)
+n_teachings: 16        # training teachings per limiter setting
+validation_seed: 2
+n_validation: 4        # validation teachings per limiter setting (0: choose on training)
+limiter: [false, true]
+body_model: mae        # mae: trained or loaded (use the comparison runs' MAE); exact
+excluded_muscles: []
+batch_size: 4096       # rollouts per compiled call (teachings, validation)
+time_chunk: null
+motion:                # the comparison's original motion
+  duration: 14.0
+  waypoints:
+    - [0.15, 0.85, 0.75, 0.85, 0.3]
+    - [0.15, 0.85, 0.75, 0.85, 0.3]
+    - [0.5, 0.85, 0.9, 0.5, 0.3]
+    - [0.3, 0.95, 0.6, 0.95, 0.3]
+    - [0.65, 0.9, 0.95, 0.3, 0.3]
+    - [0.15, 0.85, 0.75, 0.85, 0.3]
+    - [0.15, 0.85, 0.75, 0.85, 0.3]
+  times: [0.0, 1.0, 4.0, 7.0, 10.0, 13.0, 14.0]
+teaching:              # the comparison's pushes
+  max_force: 40.0
+  n_pushes: 3
+  push_duration: [1.5, 4.0]
+  push_bandwidth: 1.0
+  force_scale: 1.0
+ctrl:
+  f_min: 20.0
+  iterations: 400
+  reg: 1.0e-08
+network:               # mjx_musc.protocol.learned.LearnedNetworkConfig
+  hidden_sizes: [128, 128]
+  window: 2            # keyframes each side of t the network reads
+  base: ALL-O          # Δl = Δl_base + network (ALL-O, ALL or NONE)
+  output_scale_mm: 1.0
+  seed: 0
+training:              # mjx_musc.protocol.learned_training.LearnedTrainingConfig
+  epochs: 8
+  batch_size: 8        # teachings per gradient step
+  learning_rate: 1.0e-03
+  final_learning_rate_fraction: 0.1
+  weight_decay: 1.0e-04
+  grad_clip: 1.0
+  seed: 0

@@ -1,0 +1,246 @@
+"""LEARNED, the compensation network (mjx_musc.protocol.learned, learned_training, the
+learn_compensation runner): its Δl, its checkpoint, its config checks; and (slow, nightly)
+the real training run on a shrunken config and a comparison with its checkpoint.
+
+The training run differentiates the MJX reproduction: its reverse-mode program compiles
+for about 2 minutes on 2 cores, which is why that part runs in the nightly ``slow`` set
+(as the ORACLE's run does); everything else here is cheap.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mjx_musc import runs
+from mjx_musc.errors import ConfigError
+from mjx_musc.protocol import compensation, learned, learned_training
+from mjx_musc.report.figures import learning_curve_figure
+from mjx_musc.runners import comparison, learn_compensation
+from mjx_musc.runners.mae import TRAIN_STAGES
+from mjx_musc.runners.registry import load_config
+from small_configs import SMALL  # tests/ is on sys.path
+
+N, NJ, B, T = 15, 5, 3, 7
+MUSCLES = tuple(f"m{i}" for i in range(N))
+JOINTS = tuple(f"j{i}" for i in range(NJ))
+
+
+def _terms(rng: np.random.Generator) -> compensation.CompensationTerms:
+  mm = lambda: jnp.asarray(rng.normal(0.0, 1e-3, (B, T, N)), jnp.float32)
+  return compensation.CompensationTerms(delta_l_e=mm(), delta_l_h=mm(), delta_l_s=mm(),
+                                        theta_est=jnp.asarray(rng.uniform(0, 1, (B, T, NJ)),
+                                                              jnp.float32))
+
+
+def _perturbed(lc: learned.LearnedCompensation, seed: int) -> learned.LearnedCompensation:
+  """``lc`` with every weight moved (the last layer no longer zero)."""
+  leaves, tree = jax.tree.flatten(lc.params)
+  keys = jax.random.split(jax.random.PRNGKey(seed), len(leaves))
+  moved = [x + 0.1 * jax.random.normal(k, x.shape) for x, k in zip(leaves, keys)]
+  return lc.replace(params=jax.tree.unflatten(tree, moved))
+
+
+def _net(base: str = "ALL-O", window: int = 1) -> learned.LearnedCompensation:
+  cfg = learned.LearnedNetworkConfig(hidden_sizes=[16, 8], window=window, base=base)
+  return learned.init_learned(cfg, muscle_names=MUSCLES, joint_names=JOINTS)
+
+
+def test_an_untrained_network_sends_its_base_methods_delta_l():
+  rng = np.random.default_rng(0)
+  terms, terms_orig = _terms(rng), _terms(rng)
+  theta_ref = jnp.asarray(rng.uniform(0, 1, (T, NJ)), jnp.float32)
+  total = lambda t: np.asarray(t.delta_l_e + t.delta_l_h + t.delta_l_s)
+  for base, want in (("ALL-O", total(terms_orig)), ("ALL", total(terms)),
+                     ("NONE", np.zeros((B, T, N)))):
+    got = np.asarray(learned.delta_l(_net(base), terms, terms_orig, theta_ref))
+    np.testing.assert_array_equal(got, want.astype(np.float32))
+  x = learned.features(terms, terms_orig, theta_ref)
+  assert x.shape == (B, T, 6 * N + NJ) == (B, T, _net().spec.n_features)
+  np.testing.assert_allclose(np.asarray(x[..., :N]), 1e3 * np.asarray(terms.delta_l_e),
+                             rtol=1e-6)
+  np.testing.assert_allclose(np.asarray(x[..., -NJ:]), np.rad2deg(
+      np.asarray(terms.theta_est) - np.asarray(theta_ref)), rtol=1e-5, atol=1e-5)
+
+
+def test_the_network_reads_its_window_of_keyframes_only():
+  """Δl at keyframe t depends on keyframes t−w … t+w (w = 1) and on no other."""
+  rng = np.random.default_rng(1)
+  terms, terms_orig = _terms(rng), _terms(rng)
+  theta_ref = jnp.zeros((T, NJ), jnp.float32)
+  lc = _perturbed(_net(window=1), 0)
+  base = np.asarray(learned.delta_l(lc, terms, terms_orig, theta_ref))
+  assert np.abs(base - np.asarray(learned.delta_l(_net(window=1), terms, terms_orig,
+                                                  theta_ref))).max() > 1e-5  # it moved
+  t = 3
+  poke = terms.replace(delta_l_s=terms.delta_l_s.at[:, t].add(2e-3))
+  moved = np.abs(np.asarray(learned.delta_l(lc, poke, terms_orig, theta_ref)) - base).max(
+      axis=(0, 2))  # (T,)
+  assert (moved[[t - 1, t, t + 1]] > 1e-6).all(), moved
+  np.testing.assert_array_equal(moved[[0, 1, 5, 6]], 0.0)
+  # The spread of the features (feature_scale) is floored: a constant feature stays finite.
+  scale = learned.feature_spread(np.zeros((4, T, 3)))
+  np.testing.assert_array_equal(scale, np.full(3, 1e-3, np.float32))
+
+
+def test_checkpoint_round_trip_is_bit_identical(tmp_path):
+  rng = np.random.default_rng(2)
+  lc = _perturbed(_net(), 3).replace(
+      feature_scale=jnp.asarray(rng.uniform(0.5, 2, _net().spec.n_features), jnp.float32))
+  path = learned.save_learned(tmp_path / "compensation", lc, trained_on={"seed": 7})
+  back = learned.load_learned(path, muscle_names=MUSCLES, joint_names=JOINTS)
+  assert back.spec == lc.spec
+  for a, b in zip(jax.tree.leaves(lc), jax.tree.leaves(back), strict=True):
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert np.asarray(b).dtype == np.float32
+  terms, terms_orig = _terms(rng), _terms(rng)
+  theta_ref = jnp.zeros((T, NJ), jnp.float32)
+  np.testing.assert_array_equal(np.asarray(learned.delta_l(lc, terms, terms_orig, theta_ref)),
+                                np.asarray(learned.delta_l(back, terms, terms_orig, theta_ref)))
+  assert learned.read_header(path)["trained_on"] == {"seed": 7}
+  # Never overwritten by accident; a checkpoint of another body, a missing or foreign
+  # directory: one line naming the path.
+  with pytest.raises(ConfigError, match="exists"):
+    learned.save_learned(path, lc)
+  learned.save_learned(path, back, overwrite=True)
+  with pytest.raises(ConfigError, match=r"is for muscles \['m0'"):
+    learned.load_learned(path, muscle_names=MUSCLES[::-1])
+  with pytest.raises(ConfigError, match="does not exist"):
+    learned.load_learned(tmp_path / "nowhere")
+  (tmp_path / "other").mkdir()
+  with pytest.raises(ConfigError, match="is not a compensation checkpoint"):
+    learned.load_learned(tmp_path / "other")
+  header = json.loads((path / learned.CONFIG_FILE).read_text())
+  header["spec"]["hidden_sizes"] = [16, 9]
+  runs.write_json(path / learned.CONFIG_FILE, header)
+  with pytest.raises(ConfigError, match="missing or of another shape"):
+    learned.load_learned(path)
+
+
+@pytest.mark.parametrize("override, key", [
+    ("experiment.network.hiden_sizes=[8]", "experiment.network.hiden_sizes"),
+    ("experiment.network.base=W-H", "experiment.network.base"),
+    ("experiment.network.window=-1", "experiment.network.window"),
+    ("experiment.training.epochs=0", "experiment.training.epochs"),
+    ("experiment.training.learning_rate=0", "experiment.training.learning_rate"),
+    ("experiment.training.final_learning_rate_fraction=2", "experiment.training.final_learning_rate_fraction"),
+    ("experiment.n_validation=-1", "experiment.n_validation"),
+    ("experiment.validation_seed=1", "experiment.validation_seed"),
+])
+def test_bad_learn_compensation_keys_are_named(override, key):
+  with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+    load_config(["experiment=learn_compensation", override])
+
+
+def test_learn_compensation_config_and_comparison_keys(tmp_path):
+  cfg = load_config(["experiment=learn_compensation"])
+  assert isinstance(cfg, learn_compensation.LearnCompensationRunConfig)
+  e = cfg.experiment
+  assert (e.seed, e.validation_seed) == (1, 2)  # the comparison's seed 0 is not trained on
+  assert learn_compensation.learn_stages(cfg) == ["load", *TRAIN_STAGES, "teach", "learn", "save"]
+  exact = load_config(["experiment=learn_compensation", "experiment.body_model=exact"])
+  assert learn_compensation.learn_stages(exact) == ["load", "teach", "learn", "save"]
+  # The comparison: LEARNED only with a checkpoint, which must be one.
+  with pytest.raises(ConfigError, match=r"experiment\.methods: LEARNED needs "
+                     r"experiment\.compensation\.checkpoint"):
+    load_config(["experiment.methods=[ALL,LEARNED]"])
+  with pytest.raises(ConfigError, match=r"experiment\.compensation\.checkpoint: .* does not "
+                     "exist"):
+    load_config([f"experiment.compensation.checkpoint={tmp_path / 'none'}"])
+  path = learned.save_learned(tmp_path / "compensation", _net())
+  c = load_config([f"experiment.compensation.checkpoint={path}"])
+  assert comparison.comparison_methods(c.experiment)[-1] == "LEARNED"
+  assert comparison.comparison_methods(c.experiment)[:9] == list(c.experiment.methods)
+  # The tasks and the demonstrations stage have no measured original to give it.
+  with pytest.raises(ConfigError, match=r"\['LEARNED'\] take their terms relative to a "
+                     "compensation network"):
+    load_config(["experiment=wiping", "experiment.methods=[ALL,LEARNED]"])
+
+
+def test_learning_curve_figure_draws_every_epoch():
+  history = [{"epoch": 0, "train_loss_deg": float("nan"), "val_E_deg": 1.0},
+             {"epoch": 1, "train_loss_deg": 1.2, "val_E_deg": 0.9},
+             {"epoch": 2, "train_loss_deg": 1.0, "val_E_deg": 0.95}]
+  fig = learning_curve_figure(history, {"E_ALL_deg": 1.1, "E_NONE_deg": 1.5}, 1)
+  lines = fig.axes[0].get_lines()
+  assert len(lines) == 2 + 2 + 1  # training, validation, two references, the kept epoch
+  np.testing.assert_array_equal(lines[1].get_ydata(), [1.0, 0.9, 0.95])
+
+
+def test_training_checks_its_settings():
+  with pytest.raises(ConfigError, match=r"training\.batch_size"):
+    learned_training.train_learned(None, None, None, None,
+                                   learned_training.LearnedTrainingConfig(batch_size=0),
+                                   spec=None)
+
+
+# ------------------------------------------------------------- the training run (slow)
+
+
+LEARN = (["experiment=learn_compensation"] + [a for a in SMALL if "n_teachings" not in a]
+         + ["experiment.body_model=exact", "experiment.n_teachings=2",
+            "experiment.n_validation=1", "experiment.limiter=[false]",
+            "experiment.training.epochs=6", "experiment.training.batch_size=2",
+            "experiment.training.learning_rate=3e-3"])
+
+
+@pytest.fixture(scope="module")
+def learn_run(tmp_path_factory):
+  cfg = load_config(LEARN + [f"run.dir={tmp_path_factory.mktemp('learn') / 'run'}"])
+  return learn_compensation.run_learn_compensation(cfg, verbose=False)
+
+
+def _csv(path):
+  with open(path) as f:
+    return list(csv.DictReader(f))
+
+
+@pytest.mark.slow  # reverse-mode MJX reproduction: ~2 min of compile on 2 cores
+def test_training_overfits_its_teachings_below_all(learn_run):
+  path = learn_run
+  for name in ("training_curve.csv", "training_curve.png", "metrics.json", runs.COMPLETE):
+    assert (path / name).is_file(), name
+  m = json.loads((path / "metrics.json").read_text())
+  hist = m["training"]["history"]
+  assert [h["epoch"] for h in hist] == list(range(7))
+  # Finite, non-zero gradients through the reproduction at every step.
+  for h in hist[1:]:
+    assert h["nonfinite_gradients"] == 0 and np.isfinite(h["grad_norm"]) and h["grad_norm"] > 0
+  # Overfitting two teachings: below ALL's E on them (the base, ALL-O, starts there).
+  e_all = m["teachings"]["train"]["E_ALL_deg"]
+  assert min(h["train_loss_deg"] for h in hist[1:]) < e_all, (hist, e_all)
+  rows = _csv(path / "training_curve.csv")
+  assert len(rows) == 7 and "val_E_ALL_deg" in rows[0]
+  best = m["training"]["best_epoch"]
+  assert float(rows[best]["val_E_deg"]) == min(float(r["val_E_deg"]) for r in rows)
+  # Epoch 0 is the untrained network: its base method's E on the validation teachings.
+  np.testing.assert_allclose(hist[0]["val_E_deg"], m["teachings"]["validation"]["E_ALL-O_deg"],
+                             atol=1e-3)
+
+
+@pytest.mark.slow  # needs the training run
+def test_a_comparison_adds_learned_rows_from_the_checkpoint(learn_run, tmp_path):
+  ck = learn_run / "compensation"
+  header = learned.read_header(ck)
+  assert header["trained_on"]["n_teachings"] == 2
+  cfg = load_config(SMALL + ["experiment.body_model=exact", "experiment.n_teachings=2",
+                             "experiment.seed=2", "experiment.limiter=[false]",
+                             "experiment.methods=[ALL,ALL-O,NONE]",
+                             f"experiment.compensation.checkpoint={ck}",
+                             f"run.dir={tmp_path / 'cmp'}"])
+  path = comparison.run_comparison(cfg, verbose=False)
+  rows = _csv(path / "E_table.csv")
+  assert [r["method"] for r in rows] == ["ALL", "ALL-O", "NONE", "LEARNED"]
+  m = json.loads((path / "metrics.json").read_text())
+  assert m["compensation"]["trained_on"]["seed"] == 1
+  # Seed 2's first teaching is the training run's validation teaching: the same E.
+  per = {r["method"]: float(r["E_deg"]) for r in _csv(path / "E_per_teaching.csv")
+         if r["teaching"] == "0"}
+  best = json.loads((learn_run / "metrics.json").read_text())["training"]
+  np.testing.assert_allclose(per["LEARNED"],
+                             best["history"][best["best_epoch"]]["val_E_deg"], atol=1e-3)
