@@ -266,8 +266,9 @@ def train_learned(body: Body, lc: learned_lib.LearnedCompensation, train: Teachi
   evaluate = lambda net: reproduce(body, net, val, spec=spec, mask=mask, chunk=chunk,
                                    time_chunk=time_chunk, backend=backend)
   rng = np.random.default_rng(config.seed)
-  # Committed from the start, as the step's outputs are: one compiled step, not two.
-  lc, opt_state = jax.device_put((lc, _optimizer(hyper).init(lc.params)))
+  # Committed to the device from the start, as the step's outputs are: one compiled step,
+  # not two (an uncommitted argument lowers another module of the same program).
+  lc, opt_state = jax.device_put((lc, _optimizer(hyper).init(lc.params)), jax.devices()[0])
   t_val = time.perf_counter()
   e0 = float(np.nanmean(evaluate(lc)))
   t_val = time.perf_counter() - t_val
