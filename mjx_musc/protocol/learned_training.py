@@ -190,7 +190,7 @@ def _train_step(lc: learned_lib.LearnedCompensation, opt_state: Any, model, data
   g = jax.tree.map(lambda x: jnp.where(jnp.isfinite(x), x, 0.0), g)
   updates, opt_state = _optimizer(hyper).update(g, opt_state, lc.params)
   new = lc.replace(params=optax.apply_updates(lc.params, updates))
-  return new, opt_state, jnp.rad2deg(e), optax.global_norm(g), finite
+  return new, opt_state, jnp.rad2deg(e), jnp.sqrt(sum(jnp.sum(x * x) for x in jax.tree.leaves(g))), finite
 
 
 def reproduce(body: Body, lc: learned_lib.LearnedCompensation, data: TeachingSet, *,
