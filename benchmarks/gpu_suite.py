@@ -121,7 +121,8 @@ def small_main_overrides() -> list[str]:
   spec = importlib.util.spec_from_file_location("make_small_results", path)
   module = importlib.util.module_from_spec(spec)
   spec.loader.exec_module(module)
-  return list(module.COMPARISON)
+  # The suite measures compute: no video (the notebooks' preset renders a tiny one).
+  return [a for a in module.COMPARISON if not a.startswith("experiment.video.")]
 
 
 # --------------------------------------------------------------------- stage processes
@@ -289,6 +290,7 @@ def run_stages(args: argparse.Namespace, out: pathlib.Path) -> dict[str, dict[st
   targets = {
       "main": ["-m", "mjx_musc.cli",
                *(small_main_overrides() if args.small else FULL_MAIN),
+               "experiment.video.enabled=false",
                f"backend={backend}", f"run.jax_cache_dir={cache}", f"run.dir={main_dir}",
                *args.main_override],
       "ablation": [str(ROOT / "benchmarks" / "ablation.py"),

@@ -105,3 +105,14 @@ one = analysis.teaching_figures(run, TEACHING, LIMITER)
 analysis.show(one)
 saved += analysis.save_figures(one, FIGURES, prefix=f"teaching{TEACHING}_")
 print("\n".join(str(p) for p in saved))
+
+# %% [markdown]
+# ## 4. The run's video
+#
+# The run renders one teaching (`experiment.video`; by default `plot_teaching`):
+# original | teaching (the human's force as a red arrow at the hand) | ALL | THETA | NONE,
+# with each panel's `‖θ_data − θ‖` in the caption. Where the run had no OpenGL backend
+# this prints why.
+
+# %%
+analysis.show_video(*analysis.run_video(RUN_DIR))

@@ -31,7 +31,8 @@ def small_results_script() -> ModuleType:
 _SCRIPT = small_results_script()
 START: str = _SCRIPT.START
 #: The comparison protocol, shrunken; no persistent cache of its own (the suite's serves).
-SMALL: list[str] = ["run.jax_cache_dir=null", "experiment.n_teachings=4"] + _SCRIPT.MOTION
+SMALL: list[str] = (["run.jax_cache_dir=null", "experiment.n_teachings=4"] + _SCRIPT.MOTION
+                    + ["experiment.video.enabled=false"])  # the shared small run renders one
 #: A tiny MAE: seconds to train, poor on purpose.
 TINY_MAE: list[str] = list(_SCRIPT.TINY_MAE)
 

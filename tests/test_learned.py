@@ -182,7 +182,8 @@ def test_training_checks_its_settings():
 # ------------------------------------------------------------- the training run (slow)
 
 
-LEARN = (["experiment=learn_compensation"] + [a for a in SMALL if "n_teachings" not in a]
+LEARN = (["experiment=learn_compensation"]
+         + [a for a in SMALL if "n_teachings" not in a and "video" not in a]
          + ["experiment.body_model=exact", "experiment.n_teachings=2",
             "experiment.n_validation=1", "experiment.limiter=[false]",
             "experiment.training.epochs=6", "experiment.training.batch_size=2",

@@ -28,3 +28,71 @@ def test_frames_or_a_reason(body):
   frames = render.render_frames(body, qpos, width=32, height=24)
   assert frames.shape == (2, 24, 32, 3) and frames.dtype == np.uint8
   assert frames.std() > 0 and not np.array_equal(frames[0], frames[1])
+
+
+def test_the_backend_is_chosen_without_the_user(monkeypatch):
+  """MUJOCO_GL unset and no display: EGL, then OSMesa; the one that works is named; with
+  none, each one tried and why. MUJOCO_GL set: only that one."""
+  tried = []
+
+  def probe(works):
+    def _probe(name):
+      tried.append(name)
+      return None if name in works else f"{name} failed"
+    return _probe
+
+  monkeypatch.delenv("MUJOCO_GL", raising=False)
+  monkeypatch.delenv("DISPLAY", raising=False)
+  try:
+    for works, want in ((("osmesa",), "osmesa"), (("egl", "osmesa"), "egl")):
+      render.gl_backend.cache_clear()
+      tried.clear()
+      monkeypatch.setattr(render, "_probe", probe(works))
+      assert render.gl_backend() == want
+      assert tried == list(render.HEADLESS[:render.HEADLESS.index(want) + 1])
+    render.gl_backend.cache_clear()
+    monkeypatch.setattr(render, "_probe", probe(()))
+    with pytest.raises(render.RenderUnavailable, match=r"tried egl: egl failed; osmesa: "
+                       r"osmesa failed\); install libosmesa6"):
+      render.gl_backend()
+    render.gl_backend.cache_clear()
+    tried.clear()
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    monkeypatch.setattr(render, "_probe", probe(("osmesa",)))
+    assert render.gl_backend() == "osmesa" and tried == ["osmesa"]
+  finally:
+    render.gl_backend.cache_clear()  # the real probe again for the other tests
+
+
+def test_mp4_by_default_png_frames_on_request(tmp_path):
+  frames = np.random.default_rng(0).integers(0, 255, (5, 32, 48, 3), dtype=np.uint8)
+  if render.mp4_writer_problem() is not None:
+    out = render.write_sequence(frames, tmp_path / "a", 24)
+    assert out["mp4"] is None and out["png_frames"] and "video" in out["mp4_skipped"]
+    assert len(list((tmp_path / "a").glob("frame_*.png"))) == 5
+    return
+  out = render.write_sequence(frames, tmp_path / "a", 24)
+  assert out["mp4"] and not out["png_frames"] and (tmp_path / "a" / "video.mp4").is_file()
+  assert not list((tmp_path / "a").glob("*.png")) and not list((tmp_path / "a").glob(".*"))
+  out = render.write_sequence(frames, tmp_path / "b", 24, png_frames=True)
+  assert out["png_frames"] and len(list((tmp_path / "b").glob("frame_*.png"))) == 5
+  import imageio.v2 as imageio
+
+  back = np.stack(imageio.mimread(tmp_path / "a" / "video.mp4"))
+  assert back.shape == frames.shape
+
+
+@pytest.mark.parametrize("override, key", [
+    ("experiment.video.methods=[ALL,W-X]", r"experiment\.video\.methods: \['W-X'\] are not "),
+    ("experiment.video.methods=[ALL-O]", r"experiment\.video\.methods: \['ALL-O'\]"),
+    ("experiment.video.teaching=16", r"experiment\.video\.teaching must be in \[0, "),
+    ("experiment.video.fps=0", r"experiment\.video\.fps"),
+])
+def test_bad_video_keys_are_named_before_any_rollout(override, key):
+  from mjx_musc.errors import ConfigError
+  from mjx_musc.runners.registry import load_config
+
+  with pytest.raises(ConfigError, match=key):
+    load_config([override])
+  with pytest.raises(ConfigError, match=r"experiment\.video\.limiter"):
+    load_config(["experiment.limiter=[false]", "experiment.video.limiter=true"])

@@ -73,7 +73,8 @@ video:
   azimuth: 60.0
   elevation: -20.0
   distance: 1.5
-  fps: 20
+  fps: 24
+  png_frames: false   # also every frame as PNG (always where no MP4 writer is installed)
 ctrl:
   f_min: 20.0
   iterations: 400

@@ -706,6 +706,35 @@ def show(*figs: Figure | Mapping[str, Figure], dpi: int = 100) -> None:
       display(Image(data=figure_png(fig, dpi=dpi)))
 
 
+def run_video(run_dir: str | os.PathLike) -> tuple[pathlib.Path | None, str]:
+  """The run's video (``video/video.mp4``, the comparison's rendered teaching) and what
+  its ``metrics.json`` says of it: ``(path, message)``; ``path`` is ``None`` where the run
+  made none (rendering disabled or no OpenGL backend: the message says which)."""
+  run_dir = pathlib.Path(run_dir)
+  try:
+    info = json.loads((run_dir / "metrics.json").read_text()).get("video", {})
+  except (OSError, json.JSONDecodeError):
+    info = {}
+  path = run_dir / "video" / "video.mp4"
+  message = info.get("message", "no video recorded in metrics.json")
+  return (path if path.is_file() else None), message
+
+
+def show_video(path: str | os.PathLike | None, message: str = "", *, width: int = 960
+               ) -> None:
+  """Display an MP4 inline in Jupyter (embedded, so the notebook plays it anywhere);
+  elsewhere, or without a video, print the path or ``message``."""
+  try:
+    from IPython import get_ipython
+    from IPython.display import Video, display
+  except ImportError:
+    get_ipython = None
+  if path is None or get_ipython is None or get_ipython() is None:
+    print(path if path is not None else message)
+    return
+  display(Video(str(path), embed=True, width=width, html_attributes="controls loop"))
+
+
 def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike, *, prefix: str = "",
                  suffix: str = ".png") -> list[pathlib.Path]:
   """Write ``{name: figure}`` as ``<out_dir>/<prefix><name><suffix>`` (atomically);

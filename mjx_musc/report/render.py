@@ -1,20 +1,24 @@
-"""Rendered image sequences of rollouts with MuJoCo's offscreen renderer.
+"""Rendered videos of rollouts with MuJoCo's offscreen renderer.
 
-MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is imported: ``egl`` on a
-machine with a GPU driver (headless), ``osmesa`` for CPU software rendering (Debian/Ubuntu
-package ``libosmesa6``), ``glfw`` with a display. Where none works,
-:func:`task_video` skips the video and says why; everything else in a run is kept.
+The OpenGL backend (:func:`gl_backend`): ``MUJOCO_GL`` when set; else, with a display,
+MuJoCo's default (``glfw``); else the first that works of ``egl`` (a GPU driver, headless)
+and ``osmesa`` (CPU software rendering, Debian/Ubuntu package ``libosmesa6``), each probed
+once in a subprocess; runs say which one drew. Where none works, :func:`task_video` and
+:func:`teaching_video` skip the video and say why; everything else in a run is kept.
 
 Frames are drawn from the recorded keyframe joint angles (every 0.2 s), linearly
-interpolated to the frame rate; panels side by side (original | teaching | methods).
-The task experiments' ``experiment.video`` group (:class:`VideoConfig`, with
-:func:`check_video`) is here.
+interpolated to the frame rate; panels side by side (original | teaching | methods);
+``video.mp4`` through ``imageio-ffmpeg`` (the ``video`` extra), PNG frames on request or
+where it is missing. The task experiments' ``experiment.video`` group
+(:class:`VideoConfig`) and the comparison's (:class:`ComparisonVideoConfig`), with
+:func:`check_video`, are here.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import importlib
 import os
 import pathlib
 import subprocess
@@ -27,56 +31,99 @@ import numpy as np
 
 from mjx_musc.frames import yaw_quat
 from mjx_musc.protocol.tasks import TaskResult, TaskSetup, Variations
+from mjx_musc.protocol.teaching import TeachingResult
+from mjx_musc.errors import ConfigError
 from mjx_musc.schema import check_positive
 from mjx_musc.sim.body import Body, mocap_poses
 
 
 @dataclasses.dataclass
-class VideoConfig:
-  """A task run's rendered image sequences (``experiment.video``; :func:`task_video`).
+class VideoSettings:
+  """What every rendered video shares (``experiment.video`` of a task or a comparison).
 
   Attributes:
     enabled: render (skipped with a message where no OpenGL backend is available).
     methods: the reproductions rendered beside the original and the teaching.
-    variation: which variation.
-    width: pixels.
+    width: pixels per panel.
     height: pixels.
     camera: a camera of the MJCF (``null``: a free camera looking at the point halfway
-      between the object and the model's centre, from ``azimuth``/``elevation``/``distance``).
+      between the object, if any, and the model's centre, from
+      ``azimuth``/``elevation``/``distance``).
     azimuth: the free camera's azimuth, deg (90: looking along +y from the arm's side).
     elevation: deg (negative: from above).
     distance: m.
     fps: frames per second (frames between keyframes interpolated).
+    png_frames: also write every frame as a PNG (always, where no MP4 writer exists).
   """
 
   enabled: bool = True
   methods: list[str] = dataclasses.field(default_factory=lambda: ["ALL"])
-  variation: int = 0
   width: int = 480
   height: int = 360
   camera: str | None = None
   azimuth: float = 60.0
   elevation: float = -20.0
   distance: float = 1.5
-  fps: int = 20
+  fps: int = 24
+  png_frames: bool = False
 
 
-def check_video(v: VideoConfig, where: str) -> None:
-  """Range checks of the video's size and rate (which variation and methods exist is the
-  experiment's check)."""
+@dataclasses.dataclass
+class VideoConfig(VideoSettings):
+  """A task run's video (:func:`task_video`).
+
+  Attributes:
+    variation: which variation.
+  """
+
+  variation: int = 0
+
+
+@dataclasses.dataclass
+class ComparisonVideoConfig(VideoSettings):
+  """A comparison run's video of one teaching (:func:`teaching_video`): original |
+  teaching (the human's force as an arrow at the hand) | each method, with a caption.
+
+  Attributes:
+    methods: the reproductions shown (methods of the run; ``null``: those of ALL, THETA,
+      NONE the run has, else its first three).
+    teaching: which teaching (``null``: ``experiment.plot_teaching``).
+    limiter: which limiter setting's teaching (``null``: the run's last, as the teaching
+      figure).
+    force_scale_m_per_n: the force arrow's length per newton, m.
+  """
+
+  methods: list[str] | None = None
+  width: int = 240
+  height: int = 180
+  azimuth: float = 120.0
+  elevation: float = -15.0
+  distance: float = 1.0
+  teaching: int | None = None
+  limiter: bool | None = None
+  force_scale_m_per_n: float = 0.01
+
+
+def check_video(v: VideoSettings, where: str) -> None:
+  """Range checks of the video's size and rate (which variation, teaching and methods
+  exist is the experiment's check)."""
   check_positive(f"{where}.width", v.width)
   check_positive(f"{where}.height", v.height)
   check_positive(f"{where}.fps", v.fps)
+  if v.methods is not None and not v.methods:
+    raise ConfigError(f"{where}.methods: list at least one method (or null)")
+
+
+def video_methods(v: ComparisonVideoConfig, names: Sequence[str]) -> list[str]:
+  """The methods a comparison's video shows: ``v.methods``, or by default those of ALL,
+  THETA and NONE that the run has (else its first three)."""
+  if v.methods is not None:
+    return list(v.methods)
+  return [m for m in ("ALL", "THETA", "NONE") if m in names] or list(names[:3])
 
 
 class RenderUnavailable(RuntimeError):
-  """No OpenGL context could be made (the message says which backend was tried)."""
-
-
-def _hint() -> str:
-  gl = os.environ.get("MUJOCO_GL")
-  return (f"MUJOCO_GL={gl!r}" if gl else "MUJOCO_GL unset (glfw, needs a display)") + (
-      "; set MUJOCO_GL=egl on a GPU machine or MUJOCO_GL=osmesa with libosmesa6 installed")
+  """No OpenGL context could be made (the message says which backends were tried)."""
 
 
 _PROBE = """
@@ -89,42 +136,94 @@ r.update_scene(d)
 r.render()
 r.close()
 """
+#: Headless backends tried in this order where ``MUJOCO_GL`` is unset and there is no
+#: display: EGL (a GPU driver), then OSMesa (CPU software rendering, ``libosmesa6``).
+HEADLESS = ("egl", "osmesa")
 
 
-@functools.cache
-def backend_problem() -> str | None:
-  """Why no offscreen OpenGL context can be made here (``None``: one can).
+def _probe(name: str | None) -> str | None:
+  """Why backend ``name`` (``None``: MuJoCo's default) cannot draw here; ``None`` if it can.
 
-  Probed once per process in a subprocess: a failing backend (GLFW without a display)
-  can abort the whole process instead of raising.
+  In a subprocess: a failing backend (GLFW without a display) can abort the process.
   """
+  env = os.environ.copy()
+  if name is not None:
+    env["MUJOCO_GL"] = name
+    env.pop("PYOPENGL_PLATFORM", None)
   try:
     p = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
-                       timeout=120, env=os.environ.copy())
+                       timeout=120, env=env)
   except (OSError, subprocess.TimeoutExpired) as e:
-    return f"the OpenGL probe did not run ({type(e).__name__}: {e}); {_hint()}"
+    return f"probe did not run ({type(e).__name__}: {e})"
   if p.returncode == 0:
     return None
   last = [line for line in (p.stderr or p.stdout).strip().splitlines() if line.strip()]
-  why = last[-1] if last else f"exit status {p.returncode}"
-  return f"no OpenGL context ({why}); {_hint()}"
+  return last[-1] if last else f"exit status {p.returncode}"
+
+
+@functools.cache
+def gl_backend() -> str:
+  """The OpenGL backend that draws here: ``MUJOCO_GL`` when set; else with a display
+  MuJoCo's default (``glfw``); else the first of :data:`HEADLESS` that works. Probed once
+  per process.
+
+  Raises:
+    RenderUnavailable: naming each backend tried and why it failed.
+  """
+  chosen = os.environ.get("MUJOCO_GL", "").strip().lower()
+  if chosen:
+    why = _probe(chosen)
+    if why is None:
+      return chosen
+    raise RenderUnavailable(f"no OpenGL context with MUJOCO_GL={chosen!r} ({why}); "
+                            "MUJOCO_GL=egl needs a GPU driver, osmesa libosmesa6")
+  tried = []
+  for name in (("glfw",) if os.environ.get("DISPLAY") else ()) + HEADLESS:
+    why = _probe(name)
+    if why is None:
+      return name
+    tried.append(f"{name}: {why}")
+  raise RenderUnavailable("no OpenGL context (MUJOCO_GL unset; tried " + "; ".join(tried)
+                          + "); install libosmesa6 (Debian/Ubuntu) for CPU rendering or set "
+                          "MUJOCO_GL")
+
+
+def backend_problem() -> str | None:
+  """Why nothing can be drawn here (``None``: :func:`gl_backend` found a backend)."""
+  try:
+    gl_backend()
+  except RenderUnavailable as e:
+    return str(e)
+  return None
+
+
+def _use(name: str) -> None:
+  """Make MuJoCo's renderer create ``name`` contexts in this process (it picked its
+  context class from ``MUJOCO_GL`` when imported)."""
+  from mujoco.rendering.classic import gl_context
+
+  if name in ("egl", "osmesa"):
+    module = importlib.import_module(f"mujoco.{name}")  # sets PYOPENGL_PLATFORM if unset
+    gl_context.GLContext = module.GLContext
 
 
 def make_renderer(body: Body, width: int, height: int) -> mujoco.Renderer:
-  """An offscreen renderer, or :class:`RenderUnavailable` naming the backend."""
-  if (problem := backend_problem()) is not None:
-    raise RenderUnavailable(problem)
+  """An offscreen renderer on :func:`gl_backend`, or :class:`RenderUnavailable`."""
+  name = gl_backend()
   try:
+    _use(name)
     return mujoco.Renderer(body.mj_model, height=height, width=width)
   except Exception as e:  # noqa: BLE001 - every backend fails differently
-    raise RenderUnavailable(f"no OpenGL context ({type(e).__name__}: {e}); {_hint()}") from None
+    raise RenderUnavailable(f"no OpenGL context with {name} in this process "
+                            f"({type(e).__name__}: {e})") from None
 
 
 def render_frames(body: Body, qpos: np.ndarray, *, mocap_pos: np.ndarray | None = None,
                   mocap_quat: np.ndarray | None = None, width: int = 480, height: int = 360,
                   camera: str | None = None, lookat: Sequence[float] | None = None,
                   azimuth: float = 60.0, elevation: float = -20.0, distance: float = 1.5,
-                  renderer: mujoco.Renderer | None = None) -> np.ndarray:
+                  renderer: mujoco.Renderer | None = None, force: np.ndarray | None = None,
+                  force_site: int | None = None, force_scale: float = 0.01) -> np.ndarray:
   """``(F, height, width, 3)`` uint8 images of the body at ``qpos`` ``(F, nq)``.
 
   Args:
@@ -132,6 +231,8 @@ def render_frames(body: Body, qpos: np.ndarray, *, mocap_pos: np.ndarray | None 
     camera: a named camera of the model; ``None``: a free camera at ``lookat``.
     lookat: the free camera's target (default: the model's centre).
     azimuth, elevation, distance: the free camera's view (deg, deg, m).
+    force: ``(F, 3)`` an external force (world frame, N) drawn as an arrow ending at the
+      site ``force_site``, ``force_scale`` m per N (none below 0.5 N).
   """
   m = body.mj_model
   d = mujoco.MjData(m)
@@ -152,6 +253,14 @@ def render_frames(body: Body, qpos: np.ndarray, *, mocap_pos: np.ndarray | None 
         d.mocap_quat[:] = mocap_quat
       mujoco.mj_forward(m, d)
       r.update_scene(d, camera=cam)
+      if force is not None and np.linalg.norm(force[k]) > 0.5 and r.scene.ngeom < r.scene.maxgeom:
+        tip = d.site_xpos[force_site].copy()
+        g = r.scene.geoms[r.scene.ngeom]
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3),
+                            np.zeros(9), np.array([0.9, 0.1, 0.1, 1.0], np.float32))
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.012,
+                             tip - force_scale * np.asarray(force[k], np.float64), tip)
+        r.scene.ngeom += 1
       frames[k] = r.render()
   finally:
     if own:
@@ -168,22 +277,45 @@ def resample(theta: np.ndarray, period: float, fps: int) -> np.ndarray:
   return np.stack([np.interp(t, t_key, x[:, j]) for j in range(x.shape[1])], -1)
 
 
-def write_sequence(frames: np.ndarray, directory: pathlib.Path, fps: int) -> dict[str, Any]:
-  """PNG frames ``frame_00000.png …`` in ``directory``, and ``video.mp4`` beside them
-  where ``imageio`` with ffmpeg is installed."""
-  import matplotlib.image
-
-  directory.mkdir(parents=True, exist_ok=True)
-  for k, f in enumerate(frames):
-    matplotlib.image.imsave(directory / f"frame_{k:05d}.png", f)
-  out: dict[str, Any] = {"frames": len(frames), "directory": str(directory), "mp4": None}
+def mp4_writer_problem() -> str | None:
+  """Why no MP4 can be written here (``None``: ``imageio`` with ``imageio-ffmpeg`` is
+  installed, the ``video`` extra)."""
   try:
+    import imageio.v2  # noqa: F401
+    import imageio_ffmpeg
+
+    imageio_ffmpeg.get_ffmpeg_exe()
+  except Exception as e:  # noqa: BLE001 - either package missing, or no ffmpeg binary
+    return f"no MP4 writer ({type(e).__name__}: {e}); pip install -e '.[video]'"
+  return None
+
+
+def write_sequence(frames: np.ndarray, directory: pathlib.Path, fps: int, *,
+                   png_frames: bool = False) -> dict[str, Any]:
+  """``video.mp4`` in ``directory`` (H.264 through ``imageio-ffmpeg``), and PNG frames
+  ``frame_00000.png …`` when asked (``png_frames``) or where no MP4 writer is installed.
+
+  The MP4 is written under a temporary name and renamed: a reader never sees half of it.
+  """
+  directory.mkdir(parents=True, exist_ok=True)
+  out: dict[str, Any] = {"frames": len(frames), "directory": str(directory), "mp4": None,
+                         "png_frames": False, "fps": int(fps)}
+  problem = mp4_writer_problem()
+  if problem is None:
     import imageio.v2 as imageio
 
-    imageio.mimwrite(directory / "video.mp4", list(frames), fps=fps, macro_block_size=8)
+    tmp = directory / ".video.mp4.tmp.mp4"
+    imageio.mimwrite(tmp, list(frames), fps=fps, macro_block_size=8)
+    os.replace(tmp, directory / "video.mp4")
     out["mp4"] = str(directory / "video.mp4")
-  except Exception as e:  # noqa: BLE001 - imageio or its ffmpeg plugin missing
-    out["mp4_skipped"] = f"{type(e).__name__}: {e}"
+  else:
+    out["mp4_skipped"] = problem
+  if png_frames or problem is not None:
+    import matplotlib.image
+
+    for k, f in enumerate(frames):
+      matplotlib.image.imsave(directory / f"frame_{k:05d}.png", f)
+    out["png_frames"] = True
   return out
 
 
@@ -222,7 +354,84 @@ def task_video(directory: pathlib.Path, vid: VideoConfig, setup: TaskSetup, var:
   finally:
     renderer.close()
   frames = np.concatenate(strips, axis=2)  # panels side by side
-  out = write_sequence(frames, pathlib.Path(directory), vid.fps)
-  return {"rendered": True, "panels": panels, "variation": i,
-          "message": f"{out['frames']} frames ({' | '.join(panels)}) in {directory}"
-                     + ("" if out["mp4"] else " (PNG only: no imageio/ffmpeg)"), **out}
+  out = write_sequence(frames, pathlib.Path(directory), vid.fps, png_frames=vid.png_frames)
+  backend = gl_backend()
+  return {"rendered": True, "panels": panels, "variation": i, "gl_backend": backend,
+          "message": f"{out['frames']} frames ({' | '.join(panels)}) drawn with {backend} in "
+                     f"{directory}" + ("" if out["mp4"] else
+                                       f" (PNG only: {out.get('mp4_skipped')})"), **out}
+
+
+def caption_strip(width: int, texts: Sequence[str], panel_width: int, height: int = 34
+                  ) -> np.ndarray:
+  """``(height, width, 3)`` uint8: ``texts[i]`` (one or two lines) written over panel
+  ``i``, dark on white."""
+  from PIL import Image, ImageDraw
+
+  img = Image.new("RGB", (width, height), "white")
+  draw = ImageDraw.Draw(img)
+  for i, text in enumerate(texts):
+    draw.multiline_text((i * panel_width + 4, 2), text, fill=(20, 20, 20), spacing=2)
+  return np.asarray(img)
+
+
+def teaching_video(directory: pathlib.Path, vid: ComparisonVideoConfig, body: Body,
+                   result: TeachingResult, names: Sequence[str], *, limiter_index: int,
+                   teaching: int, keyframe_period: float) -> dict[str, Any]:
+  """One teaching of a comparison run as a video: original | teaching (the human's force
+  as a red arrow at the hand) | the methods (:func:`video_methods`), side by side, at ``vid.fps`` from the
+  keyframe angles; a caption per panel with the time and ``‖θ_data − θ‖`` (degrees) of
+  that panel's motion at that instant (the teaching's panel: the force's magnitude).
+
+  Returns:
+    What was written (``rendered``, ``message``, ``gl_backend``, ``panels``, the file
+    paths); ``rendered=False`` with the reason where disabled or no OpenGL backend exists.
+  """
+  if not vid.enabled:
+    return {"rendered": False, "message": "skipped: experiment.video.enabled=false"}
+  from mjx_musc.model.scenarios import full_qpos
+
+  li, k = limiter_index, teaching
+  theta = {"original": result.original_theta[li], "teaching": result.teaching["theta"][li, k]}
+  theta.update({m: result.theta_rep[li, k, list(names).index(m)]
+                for m in video_methods(vid, names)})
+  panels = list(theta)
+  try:
+    renderer = make_renderer(body, vid.width, vid.height)
+  except RenderUnavailable as e:
+    return {"rendered": False, "message": f"video skipped: {e}"}
+  data = resample(theta["teaching"], keyframe_period, vid.fps)
+  force = resample(result.teaching["external_force"][li, k], keyframe_period, vid.fps)
+  strips, errors = [], []
+  try:
+    for name in panels:
+      th = resample(theta[name], keyframe_period, vid.fps)
+      errors.append(np.rad2deg(np.linalg.norm(data - th, axis=-1)))
+      qpos = np.stack([np.asarray(full_qpos(body, t)) for t in th])
+      strips.append(render_frames(
+          body, qpos, width=vid.width, height=vid.height, camera=vid.camera,
+          azimuth=vid.azimuth, elevation=vid.elevation, distance=vid.distance,
+          renderer=renderer, force=force if name == "teaching" else None,
+          force_site=body.spec.force_site_id, force_scale=vid.force_scale_m_per_n))
+  finally:
+    renderer.close()
+  frames = np.concatenate(strips, axis=2)  # panels side by side
+  push = np.linalg.norm(force, axis=-1)
+  # Caption and panels together a multiple of 16 pixels high: H.264 needs it, imageio
+  # would otherwise rescale every frame.
+  cap_height = -(-(vid.height + 30) // 16) * 16 - vid.height
+  captioned = []
+  for f in range(len(frames)):
+    texts = [f"{name}  t = {f / vid.fps:5.2f} s\n" + (
+        f"|F| = {push[f]:5.1f} N" if name == "teaching" else
+        f"|theta_data - theta| = {errors[i][f]:5.2f} deg") for i, name in enumerate(panels)]
+    cap = caption_strip(frames.shape[2], texts, vid.width, height=cap_height)
+    captioned.append(np.concatenate([cap, frames[f]], axis=0))
+  out = write_sequence(np.stack(captioned), pathlib.Path(directory), vid.fps,
+                       png_frames=vid.png_frames)
+  backend = gl_backend()
+  return {"rendered": True, "panels": panels, "teaching": k, "limiter_index": li,
+          "gl_backend": backend,
+          "message": f"{out['frames']} frames ({' | '.join(panels)}) drawn with {backend} in "
+                     f"{directory}" + ("" if out["mp4"] else
+                                       f" (PNG only: {out.get('mp4_skipped')})"), **out}

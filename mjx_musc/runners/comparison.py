@@ -55,6 +55,8 @@ from mjx_musc.report import plotting, sanity
 from mjx_musc.report.figures import (demonstrations_figure, deviation_figure, e_bars_figure,
                                      error_series_figure, oracle_figure, teaching_figure)
 from mjx_musc.report.ranking import identical_commands
+from mjx_musc.report.render import (ComparisonVideoConfig, check_video, teaching_video,
+                                    video_methods)
 from mjx_musc.report.sanity import physics_reports
 from mjx_musc.report.stats import mean_ci
 from mjx_musc.report.tables import (LIMITER_LABELS, deviation_deg, deviation_fits, e_table,
@@ -103,6 +105,7 @@ class ComparisonExperimentConfig:
     oracle: the ORACLE beside the methods.
     demonstrations: the multi-demonstration stage.
     compensation: a trained compensation network: its checkpoint adds ``LEARNED``.
+    video: the video of one teaching (original | teaching | methods).
   """
 
   kind: Literal["comparison"] = "comparison"
@@ -125,6 +128,7 @@ class ComparisonExperimentConfig:
   demonstrations: DemonstrationsConfig = dataclasses.field(default_factory=DemonstrationsConfig)
   compensation: learned.LearnedSourceConfig = dataclasses.field(
       default_factory=learned.LearnedSourceConfig)
+  video: ComparisonVideoConfig = dataclasses.field(default_factory=ComparisonVideoConfig)
 
 
 def comparison_methods(exp: ComparisonExperimentConfig) -> list[str]:
@@ -186,6 +190,18 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
       raise ConfigError(f"experiment.compensation.checkpoint: {err}") from None
   check_demonstrations(e.demonstrations, "experiment.demonstrations", e.n_teachings)
   check_mae_source(e)
+  v = e.video
+  check_video(v, "experiment.video")
+  unknown = [m for m in v.methods or () if m not in comparison_methods(e)]
+  if unknown:
+    raise ConfigError(f"experiment.video.methods: {unknown} are not methods of this run "
+                      f"({comparison_methods(e)})")
+  if v.teaching is not None and not 0 <= v.teaching < e.n_teachings:
+    raise ConfigError(f"experiment.video.teaching must be in [0, n_teachings = "
+                      f"{e.n_teachings}), got {v.teaching}")
+  if v.limiter is not None and v.limiter not in e.limiter:
+    raise ConfigError(f"experiment.video.limiter: {v.limiter} is not one of experiment.limiter "
+                      f"{list(e.limiter)}")
   return cfg
 
 
@@ -305,6 +321,7 @@ def comparison_stages(cfg: ComparisonRunConfig) -> list[str]:
   demonstrations' when enabled."""
   exp = cfg.experiment
   return (["load"] + (list(TRAIN_STAGES) if trains_mae(exp) else []) + ["teach", "table", "plot"]
+          + (["video"] if exp.video.enabled else [])
           + (["oracle"] if exp.oracle.enabled else [])
           + (["demos"] if exp.demonstrations.enabled else []))
 
@@ -424,6 +441,18 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
                            run.file("E_vs_deviation.png"))
       st.note = ("error_series_teaching.png, error_series_mean.png, E_bars.png, "
                  "teaching_joint_angles.png, E_vs_deviation.png")
+
+    if exp.video.enabled:
+      v = exp.video
+      k = exp.plot_teaching if v.teaching is None else v.teaching
+      li = len(limiter) - 1 if v.limiter is None else limiter.index(bool(v.limiter))
+      with progress.stage("video", f"rendering teaching {k} (limiter "
+                          f"{LIMITER_LABELS[limiter[li]]}): original | teaching | "
+                          f"{' | '.join(video_methods(v, names))}") as st:
+        metrics["video"] = teaching_video(run.file("video"), v, body, result, names,
+                                          limiter_index=li, teaching=k,
+                                          keyframe_period=cfg.controller.keyframe_period)
+        st.note = metrics["video"]["message"]
 
     if exp.oracle.enabled:
       with progress.stage("oracle", f"ORACLE on {exp.oracle.n_teachings} teaching(s) per "
