@@ -51,7 +51,8 @@ TINY_MAE = ["run.physics_check=warn", "experiment.mae.data.n_scenarios=6", "expe
             "experiment.mae.network.hidden_sizes=[32,32]", "experiment.mae.network.epochs=4",
             "experiment.mae.network.batch_size=64", "experiment.mae.network.warmup_steps=2"]
 #: The comparison's video of one teaching, tiny (the notebooks show it; the tests check it).
-VIDEO = ["experiment.video.width=64", "experiment.video.height=48"]
+VIDEO = ["experiment.video.width=64", "experiment.video.height=48",
+         "experiment.video.methods=[ALL]"]  # 3 panels: ~30 ms a frame each on 2 cores
 COMPARISON = ["experiment.n_teachings=4"] + MOTION + TINY_MAE + VIDEO
 #: The sweep: K × f_max, 2 × 2 points (the default force-scale axis removed), limiter on
 #: (f_max acts only there), E also over the first 2 of 3 teachings.

@@ -59,20 +59,20 @@ def _table(path):
 
 
 def test_the_run_renders_one_teaching(mae_run):
-  """The shared small run's video (64 × 48 per panel): original | teaching | ALL | THETA |
-  NONE with a caption; real frames where an OpenGL backend exists (``.ci/run`` installs
+  """The shared small run's video (64 × 48 per panel): original | teaching | ALL with a
+  caption; real frames where an OpenGL backend exists (``.ci/run`` installs
   OSMesa), else the reason, naming what to install."""
   m = json.loads((mae_run / "metrics.json").read_text())["video"]
   if not m["rendered"]:
     assert "libosmesa6" in m["message"] or "MUJOCO_GL" in m["message"], m
     pytest.skip(f"no OpenGL backend here: {m['message']}")
-  assert m["panels"] == ["original", "teaching", "ALL", "THETA", "NONE"]
+  assert m["panels"] == ["original", "teaching", "ALL"]
   assert m["gl_backend"] in ("egl", "osmesa", "glfw") and m["gl_backend"] in m["message"]
   assert m["fps"] >= 24 and m["frames"] == 4 * m["fps"] + 1  # 4 s from rest, both ends
   import imageio.v2 as imageio
 
   frames = np.stack(imageio.mimread(mae_run / "video" / "video.mp4"))
-  assert frames.shape[0] == m["frames"] and frames.shape[2] == 5 * 64
+  assert frames.shape[0] == m["frames"] and frames.shape[2] == 3 * 64
   body = frames[:, frames.shape[1] - 48:]  # below the caption
   assert body.std() > 5  # not blank
   teach = body[:, :, 64:128].astype(float)  # the teaching's panel: the arm moves

@@ -239,9 +239,20 @@ def test_a_comparison_adds_learned_rows_from_the_checkpoint(learn_run, tmp_path)
   assert [r["method"] for r in rows] == ["ALL", "ALL-O", "NONE", "LEARNED"]
   m = json.loads((path / "metrics.json").read_text())
   assert m["compensation"]["trained_on"]["seed"] == 1
+  assert m["compensation"]["same_body_model"]  # the same exact body model, by content
   # Seed 2's first teaching is the training run's validation teaching: the same E.
   per = {r["method"]: float(r["E_deg"]) for r in _csv(path / "E_per_teaching.csv")
          if r["teaching"] == "0"}
   best = json.loads((learn_run / "metrics.json").read_text())["training"]
   np.testing.assert_allclose(per["LEARNED"],
                              best["history"][best["best_epoch"]]["val_E_deg"], atol=1e-3)
+
+
+def test_the_body_model_is_recognised_by_content():
+  a = {"w": np.ones((2, 3), np.float32), "b": np.zeros(3, np.float32)}
+  same = {"w": np.ones((2, 3), np.float32), "b": np.zeros(3, np.float32)}
+  assert learned.body_model_fingerprint(a) == learned.body_model_fingerprint(same)
+  other = {"w": np.ones((2, 3), np.float32), "b": np.full(3, 1e-7, np.float32)}
+  assert learned.body_model_fingerprint(a) != learned.body_model_fingerprint(other)
+  assert learned.body_model_fingerprint(a) != learned.body_model_fingerprint(
+      {"w": np.ones((3, 2), np.float32), "b": np.zeros(3, np.float32)})  # shape counts

@@ -96,3 +96,13 @@ def test_bad_video_keys_are_named_before_any_rollout(override, key):
     load_config([override])
   with pytest.raises(ConfigError, match=r"experiment\.video\.limiter"):
     load_config(["experiment.limiter=[false]", "experiment.video.limiter=true"])
+
+
+def test_the_comparison_video_shows_all_theta_none_by_default():
+  v = render.ComparisonVideoConfig()
+  assert render.video_methods(v, ["ALL", "W-H", "NONE", "THETA"]) == ["ALL", "THETA", "NONE"]
+  assert render.video_methods(v, ["ALL-O", "NONE"]) == ["NONE"]
+  assert render.video_methods(v, ["W-H", "W-S"]) == ["W-H", "W-S"]
+  v.methods = ["W-H"]
+  assert render.video_methods(v, ["ALL", "W-H"]) == ["W-H"]
+  assert v.fps >= 24

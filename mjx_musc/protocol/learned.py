@@ -228,6 +228,20 @@ def delta_l(lc: LearnedCompensation, terms: compensation.CompensationTerms,
   return base_delta_l(lc.spec.base, terms, terms_orig) + 1e-3 * lc.spec.output_scale_mm * out
 
 
+def body_model_fingerprint(model: Any) -> str:
+  """SHA-256 of a body model's arrays and kind: LEARNED's features are its terms, so a
+  comparison checks that it runs the model the network was trained with (by content, not
+  by the checkpoint's path)."""
+  import hashlib
+
+  h = hashlib.sha256(str(getattr(model, "kind", type(model).__name__)).encode())
+  for leaf in jax.tree.leaves(model):
+    a = np.ascontiguousarray(np.asarray(leaf))
+    h.update(str((a.dtype, a.shape)).encode())
+    h.update(a.tobytes())
+  return h.hexdigest()
+
+
 # -------------------------------------------------------------------------- checkpoint
 
 

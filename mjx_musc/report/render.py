@@ -253,6 +253,10 @@ def render_frames(body: Body, qpos: np.ndarray, *, mocap_pos: np.ndarray | None 
         d.mocap_quat[:] = mocap_quat
       mujoco.mj_forward(m, d)
       r.update_scene(d, camera=cam)
+      # No shadows or reflections: with software rendering (OSMesa, Mesa's EGL) they cost
+      # 3.5× the frame (150 against 44 ms at 240 × 180, 2 cores, 2026-12-18).
+      r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+      r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
       if force is not None and np.linalg.norm(force[k]) > 0.5 and r.scene.ngeom < r.scene.maxgeom:
         tip = d.site_xpos[force_site].copy()
         g = r.scene.geoms[r.scene.ngeom]

@@ -372,7 +372,7 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
   with started.run_dir() as run:
     model = body_model_for(run, started, setup, metrics)
     if setup.learned is not None:
-      metrics["compensation"] = _learned_record(exp.compensation.checkpoint, metrics,
+      metrics["compensation"] = _learned_record(exp.compensation.checkpoint, model, metrics,
                                                 progress)
 
     n_roll = len(limiter) * (1 + exp.n_teachings * (1 + len(methods)))
@@ -485,19 +485,25 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
   return run.path
 
 
-def _learned_record(checkpoint: str, metrics: dict[str, Any], progress: Progress
-                    ) -> dict[str, Any]:
+def _learned_record(checkpoint: str, model: BodyModel, metrics: dict[str, Any],
+                    progress: Progress) -> dict[str, Any]:
   """What the run's LEARNED was trained on (its checkpoint's ``trained_on``), and a warning
-  when that was another MAE than this run's: its features are this MAE's terms."""
+  when that was another body model than this run's (by content): its features are this
+  model's terms."""
   trained_on = learned.read_header(checkpoint).get("trained_on", {})
-  here = metrics.get("mae", {}).get("checkpoint")
-  there = trained_on.get("mae_checkpoint")
-  same = (here is not None and there is not None
-          and pathlib.Path(here).expanduser().resolve() == pathlib.Path(there).expanduser().resolve())
+  here, there = learned.body_model_fingerprint(model), trained_on.get("body_model_fingerprint")
+  if there is None:  # a checkpoint from before fingerprints: compare the MAE's paths
+    a, b = metrics.get("mae", {}).get("checkpoint"), trained_on.get("mae_checkpoint")
+    same = (a is not None and b is not None and pathlib.Path(a).expanduser().resolve()
+            == pathlib.Path(b).expanduser().resolve())
+  else:
+    same = here == there
   if not same:
-    progress.say(f"      WARNING: LEARNED was trained with the body model {there or 'exact'}, "
-                 f"this run's is {here or 'exact'}")
-  return {"checkpoint": str(checkpoint), "trained_on": trained_on, "same_body_model": same}
+    progress.say(f"      WARNING: LEARNED was trained with another body model "
+                 f"({trained_on.get('body_model')}, {trained_on.get('mae_checkpoint')}) than "
+                 f"this run's: its features are this model's terms")
+  return {"checkpoint": str(checkpoint), "trained_on": trained_on, "same_body_model": same,
+          "body_model_fingerprint": here}
 
 
 def _per_teaching_rows(result: teaching.TeachingResult, body: Body, names: Sequence[str],

@@ -229,6 +229,7 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
                            run.file("training_curve.png"))
       trained_on = {"body_model": body_model_label(exp), "mjcf": cfg.body.mjcf,
                     "mae_checkpoint": metrics.get("mae", {}).get("checkpoint"),
+                    "body_model_fingerprint": learned.body_model_fingerprint(model),
                     "seed": exp.seed, "n_teachings": exp.n_teachings,
                     "validation_seed": exp.validation_seed, "n_validation": exp.n_validation,
                     "limiter": limiter, "motion_duration": exp.motion.duration,
