@@ -74,10 +74,10 @@ video:                 # one teaching rendered: original | teaching (force arrow
   limiter: null        # null: the last of experiment.limiter
   width: 240           # pixels per panel
   height: 180
-  camera: null         # null: a free camera (azimuth/elevation deg, distance m)
+  camera: null         # null: a free camera at the arm (azimuth/elevation deg, distance m)
   azimuth: 120.0
   elevation: -15.0
-  distance: 1.0
+  distance: 1.2
   fps: 24
   png_frames: false    # also every frame as PNG (always where no MP4 writer is installed)
   force_scale_m_per_n: 0.01   # the force arrow's length per newton

@@ -98,7 +98,7 @@ class ComparisonVideoConfig(VideoSettings):
   height: int = 180
   azimuth: float = 120.0
   elevation: float = -15.0
-  distance: float = 1.0
+  distance: float = 1.2
   teaching: int | None = None
   limiter: bool | None = None
   force_scale_m_per_n: float = 0.01
@@ -366,6 +366,17 @@ def task_video(directory: pathlib.Path, vid: VideoConfig, setup: TaskSetup, var:
                                        f" (PNG only: {out.get('mp4_skipped')})"), **out}
 
 
+def _arm_centre(body: Body, qpos: np.ndarray) -> np.ndarray:
+  """``(3,)`` the mean position of the moving bodies at ``qpos``: where the free camera
+  looks (the model's centre also counts the static stand)."""
+  m = body.mj_model
+  d = mujoco.MjData(m)
+  d.qpos[:] = qpos
+  mujoco.mj_forward(m, d)
+  moving = [b for b in range(1, m.nbody) if m.body_jntnum[b] > 0]
+  return d.xpos[moving].mean(axis=0) if moving else np.asarray(m.stat.center)
+
+
 def caption_strip(width: int, texts: Sequence[str], panel_width: int, height: int = 34
                   ) -> np.ndarray:
   """``(height, width, 3)`` uint8: ``texts[i]`` (one or two lines) written over panel
@@ -405,6 +416,7 @@ def teaching_video(directory: pathlib.Path, vid: ComparisonVideoConfig, body: Bo
   except RenderUnavailable as e:
     return {"rendered": False, "message": f"video skipped: {e}"}
   data = resample(theta["teaching"], keyframe_period, vid.fps)
+  lookat = _arm_centre(body, np.asarray(full_qpos(body, theta["original"][0])))
   force = resample(result.teaching["external_force"][li, k], keyframe_period, vid.fps)
   strips, errors = [], []
   try:
@@ -413,7 +425,7 @@ def teaching_video(directory: pathlib.Path, vid: ComparisonVideoConfig, body: Bo
       errors.append(np.rad2deg(np.linalg.norm(data - th, axis=-1)))
       qpos = np.stack([np.asarray(full_qpos(body, t)) for t in th])
       strips.append(render_frames(
-          body, qpos, width=vid.width, height=vid.height, camera=vid.camera,
+          body, qpos, width=vid.width, height=vid.height, camera=vid.camera, lookat=lookat,
           azimuth=vid.azimuth, elevation=vid.elevation, distance=vid.distance,
           renderer=renderer, force=force if name == "teaching" else None,
           force_site=body.spec.force_site_id, force_scale=vid.force_scale_m_per_n))
