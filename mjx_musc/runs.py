@@ -111,6 +111,32 @@ def atomic_write_dir(path: str | os.PathLike, write: Callable[[pathlib.Path], No
   return path
 
 
+def read_checkpoint_header(path: str | os.PathLike, *, what: str, header: str, state: str,
+                           fmt: str, written_by: str, article: str = "a") -> dict[str, Any]:
+  """The JSON header of a checkpoint directory (``path/<header>`` beside ``path/<state>/``,
+  as :func:`atomic_write_dir` leaves them), checked: it exists, is one, has format ``fmt``.
+
+  Raises:
+    ConfigError: naming ``what`` and ``path``.
+  """
+  path = pathlib.Path(path).expanduser().resolve()
+  if not path.exists():
+    raise ConfigError(f"{what} {path} does not exist")
+  header_file = path / header
+  if not path.is_dir() or not header_file.is_file() or not (path / state).is_dir():
+    raise ConfigError(f"{path} is not {article} {what} (expected {header} and {state}/ written by "
+                      f"{written_by})")
+  try:
+    data = json.loads(header_file.read_text())
+  except (OSError, json.JSONDecodeError) as e:
+    raise ConfigError(f"{what} {path}: unreadable {header}: {e}") from e
+  if not isinstance(data, dict) or data.get("format") != fmt:
+    raise ConfigError(f"{what} {path}: {header} format "
+                      f"{data.get('format') if isinstance(data, dict) else None!r}, expected "
+                      f"{fmt!r}")
+  return data
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> pathlib.Path:
   """Write UTF-8 ``text`` atomically."""
   return atomic_write_bytes(path, text.encode("utf-8"))

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import os
 import pathlib
 from collections.abc import Callable, Mapping, Sequence
@@ -565,20 +564,9 @@ def load_mae(path: str | os.PathLike, *, n_joints: int | None = None,
   import orbax.checkpoint as ocp
 
   path = pathlib.Path(path).expanduser().resolve()
-  if not path.exists():
-    raise ConfigError(f"MAE checkpoint {path} does not exist")
-  header_file = path / CONFIG_FILE
-  if not path.is_dir() or not header_file.is_file() or not (path / STATE_DIR).is_dir():
-    raise ConfigError(f"{path} is not an MAE checkpoint (expected {CONFIG_FILE} and "
-                      f"{STATE_DIR}/ written by mjx_musc.model.mae.save_mae)")
-  try:
-    header = json.loads(header_file.read_text())
-  except (OSError, json.JSONDecodeError) as e:
-    raise ConfigError(f"MAE checkpoint {path}: unreadable {CONFIG_FILE}: {e}") from e
-  if not isinstance(header, dict) or header.get("format") != FORMAT:
-    raise ConfigError(f"MAE checkpoint {path}: {CONFIG_FILE} format "
-                      f"{header.get('format') if isinstance(header, dict) else None!r}, "
-                      f"expected {FORMAT!r}")
+  header = runs.read_checkpoint_header(path, what="MAE checkpoint", header=CONFIG_FILE,
+                                       state=STATE_DIR, fmt=FORMAT,
+                                       written_by="mjx_musc.model.mae.save_mae", article="an")
   cfg = MAEConfig.from_dict(header.get("config", {}), where=f"MAE checkpoint {path}")
   nj, n = int(header["n_joints"]), int(header["n_muscles"])
   names_j, names_m = tuple(header.get("joint_names", ())), tuple(header.get("muscle_names", ()))

@@ -24,7 +24,6 @@ network spec, names, and what it was trained on).
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import pathlib
 from collections.abc import Mapping, Sequence
@@ -277,21 +276,9 @@ def read_header(path: str | os.PathLike) -> dict[str, Any]:
   Raises:
     ConfigError: naming ``path``: missing, not a checkpoint, another format.
   """
-  path = pathlib.Path(path).expanduser()
-  header_file = path / CONFIG_FILE
-  if not path.exists():
-    raise ConfigError(f"compensation checkpoint {path} does not exist")
-  if not header_file.is_file() or not (path / STATE_DIR).is_dir():
-    raise ConfigError(f"{path} is not a compensation checkpoint (expected {CONFIG_FILE} and "
-                      f"{STATE_DIR}/ written by mjx-musc experiment=learn_compensation)")
-  try:
-    header = json.loads(header_file.read_text())
-  except (OSError, json.JSONDecodeError) as e:
-    raise ConfigError(f"compensation checkpoint {path}: unreadable {CONFIG_FILE}: {e}") from e
-  if not isinstance(header, dict) or header.get("format") != FORMAT:
-    raise ConfigError(f"compensation checkpoint {path}: {CONFIG_FILE} is not format "
-                      f"{FORMAT!r}")
-  return header
+  return runs.read_checkpoint_header(
+      path, what="compensation checkpoint", header=CONFIG_FILE, state=STATE_DIR, fmt=FORMAT,
+      written_by="mjx-musc experiment=learn_compensation")
 
 
 def load_learned(path: str | os.PathLike, *, muscle_names: Sequence[str] | None = None,
