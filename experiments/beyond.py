@@ -63,7 +63,7 @@ def condition_overrides(name: str, args: argparse.Namespace, extra: Sequence[str
           f"experiment.compensation.checkpoint={args.compensation}",
           f"experiment.n_teachings={args.n_teachings}", f"experiment.name=beyond_{name}",
           f"run.dir={out}", "run.resume=true", *CONDITIONS[name]]
-  if name == "heldout" and args.oracle_teachings:
+  if name in args.oracle_conditions.split(",") and args.oracle_teachings:
     over += ["experiment.oracle.enabled=true",
              f"experiment.oracle.n_teachings={args.oracle_teachings}",
              f"experiment.oracle.steps={args.oracle_steps}"]
@@ -123,25 +123,34 @@ def summarize(out: pathlib.Path, names: Sequence[str]) -> dict[str, Any]:
                    E_ALL_T=h["E_ALL_T"], E_LEARNED=h.get("E_LEARNED"), E_NONE=h["E_NONE"],
                    heldout=h)
       if (out / "heldout" / "oracle.npz").is_file():
-        o = oracle_per_teaching(out / "heldout")[lim]
-        block["E_ORACLE"] = float(np.mean(o["ORACLE"]))
-        block["oracle"] = {
-            "n_teachings": int(np.size(o["ORACLE"])),
-            **{f"E_{m.replace('-', '_')}": float(np.mean(v)) for m, v in o.items()},
-            "paired_vs_ORACLE": {m: paired(v, o["ORACLE"]) for m, v in o.items()
-                                 if m != "ORACLE"},
-            "last_steps_change_deg": _oracle_convergence(out / "heldout", lim)}
-        if "LEARNED" in o:
-          gap = o["ALL"] - o["ORACLE"]
-          block["oracle"]["LEARNED_share_of_ALL_ORACLE_gap_closed"] = float(
-              np.mean(o["ALL"] - o["LEARNED"]) / max(np.mean(gap), 1e-12))
-          block["oracle"]["goal_LEARNED_le_ORACLE_plus_half_gap"] = bool(
-              np.mean(o["LEARNED"]) <= np.mean(o["ORACLE"]) + 0.5 * np.mean(gap))
+        block["oracle"] = oracle_summary(out / "heldout", lim)
+        block["E_ORACLE"] = block["oracle"]["E_ORACLE"]
     for name in names:
       if name != "heldout" and name in data and lim in data[name]:
         block[name] = condition_summary(data[name][lim])
+        if (out / name / "oracle.npz").is_file():
+          block[name]["oracle"] = oracle_summary(out / name, lim)
     summary[lim] = block
   return summary
+
+
+def oracle_summary(run_dir: pathlib.Path, lim: str) -> dict[str, Any]:
+  """The ORACLE's teachings of a condition: every method's mean and its paired difference
+  to the ORACLE, the ORACLE's last-steps change, and the share of the ALL − ORACLE gap
+  LEARNED closes (the issue's goal: at least half)."""
+  o = oracle_per_teaching(run_dir)[lim]
+  out: dict[str, Any] = {
+      "n_teachings": int(np.size(o["ORACLE"])),
+      **{f"E_{m.replace('-', '_')}": float(np.mean(v)) for m, v in o.items()},
+      "paired_vs_ORACLE": {m: paired(v, o["ORACLE"]) for m, v in o.items() if m != "ORACLE"},
+      "last_steps_change_deg": _oracle_convergence(run_dir, lim)}
+  if "LEARNED" in o:
+    gap = float(np.mean(o["ALL"] - o["ORACLE"]))
+    out["LEARNED_share_of_ALL_ORACLE_gap_closed"] = float(
+        np.mean(o["ALL"] - o["LEARNED"]) / max(gap, 1e-12))
+    out["goal_LEARNED_le_ORACLE_plus_half_gap"] = bool(
+        np.mean(o["LEARNED"]) <= np.mean(o["ORACLE"]) + 0.5 * gap)
+  return out
 
 
 def _oracle_convergence(run_dir: pathlib.Path, lim: str) -> float:
@@ -173,9 +182,12 @@ def markdown(summary: dict[str, Any]) -> str:
                    f"{c['E_ALL_T']:.3f} | {c.get('E_LEARNED', float('nan')):.3f} | "
                    f"{c['E_NONE']:.3f} | {ci('LEARNED - ALL')} | {ci('LEARNED - NONE')} | "
                    f"{ci('ALL-O - NONE')} | {ci('ALL-T - NONE')} |")
-    if "oracle" in block:
-      o = block["oracle"]
-      lines += ["", f"ORACLE teachings ({o['n_teachings']}): ORACLE {o['E_ORACLE']:.3f}, "
+    for name in CONDITIONS:
+      c = block if name == "heldout" else block.get(name, {})
+      if "oracle" not in c:
+        continue
+      o = c["oracle"]
+      lines += ["", f"{name}, the ORACLE's teachings ({o['n_teachings']}): ORACLE {o['E_ORACLE']:.3f}, "
                 f"ALL {o['E_ALL']:.3f}, LEARNED {o.get('E_LEARNED', float('nan')):.3f}; "
                 f"share of the ALL − ORACLE gap LEARNED closes "
                 f"{o.get('LEARNED_share_of_ALL_ORACLE_gap_closed', float('nan')):.2f}; "
@@ -196,7 +208,11 @@ def main(argv: list[str]) -> None:
   p.add_argument("--n-teachings", type=int, default=32)
   p.add_argument("--oracle-teachings", type=int, default=8)
   p.add_argument("--oracle-steps", type=int, default=30)
+  p.add_argument("--oracle-conditions", default="heldout",
+                 help="the conditions that run the ORACLE (comma-separated)")
   p.add_argument("--only", default=",".join(CONDITIONS))
+  p.add_argument("--summary-only", action="store_true",
+                 help="write the summary of the conditions already in --out, run nothing")
   args, extra = p.parse_known_args(argv)
   names = [n for n in args.only.split(",") if n]
   unknown = [n for n in names if n not in CONDITIONS]
@@ -208,7 +224,7 @@ def main(argv: list[str]) -> None:
 
   out = pathlib.Path(args.out).resolve()
   with cli.exit_on_run_error():
-    for name in names:
+    for name in [] if args.summary_only else names:
       over = condition_overrides(name, args, extra)
       print(f"== {name}: {' '.join(CONDITIONS[name]) or 'the comparison'}", flush=True)
       run_experiment(load_config(over), overrides=over)
