@@ -106,3 +106,22 @@ def test_the_comparison_video_shows_all_theta_none_by_default():
   v.methods = ["W-H"]
   assert render.video_methods(v, ["ALL", "W-H"]) == ["W-H"]
   assert v.fps >= 24
+
+
+def test_a_failing_mp4_writer_leaves_png_frames(tmp_path, monkeypatch):
+  """ffmpeg is a subprocess: a large process can fail to fork it (ENOMEM, seen after five
+  comparison runs in one process); the frames then go out as PNGs, nothing half-written."""
+  if render.mp4_writer_problem() is not None:
+    pytest.skip("no MP4 writer installed")
+  import imageio.v2 as imageio
+
+  def fail(*args, **kwargs):
+    raise OSError(12, "Cannot allocate memory")
+
+  monkeypatch.setattr(imageio, "mimwrite", fail)
+  frames = np.zeros((3, 16, 16, 3), np.uint8)
+  out = render.write_sequence(frames, tmp_path / "v", 24)
+  assert out["mp4"] is None and out["png_frames"]
+  assert "Cannot allocate memory" in out["mp4_skipped"]
+  assert sorted(p.name for p in (tmp_path / "v").iterdir()) == [
+      "frame_00000.png", "frame_00001.png", "frame_00002.png"]

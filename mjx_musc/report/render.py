@@ -16,6 +16,7 @@ where it is missing. The task experiments' ``experiment.video`` group
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import importlib
@@ -309,10 +310,18 @@ def write_sequence(frames: np.ndarray, directory: pathlib.Path, fps: int, *,
     import imageio.v2 as imageio
 
     tmp = directory / ".video.mp4.tmp.mp4"
-    imageio.mimwrite(tmp, list(frames), fps=fps, macro_block_size=8)
-    os.replace(tmp, directory / "video.mp4")
-    out["mp4"] = str(directory / "video.mp4")
-  else:
+    try:
+      imageio.mimwrite(tmp, list(frames), fps=fps, macro_block_size=8)
+      os.replace(tmp, directory / "video.mp4")
+      out["mp4"] = str(directory / "video.mp4")
+    except (OSError, RuntimeError) as e:
+      # ffmpeg is a subprocess: a large process can fail to fork it (ENOMEM, seen after
+      # five comparison runs in one process). The frames then go out as PNGs; the run
+      # keeps everything else.
+      with contextlib.suppress(OSError):
+        tmp.unlink()
+      problem = f"the MP4 writer failed ({type(e).__name__}: {e})"
+  if problem is not None:
     out["mp4_skipped"] = problem
   if png_frames or problem is not None:
     import matplotlib.image
