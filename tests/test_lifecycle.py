@@ -49,11 +49,14 @@ def test_a_runner_rejects_another_kind_naming_the_key():
 def test_stage_lists_follow_the_config():
   train = list(mae.TRAIN_STAGES)
   cmp = load_config(["run.jax_cache_dir=null"])
-  assert comparison.comparison_stages(cmp) == ["load", *train, "teach", "table", "plot"]
+  assert comparison.comparison_stages(cmp) == ["load", *train, "teach", "table", "plot",
+                                                "video"]
   exact = load_config(["experiment.body_model=exact", "experiment.oracle.enabled=true",
                        "experiment.demonstrations.enabled=true"])
-  assert comparison.comparison_stages(exact) == ["load", "teach", "table", "plot", "oracle",
-                                                 "demos"]
+  assert comparison.comparison_stages(exact) == ["load", "teach", "table", "plot", "video",
+                                                 "oracle", "demos"]
+  quiet = load_config(["experiment.body_model=exact", "experiment.video.enabled=false"])
+  assert comparison.comparison_stages(quiet) == ["load", "teach", "table", "plot"]
   # a sweep has neither an ORACLE nor a demonstrations stage, whatever those keys say
   sw = load_config(["experiment=sweep", "experiment.oracle.enabled=true"])
   assert sweep.sweep_stages(sw) == ["load", *train, "teach", "table", "plot"]

@@ -67,8 +67,13 @@ def _check_run(path, kind, rows):
   assert "median over variations" in md and "ratio to NONE's mean" in md
   metrics = json.loads((path / "metrics.json").read_text())
   video = metrics["video"]
-  if video["rendered"]:  # an OpenGL backend exists (MUJOCO_GL=egl/osmesa)
-    assert video["frames"] == len(list((path / "video").glob("frame_*.png"))) > 0
+  if video["rendered"]:  # an OpenGL backend exists (egl/osmesa, chosen or set)
+    assert video["frames"] > 0 and video["gl_backend"] in video["message"]
+    if video["mp4"]:  # MP4 by default; PNG frames only on request
+      assert (path / "video" / "video.mp4").is_file()
+      assert not list((path / "video").glob("frame_*.png"))
+    else:
+      assert video["frames"] == len(list((path / "video").glob("frame_*.png")))
   else:
     assert "MUJOCO_GL" in video["message"], video
   with np.load(path / "task.npz", allow_pickle=False) as z:
