@@ -24,6 +24,7 @@ import os
 import pathlib
 import subprocess
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -142,6 +143,15 @@ r.close()
 HEADLESS = ("egl", "osmesa")
 
 
+@contextlib.contextmanager
+def _exec_right_after_fork():
+  """Silence Python's warning that forking a multithreaded (JAX) process may deadlock:
+  ``subprocess`` execs right after the fork, touching no lock (the probe, ffmpeg)."""
+  with warnings.catch_warnings():
+    warnings.filterwarnings("ignore", message=r"os\.fork\(\) was called", category=RuntimeWarning)
+    yield
+
+
 def _probe(name: str | None) -> str | None:
   """Why backend ``name`` (``None``: MuJoCo's default) cannot draw here; ``None`` if it can.
 
@@ -152,8 +162,9 @@ def _probe(name: str | None) -> str | None:
     env["MUJOCO_GL"] = name
     env.pop("PYOPENGL_PLATFORM", None)
   try:
-    p = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
-                       timeout=120, env=env)
+    with _exec_right_after_fork():
+      p = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                         timeout=120, env=env)
   except (OSError, subprocess.TimeoutExpired) as e:
     return f"probe did not run ({type(e).__name__}: {e})"
   if p.returncode == 0:
@@ -311,7 +322,8 @@ def write_sequence(frames: np.ndarray, directory: pathlib.Path, fps: int, *,
 
     tmp = directory / ".video.mp4.tmp.mp4"
     try:
-      imageio.mimwrite(tmp, list(frames), fps=fps, macro_block_size=8)
+      with _exec_right_after_fork():
+        imageio.mimwrite(tmp, list(frames), fps=fps, macro_block_size=8)
       os.replace(tmp, directory / "video.mp4")
       out["mp4"] = str(directory / "video.mp4")
     except (OSError, RuntimeError) as e:
