@@ -216,7 +216,10 @@ class TrainingResult:
     history: one row per epoch (0: untrained): ``train_loss_deg`` (mean ``E`` of the
       epoch's minibatches before their updates, through the differentiated program),
       ``val_E_deg`` (the methods' rollout program, after the epoch), ``grad_norm``,
-      ``nonfinite_gradients`` (steps whose gradient had a NaN/inf, zeroed), ``seconds``.
+      ``nonfinite_gradients`` (steps whose gradient had a NaN/inf, zeroed),
+      ``nonfinite_training_rows`` (minibatch rows whose reproduction was non-finite: left
+      out of the loss), ``nonfinite_validation_rows`` (left out of ``val_E_deg``, named),
+      ``seconds``.
     best_epoch: the epoch kept.
     seconds: ``{"steps": …, "validation": …}`` wall time.
     steps: gradient steps taken.
@@ -263,17 +266,26 @@ def train_learned(body: Body, lc: learned_lib.LearnedCompensation, train: Teachi
   data0 = simulate.initial_data(body)
   model = batching.uncommitted(body.mjx_model)
   val = validation if validation is not None and validation.size else train
-  evaluate = lambda net: reproduce(body, net, val, spec=spec, mask=mask, chunk=chunk,
-                                   time_chunk=time_chunk, backend=backend)
+
+  def evaluate(net: learned_lib.LearnedCompensation, epoch: int) -> tuple[float, list[int]]:
+    """Mean validation E over the finite rows, and the non-finite rows (named, never
+    averaged in)."""
+    e = reproduce(body, net, val, spec=spec, mask=mask, chunk=chunk, time_chunk=time_chunk,
+                  backend=backend)
+    bad = np.nonzero(~np.isfinite(e))[0].tolist()
+    if bad:
+      say(f"      WARNING: epoch {epoch}: validation rows {bad} non-finite, left out")
+    return (float(e[np.isfinite(e)].mean()) if len(bad) < e.size else float("nan")), bad
   rng = np.random.default_rng(config.seed)
   # Committed to the device from the start, as the step's outputs are: one compiled step,
   # not two (an uncommitted argument lowers another module of the same program).
   lc, opt_state = jax.device_put((lc, _optimizer(hyper).init(lc.params)), jax.devices()[0])
   t_val = time.perf_counter()
-  e0 = float(np.nanmean(evaluate(lc)))
+  e0, bad0 = evaluate(lc, 0)
   t_val = time.perf_counter() - t_val
   history = [{"epoch": 0, "train_loss_deg": float("nan"), "val_E_deg": e0,
-              "grad_norm": float("nan"), "nonfinite_gradients": 0, "seconds": t_val}]
+              "grad_norm": float("nan"), "nonfinite_gradients": 0, "nonfinite_training_rows": 0,
+              "nonfinite_validation_rows": bad0, "seconds": t_val}]
   best, best_epoch, best_e = lc, 0, e0
   say(f"      epoch 0 (untrained, = {lc.spec.base}): validation E {e0:.3f} deg")
   t_steps, steps = 0.0, 0
@@ -295,12 +307,15 @@ def train_learned(body: Body, lc: learned_lib.LearnedCompensation, train: Teachi
     t_step = time.perf_counter() - t0
     t_steps += t_step
     t1 = time.perf_counter()
-    e_val = float(np.nanmean(evaluate(lc)))
+    e_val, bad_val = evaluate(lc, epoch)
     t_val += time.perf_counter() - t1
-    loss = float(np.nanmean(np.concatenate(losses)))
+    e_train = np.concatenate(losses)
+    finite = np.isfinite(e_train)  # non-finite rows are left out of the loss (counted)
+    loss = float(e_train[finite].mean()) if finite.any() else float("nan")
     history.append({"epoch": epoch, "train_loss_deg": loss, "val_E_deg": e_val,
                     "grad_norm": float(np.mean(norms)), "nonfinite_gradients": bad,
-                    "seconds": time.perf_counter() - t0})
+                    "nonfinite_training_rows": int((~finite).sum()),
+                    "nonfinite_validation_rows": bad_val, "seconds": time.perf_counter() - t0})
     if e_val < best_e:
       best, best_epoch, best_e = lc, epoch, e_val
     say(f"      epoch {epoch}/{config.epochs}: train E {loss:.3f} deg, validation E "
