@@ -6,7 +6,8 @@
 #   mjx-musc experiment.mae.checkpoint=<mae run>/checkpoint \
 #     experiment.compensation.checkpoint=<this run>/compensation   # LEARNED rows in a comparison
 # Cost: every gradient step is a forward and a backward reproduction of batch_size
-# teachings (≈ 7 s per teaching of the 14 s motion on a 2-core CPU).
+# teachings (≈ 1.7 s per teaching of the 14 s motion on a 2-core CPU, once compiled;
+# the reverse-mode program compiles for ≈ 3 min).
 defaults:
   - mae_training@mae: default
   - _self_
