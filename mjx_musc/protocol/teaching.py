@@ -335,9 +335,8 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
     terms = _terms(model, stiffness, l_data, f_data, original.f_ref, delta_l_e)
   terms_orig = terms_taught = sol = learned_dl = None
   if any(m.reference in ("orig", "learned") for m in methods) and measured_original is not None:
-    f_orig, dle_orig = measured_original
-    terms_orig = _terms(model, stiffness, l_data, f_data, f_orig,
-                        jnp.asarray(delta_l_e) - jnp.asarray(dle_orig))
+    terms_orig = _original_relative_terms(model, stiffness, l_data, f_data, delta_l_e,
+                                          measured_original)
   if any(m.joint_based or m.reference == "taught" for m in methods):
     theta_est = terms.theta_est  # CTRL of θ_est: THETA's commands, the -T methods' f_T
     sol = model.ctrl(theta_est.reshape(-1, theta_est.shape[-1]))
@@ -366,6 +365,15 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
 def _terms_jit(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
   return compensation.compensation_terms(model.h_l, model.h_theta, stiffness, l_data=l_data,
                                          f_data=f_data, f_ref=f_ref, delta_l_e=delta_l_e)
+
+
+def _original_relative_terms(model: BodyModel, stiffness, l_data, f_data, delta_l_e,
+                             measured_original) -> compensation.CompensationTerms:
+  """The ``-O`` terms: relative to each row's measured unpushed original ``(f_orig,
+  Δl_e,orig)`` — ``f_orig`` in place of ``f_ref``, ``Δl_e,data − Δl_e,orig``."""
+  f_orig, dle_orig = measured_original
+  return _terms(model, stiffness, l_data, f_data, jnp.asarray(f_orig),
+                jnp.asarray(delta_l_e) - jnp.asarray(dle_orig))
 
 
 def _terms(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
@@ -489,10 +497,11 @@ def measured_original_terms(model: BodyModel, nominal: SimParams, result: Teachi
   n_lim, n_teach = np.shape(result.theta_rep)[:2]
   k = n_teach if n_teachings is None else int(n_teachings)
   flat = lambda x: jnp.asarray(np.asarray(x)[:, :k].reshape((n_lim * k,) + np.shape(x)[2:]))
-  f_orig, dle_orig = (teaching_row_originals(result.original_sensed[s], k)
-                      for s in ("f", "delta_l_e"))
-  return _terms(model, nominal.stiffness, flat(result.teaching["l"]), flat(result.teaching["f"]),
-                jnp.asarray(f_orig), flat(result.teaching["delta_l_e"]) - jnp.asarray(dle_orig))
+  measured = tuple(teaching_row_originals(result.original_sensed[s], k)
+                   for s in ("f", "delta_l_e"))
+  return _original_relative_terms(model, nominal.stiffness, flat(result.teaching["l"]),
+                                  flat(result.teaching["f"]),
+                                  flat(result.teaching["delta_l_e"]), measured)
 
 
 def reproduction_batch(original: Original, points: SimParams, commands: np.ndarray,
