@@ -65,7 +65,7 @@ import pytest
 
 import mjx_musc as mm
 from mjx_musc.model import scenarios
-from mjx_musc.sim import human, reference, rollouts
+from mjx_musc.sim import compiled_law, human, reference, rollouts
 
 T = 5  # keyframes: 1 s
 POSTURES_DEG = [[30, 20, 0, 60, 0], [60, 30, 10, 90, 20], [80, 40, -20, 100, -30],
@@ -197,17 +197,41 @@ def test_mjx_c_cases_exercise_the_law(mjx_rec, cases):
   assert np.abs(refs[3].external_force[-1]).max() == 0.0
 
 
-def test_batch_reference_equals_reference_rollout(body, cases):
-  """The Batch (2 threads, vectorised law) reproduces the single-MjData rollouts."""
-  ref = reference.BatchReference(body, len(cases["plist"]), nthread=2)
+@pytest.mark.parametrize("law", reference.LAW_MODES[1:])
+def test_batch_reference_equals_reference_rollout(body, cases, law):
+  """The Batch (2 threads) reproduces the single-MjData rollouts, with the law compiled
+  into ``mj_step`` (``muscle_law.c``) and in NumPy between steps. The compiled law's
+  libm rounds ``sin``/``tanh`` unlike NumPy's by an ulp, which the engaged limiter
+  (row 5) amplifies to ~1e-10 relative (8e-9 N of 39 N observed)."""
+  if law == "compiled" and not compiled_law.available():
+    pytest.skip(f"no compiled muscle law here: {compiled_law.load()[1]}")
+  ref = reference.BatchReference(body, len(cases["plist"]), nthread=2, law=law)
+  assert ref.law == law
   rec = ref.rollout(cases["params"], cases["scenarios"], cases["spec"])
   for i, single in enumerate(cases["refs"]):
     for name in mm.Recording.__dataclass_fields__:
-      np.testing.assert_allclose(getattr(rec, name)[i], getattr(single, name), rtol=0,
+      np.testing.assert_allclose(getattr(rec, name)[i], getattr(single, name), rtol=1e-9,
                                  atol=1e-9, err_msg=f"scenario {i}: {name}")
   # A second rollout on the same batch starts afresh.
   again = ref.rollout(cases["params"], cases["scenarios"], cases["spec"])
   np.testing.assert_array_equal(again.theta, rec.theta)
+
+
+def test_exact_posture_commands_in_c_equal_mjx(body, default_params):
+  """The C backend's exact-model CTRL of held postures (C MuJoCo ``mj_tendon`` /
+  ``mj_inverse`` and a float64 FISTA) equals the JAX one (MJX, float32): observed
+  ≤ 1.2e-5 m and ≤ 0.03 N at 99.9 % of 4 608 random postures (one posture, whose
+  solve had not converged along the tensions CTRL leaves free, ended 70 N apart)."""
+  th = np.asarray(scenarios.random_postures(jax.random.PRNGKey(3), body, 64))
+  f_min = np.linspace(15.0, 60.0, 64)
+  c = scenarios.batch_posture_commands(body, default_params, th, f_min, backend="c")
+  j = jax.device_get(scenarios.batch_posture_commands(body, default_params, th, f_min))
+  assert all(x.dtype == np.float32 and x.shape == (64, body.n_muscles) for x in c)
+  for name, a, b, tol in zip(("l_cmd", "l0", "f_ref"), c, j, (5e-5, 5e-5, 0.1)):
+    err = np.abs(a - b).max(-1)
+    assert np.isfinite(a).all(), name
+    assert np.quantile(err, 0.95) < tol, (name, np.sort(err)[-5:])
+  assert np.all(c[2] >= f_min[:, None] - 1e-4)  # f ≥ f_min
 
 
 def test_batch_reference_shared_params_and_numpy_noise(body, cases, default_params):
@@ -294,8 +318,10 @@ def test_contact_scene_matches():
   rec = jax.tree.map(np.asarray, mm.batch_rollout(box.mjx_model, mm.initial_data(box),
                                                   mm.broadcast_params(params, 1), sc, spec))
   assert single.contact_force.shape == (T, 1) and single.contact_force.min() > 50.0
-  np.testing.assert_array_equal(batch.contact_force[0], single.contact_force)
-  np.testing.assert_array_equal(batch.theta[0], single.theta)
+  # The Batch's compiled law rounds sin/tanh as libm does, the single rollout as NumPy
+  # does: equal to ~1e-14 relative, not bit for bit.
+  np.testing.assert_allclose(batch.contact_force[0], single.contact_force, rtol=1e-9)
+  np.testing.assert_allclose(batch.theta[0], single.theta, rtol=0, atol=1e-9)
   assert np.abs(rec.theta[0] - single.theta).max() < TOL["theta"]
   assert np.abs(rec.contact_force[0] - single.contact_force).max() < 0.25
   assert np.abs(rec.tension[0] - single.tension).max() < TOL["tension"]

@@ -317,7 +317,7 @@ def collect(
     f_mins = jax.vmap(lambda k: jax.random.uniform(
         k, (n_draw,), minval=f_min_range[0], maxval=f_min_range[1]))(ks[:, 1])
     l_cmd, l0, _ = jax.device_get(scenarios.batch_posture_commands(
-        body, params, thetas.reshape(-1, nj), f_mins.reshape(-1)))
+        body, params, thetas.reshape(-1, nj), f_mins.reshape(-1), backend=backend))
     l_cmd, l0 = l_cmd.reshape(batch, n_draw, -1), l0.reshape(batch, n_draw, -1)
     thetas = np.asarray(thetas)
     # A target whose exact-model command is non-finite (see module docstring) is

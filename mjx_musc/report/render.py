@@ -17,6 +17,7 @@ where it is missing. The task experiments' ``experiment.video`` group
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import functools
 import importlib
@@ -219,12 +220,24 @@ def _use(name: str) -> None:
     gl_context.GLContext = module.GLContext
 
 
+#: Tessellation of the drawn capsules and cylinders (``vis.quality.numslices`` /
+#: ``numstacks``; MuJoCo's default 28 × 16). The 15 tendons are most of a frame: with
+#: software rendering 8 × 4 draws a 240 × 180 panel in 4.6 ms against 38 ms, a picture
+#: that differs from the default's by 0.27 of 255 per pixel on average (2026-12-18, 2 cores,
+#: Mesa EGL).
+TESSELLATION = (8, 4)
+
+
 def make_renderer(body: Body, width: int, height: int) -> mujoco.Renderer:
-  """An offscreen renderer on :func:`gl_backend`, or :class:`RenderUnavailable`."""
+  """An offscreen renderer on :func:`gl_backend` (coarser :data:`TESSELLATION` than the
+  model's, where its own is finer), or :class:`RenderUnavailable`."""
   name = gl_backend()
+  m = copy.deepcopy(body.mj_model)  # the context is made from the model's vis.quality
+  m.vis.quality.numslices = min(int(m.vis.quality.numslices), TESSELLATION[0])
+  m.vis.quality.numstacks = min(int(m.vis.quality.numstacks), TESSELLATION[1])
   try:
     _use(name)
-    return mujoco.Renderer(body.mj_model, height=height, width=width)
+    return mujoco.Renderer(m, height=height, width=width)
   except Exception as e:  # noqa: BLE001 - every backend fails differently
     raise RenderUnavailable(f"no OpenGL context with {name} in this process "
                             f"({type(e).__name__}: {e})") from None

@@ -304,6 +304,8 @@ class StartedRun(Generic[C]):
   def write_metrics(self, run: RunDir, metrics: dict[str, Any]) -> None:
     """Add the stage times (``stage_s``) and the run's time (``total_s``) to ``metrics``
     and write them as ``metrics.json``."""
+    if self.backend == "c":
+      metrics.setdefault("rollout_law", rollouts.c_law()[0])
     metrics["stage_s"] = dict(self.progress.seconds)
     metrics["total_s"] = self.elapsed()
     run.write_json("metrics.json", metrics)
@@ -343,5 +345,9 @@ def start_run(cfg: C | Mapping[str, Any], *, schema: type[C],
   started = StartedRun(cfg=cfg, progress=progress, backend=backend,
                        platform=jax.default_backend(), device=jax.devices()[0].device_kind,
                        overrides=overrides, t_start=t_start)
-  progress.say(banner(cfg, f"{started.platform} ({started.device}), {backend} rollouts"))
+  rollout = f"{backend} rollouts"
+  if backend == "c":
+    law, why = rollouts.c_law()
+    rollout += " (muscle law compiled)" if law == "compiled" else f" (muscle law in NumPy: {why})"
+  progress.say(banner(cfg, f"{started.platform} ({started.device}), {rollout}"))
   return started

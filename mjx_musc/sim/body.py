@@ -409,6 +409,8 @@ def load_body(cfg: BodyConfig | None = None) -> Body:
   unit = _unit_table(cfg, muscles)
 
   install_muscle_actuators(spec, muscles)
+  # The last userdata slot: a C rollout's simulation index (compiled_law, muscle_law.c).
+  spec.nuserdata = spec.nuserdata + 1
   if cfg.soft_joint_limits:
     for j in spec.joints:
       j.limited = 0

@@ -6,9 +6,14 @@ Two uses (docs/design.md §6 "physics against C MuJoCo", §7 "the fair CPU basel
   ``mj_step1`` → muscle units and controller in NumPy (float64) → ``mj_step2``. It
   mirrors :func:`mjx_musc.sim.simulate.rollout` operation by operation, so the MJX rollout
   (float32) can be checked against it.
-* :class:`BatchReference`: the same law vectorised in NumPy over ``B`` simulations of a
-  persistent ``mujoco.batch.Batch`` stepped on a thread pool; the CPU baseline of the
-  benchmarks. It gives the same trajectories as :func:`reference_rollout`.
+* :class:`BatchReference`: ``B`` simulations of a persistent ``mujoco.batch.Batch``
+  stepped on its threads, the law either compiled into ``mj_step`` as its control
+  callback (:mod:`mjx_musc.sim.compiled_law`, ``muscle_law.c``: one ``Batch.step`` per
+  keyframe) or vectorised in NumPy between steps; the ``backend=c`` rollouts and the CPU
+  baseline of the benchmarks. It gives the trajectories of :func:`reference_rollout`
+  (the compiled law to ~1e-10 relative: libm's ``sin``/``tanh`` round unlike NumPy's).
+* :func:`exact_posture_commands`: the exact-model CTRL of held postures in C MuJoCo and
+  NumPy (``backend=c``'s MAE data commands, with no XLA compile).
 
 Conventions are those of :mod:`mjx_musc.sim.simulate`: every physics step the muscle
 tensions are computed from the *current* path lengths ``L(θ)`` and rates (position and
@@ -45,12 +50,14 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
+from mjx_musc.sim import compiled_law
 from mjx_musc.sim.body import Body, BodySpec, mocap_poses
 from mjx_musc.errors import ConfigError
 from mjx_musc.sim.params import SimParams
 from mjx_musc.sim.simulate import Recording, RolloutSpec, Scenario
 
 NOISE_MODES = ("jax", "numpy")
+LAW_MODES = ("auto", "compiled", "numpy")
 
 
 def _np_tree(tree: Any) -> Any:
@@ -512,14 +519,89 @@ def reference_rollout(body: Body, params: SimParams, scenario: Scenario, spec: R
   return out.recording(squeeze=True)
 
 
+def tension_solve(G: np.ndarray, tau: np.ndarray, f_min: np.ndarray, *, reg: float = 1e-6,
+                  iterations: int = 400) -> np.ndarray:
+  """:func:`mjx_musc.model.body_model.tension_solve` (FISTA, fixed iterations) for ``B``
+  postures at once in float64: ``G`` ``(B, n, nj)``, ``tau`` ``(B, nj)``, ``f_min``
+  ``(B,)``; returns ``(B, n)`` tensions."""
+  lip = 2.0 * (np.sum(G * G, axis=(1, 2)) + reg)[:, None]
+  fm = f_min[:, None]
+  f = np.broadcast_to(fm + 10.0, G.shape[:2]).copy()
+  y, t = f.copy(), 1.0
+  Gt = np.swapaxes(G, 1, 2)
+  for _ in range(iterations):
+    r = tau + np.einsum("bjn,bn->bj", Gt, y)
+    grad = 2.0 * np.einsum("bnj,bj->bn", G, r) + 2.0 * reg * y
+    f_next = np.maximum(y - grad / lip, fm)
+    t_next = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+    y = f_next + ((t - 1.0) / t_next) * (f_next - f)
+    f, t = f_next, t_next
+  return f
+
+
+def exact_posture_commands(body: Body, params: SimParams, thetas: np.ndarray,
+                           f_mins: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+  """:func:`mjx_musc.model.scenarios.batch_posture_commands` (exact-model CTRL of held
+  postures) in C MuJoCo and NumPy, float64: no XLA program to compile (the JAX one
+  takes ~20 s to compile on a 2-core CPU, more than its 4 608 postures' C cost).
+
+  Per posture: ``L(θ)`` and the moment arms ``∂L/∂θ`` (``ten_J``) from ``mj_tendon``,
+  the holding torque ``τ(θ)`` from ``mj_inverse`` at rest, the tensions by
+  :func:`tension_solve` with ``G = ∂L/∂θ`` (``h_l``'s θ-derivative), then
+  ``l0 = L(θ) − g⁻¹(f_ref)`` and ``l_cmd = l0 + l_comp(f_ref)``.
+
+  Args:
+    params: unbatched nominal parameters (muscle constants, ``K``, ``f_bias``).
+    thetas: ``(B, n_joints)`` postures, rad.
+    f_mins: ``(B,)`` co-contraction levels, N.
+
+  Returns:
+    ``(l_cmd, l0, f_ref)``, each ``(B, n)`` float64.
+  """
+  p = _np_tree(params)
+  m = body.mj_model
+  d = mujoco.MjData(m)
+  ids, dofs = np.asarray(body.spec.tendon_ids), np.asarray(body.spec.dof_adr)
+  qadr = np.asarray(body.spec.qpos_adr)
+  thetas = np.asarray(thetas, np.float64)
+  n_pos = thetas.shape[0]
+  L = np.empty((n_pos, len(ids)))
+  G = np.empty((n_pos, len(ids), len(dofs)))
+  tau = np.empty((n_pos, len(dofs)))
+  dense = np.empty((m.ntendon, m.nv))
+  for i, th in enumerate(thetas):
+    d.qpos[:] = m.qpos0
+    d.qpos[qadr] = th
+    d.qvel[:] = 0.0
+    d.qacc[:] = 0.0
+    mujoco.mj_inverse(m, d)  # kinematics, tendons and the torque that holds the posture
+    mujoco.mju_sparse2dense(dense, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
+    L[i] = d.ten_length[ids]
+    G[i] = dense[ids][:, dofs]
+    tau[i] = d.qfrc_inverse[dofs]
+  f_ref = tension_solve(G, tau, np.broadcast_to(np.asarray(f_mins, np.float64), (n_pos,)))
+  mp = p.muscle
+  s = mp.stiffness_scale
+  k1, k2, kd = mp.grommet_k1 * s, mp.grommet_k2 * s, mp.dyneema_k * s
+  fp = np.maximum(f_ref, 0.0)
+  l0 = L - (2.0 * fp / (k1 + np.sqrt(k1 * k1 + 4.0 * k2 * fp)) + fp / kd)
+  l_cmd = l0 - (f_ref - p.stiffness.f_bias) / p.stiffness.stiffness
+  return l_cmd, l0, f_ref
+
+
 class BatchReference:
   """The muscle-unit law and controller over a persistent ``mujoco.batch.Batch``.
 
-  ``B`` simulations of the body stepped one physics step per call on ``nthread``
-  threads (``step(stage=mjSTAGE_VEL)``, so the path lengths and rates of the next step
-  are current when the controller reads them, at no extra cost); the muscle law and
-  controller run vectorised in NumPy over all simulations (``(B, n)`` arrays) between
-  calls and write ``ctrl``, ``qfrc_applied`` and ``xfrc_applied`` through ``bind()``.
+  ``B`` simulations of the body on ``nthread`` threads. With the compiled law
+  (``law="compiled"``, the default where it builds) each keyframe is one
+  ``Batch.step(nstep=ticks_per_keyframe × substeps)`` and the law runs inside every
+  ``mj_step`` as ``mjcb_control`` (after the position and velocity stages, as
+  ``mj_step1`` → law → ``mj_step2``); the simulation index is the model's last userdata
+  slot. With ``law="numpy"`` one physics step per call
+  (``step(stage=mjSTAGE_VEL)``, so the path lengths and rates of the next step are
+  current when the controller reads them, at no extra cost), the law vectorised in
+  NumPy over all simulations (``(B, n)`` arrays) between calls, writing ``ctrl``,
+  ``qfrc_applied`` and ``xfrc_applied`` through ``bind()``.
 
   Build it once per batch size (it allocates one ``MjData`` per simulation) and call
   :meth:`rollout` as often as needed.
@@ -531,7 +613,7 @@ class BatchReference:
   """
 
   def __init__(self, body: Body, nsim: int, *, nthread: int = 0, noise: str = "jax",
-               seed: int = 0):
+               seed: int = 0, law: str = "auto"):
     """Allocate the batch.
 
     Args:
@@ -540,18 +622,36 @@ class BatchReference:
       nthread: threads of the batch; 0 takes every CPU.
       noise: ``"jax"`` (the MJX rollout's load-cell noise exactly) or ``"numpy"``.
       seed: seed of the NumPy noise.
+      law: where the muscle law runs between physics steps: ``"compiled"``
+        (:mod:`mjx_musc.sim.compiled_law`, inside ``mj_step``), ``"numpy"`` (Python between
+        steps) or ``"auto"`` (compiled where a C compiler built it, else NumPy; the
+        reason is in :attr:`law_note`).
     """
     if noise not in NOISE_MODES:
       raise ConfigError(f"noise: {noise!r} is not one of {NOISE_MODES}")
+    if law not in LAW_MODES:
+      raise ConfigError(f"law: {law!r} is not one of {LAW_MODES}")
     if nsim < 1:
       raise ConfigError(f"nsim must be >= 1, got {nsim}")
     self.body, self.nsim, self.noise, self.seed = body, int(nsim), noise, seed
     self.model = c_model(body)
+    self._lib, self.law_note = (None, "the NumPy law was asked for") if law == "numpy" \
+        else compiled_law.load()
+    if self._lib is not None and self.model.nuserdata < 1:
+      self._lib, self.law_note = None, ("the model has no userdata slot for the simulation "
+                                        "index (bodies from load_body have one)")
+    if law == "compiled" and self._lib is None:
+      raise ConfigError(f"law='compiled': the compiled muscle law is not available: "
+                        f"{self.law_note}")
+    #: ``"compiled"`` or ``"numpy"``: where this batch's muscle law runs.
+    self.law = "compiled" if self._lib is not None else "numpy"
     self.batch = mj_batch.Batch(self.model, self.nsim, nthread=nthread, persistent=True)
     bd = self.batch.bind
     mocap = ("mocap_pos", "mocap_quat") if self.model.nmocap else ()
+    user = ("userdata",) if self.model.nuserdata else ()
     self._state = {name: bd(name) for name in
-                   ("time", "qpos", "qvel", "ctrl", "qfrc_applied", "xfrc_applied") + mocap}
+                   ("time", "qpos", "qvel", "ctrl", "qfrc_applied", "xfrc_applied") + mocap
+                   + user}
     self._mocap0 = mocap_poses(body)  # the model's own object poses, in mocap order
     self._out = {name: bd(name) for name in
                  ("ten_length", "ten_velocity", "site_xpos", "xipos", "cvel", "subtree_com")}
@@ -598,6 +698,8 @@ class BatchReference:
       st["mocap_quat"][:] = self._mocap0[1] if scen.mocap_quat is None else scen.mocap_quat
     bt.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
     loop.start(o["ten_length"])
+    if self._lib is not None:
+      return self._rollout_compiled(loop, spec)
     aid = np.asarray(body.spec.ctrl_ids, dtype=int)  # positions in ctrl
     geoms = body.spec.contact_geom_ids
     out = _RecordingBuffer(self.nsim, spec)
@@ -627,4 +729,39 @@ class BatchReference:
           else:
             bt.step(stage=mujoco.mjtStage.mjSTAGE_VEL)
       out.put(k, obs, loop.reading((k + 1) * tpk), loop.delta_l_e, contact)
+    return out.recording()
+
+  def _contacts(self, contact: np.ndarray, d: mujoco.MjData) -> None:
+    """Each simulation's contact normal forces of its last step, into ``contact``."""
+    for i in range(self.nsim):
+      self.batch.get_data(i, d)
+      contact[i] = _contact_forces(self.model, d, self.body.spec.contact_geom_ids)
+
+  def _rollout_compiled(self, loop: _Loop, spec: RolloutSpec) -> Recording:
+    """The rollout with the law inside ``mj_step`` (:mod:`mjx_musc.sim.compiled_law`):
+    one ``Batch.step`` of ``ticks_per_keyframe × substeps`` physics steps per keyframe;
+    the same operations as the NumPy loop of :meth:`rollout`."""
+    bt, model = self.batch, self.model
+    self._state["userdata"][:, -1] = np.arange(self.nsim)
+    ctx = compiled_law.LawContext(
+        loop.law, loop.scen, self.body.spec, spec,
+        force_root=int(model.body_rootid[loop.fbody]), nuserdata=int(model.nuserdata),
+        l0=loop.l, delta_l_e0=loop.delta_l_e, tension0=loop.tension)
+    geoms = self.body.spec.contact_geom_ids
+    out = _RecordingBuffer(self.nsim, spec)
+    tpk = spec.ticks_per_keyframe
+    contact = np.zeros((self.nsim, len(geoms)))
+    d = mujoco.MjData(model) if geoms else None  # to read contacts into
+    with compiled_law.installed(self._lib, ctx):
+      for k in range(spec.n_keyframes):
+        first = k * tpk
+        ctx.set_noise(np.stack([loop.noise(first + j) for j in range(tpk)]), first)
+        bt.step(nstep=tpk * spec.substeps, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        if np.any(ctx.error):
+          raise RuntimeError(f"compiled muscle law: bad noise block in keyframe {k} "
+                             f"(simulations {np.nonzero(ctx.error)[0][:5].tolist()})")
+        if geoms:
+          self._contacts(contact, d)
+        loop.tension = ctx.tension  # the load cell reads the last step's tension
+        out.put(k, ctx.obs, loop.reading((k + 1) * tpk), ctx.delta_l_e, contact)
     return out.recording()

@@ -8,8 +8,10 @@ controller on one of two backends:
 * ``"mjx"``: :func:`mjx_musc.sim.simulate.batch_rollout_chunks`, MJX in float32 under
   ``jit`` on any JAX device (the GPU path; sharded over local devices).
 * ``"c"``: :class:`mjx_musc.sim.reference.BatchReference`, C MuJoCo in float64 stepped by
-  ``mujoco.batch`` on every CPU core, the law and controller in NumPy. No compilation,
-  so a CPU user's first run pays no XLA compile for rollouts. Its recordings equal
+  ``mujoco.batch`` on every CPU core, the law and controller compiled into ``mj_step``
+  as its control callback (:mod:`mjx_musc.sim.compiled_law`; in NumPy between steps
+  where no C compiler is found, :func:`c_law`). No XLA compilation, so a CPU user's
+  first run pays no compile for rollouts. Its recordings equal
   MJX's within the tolerances of ``tests/test_reference.py`` (the load-cell noise is
   drawn with ``jax.random`` exactly as the MJX rollout draws it) and are returned as
   float32, as MJX's are.
@@ -29,14 +31,14 @@ import jax
 import mujoco
 import numpy as np
 
-from mjx_musc.sim import reference, simulate
+from mjx_musc.sim import compiled_law, reference, simulate
 from mjx_musc.sim.body import Body
 from mjx_musc.errors import ConfigError
 from mjx_musc.sim.params import BACKEND_CHOICES, SimParams
 from mjx_musc.sim.params import ROLLOUT_BACKENDS as BACKENDS
 from mjx_musc.sim.simulate import RolloutSpec, Scenario
 #: Fewest simulations the C path steps together: the NumPy law's per-step overhead
-#: (~0.3 ms a step) is then spread over many simulations; one costs ~20 KB of ``MjData``,
+#: (~0.3 ms a step, where the law is not compiled) is then spread over many simulations; one costs ~20 KB of ``MjData``,
 #: so the MJX-oriented ``chunk`` (device memory) is no bound worth keeping below this.
 C_MIN_CHUNK = 1024
 #: Simulations allocated per ``mujoco.batch.Batch`` kept between calls (one per shape).
@@ -59,6 +61,14 @@ def resolve_backend(name: str, *, platform: str | None = None) -> str:
   if name == "auto":
     return "c" if (platform or jax.default_backend()) == "cpu" else "mjx"
   return name
+
+
+def c_law() -> tuple[str, str]:
+  """Where the C rollouts' muscle law runs here: ``("compiled", "")`` (inside
+  ``mj_step``, :mod:`mjx_musc.sim.compiled_law`) or ``("numpy", why)`` (no C compiler:
+  the same law in NumPy between steps, ~2× slower on 2 cores)."""
+  lib, why = compiled_law.load()
+  return ("compiled", "") if lib is not None else ("numpy", why)
 
 
 def chunk_for(backend: str, chunk: int) -> int:
