@@ -11,11 +11,14 @@ Two measurements, on this machine, in one run (``docs/benchmarks.md``, "CPU back
    ``metrics.json``'s stage seconds, and the E table of each: per method and limiter
    setting, ``mean E(c) − mean E(mjx)``. A third MJX run with another
    ``experiment.batch_size`` (another batch layout of the same rollouts, so other float32
-   rounding) gives the spread MJX has against itself.
+   rounding) gives the spread MJX has against itself; a C run with the law in NumPy
+   (``MJX_MUSC_C_LAW=0``) instead of compiled, on the MJX run's MAE, gives the spread of
+   two float64 implementations that differ by an ulp in ``sin``/``tanh``.
 2. **Rollout throughput** of :func:`mjx_musc.sim.rollouts.batch_rollout_chunks` (the protocol's
    function: default realism, load-cell noise drawn as the protocol draws it) for both
    backends at batch 64 … 1024, in a process pinned (``os.sched_setaffinity``) to 1, 2 and
-   all CPUs. MJX is compiled before it is timed (compile seconds reported apart).
+   all CPUs, and of the C rollouts with the law in NumPy between steps
+   (``c-numpy-law``). MJX is compiled before it is timed (compile seconds reported apart).
 
 Usage::
 
@@ -75,9 +78,10 @@ def _e_table(run_dir: pathlib.Path) -> dict[str, float]:
 
 
 def main_job(name: str, backend: str, cache: pathlib.Path, out: pathlib.Path,
-             extra: list[str]) -> dict[str, Any]:
+             extra: list[str], env: dict[str, str] | None = None) -> dict[str, Any]:
   """One ``mjx-musc`` process; its wall seconds, stage seconds and E table (read from
-  ``<out>/<name>.json`` when an earlier invocation measured it)."""
+  ``<out>/<name>.json`` when an earlier invocation measured it); ``env`` is added to
+  the process's environment."""
   done = out / f"{name}.json"
   if done.is_file():
     print(f"  {name}: measured earlier ({done})", flush=True)
@@ -89,7 +93,7 @@ def main_job(name: str, backend: str, cache: pathlib.Path, out: pathlib.Path,
   print(f"$ {' '.join(cmd[1:])}", flush=True)
   t0 = time.perf_counter()
   proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
-                        env={**os.environ, "JAX_PLATFORMS": "cpu"})
+                        env={**os.environ, "JAX_PLATFORMS": "cpu", **(env or {})})
   wall = time.perf_counter() - t0
   (out / f"{name}.log").write_text(proc.stdout + proc.stderr)
   if proc.returncode:
@@ -98,7 +102,8 @@ def main_job(name: str, backend: str, cache: pathlib.Path, out: pathlib.Path,
   metrics = json.loads((run_dir / "metrics.json").read_text())
   res = {"name": name, "backend": backend, "wall_s": wall, "total_s": metrics["total_s"],
          "stage_s": metrics["stage_s"], "teaching_s": metrics["teaching"]["seconds"],
-         "E": _e_table(run_dir), "rollout_backend": metrics.get("rollout_backend")}
+         "E": _e_table(run_dir), "rollout_backend": metrics.get("rollout_backend"),
+         "rollout_law": metrics.get("rollout_law")}
   done.write_text(json.dumps(res))
   print(f"  {name}: {wall:.1f} s wall ({metrics['total_s']:.1f} s in the run); stages "
         + ", ".join(f"{k} {v:.1f}" for k, v in metrics["stage_s"].items()), flush=True)
@@ -144,8 +149,13 @@ def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]
   for backend in ("mjx", "c"):
     runs[f"{backend}_same_mae"] = main_job(f"{backend}_same_mae", backend,
                                            out / f"jax_cache_{backend}", out, extra + ckpt)
+  # The same MAE and C MuJoCo, the law in NumPy instead of compiled: two float64
+  # implementations that differ only in how libm and NumPy round sin/tanh (~1 ulp).
+  runs["c_numpy_same_mae"] = main_job("c_numpy_same_mae", "c", out / "jax_cache_c", out,
+                                      extra + ckpt, env={"MJX_MUSC_C_LAW": "0"})
   d_c = _diff(runs["c_cold"]["E"], runs["mjx_cold"]["E"])
   d_same = _diff(runs["c_same_mae"]["E"], runs["mjx_same_mae"]["E"])
+  d_ulp = _diff(runs["c_numpy_same_mae"]["E"], runs["c_same_mae"]["E"])
   res = {"runs": runs,
          "main_job_seconds_mjx": runs["mjx_cold"]["wall_s"],
          "main_job_seconds_c": runs["c_cold"]["wall_s"],
@@ -157,6 +167,10 @@ def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]
          "E_c_minus_mjx_same_mae_deg": d_same,
          "E_c_minus_mjx_same_mae_max_abs_deg": max(abs(v) for v in d_same.values()),
          "same_mae_divergence": divergence(out / "c_same_mae", out / "mjx_same_mae"),
+         "E_c_numpy_law_minus_c_compiled_same_mae_deg": d_ulp,
+         "E_c_numpy_law_minus_c_compiled_same_mae_max_abs_deg": max(
+             abs(v) for v in d_ulp.values()),
+         "ulp_divergence": divergence(out / "c_numpy_same_mae", out / "c_same_mae"),
          "E_c_minus_mjx_max_abs_deg": max(abs(v) for v in d_c.values()),
          "E_mjx_warm_minus_cold_max_abs_deg": max(
              abs(v) for v in _diff(runs["mjx_warm"]["E"], runs["mjx_cold"]["E"]).values())}
@@ -168,7 +182,9 @@ def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]
         f"{res['main_job_seconds_mjx_warm']:.1f} s warm; c {res['main_job_seconds_c']:.1f} s "
         f"cold / {res['main_job_seconds_c_warm']:.1f} s warm; ratio {res['ratio_cold']:.2f} "
         f"cold, {res['ratio_warm']:.2f} warm")
-  print(f"max |E(c) − E(mjx)|, one MAE: {res['E_c_minus_mjx_same_mae_max_abs_deg']:.4f}°")
+  print(f"max |E(c) − E(mjx)|, one MAE: {res['E_c_minus_mjx_same_mae_max_abs_deg']:.4f}°; "
+        "C with the NumPy law − C compiled, one MAE: "
+        f"{res['E_c_numpy_law_minus_c_compiled_same_mae_max_abs_deg']:.4f}°")
   print(f"max |E(c) − E(mjx)|, each its own MAE: {res['E_c_minus_mjx_max_abs_deg']:.4f}°"
         + (f"; max |E(mjx, batch {args.layout_batch_size}) − E(mjx)|: "
            f"{res['E_mjx_layout_minus_mjx_max_abs_deg']:.4f}°" if "mjx_layout" in runs else ""))
@@ -192,13 +208,19 @@ def steps_worker(args: argparse.Namespace) -> dict[str, Any]:
   n = max(args.batches)
   scen = scenarios.random_push_scenarios(jax.random.PRNGKey(0), body, params, n,
                                          args.keyframes, max_force=50.0)
+  from mjx_musc.sim import reference
+
   rows = []
-  for backend in ("mjx", "c"):
+  for backend in ("mjx", "c", "c-numpy-law"):
     for b in args.batches:
       sc = jax.tree.map(lambda x: x[:b], scen)
       pb = mm.broadcast_params(params, b)
-      run = lambda: rollouts.batch_rollout_chunks(body, pb, sc, spec, chunk=b,
-                                                  keep=("theta",), backend=backend)
+      if backend == "c-numpy-law":  # the C rollouts with the law in NumPy between steps
+        ref = reference.BatchReference(body, b, nthread=rollouts.usable_cpus(), law="numpy")
+        run = lambda ref=ref, pb=pb, sc=sc: ref.rollout(pb, sc, spec)
+      else:
+        run = lambda pb=pb, sc=sc, backend=backend: rollouts.batch_rollout_chunks(
+            body, pb, sc, spec, chunk=b, keep=("theta",), backend=backend)
       t0 = time.perf_counter()
       run()  # MJX: the compile; C: the Batch allocation and the noise program
       first = time.perf_counter() - t0
@@ -236,6 +258,7 @@ def run_steps(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]:
   best = lambda be: max((r for r in rows if r["backend"] == be and r["cpus"] == max(cores)),
                         key=lambda r: r["steps_per_s"])
   res = {"rows": rows, "best_mjx": best("mjx"), "best_c": best("c"),
+         "best_c_numpy_law": best("c-numpy-law"),
          "steps_ratio_c_over_mjx": best("c")["steps_per_s"] / best("mjx")["steps_per_s"]}
   print(f"best on {max(cores)} CPUs: c {res['best_c']['steps_per_s']:.3g} steps/s (batch "
         f"{res['best_c']['batch']}), mjx {res['best_mjx']['steps_per_s']:.3g} (batch "

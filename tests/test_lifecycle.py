@@ -16,6 +16,7 @@ import pytest
 
 from mjx_musc.errors import ConfigError
 from mjx_musc.runners import comparison, demo, lifecycle, mae, registry, sweep, tasks
+from mjx_musc.sim import rollouts
 from mjx_musc.runners.registry import load_config
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -98,8 +99,12 @@ def test_start_run_prints_the_banner_and_opens_the_run_dir(tmp_path, capsys):
       raise RuntimeError("boom")
   assert (tmp_path / "run" / "FAILED").is_file()
   out = capsys.readouterr().out
+  law = ""
+  if started.backend == "c":  # which muscle law the C rollouts step, and why NumPy if so
+    name, why = rollouts.c_law()
+    law = " (muscle law compiled)" if name == "compiled" else f" (muscle law in NumPy: {why})"
   assert out.splitlines() == [f"hi {started.platform} ({started.device}), {started.backend} "
-                              "rollouts", f"      run directory: {tmp_path / 'run'}"]
+                              f"rollouts{law}", f"      run directory: {tmp_path / 'run'}"]
 
 
 def test_the_configs_live_beside_their_runners():
