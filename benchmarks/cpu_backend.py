@@ -55,6 +55,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                  help="experiment.batch_size of the MJX layout check (default 16)")
   p.add_argument("--main-overrides", nargs="*", default=[],
                  help="extra overrides of every main-job run (e.g. a shrunken config)")
+  p.add_argument("--main-repeats", type=int, default=1,
+                 help="cold + warm main jobs of each backend, alternating mjx and c, each "
+                      "repeat with fresh caches (default 1); the JSON adds their minima and "
+                      "medians (a shared VM's speed drifts by 10-20 %% between runs)")
   p.add_argument("--no-steps", action="store_true", help="skip the throughput part")
   p.add_argument("--work-dir", type=str, default=None,
                  help="directory of the runs (default: a fresh temporary one); a run whose "
@@ -153,6 +157,12 @@ def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]
   # implementations that differ only in how libm and NumPy round sin/tanh (~1 ulp).
   runs["c_numpy_same_mae"] = main_job("c_numpy_same_mae", "c", out / "jax_cache_c", out,
                                       extra + ckpt, env={"MJX_MUSC_C_LAW": "0"})
+  for r in range(2, args.main_repeats + 1):
+    for backend in ("mjx", "c"):
+      cache = out / f"jax_cache_{backend}_r{r}"
+      for kind in ("cold", "warm"):
+        runs[f"{backend}_{kind}_r{r}"] = main_job(f"{backend}_{kind}_r{r}", backend, cache,
+                                                  out, extra)
   d_c = _diff(runs["c_cold"]["E"], runs["mjx_cold"]["E"])
   d_same = _diff(runs["c_same_mae"]["E"], runs["mjx_same_mae"]["E"])
   d_ulp = _diff(runs["c_numpy_same_mae"]["E"], runs["c_same_mae"]["E"])
@@ -174,6 +184,24 @@ def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]
          "E_c_minus_mjx_max_abs_deg": max(abs(v) for v in d_c.values()),
          "E_mjx_warm_minus_cold_max_abs_deg": max(
              abs(v) for v in _diff(runs["mjx_warm"]["E"], runs["mjx_cold"]["E"]).values())}
+  if args.main_repeats > 1:
+    import statistics
+
+    walls = {f"{be}_{kind}": [runs[f"{be}_{kind}"]["wall_s"]]
+             + [runs[f"{be}_{kind}_r{r}"]["wall_s"] for r in range(2, args.main_repeats + 1)]
+             for be in ("mjx", "c") for kind in ("cold", "warm")}
+    res["repeats"] = {
+        "wall_s": walls,
+        "min_s": {k: min(v) for k, v in walls.items()},
+        "median_s": {k: statistics.median(v) for k, v in walls.items()},
+        "ratio_cold_of_minima": min(walls["mjx_cold"]) / min(walls["c_cold"]),
+        "ratio_warm_of_minima": min(walls["mjx_warm"]) / min(walls["c_warm"]),
+        "ratio_cold_of_medians": (statistics.median(walls["mjx_cold"])
+                                  / statistics.median(walls["c_cold"])),
+        "ratio_warm_of_medians": (statistics.median(walls["mjx_warm"])
+                                  / statistics.median(walls["c_warm"]))}
+    print("repeats: " + json.dumps({k: v for k, v in res["repeats"].items()
+                                   if k.startswith("ratio")}))
   if "mjx_layout" in runs:
     d_l = _diff(runs["mjx_layout"]["E"], runs["mjx_cold"]["E"])
     res["E_mjx_layout_minus_mjx_deg"] = d_l
