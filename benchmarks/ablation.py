@@ -24,8 +24,9 @@ keyframes, 7000 physics steps each) in chunks of ``--batch``.
   are counted, never averaged.
 * **C baseline** on all CPU cores of the same machine (``os.cpu_count()`` threads, and any
   ``--cpu-threads``): the same protocol's rollouts through
-  :class:`mjx_musc.sim.reference.BatchReference` (C MuJoCo, the control law in NumPy, load-cell
-  noise from NumPy) for the first ``--c-teachings`` teachings: their rows of the recorded
+  :class:`mjx_musc.sim.reference.BatchReference` (C MuJoCo, the control law compiled into
+  ``mj_step`` — in NumPy where the host has no C compiler, row key ``law`` — load-cell noise
+  from NumPy) for the first ``--c-teachings`` teachings: their rows of the recorded
   teaching batch (:func:`~mjx_musc.protocol.teaching.teaching_batch`, with the originals) and
   reproduction batch (:func:`~mjx_musc.protocol.teaching.reproduction_batch`: the MJX run's
   reproduction commands), converted to NumPy, in batches of at most ``--c-nsim``
@@ -485,7 +486,7 @@ def run_c(args: argparse.Namespace, setup: Any, batches: tuple[Any, Any, Any, An
   import jax
   import numpy as np
 
-  from mjx_musc.sim import reference
+  from mjx_musc.sim import reference, rollouts
 
   tp, ts, rp, rs = (jax.tree.map(np.asarray, b) for b in batches)
   spec = setup.spec
@@ -497,6 +498,7 @@ def run_c(args: argparse.Namespace, setup: Any, batches: tuple[Any, Any, Any, An
   for nthread in threads:
     refs: dict[int, Any] = {}
     rec: dict[str, Any] = {"threads": nthread, "teachings": n_c, "device": f"cpu:{_cpu_name()}",
+                           "law": rollouts.c_law()[0],  # compiled, or NumPy without cc
                            "nonfinite_rollouts": 0}
     for stage, p, s in (("teaching", tp, ts), ("reproduction", rp, rs)):
       n_rows = int(s.l0.shape[0])

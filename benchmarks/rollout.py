@@ -9,8 +9,9 @@ scenarios (:func:`mjx_musc.model.scenarios.random_push_scenarios`, default reali
   separately), run once to warm up, then timed.
 * C baseline: :class:`mjx_musc.sim.reference.BatchReference`, a persistent
   ``mujoco.batch.Batch`` on all CPU cores (``os.cpu_count()``, and any ``--cpu-threads``)
-  with the control law vectorised in NumPy between physics steps (load-cell noise from
-  a NumPy generator).
+  with the control law compiled into ``mj_step`` (in NumPy between physics steps where the
+  host has no C compiler; the device column says which) and load-cell noise from a NumPy
+  generator.
 
 Physics steps/s = batch × physics steps per rollout / wall seconds. A batch that does not
 fit in memory (XLA's memory analysis against the device's free memory, or an
@@ -229,7 +230,7 @@ def run_c(args, body, params, scen_all, spec) -> list[Result]:
   import jax
   import numpy as np
 
-  from mjx_musc.sim import reference
+  from mjx_musc.sim import reference, rollouts
 
   scen_np = jax.tree.map(np.asarray, scen_all)
   params_np = jax.tree.map(np.asarray, params)
@@ -242,7 +243,9 @@ def run_c(args, body, params, scen_all, spec) -> list[Result]:
   for nthread in threads:
     stop = None
     for b in args.cpu_batches:
-      res = Result(impl="c", device=f"cpu:{_cpu_name()}", batch=b, threads=nthread)
+      # the muscle law compiled into mj_step, or in NumPy where the host has no C compiler
+      res = Result(impl="c", device=f"cpu:{_cpu_name()} ({rollouts.c_law()[0]} law)", batch=b,
+                   threads=nthread)
       results.append(res)
       if stop:
         res.status = f"skipped ({stop})"
