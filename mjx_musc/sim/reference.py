@@ -622,10 +622,10 @@ class BatchReference:
       nthread: threads of the batch; 0 takes every CPU.
       noise: ``"jax"`` (the MJX rollout's load-cell noise exactly) or ``"numpy"``.
       seed: seed of the NumPy noise.
-      law: where the muscle law runs between physics steps: ``"compiled"``
-        (:mod:`mjx_musc.sim.compiled_law`, inside ``mj_step``), ``"numpy"`` (Python between
-        steps) or ``"auto"`` (compiled where a C compiler built it, else NumPy; the
-        reason is in :attr:`law_note`).
+      law: where the muscle law runs: ``"compiled"`` (:mod:`mjx_musc.sim.compiled_law`,
+        inside ``mj_step``), ``"numpy"`` (in Python between steps) or ``"auto"``
+        (compiled where a C compiler built it, else NumPy; the reason is in
+        :attr:`law_note`).
     """
     if noise not in NOISE_MODES:
       raise ConfigError(f"noise: {noise!r} is not one of {NOISE_MODES}")
@@ -722,9 +722,7 @@ class BatchReference:
           xfrc_body[:] = wrench
           if geoms and j == tpk - 1 and s == sub - 1:
             bt.step(stage=mujoco.mjtStage.mjSTAGE_NONE)
-            for i in range(self.nsim):
-              bt.get_data(i, d)
-              contact[i] = _contact_forces(self.model, d, geoms)
+            self._contacts(contact, d)
             bt.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
           else:
             bt.step(stage=mujoco.mjtStage.mjSTAGE_VEL)
