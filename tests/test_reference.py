@@ -217,6 +217,25 @@ def test_batch_reference_equals_reference_rollout(body, cases, law):
   np.testing.assert_array_equal(again.theta, rec.theta)
 
 
+def test_no_c_compiler_means_the_numpy_law_and_says_why(body, tmp_path, monkeypatch):
+  """Without a C compiler the C rollouts step the NumPy law (named, with the reason);
+  asking for the compiled law then is an error naming why."""
+  monkeypatch.setenv("CC", "no-such-cc")
+  monkeypatch.setenv("MJX_MUSC_BUILD_DIR", str(tmp_path))
+  compiled_law._library.cache_clear()
+  try:
+    lib, why = compiled_law.load()
+    assert lib is None and "no C compiler ('no-such-cc' is not on PATH" in why
+    assert rollouts.c_law() == ("numpy", why)
+    ref = reference.BatchReference(body, 2, nthread=1)
+    assert ref.law == "numpy" and ref.law_note == why
+    with pytest.raises(mm.ConfigError, match="law='compiled': .*no C compiler"):
+      reference.BatchReference(body, 2, law="compiled")
+    assert not list(tmp_path.iterdir())  # nothing half-built left behind
+  finally:
+    compiled_law._library.cache_clear()  # the next load builds or finds the real library
+
+
 def test_exact_posture_commands_in_c_equal_mjx(body, default_params):
   """The C backend's exact-model CTRL of held postures (C MuJoCo ``mj_tendon`` /
   ``mj_inverse`` and a float64 FISTA) equals the JAX one (MJX, float32): observed
