@@ -72,7 +72,8 @@ def batch_posture_commands(body: Body, params: SimParams, thetas: Array,
   With ``backend="c"`` the same commands come from C MuJoCo and NumPy in float64
   (:func:`mjx_musc.sim.reference.exact_posture_commands`, float32 NumPy arrays out),
   with no XLA compile. They equal MJX's within 1.2e-5 m (l) and 0.03 N (f_ref) at
-  99.9 % of 4 608 random postures; at the rest (1 of those 4 608) the fixed-iteration
+  99.9 % of 4 608 random postures (a one-off comparison on 2026-12-18;
+  ``tests/test_reference.py`` holds 64 postures to looser bounds); at the rest (1 of those 4 608) the fixed-iteration
   tension solve had not converged along the tensions that leave τ balanced, which
   15 muscles for 5 joints leave free, so the two rounding paths ended at different,
   equally balancing tensions (up to 70 N apart) — a property of CTRL, not of either

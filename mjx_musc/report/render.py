@@ -223,8 +223,8 @@ def _use(name: str) -> None:
 #: Tessellation of the drawn capsules and cylinders (``vis.quality.numslices`` /
 #: ``numstacks``; MuJoCo's default 28 × 16). The 15 tendons are most of a frame: with
 #: software rendering 8 × 4 draws a 240 × 180 panel in 4.6 ms against 38 ms, a picture
-#: that differs from the default's by 0.27 of 255 per pixel on average (2026-12-18, 2 cores,
-#: Mesa EGL).
+#: that differs from the default's by 0.27 of 255 per pixel on average (a one-off
+#: measurement, 2026-12-18, 2 cores, Mesa EGL; no benchmark in the repo repeats it).
 TESSELLATION = (8, 4)
 
 

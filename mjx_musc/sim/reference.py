@@ -120,6 +120,14 @@ def hand_active(h: Any, t: np.ndarray) -> np.ndarray:
   return (t >= h.start) & (t < h.stop)
 
 
+def elongation_at_tension(f: np.ndarray, mp: Any) -> np.ndarray:
+  """:func:`mjx_musc.sim.muscle.elongation_at_tension` ``g⁻¹(f)`` in NumPy, m."""
+  s = mp.stiffness_scale
+  k1, k2, kd = mp.grommet_k1 * s, mp.grommet_k2 * s, mp.dyneema_k * s
+  fp = np.maximum(f, 0.0)
+  return 2.0 * fp / (k1 + np.sqrt(k1 * k1 + 4.0 * k2 * fp)) + fp / kd
+
+
 @dataclasses.dataclass
 class NumpyLaw:
   """Muscle units, friction and low-level control of ``B`` simulations in NumPy (float64).
@@ -163,14 +171,13 @@ class NumpyLaw:
     mp, rp = params.muscle, params.realism
     s = mp.stiffness_scale
     k1, k2, kd = mp.grommet_k1 * s, mp.grommet_k2 * s, mp.dyneema_k * s
-    f_lim = np.maximum(mp.motor_tension_limit, 0.0)
-    u = 2.0 * f_lim / (k1 + np.sqrt(k1 * k1 + 4.0 * k2 * f_lim))
     vadr = np.asarray(b.dof_adr, dtype=int)
     c = np.ascontiguousarray
     return cls(
         k1=c(k1), k2=c(k2), kd=c(kd), damping=c(mp.damping),
         alpha=c(-np.expm1(-spec.dt / mp.motor_time_constant)),
-        max_step=c(mp.motor_speed_limit * spec.dt), e_max=c(u + f_lim / kd),
+        max_step=c(mp.motor_speed_limit * spec.dt),
+        e_max=c(elongation_at_tension(mp.motor_tension_limit, mp)),
         stiffness=c(params.stiffness.stiffness), f_bias=c(params.stiffness.f_bias),
         f_max=c(params.limiter.f_max), c_minus=c(params.limiter.c_minus),
         c_plus=c(params.limiter.c_plus), c_gain=c(params.limiter.c_gain),
@@ -580,11 +587,7 @@ def exact_posture_commands(body: Body, params: SimParams, thetas: np.ndarray,
     G[i] = dense[ids][:, dofs]
     tau[i] = d.qfrc_inverse[dofs]
   f_ref = tension_solve(G, tau, np.broadcast_to(np.asarray(f_mins, np.float64), (n_pos,)))
-  mp = p.muscle
-  s = mp.stiffness_scale
-  k1, k2, kd = mp.grommet_k1 * s, mp.grommet_k2 * s, mp.dyneema_k * s
-  fp = np.maximum(f_ref, 0.0)
-  l0 = L - (2.0 * fp / (k1 + np.sqrt(k1 * k1 + 4.0 * k2 * fp)) + fp / kd)
+  l0 = L - elongation_at_tension(f_ref, p.muscle)
   l_cmd = l0 - (f_ref - p.stiffness.f_bias) / p.stiffness.stiffness
   return l_cmd, l0, f_ref
 
