@@ -55,6 +55,7 @@ runtime.configure(jax_cache_dir=os.environ.get("MJX_MUSC_JAX_CACHE", "~/.cache/m
 from mjx_musc.model import datasets, mae, scenarios  # noqa: E402
 from mjx_musc.report import analysis, mae_analysis  # noqa: E402
 from mjx_musc.runners import mae as mae_experiment  # noqa: E402
+from mjx_musc.sim import rollouts  # noqa: E402
 
 RUN_DIR = analysis.run_from_env("MJX_MUSC_MAE_RUN", "comparison", require=["checkpoint"])
 JOINT_PAIRS = [("shoulder_flex", "elbow_flex"), ("shoulder_abd", "shoulder_rot")]  # (x, y)
@@ -63,6 +64,9 @@ AT = {}  # the other joints, fractions of their posture range, e.g. {"elbow_flex
 F_MIN = 20.0  # co-contraction of the held postures, N
 N_RANDOM = 512  # random postures of section 3
 SEED = 0
+# Where the held postures' exact commands are computed: C MuJoCo in float64 on a CPU (no
+# XLA compile), MJX on a GPU — the rollouts' `backend=auto` rule.
+BACKEND = rollouts.resolve_backend("auto")
 FIGURES = analysis.figures_dir(RUN_DIR)
 print(f"run: {RUN_DIR}\nfigures: {FIGURES}")
 
@@ -96,7 +100,8 @@ train = (datasets.load_dataset(run_dir / "data_train.npz")
          if (run_dir / "data_train.npz").is_file() else None)
 grids = {}
 for jx, jy in JOINT_PAIRS:
-  grid = mae_analysis.workspace_grid(model, body, m.params, (jx, jy), GRID, at=AT, f_min=F_MIN)
+  grid = mae_analysis.workspace_grid(model, body, m.params, (jx, jy), GRID, at=AT, f_min=F_MIN,
+                                     backend=BACKEND)
   grids[f"{jx}_{jy}"] = grid
   s = grid.errors.summary()
   print(f"{jx} × {jy}: EST {s['est_norm_mean_deg']:.2f}° mean norm "
@@ -115,7 +120,7 @@ saved += analysis.save_figures(heat, FIGURES, prefix="mae_")
 
 # %%
 thetas = scenarios.random_postures(jax.random.PRNGKey(SEED), body, N_RANDOM)
-held = mae_analysis.static_samples(body, m.params, thetas, f_min=F_MIN)
+held = mae_analysis.static_samples(body, m.params, thetas, f_min=F_MIN, backend=BACKEND)
 random_errors = mae_analysis.mae_errors(model, held)
 ev = mae.evaluate(model, held)
 print({k: round(v, 3) for k, v in random_errors.summary().items()})

@@ -77,7 +77,7 @@ def test_demo_smoke_in_process(tmp_path, capsys):
   assert {p.name: p.read_bytes() for p in path.iterdir()} == before
 
 
-def _fake_scenarios(body, params, spec, exp) -> Scenario:
+def _fake_scenarios(body, params, spec, exp, *, backend="mjx") -> Scenario:
   b, t, n = exp.n_scenarios, spec.n_keyframes, body.n_muscles
   batch = lambda tree: jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (b,) + np.shape(x)),
                                     tree)

@@ -94,15 +94,18 @@ def batch_posture_commands(body: Body, params: SimParams, thetas: Array,
 def hold_scenarios(
     body: Body, params: SimParams, thetas: Array, n_keyframes: int, *,
     pushes: human.PushProfile | None = None, seed: int = 0, f_min: float = 20.0,
+    backend: str = "mjx",
 ) -> Scenario:
   """Batched scenarios holding each posture of ``thetas`` ``(B, n_joints)``.
 
   The commands are constant (exact-model CTRL of the posture), the arm starts at rest
   there, and ``pushes`` (batched, or ``None`` for no external force) act at the force
   site. ``params`` is unbatched (its stiffness-control constants make the commands).
+  ``backend`` computes the commands (:func:`batch_posture_commands`: ``"c"`` compiles
+  nothing, for runs that step C MuJoCo).
   """
   batch = thetas.shape[0]
-  l_cmd, l0, _ = batch_posture_commands(body, params, thetas, f_min)
+  l_cmd, l0, _ = batch_posture_commands(body, params, thetas, f_min, backend=backend)
   if pushes is None:
     pushes = jax.vmap(lambda _: human.no_push())(jnp.arange(batch))
   return Scenario(
@@ -120,14 +123,17 @@ def random_push_scenarios(
     key: Array, body: Body, params: SimParams, batch: int, n_keyframes: int, *,
     max_force: float = 50.0, n_pushes: int = 2, duration: tuple[float, float] = (0.5, 2.0),
     bandwidth: float = 1.0, f_min: float = 20.0, keyframe_period: float = 0.2,
+    backend: str = "mjx",
 ) -> Scenario:
-  """Random reachable postures held while random smooth pushes act on the force site."""
+  """Random reachable postures held while random smooth pushes act on the force site
+  (``backend``: where the posture commands are computed, :func:`hold_scenarios`)."""
   k_post, k_push, k_noise = jax.random.split(key, 3)
   thetas = random_postures(k_post, body, batch)
   pushes = sample_pushes(jax.random.split(k_push, batch), n_keyframes * keyframe_period,
                          max_force, n_pushes=n_pushes, duration=tuple(map(float, duration)),
                          bandwidth=float(bandwidth))
-  scen = hold_scenarios(body, params, thetas, n_keyframes, pushes=pushes, f_min=f_min)
+  scen = hold_scenarios(body, params, thetas, n_keyframes, pushes=pushes, f_min=f_min,
+                        backend=backend)
   return scen.replace(key=jax.random.split(k_noise, batch))
 
 

@@ -152,8 +152,8 @@ def posture_grid(body: Body, joints: tuple[str | int, str | int], n: int | tuple
   return thetas.reshape(ny * nx, lo.size).astype(np.float32), x, y
 
 
-def static_samples(body: Body, params: SimParams, thetas: np.ndarray, *, f_min: float = 20.0
-                   ) -> Dataset:
+def static_samples(body: Body, params: SimParams, thetas: np.ndarray, *, f_min: float = 20.0,
+                   backend: str = "mjx") -> Dataset:
   """The body holding each posture at rest, exactly: ``(θ, f, l)`` without simulating.
 
   For each ``θ`` the exact-model CTRL tensions ``f`` that balance gravity (co-contraction
@@ -167,13 +167,16 @@ def static_samples(body: Body, params: SimParams, thetas: np.ndarray, *, f_min: 
     params: the simulated hardware (its elastic elements give ``g⁻¹``).
     thetas: ``(B, J)`` postures, rad.
     f_min: co-contraction level, N.
+    backend: where the commands are computed, ``"mjx"`` or ``"c"`` (C MuJoCo and NumPy in
+      float64, no XLA compile; :func:`mjx_musc.model.scenarios.batch_posture_commands`).
 
   Returns:
     A :class:`~mjx_musc.model.datasets.Dataset` of ``B`` samples (one scenario each), so
     :func:`mjx_musc.model.mae.evaluate` summarises the MAE on it.
   """
   thetas = np.asarray(thetas, np.float32)
-  _, l0, f_ref = jax.device_get(scenarios.batch_posture_commands(body, params, thetas, f_min))
+  _, l0, f_ref = jax.device_get(scenarios.batch_posture_commands(body, params, thetas, f_min,
+                                                                 backend=backend))
   f_meas = np.asarray(f_ref) + np.asarray(params.realism.sensor_bias)
   idx = np.arange(thetas.shape[0], dtype=np.int32)
   meta = {"source": "static exact-model CTRL (mjx_musc.report.analysis.static_samples)",
@@ -274,16 +277,16 @@ class WorkspaceGrid:
 
 def workspace_grid(model: mae.MAEModel, body: Body, params: SimParams,
                    joints: tuple[str | int, str | int], n: int | tuple[int, int] = 21, *,
-                   at: Mapping[str | int, float] | None = None, f_min: float = 20.0
-                   ) -> WorkspaceGrid:
+                   at: Mapping[str | int, float] | None = None, f_min: float = 20.0,
+                   backend: str = "mjx") -> WorkspaceGrid:
   """The MAE's EST, ``h_l`` and ``h_f`` errors on a grid of two joints' posture range.
 
   The grid (:func:`posture_grid`) holds the other joints at ``at`` (fractions of their
   range; default mid-range); the truth at every posture is the body holding it at rest
-  (:func:`static_samples`).
+  (:func:`static_samples`, its commands computed on ``backend``).
   """
   thetas, x, y = posture_grid(body, joints, n, at)
-  data = static_samples(body, params, thetas, f_min=f_min)
+  data = static_samples(body, params, thetas, f_min=f_min, backend=backend)
   names = tuple(body.spec.joint_names[_joint(body, j)] for j in joints)
   frac = {name: float("nan") if name in names else 0.5 for name in body.spec.joint_names}
   for j, v in (at or {}).items():

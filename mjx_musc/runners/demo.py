@@ -127,12 +127,15 @@ def _banner(cfg: DemoConfig, where: str) -> str:
 
 
 def build_scenarios(body: Body, params: SimParams, spec: RolloutSpec,
-                    exp: DemoExperimentConfig) -> Scenario:
-  """``exp.n_scenarios`` random reachable postures held under random pushes."""
+                    exp: DemoExperimentConfig, *, backend: str = "mjx") -> Scenario:
+  """``exp.n_scenarios`` random reachable postures held under random pushes; the posture
+  commands come from the rollouts' engine (``backend``), so a C run compiles no CTRL
+  program (tracing it alone took ≈ 11 s of the CLI demo's 19 s on 2 cores)."""
   return scenarios.random_push_scenarios(
       jax.random.PRNGKey(exp.seed), body, params, exp.n_scenarios, spec.n_keyframes,
       max_force=exp.max_force, n_pushes=exp.n_pushes, duration=tuple(exp.push_duration),
-      bandwidth=exp.push_bandwidth, f_min=exp.f_min, keyframe_period=spec.keyframe_period)
+      bandwidth=exp.push_bandwidth, f_min=exp.f_min, keyframe_period=spec.keyframe_period,
+      backend=backend)
 
 
 def simulate_batch(body: Body, params: SimParams, scen: Scenario, spec: RolloutSpec, *,
@@ -288,7 +291,7 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any], *, overrides: Sequence[str] | 
 
   with started.run_dir() as run:
     with progress.stage("scenarios", f"building {exp.n_scenarios} random-push scenarios"):
-      scen = build_scenarios(body, params, spec, exp)
+      scen = build_scenarios(body, params, spec, exp, backend=backend)
       scen = jax.block_until_ready(scen)
 
     with progress.stage("rollout", "compiling and running the batched rollout"

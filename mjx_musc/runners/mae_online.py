@@ -78,17 +78,19 @@ def check_closed_loop(c: MAECtrlConfig, where: str) -> None:
 
 def closed_loop_scenarios(body: Body, params: SimParams, l_ref: np.ndarray,
                           theta_start: np.ndarray, *, move_keyframes: int,
-                          settle_keyframes: int, f_min: float, seed: int) -> simulate.Scenario:
+                          settle_keyframes: int, f_min: float, seed: int,
+                          backend: str = "mjx") -> simulate.Scenario:
   """Scenarios that start at rest at ``theta_start`` and are commanded to ``l_ref``.
 
   The arm starts balanced at ``theta_start`` ``(B, n_joints)`` with the exact-model
   commands of that posture (as after an earlier motion); the keyframed command then
   moves linearly to ``l_ref`` ``(B, n)`` over ``move_keyframes`` keyframes and holds it
-  for ``settle_keyframes``. No external force.
+  for ``settle_keyframes``. No external force. ``backend``: where the start postures'
+  commands are computed (:func:`mjx_musc.model.scenarios.batch_posture_commands`).
   """
   batch = l_ref.shape[0]
-  l_start, l0, _ = jax.device_get(
-      scenarios.batch_posture_commands(body, params, jnp.asarray(theta_start), f_min))
+  l_start, l0, _ = jax.device_get(scenarios.batch_posture_commands(
+      body, params, np.asarray(theta_start), f_min, backend=backend))
   n_kf = move_keyframes + settle_keyframes
   w = np.minimum(1.0, (np.arange(n_kf) + 1) / max(move_keyframes, 1))[None, :, None]
   commands = (l_start[:, None, :] + w * (l_ref[:, None, :] - l_start[:, None, :])).astype(
@@ -144,7 +146,8 @@ def closed_loop_ctrl(model: mae.MAEModel | BodyModel, body: Body, params: SimPar
   scen = closed_loop_scenarios(body, nominal, np.asarray(sol.l_ref), theta_start,
                                move_keyframes=c.move_keyframes,
                                settle_keyframes=c.settle_keyframes, f_min=c.f_min,
-                               seed=int(jax.random.randint(k_noise, (), 0, 2**31 - 1)))
+                               seed=int(jax.random.randint(k_noise, (), 0, 2**31 - 1)),
+                               backend=backend)
   spec = simulate.rollout_spec(body, c.move_keyframes + c.settle_keyframes, controller)
   rec, timing = simulate_batch(body, params, scen, spec, backend=backend)
   simulate.check_finite(rec, context="the closed-loop CTRL rollout")
