@@ -162,8 +162,10 @@ def _mjx_one(args, jitted, model, data0, params, scen_all, spec, b: int, dev,
 
   canon = getattr(simulate, "canonical_floats", lambda tree: tree)  # as batch_rollout does
   try:
-    sc = jax.device_put(canon(jax.tree.map(lambda x: x[:b], scen_all)), dev)
-    pb = jax.device_put(canon(mm.broadcast_params(params, b)), dev)
+    # On the default device (dev), uncommitted as batch_rollout's inputs from host data
+    # are: the library's program for these shapes, not a second one (docs/design.md §6.8).
+    sc = jax.device_put(canon(jax.tree.map(lambda x: x[:b], scen_all)))
+    pb = jax.device_put(canon(mm.broadcast_params(params, b)))
     t0 = time.perf_counter()
     if jitted is not None:
       compiled = jitted.lower(model, data0, pb, sc, spec).compile()

@@ -38,16 +38,17 @@ def test_help_runs_by_subprocess():
 
 def test_tiniest_run_writes_json(bench, tmp_path, capsys):
   path = tmp_path / "bench" / "rollout.json"
-  out = bench.main(["--batches", "2", "--keyframes", "1", "--cpu-batches", "2",
+  # 3 scenarios × 2 keyframes: test_simulate's random-push rollout program (one compile).
+  out = bench.main(["--batches", "3", "--keyframes", "2", "--cpu-batches", "2",
                     "--cpu-threads", "1", "--repeats", "1", "--json", str(path)])
   printed = capsys.readouterr().out
   assert "jax.devices()" in printed and "best MJX / C baseline" in printed
   saved = json.loads(path.read_text())
-  assert saved["meta"]["physics_steps"] == 100  # 1 keyframe = 25 ticks × 4 steps
+  assert saved["meta"]["physics_steps"] == 200  # 2 keyframes of 25 ticks × 4 steps
   rows = saved["results"]
   threads = list(dict.fromkeys([os.cpu_count() or 1, 1]))  # all cores, then 1
   assert [(r["impl"], r["batch"], r["threads"]) for r in rows] == (
-      [("mjx", 2, None)] + [("c", 2, t) for t in threads])
+      [("mjx", 3, None)] + [("c", 2, t) for t in threads])
   for r in rows:
     assert r["status"] == "ok", r
     assert r["steps_per_s"] > 0 and r["wall_s"] > 0

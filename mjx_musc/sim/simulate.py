@@ -555,13 +555,21 @@ def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
     rows = NamedSharding(mesh, PartitionSpec("batch"))
     model, data0 = jax.device_put((model, data0), NamedSharding(mesh, PartitionSpec()))
     put = lambda tree: jax.device_put(tree, rows)
+  elif devices[0] == _default_device():
+    # Uncommitted, as arrays made from host data are: batch_rollout's program for these
+    # shapes (a committed argument lowers another module, docs/design.md §6.8).
+    put = jax.device_put
   else:
     put = lambda tree: jax.device_put(tree, devices[0])
   done = [0]
 
   def run(p: SimParams, s: Scenario) -> dict[str, Array]:
     p, s = put(p), put(s)
-    if seg >= T:
+    if seg >= T and set(keep) == set(Recording.__dataclass_fields__):
+      # Every signal: batch_rollout's program, not a second one of the same rollout.
+      rec = batch_rollout_jit(model, data0, p, s, spec)
+      out = {k: getattr(rec, k) for k in keep}
+    elif seg >= T:
       out = _rollout_signals_jit(model, data0, p, s, spec, keep)
     else:
       state = _rollout_start_jit(model, data0, p, s, spec)
@@ -579,6 +587,11 @@ def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
 
   return batching.map_chunks(run, canonical_floats(params), canonical_floats(scenarios),
                              chunk=chunk, host=True)
+
+
+def _default_device() -> jax.Device:
+  """Where uncommitted arrays go (``jax_default_device`` or the first device)."""
+  return next(iter(jax.device_put(np.zeros((), np.float32)).devices()))
 
 
 def canonical_floats(tree):
