@@ -167,13 +167,20 @@ def analytic_h_theta(body: Body, params: SimParams, *, iterations: int = 10,
   theta0 = jnp.asarray(lo + (hi - lo) * unit, jnp.float32)  # (starts, n_joints)
 
   def solve(target: Array, theta: Array) -> tuple[Array, Array]:
-    def step(theta, _):
+    # iterations + 1 evaluations of L, J: the last one only for the final posture's cost
+    # (its step is dropped), so the MJX geometry is traced once, inside the loop (a
+    # second copy after it cost ≈ 25 % of the terms program's trace and compile).
+    def step(carry, _):
+      theta, _, _ = carry
       L, J = tendon_lengths_and_moments(body, theta)
       H = J.T @ J + damping * jnp.eye(theta.shape[0])
-      return theta - jnp.linalg.solve(H, J.T @ (L - target)), None
+      r = L - target
+      return (theta - jnp.linalg.solve(H, J.T @ r), theta, jnp.sum(r ** 2)), None
 
-    theta, _ = jax.lax.scan(step, theta, None, length=iterations)
-    return theta, jnp.sum((tendon_lengths(body, theta) - target) ** 2)
+    zero = jnp.zeros((), theta.dtype)
+    (_, theta, cost), _ = jax.lax.scan(step, (theta, theta, zero), None,
+                                       length=iterations + 1)
+    return theta, cost
 
   def one(f: Array, l: Array) -> Array:
     target = l + muscle.elongation_at_tension(f, params.muscle)
