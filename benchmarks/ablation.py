@@ -352,13 +352,12 @@ def compile_probe(calls: list[dict[str, Any]]) -> dict[str, Any]:
   """Ahead-of-time compile (lower + compile) of each distinct rollout program the protocol
   ran (``calls`` of :class:`RolloutRecorder`), after clearing JAX's in-memory caches.
 
-  The programs are lowered for one chunk with the shardings ``batch_rollout_chunks`` gives
-  them, so they are the very programs of the run.
+  The programs are lowered for one chunk with the placement and the program
+  ``batch_rollout_chunks`` gives them (``simulate.chunk_sharding``,
+  ``simulate.WholeHorizonProgram``), so they are the very programs of the run.
   """
   import jax
   import jax.numpy as jnp
-  import numpy as np
-  from jax.sharding import Mesh, NamedSharding, PartitionSpec, SingleDeviceSharding
 
   from mjx_musc.sim import simulate
 
@@ -379,18 +378,15 @@ def compile_probe(calls: list[dict[str, Any]]) -> dict[str, Any]:
       continue
     seen[key] = i
     model, data0 = c["body"].mjx_model, simulate.initial_data(c["body"])
+    rows = simulate.chunk_sharding(devices)
     if len(devices) > 1:
-      mesh = Mesh(np.asarray(devices), ("batch",))
-      rows = NamedSharding(mesh, PartitionSpec("batch"))
-      model, data0 = jax.device_put((model, data0), NamedSharding(mesh, PartitionSpec()))
-    else:
-      rows = SingleDeviceSharding(devices[0])
+      model, data0 = jax.device_put((model, data0), simulate.replicated_sharding(devices))
     p, s = _rows_sds(c["params"], chunk, rows), _rows_sds(c["scenarios"], chunk, rows)
     rec: dict[str, Any] = {"call": i, "keep": list(keep), "chunk": chunk,
                            "devices": len(devices), "keyframes_per_call": min(seg, T)}
     t0 = time.perf_counter()
     if seg >= T:
-      lowered = [simulate._rollout_signals_jit.lower(model, data0, p, s, spec=spec, keep=keep)]
+      lowered = [simulate.WholeHorizonProgram(keep).lower(model, data0, p, s, spec)]
     else:  # the time-chunked path: the start program and the segment programs it runs
       state = jax.eval_shape(lambda m, d, pp, ss: simulate._rollout_start_jit(
           m, d, pp, ss, spec=spec), model, data0, p, s)

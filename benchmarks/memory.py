@@ -5,7 +5,8 @@ For every ``(T, B)`` of the grid two programs of :mod:`mjx_musc.sim.simulate` ar
 compiled ahead of time (nothing runs): inputs are ``jax.ShapeDtypeStruct`` trees, so no
 ``B × T`` array is ever allocated.
 
-* **whole**: the whole-horizon program ``_rollout_signals_jit`` — one ``vmap(scan)`` over
+* **whole**: the whole-horizon program (``simulate.WholeHorizonProgram``: ``_rollout_signals_jit``,
+  or ``batch_rollout_jit`` when every signal is kept) — one ``vmap(scan)`` over
   all ``T`` keyframes — computing the signals ``--keep`` (default
   :data:`mjx_musc.protocol.teaching.TEACHING_SIGNALS`: the comparison runs its teachings and its
   reproductions through this one program and returns ``θ`` and the tensions of the
@@ -19,7 +20,8 @@ compiled ahead of time (nothing runs): inputs are ``jax.ShapeDtypeStruct`` trees
 
 The rows are the comparison's reproduction rows (:func:`mjx_musc.protocol.teaching.motion_scenarios`
 with silent pushes of the config's shape, the limiter off) on the main job's config, placed
-on one device as ``batch_rollout_chunks`` places a chunk, so the programs are the ones
+on one device as ``batch_rollout_chunks`` places a chunk (``simulate.chunk_sharding``:
+uncommitted on the default device), so the programs are the ones
 ``mjx-musc`` compiles (for one device). For each program XLA's
 ``compiled.memory_analysis()`` gives the argument, output, temporary and aliased bytes;
 *total* = argument + output + temp − alias is the device memory one call needs. The
@@ -174,12 +176,14 @@ def reproduction_row(cfg: Any, setup: Any, T: int) -> tuple[Any, Any]:
 
 
 def _sds(tree: Any, batch: int, dev: Any) -> Any:
-  """``ShapeDtypeStruct`` leaves of ``batch`` rows on ``dev`` (committed, as
-  :func:`mjx_musc.sim.simulate.batch_rollout_chunks` places a chunk on one device)."""
+  """``ShapeDtypeStruct`` leaves of ``batch`` rows on ``dev``, placed as
+  :func:`mjx_musc.sim.simulate.batch_rollout_chunks` places a chunk on one device
+  (``simulate.chunk_sharding``)."""
   import jax
-  from jax.sharding import SingleDeviceSharding
 
-  sharding = SingleDeviceSharding(dev)
+  from mjx_musc.sim import simulate
+
+  sharding = simulate.chunk_sharding([dev])
   return jax.tree.map(lambda x: jax.ShapeDtypeStruct((batch,) + tuple(x.shape[1:]), x.dtype,
                                                      sharding=sharding), tree)
 
@@ -211,8 +215,8 @@ def compile_whole(setup: Any, p: Any, s: Any, spec: Any, B: int, keep: tuple[str
 
   model, data0 = setup.body.mjx_model, simulate.initial_data(setup.body)
   t0 = time.perf_counter()
-  lowered = simulate._rollout_signals_jit.lower(model, data0, _sds(p, B, dev),
-                                                _sds(s, B, dev), spec=spec, keep=keep)
+  lowered = simulate.WholeHorizonProgram(keep).lower(model, data0, _sds(p, B, dev),
+                                                     _sds(s, B, dev), spec)
   t1 = time.perf_counter()
   compiled = lowered.compile()
   return compiled, t1 - t0, time.perf_counter() - t1

@@ -162,10 +162,18 @@ def _mjx_one(args, jitted, model, data0, params, scen_all, spec, b: int, dev,
 
   canon = getattr(simulate, "canonical_floats", lambda tree: tree)  # as batch_rollout does
   try:
-    # On the default device (dev), uncommitted as batch_rollout's inputs from host data
-    # are: the library's program for these shapes, not a second one (docs/design.md §6.8).
-    sc = jax.device_put(canon(jax.tree.map(lambda x: x[:b], scen_all)))
-    pb = jax.device_put(canon(mm.broadcast_params(params, b)))
+    # Placed as batch_rollout_chunks places a chunk on dev (uncommitted on the default
+    # device): the library's program for these shapes, not a second one (design §6.8).
+    place = getattr(simulate, "place_rows", None)
+    if place is not None:
+      rows = simulate.chunk_sharding([dev])
+      # With rows None: committed leaves via the host, then all on the device, uncommitted.
+      put = lambda tree: jax.block_until_ready(
+          jax.device_put(place(tree, rows)) if rows is None else place(tree, rows))
+    else:  # an older mjx_musc
+      put = lambda tree: jax.device_put(tree, dev)
+    sc = put(canon(jax.tree.map(lambda x: x[:b], scen_all)))
+    pb = put(canon(mm.broadcast_params(params, b)))
     t0 = time.perf_counter()
     if jitted is not None:
       compiled = jitted.lower(model, data0, pb, sc, spec).compile()

@@ -346,6 +346,12 @@ def test_static_samples_are_the_exact_held_posture(body, default_params):
   l = batching.map_chunks(lambda th, f: datasets._static_lengths(body, params, th, f),
                           ds.theta, f_true)
   np.testing.assert_allclose(ds.l, np.asarray(l), atol=1e-6)
+  # On C MuJoCo (the MAE notebook on a CPU): the same samples within the engines' agreement.
+  ds_c = mae_analysis.static_samples(body, params, thetas, f_min=25.0, backend="c")
+  assert ds_c.metadata["backend"] == "c" and ds.metadata["backend"] == "mjx"
+  np.testing.assert_array_equal(ds_c.theta, ds.theta)
+  np.testing.assert_allclose(ds_c.l, ds.l, atol=5e-5)
+  np.testing.assert_allclose(ds_c.f, ds.f, atol=0.1)
 
 
 def test_mae_errors_and_workspace_grid(body, default_params, tiny_mae, tmp_path):

@@ -1,4 +1,4 @@
-"""Smoke tests of benchmarks/rollout.py on its tiniest configuration (no timing asserts)."""
+"""Smoke tests of the benchmark scripts on tiny configurations (no timing asserts)."""
 
 from __future__ import annotations
 

@@ -122,8 +122,8 @@ def test_demo_holds_postures_with_sane_tensions(tmp_path):
   50 N move the arm, it comes back), tensions stay well below the motor limit and the
   muscles are taut while nothing pushes.
 
-  Its cost is this body's two programs (the holding commands' CTRL and the rollout),
-  whatever the shapes: about 90 s of CPU cold, most of it tracing and XLA compilation."""
+  On ``backend=mjx`` its cost is this body's two programs (the holding commands' CTRL and
+  the rollout), about 90 s of CPU cold; on a CPU (``auto``: C MuJoCo) neither compiles."""
   cfg = load_config(BODY + ["experiment=demo", "experiment.n_scenarios=3",
                             "experiment.n_keyframes=10", "experiment.n_plot=1",
                             "experiment.push_duration=[0.5,1.0]", "experiment.n_pushes=1",

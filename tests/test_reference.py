@@ -251,6 +251,15 @@ def test_exact_posture_commands_in_c_equal_mjx(body, default_params):
     assert np.isfinite(a).all(), name
     assert np.quantile(err, 0.95) < tol, (name, np.sort(err)[-5:])
   assert np.all(c[2] >= f_min[:, None] - 1e-4)  # f ≥ f_min
+  # The scenarios built on them (the demo's and the MAE experiment's C runs): the same
+  # rows, commands from C; another engine name is refused.
+  hold = {b: scenarios.hold_scenarios(body, default_params, th[:4], 2, f_min=30.0, backend=b)
+          for b in ("c", "mjx")}
+  np.testing.assert_allclose(hold["c"].commands, hold["mjx"].commands, atol=5e-5)
+  np.testing.assert_allclose(hold["c"].l0, hold["mjx"].l0, atol=5e-5)
+  np.testing.assert_array_equal(hold["c"].qpos0, hold["mjx"].qpos0)
+  with pytest.raises(mm.ConfigError, match="backend: 'auto' is not 'mjx' or 'c'"):
+    scenarios.batch_posture_commands(body, default_params, th[:2], backend="auto")
 
 
 def test_batch_reference_shared_params_and_numpy_noise(body, cases, default_params):

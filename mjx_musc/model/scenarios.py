@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_musc import batching
+from mjx_musc.errors import ConfigError
 from mjx_musc.model import body_model
 from mjx_musc.sim import human, reference
 from mjx_musc.sim.body import Body
@@ -78,7 +79,13 @@ def batch_posture_commands(body: Body, params: SimParams, thetas: Array,
   15 muscles for 5 joints leave free, so the two rounding paths ended at different,
   equally balancing tensions (up to 70 N apart) — a property of CTRL, not of either
   engine.
+
+  Raises:
+    ConfigError: for a ``backend`` other than ``"mjx"`` and ``"c"``.
   """
+  if backend not in ("mjx", "c"):
+    raise ConfigError(f"backend: {backend!r} is not 'mjx' or 'c' (resolve 'auto' with "
+                      "mjx_musc.sim.rollouts.resolve_backend)")
   if backend == "c":
     f_mins = np.broadcast_to(np.asarray(f_min, np.float64), np.shape(thetas)[:1])
     out = reference.exact_posture_commands(body, params, np.asarray(thetas), f_mins)

@@ -179,7 +179,8 @@ def static_samples(body: Body, params: SimParams, thetas: np.ndarray, *, f_min: 
                                                                  backend=backend))
   f_meas = np.asarray(f_ref) + np.asarray(params.realism.sensor_bias)
   idx = np.arange(thetas.shape[0], dtype=np.int32)
-  meta = {"source": "static exact-model CTRL (mjx_musc.report.analysis.static_samples)",
+  meta = {"source": "static exact-model CTRL (mjx_musc.report.mae_analysis.static_samples)",
+          "backend": backend,
           "muscle_names": list(body.spec.muscle_names),
           "joint_names": list(body.spec.joint_names), "f_min": float(f_min)}
   return Dataset(theta=thetas, f=f_meas.astype(np.float32), l=np.asarray(l0, np.float32),

@@ -130,7 +130,7 @@ def build_scenarios(body: Body, params: SimParams, spec: RolloutSpec,
                     exp: DemoExperimentConfig, *, backend: str = "mjx") -> Scenario:
   """``exp.n_scenarios`` random reachable postures held under random pushes; the posture
   commands come from the rollouts' engine (``backend``), so a C run compiles no CTRL
-  program (tracing it alone took ≈ 11 s of the CLI demo's 19 s on 2 cores)."""
+  program."""
   return scenarios.random_push_scenarios(
       jax.random.PRNGKey(exp.seed), body, params, exp.n_scenarios, spec.n_keyframes,
       max_force=exp.max_force, n_pushes=exp.n_pushes, duration=tuple(exp.push_duration),

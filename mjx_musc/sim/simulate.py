@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -550,27 +551,16 @@ def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
   devices = list(devices) if devices is not None else jax.local_devices()
   chunk = -(-int(chunk) // len(devices)) * len(devices)
   model, data0 = body.mjx_model, initial_data(body)
+  rows = chunk_sharding(devices)
   if len(devices) > 1:
-    mesh = Mesh(np.asarray(devices), ("batch",))
-    rows = NamedSharding(mesh, PartitionSpec("batch"))
-    model, data0 = jax.device_put((model, data0), NamedSharding(mesh, PartitionSpec()))
-    put = lambda tree: jax.device_put(tree, rows)
-  elif devices[0] == _default_device():
-    # Uncommitted, as arrays made from host data are: batch_rollout's program for these
-    # shapes (a committed argument lowers another module, docs/design.md §6.8).
-    put = jax.device_put
-  else:
-    put = lambda tree: jax.device_put(tree, devices[0])
+    model, data0 = jax.device_put((model, data0), replicated_sharding(devices))
+  whole = WholeHorizonProgram(tuple(keep))
   done = [0]
 
   def run(p: SimParams, s: Scenario) -> dict[str, Array]:
-    p, s = put(p), put(s)
-    if seg >= T and set(keep) == set(Recording.__dataclass_fields__):
-      # Every signal: batch_rollout's program, not a second one of the same rollout.
-      rec = batch_rollout_jit(model, data0, p, s, spec)
-      out = {k: getattr(rec, k) for k in keep}
-    elif seg >= T:
-      out = _rollout_signals_jit(model, data0, p, s, spec, keep)
+    p, s = place_rows(p, rows), place_rows(s, rows)
+    if seg >= T:
+      out = whole(model, data0, p, s, spec)
     else:
       state = _rollout_start_jit(model, data0, p, s, spec)
       parts = []
@@ -592,6 +582,64 @@ def batch_rollout_chunks(body: Body, params: SimParams, scenarios: Scenario,
 def _default_device() -> jax.Device:
   """Where uncommitted arrays go (``jax_default_device`` or the first device)."""
   return next(iter(jax.device_put(np.zeros((), np.float32)).devices()))
+
+
+def chunk_sharding(devices: Sequence[jax.Device]) -> jax.sharding.Sharding | None:
+  """Where :func:`batch_rollout_chunks` puts a chunk's rows: split along the batch axis
+  over several ``devices`` (``NamedSharding``), on one other device committed to it, and on
+  the default device ``None`` — uncommitted, as arrays made from host data are, so a chunk
+  runs the program :func:`batch_rollout` compiles for the same shapes (a committed argument
+  lowers another module, docs/design.md §6.8). Benchmarks lower their programs with it."""
+  devices = list(devices)
+  if len(devices) > 1:
+    return NamedSharding(Mesh(np.asarray(devices), ("batch",)), PartitionSpec("batch"))
+  if devices[0] == _default_device():
+    return None
+  return jax.sharding.SingleDeviceSharding(devices[0])
+
+
+def replicated_sharding(devices: Sequence[jax.Device]) -> jax.sharding.Sharding:
+  """The model's and template data's sharding over several ``devices``: replicated."""
+  return NamedSharding(Mesh(np.asarray(list(devices)), ("batch",)), PartitionSpec())
+
+
+def place_rows(tree: Any, sharding: jax.sharding.Sharding | None) -> Any:
+  """Put ``tree``'s rows as :func:`chunk_sharding` says; with ``None``, leaves committed to a
+  device (outputs of programs with committed inputs) go through the host, uncommitted."""
+  if sharding is not None:
+    return jax.device_put(tree, sharding)
+  return jax.tree.map(lambda x: np.asarray(x) if getattr(x, "committed", False) else x, tree)
+
+
+@dataclasses.dataclass(frozen=True)
+class WholeHorizonProgram:
+  """The compiled program of a whole-horizon chunk that computes the signals ``keep``.
+
+  Every signal is :func:`batch_rollout_jit`'s program (not a second one of the same
+  rollout); fewer are ``_rollout_signals_jit``'s, which never materialises the rest. Called
+  as ``(model, data0, params, scenarios, spec) -> {name: (B, T, ...)}``; :meth:`lower`
+  takes the same arguments (ahead of time; ``ShapeDtypeStruct`` leaves welcome).
+  """
+
+  keep: tuple[str, ...]
+
+  @property
+  def every_signal(self) -> bool:
+    return set(self.keep) == set(Recording.__dataclass_fields__)
+
+  def __call__(self, model: mjx.Model, data0: mjx.Data, params: SimParams,
+               scenarios: Scenario, spec: RolloutSpec) -> dict[str, Array]:
+    if self.every_signal:
+      rec = batch_rollout_jit(model, data0, params, scenarios, spec)
+      return {k: getattr(rec, k) for k in self.keep}
+    return _rollout_signals_jit(model, data0, params, scenarios, spec, self.keep)
+
+  def lower(self, model: Any, data0: Any, params: Any, scenarios: Any, spec: RolloutSpec
+            ) -> Any:
+    if self.every_signal:
+      return batch_rollout_jit.lower(model, data0, params, scenarios, spec=spec)
+    return _rollout_signals_jit.lower(model, data0, params, scenarios, spec=spec,
+                                      keep=self.keep)
 
 
 def canonical_floats(tree):

@@ -39,7 +39,7 @@ realism:
   sensor_bias: 0.0
   elastic_degradation: 0.0
 run:
-  dir: /tmp/mae_online_run
+  dir: /tmp/mae_s10
   root: runs
   jax_cache_dir: ~/.cache/mjx_musc/jax
   resume: false

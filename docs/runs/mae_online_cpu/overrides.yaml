@@ -1,2 +1,2 @@
 - experiment=mae
-- run.dir=/tmp/mae_online_run
+- run.dir=/tmp/mae_s10
