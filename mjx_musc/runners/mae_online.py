@@ -251,14 +251,25 @@ def _with_scale(p: SimParams, scale: np.ndarray) -> SimParams:
   return p.replace(muscle=p.muscle.replace(stiffness_scale=jnp.asarray(scale, jnp.float32)))
 
 
+def _lengths_and_moment_arms_of(h_l: body_model.HL, theta: Array, f: Array
+                                ) -> tuple[Array, Array]:
+  """``h_l`` and ``G`` at ``(θ, f)`` ``(P, ·)``."""
+  return h_l(theta, f), jax.vmap(lambda t, ff: body_model.muscle_jacobian(h_l, t, ff))(theta, f)
+
+
 @jax.jit
-def _lengths_and_moment_arms(model: mae.MAEModel, body: Body, truth: SimParams, theta: Array,
-                             f: Array) -> tuple[Array, Array, Array, Array]:
-  """``h_l`` and ``G`` of the MAE and of ``truth``'s exact static relation at ``(θ, f)``
-  ``(P, ·)`` (the models traced: one program per MAE structure)."""
-  h, h_true = mae.h_l(model), body_model.analytic_h_l(body, truth)
-  jac = lambda fn: jax.vmap(lambda t, ff: body_model.muscle_jacobian(fn, t, ff))(theta, f)
-  return h(theta, f), h_true(theta, f), jac(h), jac(h_true)
+def _mae_lengths_and_moment_arms(model: mae.MAEModel, theta: Array, f: Array
+                                 ) -> tuple[Array, Array]:
+  """The MAE's ``h_l`` and ``G`` (its weights traced: one program per MAE structure)."""
+  return _lengths_and_moment_arms_of(mae.h_l(model), theta, f)
+
+
+@jax.jit
+def _exact_lengths_and_moment_arms(body: Body, truth: SimParams, theta: Array, f: Array
+                                   ) -> tuple[Array, Array]:
+  """``truth``'s exact static relation's ``h_l`` and ``G``: a program of its own, so the MJX
+  geometry compiles once per run, not once per MAE structure."""
+  return _lengths_and_moment_arms_of(body_model.analytic_h_l(body, truth), theta, f)
 
 
 def ctrl_point_errors(model: mae.MAEModel, body: Body, truth: SimParams,
@@ -267,8 +278,9 @@ def ctrl_point_errors(model: mae.MAEModel, body: Body, truth: SimParams,
   relation of ``truth`` (``l = L(θ) − g⁻¹(f)`` with its elastic elements): mean over
   targets and muscles of ``|h_l − l|`` in mm, and mean over targets of
   ``‖G − G_true‖_F / ‖G_true‖_F``."""
-  l, l_true, g, g_true = (np.asarray(x) for x in _lengths_and_moment_arms(
-      model, body, truth, jnp.asarray(arrays["theta_ref"]), jnp.asarray(arrays["f_ref"])))
+  theta, f = jnp.asarray(arrays["theta_ref"]), jnp.asarray(arrays["f_ref"])
+  l, g = (np.asarray(x) for x in _mae_lengths_and_moment_arms(model, theta, f))
+  l_true, g_true = (np.asarray(x) for x in _exact_lengths_and_moment_arms(body, truth, theta, f))
   hl_err = np.abs(l - l_true)
   rel = np.linalg.norm(g - g_true, axis=(1, 2)) / np.linalg.norm(g_true, axis=(1, 2))
   return {"h_l_at_ctrl_mm": float(1e3 * hl_err.mean()),
