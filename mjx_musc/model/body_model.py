@@ -169,7 +169,7 @@ def analytic_h_theta(body: Body, params: SimParams, *, iterations: int = 10,
   def solve(target: Array, theta: Array) -> tuple[Array, Array]:
     # iterations + 1 evaluations of L, J: the last one only for the final posture's cost
     # (its step is dropped), so the MJX geometry is traced once, inside the loop (a
-    # second copy after it cost ≈ 25 % of the terms program's trace and compile).
+    # second copy after it cost about a third of the terms program's compile, §6.8).
     def step(carry, _):
       theta, _, _ = carry
       L, J = tendon_lengths_and_moments(body, theta)
