@@ -243,3 +243,18 @@ def test_time_chunks_give_the_same_rollout(body, default_params):
     np.testing.assert_allclose(parts[k], whole[k], rtol=0, atol=atol[k], err_msg=k)
   with pytest.raises(mm.ConfigError, match="keep: unknown"):
     simulate.batch_rollout_chunks(body, pb, sc, spec, chunk=4, keep=("nope",))
+
+
+def test_chunks_on_the_default_device_are_uncommitted():
+  """batch_rollout_chunks puts a chunk on the default device uncommitted (committed leaves
+  through the host), so it runs batch_rollout's program for the same shapes; on another
+  single device it commits to it; every signal kept is batch_rollout_jit's program."""
+  dev = jax.devices()[0]
+  assert simulate.chunk_sharding([dev]) is None
+  host, committed = jnp.ones(3), jax.device_put(np.ones(3), dev)
+  assert not host.committed and committed.committed
+  placed = simulate.place_rows({"a": host, "b": committed}, None)
+  assert placed["a"] is host and isinstance(placed["b"], np.ndarray)
+  assert jax.device_put(placed["b"]).committed is False
+  assert simulate.WholeHorizonProgram(tuple(simulate.Recording.__dataclass_fields__)).every_signal
+  assert not simulate.WholeHorizonProgram(("theta",)).every_signal
