@@ -60,6 +60,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                       "repeat with fresh caches (default 1); the JSON adds their minima and "
                       "medians (a shared VM's speed drifts by 10-20 %% between runs)")
   p.add_argument("--no-steps", action="store_true", help="skip the throughput part")
+  p.add_argument("--agreement", action="store_true",
+                 help="only the engine-agreement runs (each backend's own MAE, one MAE, the "
+                      "exact body model) and their comparison; no timing runs")
   p.add_argument("--work-dir", type=str, default=None,
                  help="directory of the runs (default: a fresh temporary one); a run whose "
                       "result is there already is read, not rerun (resume a benchmark)")
@@ -134,6 +137,109 @@ def divergence(a: pathlib.Path, b: pathlib.Path) -> dict[str, Any]:
 
 def _diff(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
   return {k: a[k] - b[k] for k in a}
+
+
+#: The engine-agreement goals (issue 32), limiter off: |ΔE| per method, |Δθ_orig|, the
+#: largest |θ_mjx − θ_c| at a teaching keyframe (deg), the MJX-data MAE's h_l error
+#: against the C-data MAE's (ratio).
+AGREEMENT_GOALS = {"E_deg": 0.05, "original_deg": 0.05, "teaching_keyframe_deg": 0.5,
+                   "h_l_ratio": 0.10}
+
+
+def _physics(run_dir: pathlib.Path) -> dict[str, Any]:
+  metrics = json.loads((run_dir / "metrics.json").read_text())
+  orig = next(r for r in metrics["physics_check"] if r["what"] == "original motion")
+  test = (metrics.get("mae") or {}).get("test") or {}
+  return {"original_posture_error_mean_deg": orig.get("posture_error_mean_deg"),
+          "mae_test_h_l_mean_mm": test.get("h_l_mean_mm"),
+          "mae_test_est_mean_deg": test.get("est_mean_deg"),
+          # the physics check's tendon-path check: jumps, largest |L − L_C(θ)| (mm)
+          "path_jumps": {r["what"]: [r.get("path_jumps"), r.get("path_jump_max_mm")]
+                         for r in metrics["physics_check"] if "path_jumps" in r}}
+
+
+def engine_agreement(out: pathlib.Path, a: str, b: str) -> dict[str, Any]:
+  """``backend=mjx`` run ``a`` against ``backend=c`` run ``b`` of one body model: E per
+  method and limiter setting, the original motion, every teaching keyframe's θ."""
+  import numpy as np
+
+  from mjx_musc import runs
+
+  ra, rb = json.loads((out / f"{a}.json").read_text()), json.loads((out / f"{b}.json").read_text())
+  d_e = _diff(ra["E"], rb["E"])
+  ta, tb = runs.load_npz(out / a / "teaching.npz"), runs.load_npz(out / b / "teaching.npz")
+  # (L, N, T, joints): limiter setting, teaching, keyframe, joint
+  d_theta = np.rad2deg(np.abs(ta["teaching_theta"] - tb["teaching_theta"]))
+  d_orig = np.rad2deg(np.abs(ta["original_theta"] - tb["original_theta"]))
+  pa, pb = _physics(out / a), _physics(out / b)
+  limiters = sorted({k.split("/")[0] for k in d_e})
+  per = {}
+  for li, lim in enumerate(limiters):
+    e_max = max(abs(v) for k, v in d_e.items() if k.startswith(lim + "/"))
+    per[lim] = {"E_max_abs_diff_deg": e_max,
+                "teaching_keyframe_max_abs_diff_deg": float(d_theta[li].max()),
+                "teaching_keyframes_over_0.5_deg": int((d_theta[li].max(-1) > 0.5).sum()),
+                "teaching_keyframes": int(np.prod(d_theta[li].shape[:-1])),
+                "original_max_abs_diff_deg": float(d_orig[li].max())}
+  g = AGREEMENT_GOALS
+  off = per.get("off", {})
+  orig_gap = abs(pa["original_posture_error_mean_deg"] - pb["original_posture_error_mean_deg"])
+  checks = {"E_off": off.get("E_max_abs_diff_deg", np.inf) <= g["E_deg"],
+            "original_motion": orig_gap <= g["original_deg"],
+            "teaching_keyframes_off": off.get("teaching_keyframe_max_abs_diff_deg", np.inf)
+            <= g["teaching_keyframe_deg"]}
+  return {"mjx": a, "c": b, "E_mjx_minus_c_deg": d_e, "per_limiter": per,
+          "original_posture_error_mean_deg": {"mjx": pa["original_posture_error_mean_deg"],
+                                              "c": pb["original_posture_error_mean_deg"],
+                                              "abs_diff": orig_gap},
+          "path_jumps": {"mjx": pa["path_jumps"], "c": pb["path_jumps"]},
+          "goals": g, "checks": checks, "agree": all(checks.values())}
+
+
+def run_agreement(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]:
+  """The engine-agreement runs: each backend's main job with its own MAE, both on the MJX
+  run's MAE, both with the exact body model (``experiment.body_model=exact``)."""
+  extra = list(args.main_overrides)
+  runs = {}
+  for backend in ("mjx", "c"):
+    runs[f"{backend}_cold"] = main_job(f"{backend}_cold", backend, out / f"jax_cache_{backend}",
+                                       out, extra)
+  ckpt = [f"experiment.mae.checkpoint={out / 'mjx_cold' / 'checkpoint'}"]
+  for backend in ("mjx", "c"):
+    runs[f"{backend}_same_mae"] = main_job(f"{backend}_same_mae", backend,
+                                           out / f"jax_cache_{backend}", out, extra + ckpt)
+    runs[f"{backend}_exact"] = main_job(f"{backend}_exact", backend,
+                                        out / f"jax_cache_{backend}", out,
+                                        extra + ["experiment.body_model=exact"])
+  # Two float64 implementations (the law in NumPy against compiled, ~1 ulp apart in
+  # sin/tanh) on the same MAE: the limiter's switching amplifies any rounding, so this is
+  # the floor of agreement with the limiter on.
+  runs["c_numpy_same_mae"] = main_job("c_numpy_same_mae", "c", out / "jax_cache_c", out,
+                                      extra + ckpt, env={"MJX_MUSC_C_LAW": "0"})
+  h_mjx = _physics(out / "mjx_cold")["mae_test_h_l_mean_mm"]
+  h_c = _physics(out / "c_cold")["mae_test_h_l_mean_mm"]
+  res = {"same_mae": engine_agreement(out, "mjx_same_mae", "c_same_mae"),
+         "exact": engine_agreement(out, "mjx_exact", "c_exact"),
+         "c_numpy_law_vs_c_compiled_same_mae": engine_agreement(out, "c_numpy_same_mae",
+                                                                "c_same_mae"),
+         "mae_h_l_mean_mm": {"mjx_data": h_mjx, "c_data": h_c,
+                             "rel_diff": abs(h_mjx - h_c) / h_c,
+                             "within_goal": abs(h_mjx - h_c) / h_c <= AGREEMENT_GOALS["h_l_ratio"]},
+         "E_mjx_minus_c_own_mae_deg": _diff(runs["mjx_cold"]["E"], runs["c_cold"]["E"])}
+  res["agree"] = (res["same_mae"]["agree"] and res["exact"]["agree"]
+                  and res["mae_h_l_mean_mm"]["within_goal"])
+  for k in ("same_mae", "exact", "c_numpy_law_vs_c_compiled_same_mae"):
+    r = res[k]
+    print(f"agreement ({k}): " + "; ".join(
+        f"limiter {lim}: max |ΔE| {v['E_max_abs_diff_deg']:.4f}°, teaching keyframes max "
+        f"|Δθ| {v['teaching_keyframe_max_abs_diff_deg']:.3f}° ({v['teaching_keyframes_over_0.5_deg']}"
+        f" of {v['teaching_keyframes']} > 0.5°)" for lim, v in r["per_limiter"].items())
+        + f"; original |Δ mean error| {r['original_posture_error_mean_deg']['abs_diff']:.4f}°"
+        + f" -> {'agree' if r['agree'] else 'DISAGREE'} {r['checks']}")
+  h = res["mae_h_l_mean_mm"]
+  print(f"MAE h_l: MJX data {h['mjx_data']:.3f} mm, C data {h['c_data']:.3f} mm "
+        f"({h['rel_diff']:.1%})")
+  return res
 
 
 def run_main_jobs(args: argparse.Namespace, out: pathlib.Path) -> dict[str, Any]:
@@ -310,7 +416,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
       "meta": {"cpu": cpu_name(), "cpus": len(os.sched_getaffinity(0)),
                "versions": package_versions(), "argv": sys.argv[1:] if argv is None else argv,
                "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "work_dir": str(out)}}
-  if not args.no_main_job:
+  if args.agreement:
+    results["agreement"] = run_agreement(args, out)
+  elif not args.no_main_job:
     results.update(run_main_jobs(args, out))
   if not args.no_steps:
     results["throughput"] = run_steps(args, out)

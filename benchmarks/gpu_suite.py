@@ -4,7 +4,12 @@
 Three stages, each a subprocess with a time budget (a stage that runs out is stopped and
 reported, never waited for), then validity checks; everything lands in one compact
 directory. On one H100 or H200 the whole suite is meant to end within 9 minutes,
-compiles included (``--deadline``, default 530 s of stages).
+compiles included (``--deadline``, default 530 s of stages; the budgets: ``BUDGETS``).
+A stage is done when its output is written — the main job's ``COMPLETE`` marker, the
+benchmarks' ``--json`` — even if its process is slow to exit: the outputs are copied at
+once and a process still running ``DONE_GRACE_S`` later is stopped (status ``ok``, with a
+``note``). A stage process exits right after recording its memory (``os._exit``: no
+interpreter teardown, which took > 7.5 s after the main job's last line on an H200).
 
 1. **main** — the main job, ``python -m mjx_musc.cli experiment.n_teachings=4096
    experiment.batch_size=16384 backend=mjx run.dir=…``: MAE data, the MAE trained in the
@@ -45,7 +50,9 @@ are reported as ``not applicable (small)`` — the finiteness check still runs.
 ``--reference-checks on`` applies them anyway (the tests do, against doctored references).
 
 Outputs in ``--out``: ``summary.json``, ``tables.md``, ``rollout_steps_per_s.png``,
-``logs/<stage>.log``, ``stages/*.json``, ``main/``. ``--record`` (not with ``--small``)
+``logs/<stage>.log``, ``stages/*.json``, ``main/``. ``--archive PATH`` packs the directory
+(and the record) into one ``.tar.gz``, for a machine that returns only a few files.
+``--record`` (not with ``--small``)
 also writes ``docs/benchmarks/gpu_suite.json``: best rollout steps/s, the ratio to C on
 all cores, the ablation's steady-state seconds, the card and the date. ``--recheck DIR``
 re-reads a suite directory and redoes the checks, tables and figure without running
@@ -67,6 +74,7 @@ import argparse
 import csv
 import importlib.util
 import json
+import logging
 import math
 import os
 import pathlib
@@ -76,7 +84,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -98,9 +106,34 @@ MAIN_FILES = ("metrics.json", "E_table.csv", "E_table.md", "E_bars.png", "config
               "overrides.yaml", "versions.json", "loss_curves.csv", "COMPLETE", "FAILED")
 #: ``deadline`` (s, all stages) and each stage's nominal budget (s). ``--small``'s are a
 #: safety net only: on a loaded 2-core CPU its stages take minutes (mostly tracing and
-#: compiling), and a stage stopped there would test nothing.
-BUDGETS = {"full": {"deadline": 530.0, "main": 265.0, "ablation": 165.0, "rollout": 100.0},
+#: compiling), and a stage stopped there would test nothing. Full: from one H200 run at
+#: 4 096 teachings (the main job stopped at its 265 s, the rollouts at 65 s) and the
+#: changes since, each budget >= 25 % over the stage's expected wall time, and the deadline
+#: such that the suite ends within ~540 s (a stage stopped at the deadline takes <= 10 s
+#: more to stop, the summary ~3 s). Expected (estimates, not measured on a card):
+#:
+#: * main ~272 s: the job's own 257.5 s (its ``total_s``), -1 s the E table's bootstrap
+#:   (vectorised), +4 s the tendon-path check of 4 096 x 2 teachings' 70 keyframes and
+#:   +1.5 s the larger ``teaching.npz`` (commit 417d7b4; both measured on the 2-core CPU),
+#:   ~10 s process start; its exit no longer counts (``os._exit``, ``COMPLETE``);
+#: * ablation ~140 s: steady state 42.1 s, the first call ~60 s (the same work plus
+#:   tracing; its programs load from the main job's cache), the C rows ~10 s (2.25e6 steps
+#:   at 2.4e5 steps/s), start and set-up ~25 s — from its parts: the stage's own wall time
+#:   was not recorded;
+#: * rollout ~90 s: start ~8 s, the scenarios' shapes ~8 s, then the three programs'
+#:   lowering and compiles (~24.5 s each one after the other before) concurrent with the
+#:   65 536-scenario build (28.8 s before) ~45 s, the MJX timings ~8 s, C ~15 s.
+#:
+#: The estimates sum to ~500 s: the budgets cannot all be used in full within the deadline;
+#: a stage that ends early leaves its time to the later ones (:func:`run_stages`).
+BUDGETS = {"full": {"deadline": 530.0, "main": 340.0, "ablation": 175.0, "rollout": 115.0},
            "small": {"deadline": 1500.0, "main": 700.0, "ablation": 500.0, "rollout": 300.0}}
+#: Seconds a stage process may go on after its output is complete before it is stopped
+#: (``--small``: more, a loaded 2-core CPU is slow at everything; stopping costs its
+#: exit status, not its outputs).
+DONE_GRACE_S = {"full": 10.0, "small": 60.0}
+#: Seconds between checks of a running stage (its exit, its done marker, its budget).
+POLL_S = 0.5
 #: The stages' arguments besides the paths (the main job's Hydra overrides; the scripts'
 #: flags). ``--small``'s main job is the notebooks' small comparison preset (below).
 FULL_MAIN = ["experiment.n_teachings=4096", "experiment.batch_size=16384"]
@@ -152,7 +185,10 @@ def _device_memory() -> dict[str, Any]:
 
 def run_wrapped(memory_json: str, target: list[str]) -> int:
   """Run ``target`` (``-m module args…`` or ``script args…``) in this process, then write
-  its devices' peak memory to ``memory_json`` (also when it is stopped by SIGTERM)."""
+  its devices' peak memory to ``memory_json`` (also when it is stopped by SIGTERM) and exit
+  at once (``os._exit``, after flushing): the stage's outputs are written by then, and the
+  interpreter's teardown (JAX's backends, threads) is no part of the stage (after the main
+  job's last line on an H200 it took > 7.5 s, past the stage's budget)."""
   import runpy
 
   def record(status: Any) -> None:
@@ -184,12 +220,20 @@ def run_wrapped(memory_json: str, target: list[str]) -> int:
     record(code)
     raise
   record(code)
-  return code if isinstance(code, int) else (0 if code is None else 1)
+  status = code if isinstance(code, int) else (0 if code is None else 1)
+  if isinstance(code, str):  # sys.exit("message") prints it, as Python's own exit does
+    print(code, file=sys.stderr)
+  logging.shutdown()
+  sys.stdout.flush()
+  sys.stderr.flush()
+  os._exit(status)
 
 
 def _kill(proc: subprocess.Popen) -> None:
-  """SIGTERM the stage's process group, SIGKILL it after 20 s."""
-  for sig, wait in ((signal.SIGTERM, 20), (signal.SIGKILL, 10)):
+  """SIGTERM the stage's process group, SIGKILL it after 5 s (the SIGTERM handler of
+  :func:`run_wrapped` only writes the memory record; a process that does not answer in
+  5 s is inside native code that would not answer in 20 either)."""
+  for sig, wait in ((signal.SIGTERM, 5), (signal.SIGKILL, 5)):
     try:
       os.killpg(proc.pid, sig)
     except ProcessLookupError:
@@ -214,8 +258,18 @@ def _last_error(log: pathlib.Path) -> str | None:
 
 
 def run_stage(name: str, target: list[str], budget: float, out: pathlib.Path,
-              env: dict[str, str]) -> dict[str, Any]:
-  """Run one stage (wrapped, see :func:`run_wrapped`) with a time budget."""
+              env: dict[str, str], *, done_marker: pathlib.Path | None = None,
+              on_done: Callable[[], None] | None = None,
+              grace: float = DONE_GRACE_S["full"]) -> dict[str, Any]:
+  """Run one stage (wrapped, see :func:`run_wrapped`) with a time budget.
+
+  Args:
+    done_marker: a file the stage writes when its work is complete (the main job's
+      ``COMPLETE``, a benchmark's ``--json``): from then on the stage counts as done —
+      ``on_done`` runs at once (copying its outputs), and a process still running
+      ``grace`` s later, or at the budget, is stopped with status ``ok`` (``note`` says so).
+    on_done: called once, when ``done_marker`` appears.
+  """
   log = out / "logs" / f"{name}.log"
   memory_json = out / "stages" / f"{name}_memory.json"
   cmd = [sys.executable, str(pathlib.Path(__file__).resolve()), "--_wrap", str(memory_json),
@@ -227,21 +281,43 @@ def run_stage(name: str, target: list[str], budget: float, out: pathlib.Path,
     rec.update(status="skipped (no time left before the deadline)", wall_s=0.0)
     return rec
   print(f"[{name}] {shown}\n[{name}] budget {budget:.0f} s, log {log}", flush=True)
+  # A marker left by an earlier run (a reused --work-dir or --out) is no sign of this one.
+  stale = _mtime(done_marker)
   t0 = time.perf_counter()
+  t_done: float | None = None
+  timed_out = lingered = False
   with open(log, "w") as f:
     f.write(f"$ {shown}\n")
     f.flush()
     proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=ROOT, env=env,
                             start_new_session=True)
-    try:
-      rc = proc.wait(timeout=budget)
-      timed_out = False
-    except subprocess.TimeoutExpired:
-      _kill(proc)
-      rc, timed_out = proc.returncode, True
+    while True:
+      try:
+        rc = proc.wait(timeout=POLL_S)
+        break
+      except subprocess.TimeoutExpired:
+        pass
+      now = time.perf_counter()
+      if t_done is None and _mtime(done_marker) not in (None, stale):
+        t_done = now
+        if on_done is not None:
+          on_done()
+      if (t_done is not None and now - t_done >= grace) or now - t0 >= budget:
+        # Done but not exiting (its outputs are copied already), or out of its budget.
+        _kill(proc)
+        rc = proc.returncode
+        lingered, timed_out = t_done is not None, t_done is None
+        break
   rec["wall_s"] = time.perf_counter() - t0
   rec["exit_code"] = rc
-  if timed_out:
+  if t_done is not None:
+    rec["done_s"] = t_done - t0
+  if lingered:
+    rec["status"] = "ok"
+    rec["note"] = (f"{done_marker.name} written at {t_done - t0:.1f} s; the process had not "
+                   f"exited {min(grace, rec['wall_s'] - rec['done_s']):.0f} s later and "
+                   "was stopped")
+  elif timed_out:
     rec["status"] = f"ran out of its budget ({budget:.0f} s)"
   elif rc == 0:
     rec["status"] = "ok"
@@ -252,8 +328,17 @@ def run_stage(name: str, target: list[str], budget: float, out: pathlib.Path,
   rec["peak_gpu_bytes"] = memory.get("peak_bytes_in_use")
   rec["memory_note"] = memory.get("note") or (None if memory else "not recorded")
   print(f"[{name}] {rec['status']} in {rec['wall_s']:.1f} s"
+        + (f" ({rec['note']})" if rec.get("note") else "")
         + (f": {rec['error']}" if rec.get("error") else ""), flush=True)
   return rec
+
+
+def _mtime(path: pathlib.Path | None) -> float | None:
+  """``path``'s modification time, ``None`` where there is no such file."""
+  try:
+    return None if path is None else path.stat().st_mtime_ns
+  except OSError:
+    return None
 
 
 def _read_json(path: pathlib.Path) -> dict[str, Any] | None:
@@ -269,6 +354,14 @@ def _read_csv(path: pathlib.Path) -> list[dict[str, str]] | None:
       return list(csv.DictReader(f))
   except OSError:
     return None
+
+
+def _copy_main(main_dir: pathlib.Path, dest: pathlib.Path) -> None:
+  """The main job's compact files (:data:`MAIN_FILES`) into ``dest``."""
+  dest.mkdir(parents=True, exist_ok=True)
+  for fname in MAIN_FILES:
+    if (main_dir / fname).is_file():
+      shutil.copy2(main_dir / fname, dest / fname)
 
 
 def run_stages(args: argparse.Namespace, out: pathlib.Path) -> dict[str, dict[str, Any]]:
@@ -301,6 +394,9 @@ def run_stages(args: argparse.Namespace, out: pathlib.Path) -> dict[str, dict[st
                   *(SMALL_ROLLOUT if args.small else FULL_ROLLOUT),
                   "--compile-cache", str(cache), "--json", str(out / "stages" / "rollout.json")],
   }
+  # What each stage writes last: its work is then complete (run_stage's done_marker).
+  markers = {"main": main_dir / "COMPLETE", "ablation": out / "stages" / "ablation.json",
+             "rollout": out / "stages" / "rollout.json"}
   todo = [s for s in STAGES if s in args.stages]
   print(f"gpu_suite ({mode}): stages {todo}, deadline {deadline:.0f} s, work directory "
         f"{work}, compilation cache {cache}", flush=True)
@@ -317,12 +413,15 @@ def run_stages(args: argparse.Namespace, out: pathlib.Path) -> dict[str, dict[st
                          "status": f"skipped (no checkpoint at {checkpoint})", "wall_s": 0.0}
         print(f"[{name}] {records[name]['status']}", flush=True)
         continue
-      records[name] = run_stage(name, targets[name], budget, out, env)
-      if name == "main":
-        (out / "main").mkdir(exist_ok=True)
-        for fname in MAIN_FILES:
-          if (main_dir / fname).is_file():
-            shutil.copy2(main_dir / fname, out / "main" / fname)
+      # The main job's files are copied as soon as its COMPLETE marker is written (a
+      # process slow to exit cannot lose them) and again when it has ended (FAILED, or a
+      # stage stopped mid-run: whatever it wrote).
+      copy = (lambda: _copy_main(main_dir, out / "main")) if name == "main" else None
+      records[name] = run_stage(name, targets[name], budget, out, env,
+                                done_marker=markers[name], on_done=copy,
+                                grace=DONE_GRACE_S[mode])
+      if copy is not None:
+        copy()
   finally:
     # Kept where a stage did not end well: its checkpoint lets a rerun of the later stages
     # (--stages ablation rollout --checkpoint <work>/main/checkpoint) skip the main job.
@@ -797,8 +896,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                  help="seconds for all stages (default 530; --small 1500); a stage's budget "
                       "is what is left minus the later stages' budgets")
   p.add_argument("--budget", nargs=2, action="append", metavar=("STAGE", "SECONDS"),
-                 help="a stage's nominal budget (repeatable; defaults: main 265, ablation "
-                      "165, rollout 100; --small 700, 500, 300)")
+                 help="a stage's nominal budget (repeatable; defaults: main 340, ablation "
+                      "175, rollout 115; --small 700, 500, 300)")
   p.add_argument("--compile-cache", type=str, default=None,
                  help="persistent JAX compilation cache shared by the stages (default: a "
                       "fresh one in the work directory, so compile times are a first run's)")
@@ -808,6 +907,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   p.add_argument("--keep-work", action="store_true",
                  help="keep the temporary work directory (kept anyway when a stage did not "
                       "end ok)")
+  p.add_argument("--archive", type=str, default=None, metavar="PATH",
+                 help="also pack the suite directory (and the --record file) into one "
+                      ".tar.gz at PATH: for machines that return only a few files")
   args = p.parse_args(argv)
   if args.small and args.record:
     p.error("--record records a real run only, not --small")
@@ -867,7 +969,26 @@ def main(argv: list[str] | None = None) -> int:
   print(f"results: {out}")
   if args.record:
     record(summary, pathlib.Path(args.record_path))
+  if args.archive:
+    archive(pathlib.Path(args.archive), out,
+            pathlib.Path(args.record_path) if args.record else None)
   return summary["exit_code"]
+
+
+def archive(path: pathlib.Path, out: pathlib.Path, record_file: pathlib.Path | None) -> None:
+  """Pack ``out`` (as its own name) and the record file into the ``.tar.gz`` ``path``,
+  written beside it and renamed, so a half-written archive never looks complete."""
+  import tarfile
+
+  path = path.resolve()
+  path.parent.mkdir(parents=True, exist_ok=True)
+  tmp = path.with_name(path.name + ".partial")
+  with tarfile.open(tmp, "w:gz") as tar:
+    tar.add(out, arcname=out.name)
+    if record_file is not None and record_file.is_file():
+      tar.add(record_file, arcname=record_file.name)
+  tmp.replace(path)
+  print(f"archive: {path} ({path.stat().st_size / 2**20:.1f} MiB)")
 
 
 if __name__ == "__main__":

@@ -186,7 +186,11 @@ def _csv_value(v: Any) -> Any:
 
 
 def save_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> pathlib.Path:
-  """Save plain numeric/string arrays as a compressed NPZ, atomically (never pickled).
+  """Save plain numeric/string arrays as an NPZ, atomically (never pickled).
+
+  Uncompressed: the arrays are float rollouts, which zlib shrinks by ~18 % at ~35× the
+  time (the main job's arrays at 4 096 teachings: ~15 s of its table stage compressed,
+  measured on arrays of that size on 2 cores, 2026-12-22).
 
   Raises:
     ValueError: if an array has ``object`` dtype (it would need pickle).
@@ -199,7 +203,7 @@ def save_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> pathlib.Path
                        "arrays only)")
     plain[name] = a
   buf = io.BytesIO()
-  np.savez_compressed(buf, **plain)
+  np.savez(buf, **plain)
   return atomic_write_bytes(path, buf.getvalue())
 
 

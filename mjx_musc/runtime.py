@@ -44,6 +44,32 @@ def default_matmul_precision() -> str:
   return os.environ.get(MATMUL_PRECISION_ENV, "highest")
 
 
+def release_host_memory() -> bool:
+  """Give the C heap's freed pages back to the system (``gc.collect()``, then glibc's
+  ``malloc_trim(0)``); called after every run that goes through
+  :func:`mjx_musc.runners.registry.run_experiment` (the CLI, multirun, notebooks, the
+  experiment scripts that use it).
+
+  Why: the C rollouts allocate and free their ``MjData`` and recording buffers in worker
+  threads, and glibc keeps such freed memory in its per-thread arenas. A process running
+  runs one after another (experiments/beyond.py, a notebook) then grows by ~15 MiB a run
+  (the tests' small comparison on 2 cores; benchmarks/repeated_runs.py) although nothing
+  leaks: after the trim its resident set is flat (1 055 → 1 061 MiB over 7 runs). A
+  process that only grew failed to ``fork`` children late in a long evaluation (ENOMEM).
+
+  Returns:
+    whether glibc returned memory; False where there is no glibc (macOS: a no-op).
+  """
+  import ctypes
+  import gc
+
+  gc.collect()
+  try:
+    return bool(ctypes.CDLL("libc.so.6").malloc_trim(0))
+  except (OSError, AttributeError):
+    return False
+
+
 def import_mjx_quietly() -> None:
   """Import ``mujoco.mjx`` with its ``Failed to import warp`` lines dropped.
 

@@ -10,15 +10,17 @@ run directories and tables the docs quote are the ones committed under docs/runs
 
 from __future__ import annotations
 
+import csv
 import json
 import pathlib
+import sys
 
 import mujoco
 import numpy as np
 import pytest
 
 import mjx_musc as mm
-from mjx_musc.runners import demo
+from mjx_musc.runners import comparison, demo
 from mjx_musc.runners.registry import load_config, load_run_config
 from mjx_musc.errors import ConfigError
 
@@ -187,3 +189,43 @@ def test_documented_runs_are_of_this_asset(name):
   if RUNS[name] == "comparison":
     table = (path / "E_table.md").read_text().strip()
     assert table in (ROOT / "docs" / "model.md").read_text()
+
+
+# A comparison of the planar arm small enough for the limiter check: C rollouts, the exact
+# body model, one teaching of a 2 s motion, limiter on only, ALL and NONE.
+LIMITER = BODY + ["backend=c", "experiment.body_model=exact", "experiment.n_teachings=1",
+                  "experiment.motion.duration=2.0", "experiment.motion.waypoints=[[0.4,0.5]]",
+                  "experiment.motion.times=[0.0]", "experiment.teaching.n_pushes=1",
+                  "experiment.teaching.push_duration=[0.5,1.0]", "experiment.limiter=[true]",
+                  "experiment.methods=[ALL,NONE]", "experiment.video.enabled=false",
+                  "controller.limiter.f_max=20", "run.jax_cache_dir=null"]
+
+
+def test_a_limiter_the_original_motion_engages_stops_the_run(tmp_path, monkeypatch, capsys):
+  """CTRL needs ~92 N of the planar arm's front_delt to follow its motion: at f_max = 20 N
+  the limiter would relax the muscles where nobody pushes. The run stops before any
+  rollout with one line naming controller.limiter.f_max and a value that would not engage
+  (1.2 × the largest f_ref, rounded up to 10 N), exit 2; with run.physics_check=warn it
+  goes on and marks every limiter-on row (E_table.csv, E_table.md, metrics.json)."""
+  from mjx_musc import cli, runs
+  monkeypatch.setattr(sys, "argv", ["mjx-musc", *LIMITER, f"run.dir={tmp_path / 'fail'}",
+                                    "hydra/job_logging=none", "hydra/hydra_logging=none"])
+  with pytest.raises(SystemExit) as info:
+    cli.main()
+  assert info.value.code == 2
+  err = next(ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("mjx-musc:"))
+  assert err.startswith("mjx-musc: config error: controller.limiter.f_max:"), err
+  assert "controller.limiter.f_max=120" in err and "front_delt" in err
+  assert not (tmp_path / "fail" / runs.COMPLETE).exists()
+  assert not (tmp_path / "fail" / "teaching.npz").exists()  # stopped before the rollouts
+
+  path = comparison.run_comparison(load_config(LIMITER + ["run.physics_check=warn",
+                                                          f"run.dir={tmp_path / 'warn'}"]),
+                                   verbose=False)
+  check = json.loads((path / "metrics.json").read_text())["limiter_check"]
+  assert check["engaged"] and check["f_ref_over_f_max"] and check["suggested_f_max_n"] == 120
+  assert check["delta_l_e_orig_max_mm"] > 1.0  # the unpushed original's limiter relaxed
+  with open(path / "E_table.csv") as f:
+    rows = list(csv.DictReader(f))
+  assert rows and all(r["limiter_engaged_in_original"] == "True" for r in rows)
+  assert "Limiter-on rows: **controller.limiter.f_max" in (path / "E_table.md").read_text()

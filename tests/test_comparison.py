@@ -53,6 +53,24 @@ def exact_runs(tmp_path_factory):
   return [_run(root, f"run{i}", ["experiment.body_model=exact"]) for i in range(2)]
 
 
+def test_repeated_comparisons_keep_memory_flat(exact_runs, tmp_path):
+  """Comparisons one after another in one process (as experiments/beyond.py runs them)
+  compile nothing after the first and keep the resident set flat (issue 35 item 4: a
+  process that grew with each run failed to fork a child with ENOMEM). Measured by the
+  benchmark's own function (benchmarks/repeated_runs.py; 5 full-shape runs there); the
+  exact body model on the tests' shapes, whose programs ``exact_runs`` compiled."""
+  import importlib.util
+  spec = importlib.util.spec_from_file_location(
+      "repeated_runs", small_configs.ROOT / "benchmarks" / "repeated_runs.py")
+  bench = importlib.util.module_from_spec(spec)
+  spec.loader.exec_module(bench)
+  recs = bench.repeated_runs(3, SMALL + ["experiment.body_model=exact"], work_dir=tmp_path)
+  assert recs[2]["live_executables"] == recs[0]["live_executables"], recs
+  # Without runtime.release_host_memory after each run the C rollouts' freed heap stays
+  # with the process: +23 MiB over these two runs (2-core CPU, 2026-12-22); with it +1.5.
+  assert recs[2]["rss_mb"] - recs[0]["rss_mb"] <= 8.0, recs
+
+
 def _table(path):
   with open(path / "E_table.csv") as f:
     return list(csv.DictReader(f))
@@ -102,7 +120,8 @@ def test_mae_run_writes_everything(mae_run):
       if r["method"] == ref:
         assert rlo == rhi == 1.0
   md = (path / "E_table.md").read_text()
-  assert md.startswith("| limiter | method |") and md.count("\n") == 2 + len(rows)
+  table = [ln for ln in md.splitlines() if ln.startswith("|")]
+  assert md.startswith("| limiter | method |") and len(table) == 2 + len(rows)
   assert "median °" in md and "/NONE [95% CI]" in md
   with open(path / "E_per_teaching.csv") as f:
     per = list(csv.DictReader(f))
@@ -233,6 +252,27 @@ def test_paired_ratio_ci_known_answers():
   assert np.isnan(stats.paired_ratio_ci(ref[:3], np.array([0.0, 0.0, 1.0]))).all()
 
 
+
+def test_bootstrap_sums_and_every_reference_at_once():
+  """The count-matrix bootstrap: the sums of a gather over the same seed's draws, and one
+  set of resamples for several references = paired_ratio_ci per reference."""
+  rng = np.random.default_rng(5)
+  X = rng.uniform(0.5, 3.0, (30, 4))
+  X[:, 3] = X[:, 1]  # a method with the same values as another
+  idx = np.random.default_rng(2).integers(0, 30, size=(500, 30))
+  sums = stats.bootstrap_sums(X, n_resamples=500, seed=2)
+  np.testing.assert_allclose(sums, np.stack([X[i].sum(0) for i in idx]), rtol=1e-13)
+  assert np.array_equal(sums[:, 3], sums[:, 1])  # equal columns: bitwise-equal sums
+  cis = stats.paired_ratio_cis(X, [1, 2], n_resamples=500, seed=2)
+  for r in (1, 2):
+    lo, hi = stats.paired_ratio_ci(X, X[:, r], n_resamples=500, seed=2)
+    np.testing.assert_array_equal(cis[r][0], lo)
+    np.testing.assert_array_equal(cis[r][1], hi)
+  assert cis[1][0][1] == cis[1][1][1] == cis[1][0][3] == 1.0  # itself and its twin
+  bad = X.copy()
+  bad[0, 0] = np.nan
+  assert np.isnan(stats.paired_ratio_cis(bad, [1])[1][0]).all()
+
 def test_linear_fit_is_ols_with_t_intervals():
   x = np.arange(6.0)
   f = stats.linear_fit(x, 2.0 + 0.5 * x)
@@ -355,6 +395,9 @@ def test_e_table_ranks_and_ratios_and_leaves_out_nonfinite():
     ("experiment.mae.checkpoint=/no/such/checkpoint", "experiment.mae.checkpoint"),
     ("experiment.excluded_muscles=[bicepz]", "experiment.excluded_muscles"),
     ("experiment.motion.waypoints=[[0.5,0.5]]", "motion.waypoints"),
+    ("realism.sensor_bias=-1", "realism.sensor_bias"),
+    ("realism.elastic_degradation=-0.1", "realism.elastic_degradation"),
+    ("+realism.tendon_friction_overrides.bicepz=20", "realism.tendon_friction_overrides.bicepz"),
 ])
 def test_cli_bad_overrides(override, field, tmp_path, monkeypatch, capsys):
   """A clear message naming the field, exit status 2, and no complete-looking run."""

@@ -49,6 +49,26 @@ def test_collect_shapes_and_metadata(small, body):
   assert (small.l > 0.0).all() and (small.l < 0.5).all()
 
 
+
+def test_collect_runs_one_rollout_program_for_every_chunk(body, default_params, monkeypatch):
+  """Every chunk (the padded last one too) hands the rollout its inputs placed alike, so one
+  compiled program and one dispatch signature serve them all."""
+  from mjx_musc.sim import simulate
+
+  real = datasets.rollouts.batch_rollout_chunks
+  placements = []
+
+  def spy(body, params, scen, *args, **kw):
+    placements.append({(type(x).__name__, getattr(x, "committed", None))
+                       for x in jax.tree.leaves((params, scen))})
+    return real(body, params, scen, *args, **kw)
+
+  monkeypatch.setattr(datasets.rollouts, "batch_rollout_chunks", spy)
+  n0 = simulate.batch_rollout_jit._cache_size()
+  datasets.collect(body, default_params, seed=5, **dict(SMALL, n_scenarios=11))  # 4 chunks
+  assert len(placements) == 4 and all(p == {("ndarray", None)} for p in placements)
+  assert simulate.batch_rollout_jit._cache_size() <= n0 + 1
+
 def test_collect_rejects_nonfinite_rollouts(body, default_params, monkeypatch):
   real = datasets.rollouts.batch_rollout_chunks
   calls = []

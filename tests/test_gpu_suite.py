@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import os
 import pathlib
 import shutil
 import subprocess
@@ -191,8 +192,12 @@ def test_record(suite: ModuleType, small_run, tmp_path: pathlib.Path) -> None:
   s["suite"]["mode"] = "full"
   (out / "summary.json").write_text(json.dumps(s))
   rc = suite.main(["--recheck", str(out), "--reference-checks", "off", "--record",
-                   "--record-path", str(record)])
+                   "--record-path", str(record), "--archive", str(tmp_path / "suite.tgz")])
   assert rc == 0
+  import tarfile
+  with tarfile.open(tmp_path / "suite.tgz") as tar:  # one file for a few-files machine
+    names = tar.getnames()
+  assert "run/summary.json" in names and "gpu_suite.json" in names
   rec = json.loads(record.read_text())
   for key in ("rollout_steps_per_s", "ratio_vs_c_all_cores", "ablation_steady_s", "card",
               "date"):
@@ -206,3 +211,36 @@ def test_bad_arguments(suite: ModuleType, tmp_path: pathlib.Path) -> None:
     suite.parse_args(["--budget", "nonsense", "10"])
   with pytest.raises(SystemExit):
     suite.parse_args(["--recheck", str(tmp_path)])  # no summary.json there
+
+
+def test_a_stage_is_done_when_its_output_is(suite: ModuleType, tmp_path: pathlib.Path) -> None:
+  """A stage whose done marker appears counts as done: its outputs are taken at once and a
+  process that does not exit is stopped with status ok; a marker left from before is no
+  sign of completion; one that exits by itself reports its exit status."""
+  out = tmp_path / "out"
+  for sub in ("logs", "stages"):
+    (out / sub).mkdir(parents=True)
+  env = dict(os.environ, PYTHONUNBUFFERED="1")
+  marker = tmp_path / "COMPLETE"
+
+  def script(name: str, body: str) -> str:
+    path = tmp_path / name
+    path.write_text(f"import pathlib, time\nmarker = pathlib.Path({str(marker)!r})\n{body}\n")
+    return str(path)
+
+  taken = []
+  rec = suite.run_stage("main", [script("linger.py", "marker.write_text('x')\ntime.sleep(600)")],
+                        120.0, out, env, done_marker=marker,
+                        on_done=lambda: taken.append(marker.read_text()), grace=1.0)
+  assert rec["status"] == "ok" and "was stopped" in rec["note"], rec
+  assert taken == ["x"] and rec["done_s"] <= rec["wall_s"]  # stopped by the grace path, not the budget
+  mem = json.loads((out / "stages" / "main_memory.json").read_text())
+  assert mem["exit"] == "terminated"
+  # The marker exists already (an earlier run's): not done, so out of its budget.
+  rec = suite.run_stage("ablation", [script("sleep.py", "time.sleep(600)")], 5.0, out, env,
+                        done_marker=marker, grace=1.0)
+  assert rec["status"].startswith("ran out of its budget") and "note" not in rec, rec
+  rec = suite.run_stage("rollout", [script("quick.py", "marker.write_text('y')")], 120.0, out,
+                        env, done_marker=marker, grace=60.0)
+  assert rec["status"] == "ok" and rec["exit_code"] == 0 and "note" not in rec, rec
+  assert json.loads((out / "stages" / "rollout_memory.json").read_text())["exit"] == 0

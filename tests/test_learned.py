@@ -10,6 +10,7 @@ for about 2 minutes on 2 cores, which is why that part runs in the nightly ``slo
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 
 import jax
@@ -24,7 +25,8 @@ from mjx_musc.report.figures import learning_curve_figure
 from mjx_musc.runners import comparison, learn_compensation
 from mjx_musc.runners.mae import TRAIN_STAGES
 from mjx_musc.runners.registry import load_config
-from small_configs import SMALL  # tests/ is on sys.path
+import small_configs  # tests/ is on sys.path
+from small_configs import SMALL
 
 N, NJ, B, T = 15, 5, 3, 7
 MUSCLES = tuple(f"m{i}" for i in range(N))
@@ -119,6 +121,119 @@ def test_checkpoint_round_trip_is_bit_identical(tmp_path):
   header["spec"]["hidden_sizes"] = [16, 9]
   runs.write_json(path / learned.CONFIG_FILE, header)
   with pytest.raises(ConfigError, match="missing or of another shape"):
+    learned.load_learned(path)
+
+
+def test_the_correction_is_bounded_for_any_input():
+  """Property: for random features of any magnitude (µm to 10 m terms) and a network with
+  large weights, |Δl − Δl_base| < β·|Δl_base| + c_min at every muscle and keyframe; with
+  β = null the same network's correction is not bounded."""
+  big = lambda lc, seed: _perturbed(lc, seed).replace(params=jax.tree.map(
+      lambda x: 30.0 * x, _perturbed(lc, seed).params))
+  for seed in range(12):
+    rng = np.random.default_rng(100 + seed)
+    scale = 10.0 ** rng.uniform(-3, 4)  # mm: 1 µm .. 10 m
+    terms = jax.tree.map(lambda x: x * scale, _terms(rng))
+    terms_orig = jax.tree.map(lambda x: x * scale, _terms(rng))
+    theta_ref = jnp.asarray(rng.uniform(-3, 3, (T, NJ)), jnp.float32)
+    for base in ("ALL-O", "ALL", "NONE"):
+      cfg = learned.LearnedNetworkConfig(hidden_sizes=[16, 8], window=1, base=base,
+                                         bound_fraction=0.5, bound_floor_mm=2.0)
+      lc = big(learned.init_learned(cfg, muscle_names=MUSCLES, joint_names=JOINTS), seed)
+      b0 = np.asarray(learned.base_delta_l(base, terms, terms_orig))
+      c = np.asarray(learned.delta_l(lc, terms, terms_orig, theta_ref)) - b0
+      bound = 0.5 * np.abs(b0) + 2e-3
+      assert np.isfinite(c).all()
+      assert (np.abs(c) <= bound * (1 + 1e-5) + 1e-9).all(), (seed, base, np.abs(c / bound).max())
+  unbounded = big(learned.init_learned(
+      learned.LearnedNetworkConfig(hidden_sizes=[16, 8], window=1, bound_fraction=None),
+      muscle_names=MUSCLES, joint_names=JOINTS), 0)
+  rng = np.random.default_rng(7)
+  terms, terms_orig = _terms(rng), _terms(rng)
+  c = (np.asarray(learned.delta_l(unbounded, terms, terms_orig, jnp.zeros((T, NJ))))
+       - np.asarray(learned.base_delta_l("ALL-O", terms, terms_orig)))
+  assert np.abs(c).max() > 2e-3 + 0.5 * 1e-2  # beyond any bound above: the bound did it
+
+
+def test_the_fallback_triggers_exactly_outside_the_stored_ranges():
+  """Ranges from training features; at use (margin m) a keyframe falls back to ALL-O's Δl
+  exactly where some raw feature leaves [lo − m·w, hi + m·w], and sends the network's
+  bounded Δl elsewhere."""
+  rng = np.random.default_rng(3)
+  terms, terms_orig = _terms(rng), _terms(rng)
+  theta_ref = jnp.zeros((T, NJ), jnp.float32)
+  x = np.asarray(learned.features(terms, terms_orig, theta_ref))  # (B, T, F)
+  lo, hi = learned.feature_range(x)
+  np.testing.assert_array_equal(lo, x.reshape(-1, x.shape[-1]).min(0))
+  cfg = learned.LearnedNetworkConfig(hidden_sizes=[16, 8], window=1)
+  lc = _perturbed(learned.init_learned(cfg, muscle_names=MUSCLES, joint_names=JOINTS,
+                                       feature_range=(lo, hi)), 1)
+  assert lc.spec.has_ranges
+  margin = 0.1
+  lc = lc.replace(spec=dataclasses.replace(lc.spec, fallback_margin=margin))
+  # The training data itself: never outside.
+  _, fb = learned.delta_l_and_fallback(lc, terms, terms_orig, theta_ref)
+  assert not np.asarray(fb).any()
+  # Push Δl_s of muscle 0 at two keyframes: one just inside the widened range, one out.
+  width = float(hi[2 * N] - lo[2 * N])  # delta_l_s group starts at 2n (mm)
+  edge_mm = float(hi[2 * N]) + margin * width
+  poke = np.asarray(terms.delta_l_s).copy()
+  poke[0, 2, 0] = 1e-3 * (edge_mm - 0.01 * width)  # inside
+  poke[1, 4, 0] = 1e-3 * (edge_mm + 0.01 * width)  # outside
+  t2 = terms.replace(delta_l_s=jnp.asarray(poke))
+  dl, fb = learned.delta_l_and_fallback(lc, t2, terms_orig, theta_ref)
+  x2 = np.asarray(learned.features(t2, terms_orig, theta_ref))
+  want = ((x2 < lo - margin * (hi - lo)) | (x2 > hi + margin * (hi - lo))).any(-1)
+  np.testing.assert_array_equal(np.asarray(fb), want)
+  assert want[1, 4] and not want[0, 2] and want.sum() == 1
+  allo = np.asarray(learned.base_delta_l("ALL-O", t2, terms_orig))
+  np.testing.assert_array_equal(np.asarray(dl)[1, 4], allo[1, 4])
+  assert np.abs(np.asarray(dl)[0, 2] - allo[0, 2]).max() > 0  # the network's there
+  # No margin (experiment.compensation.fallback_margin=null): never falls back.
+  off = lc.replace(spec=dataclasses.replace(lc.spec, fallback_margin=None))
+  assert not np.asarray(learned.delta_l_and_fallback(off, t2, terms_orig, theta_ref)[1]).any()
+  # A feature constant in training (zero width, e.g. Δl_e that stayed 0): its spread floors
+  # the width, so float noise stays inside and only a real change falls back.
+  flat = lc.replace(feature_lo=jnp.zeros_like(lc.feature_lo),
+                    feature_hi=jnp.zeros_like(lc.feature_hi),
+                    feature_scale=jnp.full_like(lc.feature_scale, 1e-3))
+  x0 = jnp.zeros((1, T, lc.spec.n_features))
+  assert not np.asarray(learned.outside_training_range(flat, x0 + 1e-5)).any()
+  assert np.asarray(learned.outside_training_range(flat, x0 + 1e-3)).all()
+  # The run's report: shares per limiter setting, a warning above 20 %.
+  rep = learned.fallback_report(lc, np.array([[[True] + [False] * 9],
+                                              [[True] * 3 + [False] * 7]]), ["off", "on"])
+  assert rep["share"] == {"off": 0.1, "on": 0.3} and rep["warning"]
+  # Teachings a run leaves out (non-finite) are not counted.
+  keep = np.ones((2, 1), bool)
+  assert learned.fallback_report(lc, np.zeros((2, 1, 10), bool), ["off", "on"],
+                                 keep)["share"] == {"off": 0.0, "on": 0.0}
+  assert rep["message"].startswith("WARNING: LEARNED left its training range")
+
+
+def test_a_checkpoint_from_before_the_bound_loads_or_is_refused(tmp_path):
+  """The committed checkpoint (made before the bound: no ranges, no bound in its spec)
+  loads unbounded and never falls back, and the run says so; a checkpoint whose spec
+  claims ranges that its state lacks is refused, naming the missing field."""
+  old = learned.load_learned(small_configs.ROOT / "docs" / "runs" / "beyond_cpu" /
+                             "learn_compensation" / "compensation")
+  assert old.spec.bound_fraction is None and not old.spec.has_ranges
+  rep = learned.fallback_report(old, None, ["off"])
+  assert "no feature ranges" in rep["message"] and "unbounded" in rep["message"]
+  lc = _net().replace(feature_lo=jnp.zeros(_net().spec.n_features),
+                      feature_hi=jnp.ones(_net().spec.n_features))
+  lc = lc.replace(spec=dataclasses.replace(lc.spec, has_ranges=True))
+  path = learned.save_learned(tmp_path / "c", lc)
+  back = learned.load_learned(path)
+  np.testing.assert_array_equal(np.asarray(back.feature_hi), 1.0)
+  assert back.spec == lc.spec and back.spec.bound_fraction == 0.5
+  import orbax.checkpoint as ocp
+  state = ocp.PyTreeCheckpointer().restore(path / learned.STATE_DIR)
+  del state["feature_lo"]
+  import shutil
+  shutil.rmtree(path / learned.STATE_DIR)
+  ocp.PyTreeCheckpointer().save(path / learned.STATE_DIR, state)
+  with pytest.raises(ConfigError, match=r"\['feature_lo'\] missing"):
     learned.load_learned(path)
 
 

@@ -395,6 +395,11 @@ def test_c_backend_refuses_what_it_cannot_step(body, cases):
   args = (cases["params"], cases["scenarios"], cases["spec"])
   with pytest.raises(mm.ConfigError, match="backend=c: the MJCF 'arm' uses the RK4 integrator"):
     rollouts.batch_rollout_chunks(rk4, *args, chunk=8, backend="c")
+  # Both backends' rollouts start from a RolloutSpec, which refuses it for MJX too (its
+  # physics_step would step Euler whatever the MJCF says).
+  with pytest.raises(mm.ConfigError, match=r"body.mjcf: 'arm' uses the RK4 integrator.*"
+                     r"backend=mjx and backend=c"):
+    mm.rollout_spec(rk4, 5)
   with pytest.raises(mm.ConfigError, match="backend: 'gpu' is not one of mjx, c"):
     rollouts.batch_rollout_chunks(body, *args, chunk=8, backend="gpu")
   assert rollouts.resolve_backend("auto", platform="cpu") == "c"

@@ -90,6 +90,9 @@ def test_main_joins_the_jobs_and_writes_the_table(tmp_path, capsys):
   _job(tmp_path / "1", "mae: no pushes", 0.9)
   (tmp_path / "2").mkdir()
   (tmp_path / "2" / "config.yaml").write_text("experiment: {}\n")  # unfinished: left out
+  (tmp_path / "3").mkdir()  # a completed comparison (an ORACLE run) kept beside the jobs
+  (tmp_path / "3" / "config.yaml").write_text("experiment: {kind: comparison}\n")
+  (tmp_path / "3" / "COMPLETE").write_text("")
   assert regime.main([str(tmp_path), "--resamples", "200"]) == 0
   text = (tmp_path / "regime.md").read_text()
   assert text.count("| exact |") == 4 and text.count("| mae: no pushes |") == 4

@@ -3,10 +3,14 @@ reason where none does (CI has none), and the keyframe resampling."""
 
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 import pytest
 
 from mjx_musc.report import render
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_resample_interpolates_from_rest_at_the_first_keyframe():
@@ -125,3 +129,39 @@ def test_a_failing_mp4_writer_leaves_png_frames(tmp_path, monkeypatch):
   assert "Cannot allocate memory" in out["mp4_skipped"]
   assert sorted(p.name for p in (tmp_path / "v").iterdir()) == [
       "frame_00000.png", "frame_00001.png", "frame_00002.png"]
+
+
+def _projected(body, qpos, lookat, distance, azimuth, elevation, width, height):
+  """Every framed point in the free camera's normalised image coordinates (±1: the edges)."""
+  forward, up, right = render.camera_axes(azimuth, elevation)
+  v = render.moving_points(body, qpos) - (lookat - distance * forward)
+  z = v @ forward
+  tan_v = np.tan(np.deg2rad(body.mj_model.vis.global_.fovy) / 2)
+  return (v @ right) / (z * tan_v * width / height), (v @ up) / (z * tan_v)
+
+
+@pytest.mark.parametrize("which", ["default arm", "planar BYO arm"])
+def test_the_free_camera_frames_the_body(which, body):
+  """Issue 35 item 6: the arm fills most of its panel whatever the MJCF's size (the default
+  arm; the planar BYO arm, another size and layout) and stays inside it over the motion."""
+  import mjx_musc as mm
+
+  if which != "default arm":
+    body = mm.load_body(mm.BodyConfig(mjcf=str(ROOT / "tests" / "assets" / "planar_arm.xml"),
+                                      force_site="fingertip",
+                                      record_sites=["wrist", "fingertip"]))
+  m = body.mj_model
+  rng = np.random.default_rng(0)
+  lo, hi = m.jnt_range[:, 0], m.jnt_range[:, 1]
+  qpos = np.repeat(m.qpos0[None], 12, axis=0)
+  qpos[:, :m.njnt] = lo + (hi - lo) * rng.uniform(0.2, 0.8, (12, m.njnt))  # hinges only
+  for width, height, az, el in [(240, 180, 120.0, -15.0), (480, 360, 60.0, -20.0),
+                                (160, 320, 90.0, 0.0)]:
+    lookat, distance = render.frame_camera(body, qpos, width=width, height=height,
+                                           azimuth=az, elevation=el)
+    x, y = _projected(body, qpos, lookat, distance, az, el, width, height)
+    span = max(np.abs(x).max(), np.abs(y).max())
+    assert span <= 1.0, (which, width, height, span)  # inside the panel
+    assert span >= 0.6, (which, width, height, span)  # and most of it
+  # The framing is the default (experiment.video.distance: null; a number overrides it).
+  assert render.ComparisonVideoConfig().distance is None

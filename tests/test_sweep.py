@@ -66,6 +66,10 @@ def test_sweep_of_16_points_compiles_one_rollout_program(grid_run, tmp_path):
       "experiment.axes.experiment.teaching.force_scale=[1.2]"])
   m2 = json.loads((again / "metrics.json").read_text())
   assert m2["points"] == 2 and m2["teaching"]["rollout_programs_compiled"] == 0
+  # The tendon-path check (MJX's recorded L against C MuJoCo's L(θ)) ran on both
+  # rollout kinds and found MJX's float32 paths where C's are (robust wrap: ~1e-6 m).
+  for rep in metrics["physics_check"]:
+    assert rep["path_jumps"] == 0 and rep["path_jump_max_mm"] < 0.01, rep
 
 
 def test_sweep_writes_a_tidy_table_and_figures(grid_run):
@@ -120,7 +124,9 @@ def test_sweep_points_equal_separate_runs(grid_run, tmp_path, point):
           f"controller.stiffness={values['controller.stiffness']}",
           f"experiment.teaching.force_scale={values['experiment.teaching.force_scale']}"]
   base = [a for a in BASE if not a.startswith("experiment.teachings")]
-  cfg = load_config(base + over + [f"run.dir={tmp_path / 'single'}"])
+  # f_max = 40 N is below the original's CTRL tensions (up to 86 N): a comparison run stops
+  # there (the limiter against the body) unless told to go on, as a sweep point does.
+  cfg = load_config(base + over + [f"run.dir={tmp_path / 'single'}", "run.physics_check=warn"])
   path = comparison.run_comparison(cfg, verbose=False)
   single = runs.load_npz(path / "reproduction.npz")
   E = runs.load_npz(grid_run / "E.npz")["E"][point]  # (L, N, M)

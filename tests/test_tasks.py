@@ -239,7 +239,7 @@ def test_unreachable_path_is_an_error_not_a_clip():
     ("experiment.window=[6.0,20.0]", "experiment.window"),
     ("experiment.n_variations=0", "experiment.n_variations"),
     ("experiment.video.methods=[ALL-mask]", "experiment.video.methods"),
-    ("experiment.methods=[ALL,ALL-O]", "experiment.methods"),
+    ("experiment.methods=[ALL,LEARNED]", "experiment.methods"),
     ("experiment.path.times=[0.0,1.0]", "experiment.path.times"),
     ("experiment.ik.weights=[1.0,1.0]", "experiment.ik.weights"),
     ("experiment.variation.position_center=[0.02,0.0]", "experiment.variation.position_center"),
@@ -257,10 +257,11 @@ def test_cli_bad_task_overrides(override, field, tmp_path, monkeypatch, capsys):
   assert not list(tmp_path.rglob("config.yaml"))
 
 
-def test_task_methods_may_take_the_taught_reference_not_the_original():
-  """-T methods need only the teaching data, which the task protocol has; -O methods the
-  measured original, which it does not pass to the compensation: refused, naming the key."""
-  load_config(WIPING + ["experiment.methods=[ALL,ALL-T,NONE]"])
-  with pytest.raises(ConfigError, match=r"experiment.masked_methods: \['ALL-O'\] take their"):
-    load_config(WIPING + ["experiment.masked_methods=[ALL-O]",
-                          "experiment.masked_muscles=[biceps]"])
+def test_task_methods_may_take_the_taught_or_original_reference_not_learned():
+  """-T methods need only the teaching data, -O methods each variation's own original
+  (rows 0 … V−1 of the task's rollouts), both of which the task protocol has; LEARNED's
+  network is not loaded by the task protocol: refused, naming the key."""
+  load_config(WIPING + ["experiment.methods=[ALL,ALL-T,ALL-O,NONE]"])
+  load_config(WIPING + ["experiment.masked_methods=[ALL-O]", "experiment.masked_muscles=[biceps]"])
+  with pytest.raises(ConfigError, match=r"experiment.methods: \['LEARNED'\] take their"):
+    load_config(WIPING + ["experiment.methods=[ALL,LEARNED]"])

@@ -67,6 +67,8 @@ demonstrations:        # multi-demonstration reproduction (mjx_musc.protocol.dem
   timing_jitter: 0.1   # s, sd of the push start
 compensation:          # LEARNED, the compensation network (experiment=learn_compensation)
   checkpoint: null     # <learn_compensation run>/compensation: adds LEARNED to the methods
+  fallback_margin: 0.1 # keyframes whose features leave the training range (widened by this
+                       # share of its width) send ALL-O's Δl instead (null: never)
 video:                 # one teaching rendered: original | teaching (force arrow) | methods
   enabled: true        # skipped with a message where no OpenGL backend is available
   methods: null        # null: ALL, THETA, NONE (those in the run)
@@ -74,10 +76,10 @@ video:                 # one teaching rendered: original | teaching (force arrow
   limiter: null        # null: the last of experiment.limiter
   width: 240           # pixels per panel
   height: 180
-  camera: null         # null: a free camera at the arm (azimuth/elevation deg, distance m)
+  camera: null         # null: a free camera (azimuth/elevation deg) framing the arm
   azimuth: 120.0
   elevation: -15.0
-  distance: 1.2
+  distance: null       # m; null: framed from the body's bounding box over the video
   fps: 24
   png_frames: false    # also every frame as PNG (always where no MP4 writer is installed)
   force_scale_m_per_n: 0.01   # the force arrow's length per newton

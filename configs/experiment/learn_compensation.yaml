@@ -49,6 +49,8 @@ network:               # mjx_musc.protocol.learned.LearnedNetworkConfig
   window: 2            # keyframes each side of t the network reads
   base: ALL-O          # Δl = Δl_base + network (ALL-O, ALL or NONE)
   output_scale_mm: 1.0
+  bound_fraction: 0.5  # |correction| < 0.5·|Δl_base| + bound_floor_mm (null: unbounded)
+  bound_floor_mm: 2.0
   seed: 0
 training:              # mjx_musc.protocol.learned_training.LearnedTrainingConfig
   epochs: 8

@@ -72,7 +72,7 @@ video:
   camera: null         # null: a free camera (azimuth/elevation deg, distance m)
   azimuth: 60.0
   elevation: -20.0
-  distance: 1.5
+  distance: null       # m; null: framed from the body's bounding box and the object's centre
   fps: 24
   png_frames: false   # also every frame as PNG (always where no MP4 writer is installed)
 ctrl:

@@ -300,7 +300,11 @@ def collect(
   keep_k = (seg == 0) | (offset >= drop_after_change)
   batch = min(rollouts.chunk_for(backend, batch_size), n_scenarios)
   n_chunks = -(-n_scenarios // batch)
-  pb = broadcast_params(params, batch)
+  # Host NumPy, like every chunk's scenario below: the rollout's inputs enter each chunk
+  # placed the same way (uncommitted, from the host), whatever device and JAX version
+  # decide about the placement of the eager ops' outputs that built them (a committed
+  # argument lowers another module and compiles the rollout again; docs/design.md §6.8).
+  pb = _host(broadcast_params(params, batch))
   base = jax.random.PRNGKey(seed)
   nj = len(body.spec.qpos_adr)
   horizon = jnp.asarray(spec.duration, jnp.float32)
@@ -340,6 +344,7 @@ def collect(
         l0=l0[:, 0], commands=commands, push=pushes,
         hand=jax.vmap(lambda _: human.no_hand(n_keyframes))(jnp.arange(batch)),
         key=ks[:, 5], delta_l_e0=jnp.zeros_like(l0[:, 0]))
+    scen = _host(scen)  # the same placement in every chunk (see pb above)
     rec = rollouts.recording(rollouts.batch_rollout_chunks(
         body, pb, scen, spec, chunk=batch, keep=rollouts.ALL_SIGNALS, backend=backend))
     real = np.arange(batch) < (n_scenarios - c * batch)
@@ -398,6 +403,11 @@ def collect(
       "collect_s": time.perf_counter() - t0,
   }
   return Dataset(**arrays, metadata=metadata)
+
+
+def _host(tree: Any) -> Any:
+  """``tree``'s leaves as host NumPy arrays (values unchanged)."""
+  return jax.tree.map(np.asarray, jax.device_get(tree))
 
 
 def _finite_targets(ok: np.ndarray, n_targets: int) -> tuple[np.ndarray, np.ndarray]:

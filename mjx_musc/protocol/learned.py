@@ -6,15 +6,24 @@ has — the paper's three terms relative to CTRL's ``f_ref`` (``Δl_e, Δl_h, Δ
 same terms relative to the measured unpushed original (the ``-O`` terms), and
 ``θ_est − θ_ref`` — over a window of ``2w + 1`` keyframes, and sends
 
-    Δl_t = Δl_base,t + s · g_φ(x_{t−w}, …, x_{t+w}),
+    Δl_t = Δl_base,t + c_t,   c_t = b_t · tanh(s · g_φ(x_{t−w}, …, x_{t+w}) / b_t),
+    b_t = β · |Δl_base,t| + c_min,
 
 with ``Δl_base`` the ``base`` method's ``Δl`` (default ``ALL-O``), ``g_φ`` an MLP whose
 last layer starts at zero (so an untrained network is its base method), ``s`` the output
-scale (``output_scale_mm``). It never sees ``θ_data``. Training is in
+scale (``output_scale_mm``) and ``b`` the bound on the correction, per muscle and keyframe
+(``β`` = ``bound_fraction``, ``c_min`` = ``bound_floor_mm``): whatever the input,
+``|c_t| < b_t``. It never sees ``θ_data``. At use, a keyframe whose features leave the
+training range ``[lo − m w, hi + m w]``, ``w = max(hi − lo, feature_scale)`` (``m`` = the comparison's
+``experiment.compensation.fallback_margin``) sends ALL-O's ``Δl`` instead
+(:func:`outside_training_range`). Training is in
 :mod:`mjx_musc.protocol.learned_training` (through the differentiable reproduction).
 
 Symbols: ``x_t`` (:func:`features`, ``F = 6 n + n_joints`` per keyframe: mm and degrees,
-divided by ``feature_scale``), ``w`` = ``window``, ``φ`` = ``params``.
+divided by ``feature_scale``), ``w`` = ``window``, ``φ`` = ``params``, ``lo``/``hi`` =
+``feature_lo``/``feature_hi`` (each raw feature's range over the training teachings).
+A checkpoint from before the bound (no ``bound_fraction`` in its spec, no ranges in its
+state) loads unbounded and without fallback, as it was trained; the comparison says so.
 
 A checkpoint (:func:`save_learned`, :func:`load_learned`) is a directory: ``state/``
 (orbax PyTree of ``params`` and ``feature_scale``) and ``compensation.json`` (format,
@@ -61,6 +70,9 @@ class LearnedNetworkConfig:
     base: the method whose ``Δl`` the network corrects (:data:`BASES`; ``NONE``: from
       ``l_ref`` alone).
     output_scale_mm: ``s``: the network's output unit, mm.
+    bound_fraction: ``β``: the correction is bounded by ``β`` times the base's ``|Δl|``
+      plus ``bound_floor_mm`` (``null``: unbounded, as before the bound).
+    bound_floor_mm: ``c_min``: the bound where the base sends nothing, mm.
     seed: initialisation seed.
   """
 
@@ -68,6 +80,8 @@ class LearnedNetworkConfig:
   window: int = 2
   base: str = "ALL-O"
   output_scale_mm: float = 1.0
+  bound_fraction: float | None = 0.5
+  bound_floor_mm: float = 2.0
   seed: int = 0
 
 
@@ -81,6 +95,10 @@ def check_network(cfg: LearnedNetworkConfig, where: str) -> None:
   if cfg.base not in BASES:
     raise ConfigError(f"{where}.base must be one of {list(BASES)}, got {cfg.base!r}")
   check_positive(f"{where}.output_scale_mm", cfg.output_scale_mm)
+  if cfg.bound_fraction is not None and not cfg.bound_fraction >= 0:
+    raise ConfigError(f"{where}.bound_fraction must be >= 0 (or null: unbounded), got "
+                      f"{cfg.bound_fraction}")
+  check_positive(f"{where}.bound_floor_mm", cfg.bound_floor_mm)
 
 
 @dataclasses.dataclass
@@ -90,9 +108,13 @@ class LearnedSourceConfig:
   Attributes:
     checkpoint: ``compensation/`` of an ``experiment=learn_compensation`` run; set, it
       adds ``LEARNED`` to the methods (``null``: no LEARNED).
+    fallback_margin: ``m``: a keyframe whose features leave the training range widened by
+      ``m`` times its width on each side sends ALL-O's ``Δl`` instead of the network's
+      (``null``: never fall back).
   """
 
   checkpoint: str | None = None
+  fallback_margin: float | None = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,6 +128,10 @@ class LearnedSpec:
     output_scale_mm: ``s``, mm.
     muscle_names: the ``n`` muscles, in the body's order.
     joint_names: the ``n_joints`` joints.
+    bound_fraction: ``β`` (``None``: unbounded, a checkpoint from before the bound).
+    bound_floor_mm: ``c_min``, mm.
+    has_ranges: the checkpoint holds the features' training ranges.
+    fallback_margin: ``m`` at use (``None``: no fallback); set by the run, not saved.
   """
 
   hidden_sizes: tuple[int, ...]
@@ -114,6 +140,10 @@ class LearnedSpec:
   output_scale_mm: float
   muscle_names: tuple[str, ...]
   joint_names: tuple[str, ...]
+  bound_fraction: float | None = None
+  bound_floor_mm: float = 2.0
+  has_ranges: bool = False
+  fallback_margin: float | None = None
 
   @property
   def n_features(self) -> int:
@@ -121,8 +151,9 @@ class LearnedSpec:
     return 6 * len(self.muscle_names) + len(self.joint_names)
 
   def to_dict(self) -> dict[str, Any]:
+    """The saved spec (``fallback_margin`` is the run's, not the checkpoint's)."""
     return {f.name: list(v) if isinstance(v := getattr(self, f.name), tuple) else v
-            for f in dataclasses.fields(self)}
+            for f in dataclasses.fields(self) if f.name != "fallback_margin"}
 
 
 @struct.dataclass
@@ -133,11 +164,15 @@ class LearnedCompensation:
     params: the MLP's parameters ``φ``.
     feature_scale: ``(F,)`` each feature is divided by it (its spread over the training
       teachings).
+    feature_lo, feature_hi: ``(F,)`` each raw feature's range over the training teachings
+      (``∓inf`` where unknown: a checkpoint from before the bound).
     spec: static network description.
   """
 
   params: Any
   feature_scale: Array
+  feature_lo: Array
+  feature_hi: Array
   spec: LearnedSpec = struct.field(pytree_node=False)
 
 
@@ -158,9 +193,14 @@ def _mlp(spec: LearnedSpec) -> _MLP:
 
 
 def init_learned(cfg: LearnedNetworkConfig, *, muscle_names: Sequence[str],
-                 joint_names: Sequence[str], feature_scale: Array | None = None
-                 ) -> LearnedCompensation:
+                 joint_names: Sequence[str], feature_scale: Array | None = None,
+                 feature_range: tuple[Array, Array] | None = None) -> LearnedCompensation:
   """A fresh network (``cfg.seed``): it sends ``cfg.base``'s commands until trained.
+
+  Args:
+    feature_scale: ``(F,)`` (:func:`feature_spread`; default ones).
+    feature_range: ``(lo, hi)``, each ``(F,)`` (:func:`feature_range`; default none: the
+      network never falls back).
 
   Raises:
     ConfigError: a bad ``cfg`` (:func:`check_network`).
@@ -169,12 +209,21 @@ def init_learned(cfg: LearnedNetworkConfig, *, muscle_names: Sequence[str],
   spec = LearnedSpec(hidden_sizes=tuple(int(h) for h in cfg.hidden_sizes),
                      window=int(cfg.window), base=cfg.base,
                      output_scale_mm=float(cfg.output_scale_mm),
-                     muscle_names=tuple(muscle_names), joint_names=tuple(joint_names))
+                     muscle_names=tuple(muscle_names), joint_names=tuple(joint_names),
+                     bound_fraction=(None if cfg.bound_fraction is None
+                                     else float(cfg.bound_fraction)),
+                     bound_floor_mm=float(cfg.bound_floor_mm),
+                     has_ranges=feature_range is not None)
   x = jnp.zeros((1, (2 * spec.window + 1) * spec.n_features), jnp.float32)
   params = _mlp(spec).init(jax.random.PRNGKey(cfg.seed), x)["params"]
-  scale = (jnp.ones((spec.n_features,), jnp.float32) if feature_scale is None
+  f = spec.n_features
+  scale = (jnp.ones((f,), jnp.float32) if feature_scale is None
            else jnp.asarray(feature_scale, jnp.float32))
-  return LearnedCompensation(params=params, feature_scale=scale, spec=spec)
+  lo, hi = ((jnp.full((f,), -jnp.inf), jnp.full((f,), jnp.inf)) if feature_range is None
+            else (jnp.asarray(feature_range[0]), jnp.asarray(feature_range[1])))
+  return LearnedCompensation(params=params, feature_scale=scale,
+                             feature_lo=jnp.asarray(lo, jnp.float32),
+                             feature_hi=jnp.asarray(hi, jnp.float32), spec=spec)
 
 
 def features(terms: compensation.CompensationTerms,
@@ -200,6 +249,38 @@ def feature_spread(x: Array | np.ndarray) -> np.ndarray:
   return np.maximum(x.std(axis=0), 1e-3).astype(np.float32)
 
 
+def feature_range(x: Array | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  """``(lo, hi)``, each ``(F,)``: each feature's minimum and maximum over all rows and
+  keyframes of ``x`` ``(..., T, F)`` (raw, before ``feature_scale``): ``feature_lo/hi``."""
+  x = np.asarray(x, np.float64).reshape(-1, np.shape(x)[-1])
+  return x.min(axis=0).astype(np.float32), x.max(axis=0).astype(np.float32)
+
+
+def outside_training_range(lc: LearnedCompensation, x: Array) -> Array:
+  """``(..., T)`` bool: keyframes where some raw feature of ``x`` ``(..., T, F)`` leaves
+  ``[lo − m w, hi + m w]`` with ``w = max(hi − lo, feature_scale)`` (``m`` =
+  ``spec.fallback_margin``; the spread as a floor, so that a feature constant in training,
+  e.g. a limiter term that stayed 0, does not fall back on float noise); all False without
+  a margin or without ranges."""
+  if lc.spec.fallback_margin is None or not lc.spec.has_ranges:
+    return jnp.zeros(jnp.shape(x)[:-1], bool)
+  width = jnp.maximum(lc.feature_hi - lc.feature_lo, lc.feature_scale)
+  m = lc.spec.fallback_margin
+  out = (x < lc.feature_lo - m * width) | (x > lc.feature_hi + m * width)
+  return jnp.any(out, axis=-1)
+
+
+def bounded_correction(c: Array, base: Array, fraction: float | None,
+                       floor_mm: float) -> Array:
+  """``b · tanh(c / b)`` with ``b = fraction · |base| + floor``: ``|result| < b`` for any
+  ``c`` (m; ``c`` itself where ``fraction`` is ``None``). Its slope at ``c = 0`` is 1, so
+  small corrections pass unchanged."""
+  if fraction is None:
+    return c
+  b = fraction * jnp.abs(base) + 1e-3 * floor_mm
+  return b * jnp.tanh(c / b)
+
+
 def _window(x: Array, w: int) -> Array:
   """``(..., T, F)`` → ``(..., T, (2w+1) F)``: keyframes ``t−w … t+w``, edges repeated."""
   if w == 0:
@@ -221,10 +302,70 @@ def base_delta_l(base: str, terms: compensation.CompensationTerms,
 
 def delta_l(lc: LearnedCompensation, terms: compensation.CompensationTerms,
             terms_orig: compensation.CompensationTerms, theta_ref: Array) -> Array:
-  """LEARNED's ``Δl = Δl_base + s · g_φ(window of x)``, ``(..., T, n)``, m."""
-  x = features(terms, terms_orig, theta_ref) / lc.feature_scale
-  out = _mlp(lc.spec).apply({"params": lc.params}, _window(x, lc.spec.window))
-  return base_delta_l(lc.spec.base, terms, terms_orig) + 1e-3 * lc.spec.output_scale_mm * out
+  """LEARNED's ``Δl = Δl_base + c`` (the bounded correction, module docstring),
+  ``(..., T, n)``, m; ALL-O's ``Δl`` at the keyframes outside the training range."""
+  dl, _ = delta_l_and_fallback(lc, terms, terms_orig, theta_ref)
+  return dl
+
+
+def delta_l_and_fallback(lc: LearnedCompensation, terms: compensation.CompensationTerms,
+                         terms_orig: compensation.CompensationTerms, theta_ref: Array
+                         ) -> tuple[Array, Array]:
+  """``(Δl (..., T, n), fell_back (..., T) bool)``: :func:`delta_l` and where it sent
+  ALL-O's ``Δl`` because a feature left the training range."""
+  raw = features(terms, terms_orig, theta_ref)
+  out = _mlp(lc.spec).apply({"params": lc.params}, _window(raw / lc.feature_scale,
+                                                           lc.spec.window))
+  base = base_delta_l(lc.spec.base, terms, terms_orig)
+  c = bounded_correction(1e-3 * lc.spec.output_scale_mm * out, base, lc.spec.bound_fraction,
+                         lc.spec.bound_floor_mm)
+  fell_back = outside_training_range(lc, raw)
+  dl = jnp.where(fell_back[..., None], base_delta_l("ALL-O", terms, terms_orig), base + c)
+  return dl, fell_back
+
+
+#: Share of LEARNED's keyframes sent as ALL-O above which a run warns.
+WARN_FALLBACK_SHARE = 0.2
+
+
+def fallback_report(lc: LearnedCompensation, fell_back: np.ndarray | None,
+                    labels: Sequence[str], valid: np.ndarray | None = None) -> dict[str, Any]:
+  """How often LEARNED fell back to ALL-O (features outside its training range), per
+  limiter setting, with a one-line ``message`` (a WARNING above
+  :data:`WARN_FALLBACK_SHARE`).
+
+  Args:
+    fell_back: ``(L, N, T)`` bool (``TeachingResult.learned_fallback``).
+    labels: the ``L`` limiter settings' names (``off``, ``on``).
+    valid: ``(L, N)`` the teachings counted (default all; a run leaves out non-finite ones).
+  """
+  spec = lc.spec
+  out: dict[str, Any] = {"margin": spec.fallback_margin, "has_ranges": spec.has_ranges,
+                         "bounded": spec.bound_fraction is not None,
+                         "bound_fraction": spec.bound_fraction,
+                         "bound_floor_mm": spec.bound_floor_mm, "share": {}}
+  if not spec.has_ranges:
+    out["message"] = ("LEARNED: its checkpoint holds no feature ranges (made before the "
+                      "bound): it never falls back to ALL-O"
+                      + ("" if out["bounded"] else " and its correction is unbounded"))
+    return out
+  if spec.fallback_margin is None:
+    out["message"] = "LEARNED: fallback off (experiment.compensation.fallback_margin=null)"
+    return out
+  fb = np.asarray(fell_back, bool)
+  ok = np.ones(fb.shape[:2], bool) if valid is None else np.asarray(valid, bool)
+  shares = {label: float(np.mean(fb[i][ok[i]])) if ok[i].any() else float("nan")
+            for i, label in enumerate(labels)}
+  out["share"] = shares
+  text = ", ".join(f"{100 * v:.1f} % limiter {k}" for k, v in shares.items())
+  high = bool(np.nanmax(list(shares.values()), initial=0.0) > WARN_FALLBACK_SHARE)
+  out["message"] = ((f"WARNING: LEARNED left its training range at more than "
+                     f"{100 * WARN_FALLBACK_SHARE:.0f} % of the keyframes and sent ALL-O's "
+                     f"commands there: " if high else
+                     "LEARNED fell back to ALL-O (features outside the training range) at ")
+                    + f"{text} of the keyframes (margin {spec.fallback_margin:g})")
+  out["warning"] = high
+  return out
 
 
 def body_model_fingerprint(model: Any) -> str:
@@ -262,7 +403,8 @@ def save_learned(path: str | os.PathLike, lc: LearnedCompensation, *,
   header = {"format": FORMAT, "spec": lc.spec.to_dict(), "trained_on": dict(trained_on or {})}
 
   def write(tmp: pathlib.Path) -> None:
-    state = {"params": lc.params, "feature_scale": lc.feature_scale}
+    state = {"params": lc.params, "feature_scale": lc.feature_scale,
+             "feature_lo": lc.feature_lo, "feature_hi": lc.feature_hi}
     ocp.PyTreeCheckpointer().save(tmp / STATE_DIR, jax.device_get(state))
     runs.write_json(tmp / CONFIG_FILE, header)
 
@@ -297,7 +439,12 @@ def load_learned(path: str | os.PathLike, *, muscle_names: Sequence[str] | None 
     spec = LearnedSpec(hidden_sizes=tuple(int(h) for h in s["hidden_sizes"]),
                        window=int(s["window"]), base=str(s["base"]),
                        output_scale_mm=float(s["output_scale_mm"]),
-                       muscle_names=tuple(s["muscle_names"]), joint_names=tuple(s["joint_names"]))
+                       muscle_names=tuple(s["muscle_names"]), joint_names=tuple(s["joint_names"]),
+                       # Absent from checkpoints made before the bound: unbounded, no ranges.
+                       bound_fraction=(None if s.get("bound_fraction") is None
+                                       else float(s["bound_fraction"])),
+                       bound_floor_mm=float(s.get("bound_floor_mm", 2.0)),
+                       has_ranges=bool(s.get("has_ranges", False)))
   except (KeyError, TypeError, ValueError) as e:
     raise ConfigError(f"compensation checkpoint {path}: {CONFIG_FILE} spec incomplete ({e})"
                       ) from None
@@ -311,6 +458,8 @@ def load_learned(path: str | os.PathLike, *, muscle_names: Sequence[str] | None 
       output_scale_mm=spec.output_scale_mm), muscle_names=spec.muscle_names,
       joint_names=spec.joint_names)
   want = {"params": template.params, "feature_scale": template.feature_scale}
+  if spec.has_ranges:
+    want.update(feature_lo=template.feature_lo, feature_hi=template.feature_hi)
   try:
     state = ocp.PyTreeCheckpointer().restore(path / STATE_DIR)
   except Exception as e:  # noqa: BLE001  (orbax raises many types for a bad directory)
@@ -326,5 +475,7 @@ def load_learned(path: str | os.PathLike, *, muscle_names: Sequence[str] | None 
                         f"than {CONFIG_FILE} implies")
     leaves.append(jnp.asarray(got[key], jnp.float32))
   restored = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(want), leaves)
-  return LearnedCompensation(params=restored["params"],
-                             feature_scale=restored["feature_scale"], spec=spec)
+  return LearnedCompensation(
+      params=restored["params"], feature_scale=restored["feature_scale"],
+      feature_lo=restored.get("feature_lo", template.feature_lo),
+      feature_hi=restored.get("feature_hi", template.feature_hi), spec=spec)

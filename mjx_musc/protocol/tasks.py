@@ -547,6 +547,8 @@ class TaskResult:
     E: ``(V, M)`` reproduction error against the teaching, deg.
     original: the original motion's commands.
     seconds: wall time per stage.
+    path_length: ``(V, 2, T, n)`` the hidden path lengths ``L(θ)`` of the original and the
+      teaching rows, m (the physics check's tendon-path check).
   """
 
   names: list[str]
@@ -559,6 +561,7 @@ class TaskResult:
   E: np.ndarray
   original: teaching.Original
   seconds: dict[str, float]
+  path_length: np.ndarray | None = None
 
 
 def _scenarios(original: teaching.Original, commands: np.ndarray, keys: np.ndarray,
@@ -619,13 +622,16 @@ def teach_and_reproduce_task(exp: TaskExperiment, setup: TaskSetup, model: BodyM
 
   t0 = time.perf_counter()
   teach = {k: x[v:] for k, x in out.items()}
+  # Each variation's own original without the teacher (rows 0 … v−1): the -O methods'
+  # reference (its load cells and limiter state).
+  measured = tuple(jnp.asarray(out[k][:v]) for k in ("f", "delta_l_e"))
   commands, names, terms = [], [], None
   for suffix, mask in setup.masks:
     group = methods if suffix == "" else masked
     rep = teaching.reproduction_commands(  # the terms once, for every mask
         group, model, setup.nominal, original, jnp.asarray(teach["l"]),
         jnp.asarray(teach["f"]), jnp.asarray(teach["delta_l_e"]), muscle_mask=mask,
-        terms=terms)
+        terms=terms, measured_original=measured)
     terms = rep.terms
     commands.append(np.asarray(jax.device_get(rep.commands)))
     names += [m.name + suffix for m in group]
@@ -655,7 +661,9 @@ def teach_and_reproduce_task(exp: TaskExperiment, setup: TaskSetup, model: BodyM
   return TaskResult(names=list(ROLES) + names, theta=theta, site_pos=per("site_pos"),
                     contact_force=per("contact_force"), tension=per("tension"),
                     external_force=out["external_force"][v:], guide=np.asarray(hands.target),
-                    E=E, original=original, seconds=seconds)
+                    E=E, original=original, seconds=seconds,
+                    path_length=out["tendon_length"].reshape(
+                        (2, v) + out["tendon_length"].shape[1:]).swapaxes(0, 1))
 
 
 # ------------------------------------------------------------------------ metrics

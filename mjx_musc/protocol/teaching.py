@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import jax
@@ -288,7 +288,10 @@ def teaching_keys(key: Array, n_teachings: int, n_limiter: int) -> Array:
       jnp.arange(n_limiter))
 
 
-TEACHING_SIGNALS = ("l", "f", "delta_l_e", "theta", "tension", "external_force")
+# ``tendon_length`` (the hidden path lengths L(θ)) for the physics check's tendon-path
+# check against C MuJoCo (mjx_musc.report.sanity.tendon_path_check).
+TEACHING_SIGNALS = ("l", "f", "delta_l_e", "theta", "tension", "external_force",
+                    "tendon_length")
 
 
 @struct.dataclass
@@ -299,10 +302,13 @@ class Reproduction:
     commands: ``(M, B, T, n)`` the commands sent, m (``l_ref + Δl``, or CTRL of
       ``θ_est`` for THETA).
     terms: the compensation terms ``(B, T, ...)``.
+    learned_fallback: ``(B, T)`` bool, the keyframes where LEARNED sent ALL-O's ``Δl``
+      (its features outside the training range); ``None`` without LEARNED.
   """
 
   commands: Array
   terms: compensation.CompensationTerms
+  learned_fallback: Array | None = None
 
 
 def reproduction_commands(methods: Sequence[compensation.Method], model: BodyModel,
@@ -333,7 +339,7 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
   stiffness = nominal.stiffness
   if terms is None:
     terms = _terms(model, stiffness, l_data, f_data, original.f_ref, delta_l_e)
-  terms_orig = terms_taught = sol = learned_dl = None
+  terms_orig = terms_taught = sol = learned_dl = fell_back = None
   if any(m.reference in ("orig", "learned") for m in methods) and measured_original is not None:
     terms_orig = _original_relative_terms(model, stiffness, l_data, f_data, delta_l_e,
                                           measured_original)
@@ -347,7 +353,8 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
     if terms_orig is None:
       raise ConfigError("LEARNED needs the measured unpushed original (its features), which "
                         "this protocol does not pass to the compensation")
-    learned_dl = learned_delta_l(learned, terms, terms_orig, original.theta_ref)
+    learned_dl, fell_back = learned_delta_l_and_fallback(learned, terms, terms_orig,
+                                                         original.theta_ref)
   delta = compensation.all_delta_l(methods, terms, muscle_mask, terms_orig,
                                    terms_taught, learned_dl)  # (M, B, T, n)
   commands = (original.l_ref if l_ref is None else l_ref) + delta
@@ -358,7 +365,7 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
                                   sol.f_ref.reshape(l_data.shape), model.stiffness, stiffness)
     joint = jnp.asarray([m.joint_based for m in methods])[:, None, None, None]
     commands = jnp.where(joint, theta_cmd[None], commands)
-  return Reproduction(commands=commands, terms=terms)
+  return Reproduction(commands=commands, terms=terms, learned_fallback=fell_back)
 
 
 @jax.jit
@@ -399,17 +406,26 @@ def _terms(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
 
 @jax.jit
 def _learned_jit(lc: learned_lib.LearnedCompensation, terms, terms_orig, theta_ref):
-  return learned_lib.delta_l(lc, terms, terms_orig, theta_ref)
+  return learned_lib.delta_l_and_fallback(lc, terms, terms_orig, theta_ref)
+
+
+def learned_delta_l_and_fallback(lc: learned_lib.LearnedCompensation,
+                                 terms: compensation.CompensationTerms,
+                                 terms_orig: compensation.CompensationTerms, theta_ref: Array
+                                 ) -> tuple[Array, Array]:
+  """LEARNED's ``Δl`` ``(B, T, n)`` of ``B`` teachings and the keyframes ``(B, T)`` where it
+  fell back to ALL-O (:func:`mjx_musc.protocol.learned.delta_l_and_fallback`), in chunks
+  of ``TERMS_CHUNK`` rows: one compiled program whatever ``B``."""
+  lc, theta_ref = batching.uncommitted((lc, jnp.asarray(theta_ref, jnp.float32)))
+  fn = lambda t, o: _learned_jit(lc, t, o, theta_ref)
+  return batching.map_chunks(fn, *batching.uncommitted((terms, terms_orig)), chunk=TERMS_CHUNK)
 
 
 def learned_delta_l(lc: learned_lib.LearnedCompensation,
                     terms: compensation.CompensationTerms,
                     terms_orig: compensation.CompensationTerms, theta_ref: Array) -> Array:
-  """LEARNED's ``Δl`` ``(B, T, n)`` of ``B`` teachings (:func:`mjx_musc.protocol.learned.delta_l`),
-  in chunks of ``TERMS_CHUNK`` rows: one compiled program whatever ``B``."""
-  lc, theta_ref = batching.uncommitted((lc, jnp.asarray(theta_ref, jnp.float32)))
-  fn = lambda t, o: _learned_jit(lc, t, o, theta_ref)
-  return batching.map_chunks(fn, *batching.uncommitted((terms, terms_orig)), chunk=TERMS_CHUNK)
+  """LEARNED's ``Δl`` ``(B, T, n)`` (:func:`learned_delta_l_and_fallback`)."""
+  return learned_delta_l_and_fallback(lc, terms, terms_orig, theta_ref)[0]
 
 
 def teaching_batch(original: Original, points: SimParams, pushes: human.PushProfile,
@@ -550,11 +566,15 @@ class TeachingResult:
     original_tension: ``(L, T, n)`` its true tensions, N.
     original_sensed: ``{"f", "delta_l_e"}``, each ``(L, T, n)``: what the robot measured
       in it (load cells, limiter state) — the ``-O`` methods' reference.
+    original_path_length: ``(L, T, n)`` its hidden path lengths ``L(θ)``, m (the
+      physics check's tendon-path check).
     terms: compensation terms, leaves ``(L, N, T, ...)``.
     theta_rep: ``(L, N, M, T, n_joints)`` reproductions, rad.
     tension_rep: ``(L, N, M, T, n)`` true tensions in reproduction, N.
     error: ``E``, per joint and series, leaves ``(L, N, M, ...)``, degrees.
     seconds: wall time per stage.
+    learned_fallback: ``(L, N, T)`` bool, where LEARNED fell back to ALL-O (``None``
+      without LEARNED).
   """
 
   original: Original
@@ -568,6 +588,8 @@ class TeachingResult:
   tension_rep: np.ndarray
   error: compensation.ReproductionError
   seconds: dict[str, float]
+  original_path_length: np.ndarray | None = None
+  learned_fallback: np.ndarray | None = None
 
 
 def teach_and_reproduce(
@@ -577,7 +599,8 @@ def teach_and_reproduce(
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
     devices: Sequence[jax.Device] | None = None, time_chunk: int | None = None,
     say: Callable[[str], None] | None = None, backend: str = "mjx",
-    learned: learned_lib.LearnedCompensation | None = None) -> TeachingResult:
+    learned: learned_lib.LearnedCompensation | None = None,
+    check_original: Callable[[Original], None] | None = None) -> TeachingResult:
   """The whole protocol for ``N`` teachings × limiter settings × methods.
 
   Args:
@@ -603,6 +626,10 @@ def teach_and_reproduce(
     say: progress printer.
     backend: the rollouts' engine, ``"mjx"`` or ``"c"`` (:mod:`mjx_musc.sim.rollouts`).
     learned: the compensation network, when ``methods`` has ``LEARNED``.
+    check_original: called with the planned original (CTRL of ``θ_ref``) before any
+      rollout; raising stops the protocol there (e.g. the check of
+      :func:`mjx_musc.protocol.limiter_check.limiter_engagement`:
+      a limiter the original motion itself engages).
 
   Returns:
     The :class:`TeachingResult`.
@@ -612,14 +639,17 @@ def teach_and_reproduce(
       body, one(params), one(nominal), model, theta_ref, pushes, methods,
       limiter_enabled=limiter_enabled, key=key, spec=spec, chunk=chunk,
       muscle_mask=muscle_mask, devices=devices, time_chunk=time_chunk, say=say,
-      backend=backend, learned=learned)
+      backend=backend, learned=learned, check_original=check_original)
   first = lambda tree: jax.tree.map(lambda x: x[0], tree)
   return res.replace(original=res.original.replace(l_ref=res.original.l_ref[0]),
                      teaching=first(res.teaching), original_theta=res.original_theta[0],
                      original_tension=res.original_tension[0],
                      original_sensed=first(res.original_sensed),
+                     original_path_length=res.original_path_length[0],
                      terms=first(res.terms), theta_rep=res.theta_rep[0],
-                     tension_rep=res.tension_rep[0], error=first(res.error))
+                     tension_rep=res.tension_rep[0], error=first(res.error),
+                     learned_fallback=(None if res.learned_fallback is None
+                                       else res.learned_fallback[0]))
 
 
 def sweep_teach_and_reproduce(
@@ -629,7 +659,8 @@ def sweep_teach_and_reproduce(
     spec: simulate.RolloutSpec, chunk: int = 4096, muscle_mask: Array | None = None,
     devices: Sequence[jax.Device] | None = None, time_chunk: int | None = None,
     say: Callable[[str], None] | None = None, backend: str = "mjx",
-    learned: learned_lib.LearnedCompensation | None = None) -> TeachingResult:
+    learned: learned_lib.LearnedCompensation | None = None,
+    check_original: Callable[[Original], None] | None = None) -> TeachingResult:
   """:func:`teach_and_reproduce` at ``P`` parameter points in one batch.
 
   Every point replays the same original motion with the same ``N`` pushes and the same
@@ -668,6 +699,8 @@ def sweep_teach_and_reproduce(
   t0 = time.perf_counter()
   original = jax.device_get(plan_original(body, model, nominal_points, theta_ref))
   seconds["original"] = time.perf_counter() - t0
+  if check_original is not None:
+    check_original(original)
 
   t0 = time.perf_counter()
   per_point = n_lim * n_teach
@@ -689,6 +722,7 @@ def sweep_teach_and_reproduce(
                               measured_original=measured, learned=learned)
   commands = jax.device_get(rep.commands)  # (M, P·L·N, T, n)
   terms = jax.device_get(rep.terms)
+  fell_back = None if rep.learned_fallback is None else np.asarray(rep.learned_fallback)
   seconds["compensation"] = time.perf_counter() - t0
 
   t0 = time.perf_counter()
@@ -710,6 +744,8 @@ def sweep_teach_and_reproduce(
       original_theta=shape(orig["theta"], n_pt, n_lim),
       original_tension=shape(orig["tension"], n_pt, n_lim),
       original_sensed={k: shape(orig[k], n_pt, n_lim) for k in ("f", "delta_l_e")},
+      original_path_length=shape(orig["tendon_length"], n_pt, n_lim),
       terms=jax.tree.map(lambda x: shape(np.asarray(x), n_pt, n_lim, n_teach), terms),
       theta_rep=theta_rep, tension_rep=shape(out["tension"], n_pt, n_lim, n_teach, n_meth),
-      error=jax.tree.map(np.asarray, error), seconds=seconds)
+      error=jax.tree.map(np.asarray, error), seconds=seconds,
+      learned_fallback=None if fell_back is None else shape(fell_back, n_pt, n_lim, n_teach))

@@ -42,7 +42,17 @@ from mjx_musc.errors import ConfigError
 
 PAPER_ALL_THETA = {"off": 0.5, "on": 1.0 / 3.0}  # the paper's E_ALL / E_THETA (§IV-B)
 METHODS = ("ALL", "W-H", "W-S", "NONE", "THETA")
-AXES = {"controller.stiffness": "K_n_per_m", "experiment.teaching.force_scale": "force_scale"}
+#: The paper's orderings on Musashi (§IV-B), most accurate first.
+PAPER_ORDER = {"off": ("ALL", "W-H", "W-S", "NONE", "THETA"),
+               "on": ("ALL", "W-HE", "W-ES", "W-E", "W-HS", "THETA", "W-S", "NONE")}
+#: Each term's share: the method without the term (the others kept) against ALL.
+TERM_WITHOUT = {"h": "W-ES", "s": "W-HE", "e": "W-HS"}
+AXES = {"controller.stiffness": "K_n_per_m", "experiment.teaching.force_scale": "force_scale",
+        "controller.limiter.f_max": "f_max_n", "realism.tendon_friction": "tendon_friction_n",
+        "realism.joint_friction": "joint_friction_nm", "realism.sensor_bias": "sensor_bias_n",
+        "realism.elastic_degradation": "elastic_degradation"}
+#: The error-source arrays a sweep's E.npz holds (mjx_musc.report.tables.error_sources).
+SOURCES = ("est_data_deg", "theta_ctrl_deg")
 
 
 def regime_rows(run_dir: str | pathlib.Path, *, n_resamples: int = 2000, seed: int = 0
@@ -87,8 +97,21 @@ def regime_rows(run_dir: str | pathlib.Path, *, n_resamples: int = 2000, seed: i
       row.update({"limiter": "on" if on else "off", "n": int(keep.sum()),
                   "deviation_deg": float(a["deviation_deg"][p, li, keep].mean())
                   if keep.any() else float("nan")})
-      for m in METHODS:
-        row[f"E_{m}"] = float(E[:, col[m]].mean()) if keep.any() else float("nan")
+      for m in names:  # the five of the study, then whatever else the run compared
+        row[f"E_{m}"] = float(E[:, names.index(m)].mean()) if keep.any() else float("nan")
+      for key in SOURCES:  # what the errors are made of (absent in older runs)
+        if key in a:
+          row[key] = float(a[key][p, li, keep].mean()) if keep.any() else float("nan")
+      if "ctrl_miss_deg" in a:
+        row["ctrl_miss_deg"] = float(a["ctrl_miss_deg"][p, li])
+      for term, without in TERM_WITHOUT.items():  # E without the term − E_ALL, paired
+        if without in names:
+          d, _, lo, hi = (stats.mean_ci(E[:, names.index(without)] - E[:, col["ALL"]])
+                          if keep.any() else (float("nan"),) * 4)
+          row.update({f"share_{term}": d, f"share_{term}_lo": lo, f"share_{term}_hi": hi})
+      order = PAPER_ORDER["on" if on else "off"]
+      row["paper_order"] = bool(all(m in names for m in order) and keep.any() and all(
+          row[f"E_{a_}"] < row[f"E_{b_}"] for a_, b_ in zip(order, order[1:])))
       for key, ref in (("all_theta", "THETA"), ("all_none", "NONE")):
         den = row[f"E_{ref}"]
         row[key] = row["E_ALL"] / den if den > 0 else float("nan")
@@ -115,35 +138,80 @@ def collect_regime(sweep_dir: str | pathlib.Path, **kw: Any) -> list[dict[str, A
   sweep_dir = pathlib.Path(sweep_dir)
   if not sweep_dir.is_dir():
     raise ConfigError(f"{sweep_dir}: not a directory")
-  jobs = [j for j in runs.sweep_jobs(sweep_dir) if j.complete]
+  if runs.is_complete(sweep_dir) and (sweep_dir / "E.npz").is_file():  # one sweep run
+    return [{"job": sweep_dir.name, **r} for r in regime_rows(sweep_dir, **kw)]
+  jobs = [(j.path.name, j.path) for j in runs.sweep_jobs(sweep_dir) if j.complete]
+  for sub in sorted(p for p in sweep_dir.iterdir() if p.is_dir() and not p.name.startswith(".")):
+    if not runs.sweep_jobs(sub) or (sub / runs.CONFIG).is_file():
+      continue  # a run (listed above) or no multirun below
+    jobs += [(f"{sub.name}/{j.path.name}", j.path) for j in runs.sweep_jobs(sub) if j.complete]
+  jobs = [(name, path) for name, path in jobs if _is_sweep(path)]  # not e.g. an ORACLE run
   if not jobs:
     raise ConfigError(f"{sweep_dir}: no completed mjx-musc job")
   rows = []
-  for job in jobs:
-    rows += [{"job": job.path.name, **r} for r in regime_rows(job.path, **kw)]
+  for name, path in jobs:
+    rows += [{"job": name, **r} for r in regime_rows(path, **kw)]
   return rows
+
+
+def _is_sweep(run_dir: pathlib.Path) -> bool:
+  """Whether a completed run is a sweep (``experiment.kind: sweep`` in its config): a
+  comparison or task run kept beside the jobs is not a row of the regime table."""
+  from omegaconf import OmegaConf
+
+  try:
+    kind = OmegaConf.select(OmegaConf.load(run_dir / runs.CONFIG), "experiment.kind")
+  except Exception:  # noqa: BLE001 - unreadable (YAML, OmegaConf errors): regime_rows names it
+    return True
+  return kind in (None, "sweep")
 
 
 def _ci(v: float, lo: float, hi: float, digits: int = 2) -> str:
   return f"{v:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
+#: Markdown heads and formats of the axis columns (those the rows have are shown).
+_AXIS_COLUMNS = {"K_n_per_m": ("K N/mm", lambda v: f"{v / 1e3:g}"),
+                 "force_scale": ("force ×", lambda v: f"{v:g}"),
+                 "f_max_n": ("f_max N", lambda v: f"{v:g}"),
+                 "tendon_friction_n": ("tendon fr. N", lambda v: f"{v:g}"),
+                 "joint_friction_nm": ("joint fr. N·m", lambda v: f"{v:g}"),
+                 "sensor_bias_n": ("bias N", lambda v: f"{v:g}"),
+                 "elastic_degradation": ("degr.", lambda v: f"{v:g}")}
+
+
 def format_regime(rows: Sequence[Mapping[str, Any]]) -> str:
-  """The regime table as Markdown (one line per body model × point × limiter)."""
-  head = ["body model", "K N/mm", "force ×", "limiter", "n", "D °", "E_ALL °", "E_THETA °",
-          "E_NONE °", "ALL/THETA", "ALL/NONE", "W-H − W-S °", "paper?"]
+  """The regime table as Markdown (one line per body model × point × limiter): the axes
+  the rows have, ``D``, E of ALL / THETA / NONE, the paper's ratios and ``W-H − W-S`` with
+  their 95 % intervals, and — where the runs saved them — what the errors are made of:
+  EST on the teaching data, the original's CTRL miss, THETA's CTRL part, and each term's
+  share (``E`` without it − ``E_ALL``)."""
+  axes = [k for k in _AXIS_COLUMNS if any(k in r for r in rows)]
+  sources = [k for k in ("est_data_deg", "ctrl_miss_deg", "theta_ctrl_deg")
+             if any(k in r for r in rows)]
+  shares = [t for t in TERM_WITHOUT if any(f"share_{t}" in r for r in rows)]
+  head = (["body model"] + [_AXIS_COLUMNS[k][0] for k in axes]
+          + ["limiter", "n", "D °", "E_ALL °", "E_THETA °", "E_NONE °", "ALL/THETA",
+             "ALL/NONE", "W-H − W-S °"]
+          + [{"est_data_deg": "EST on data °", "ctrl_miss_deg": "CTRL miss °",
+              "theta_ctrl_deg": "THETA's CTRL °"}[k] for k in sources]
+          + [f"share Δl_{t} °" for t in shares] + ["paper?"])
   lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+  nan = float("nan")
   for r in rows:
-    paper = ("ratio" if r["paper_ratio"] else "") + (
-        (" + " if r["paper_ratio"] else "") + "W-H>W-S" if r["paper_wh_ws"] else "")
-    lines.append("| " + " | ".join([
-        str(r["body_model"]), f"{r.get('K_n_per_m', float('nan')) / 1e3:g}",
-        f"{r.get('force_scale', float('nan')):g}", r["limiter"], str(r["n"]),
-        f"{r['deviation_deg']:.2f}", f"{r['E_ALL']:.3f}", f"{r['E_THETA']:.3f}",
-        f"{r['E_NONE']:.3f}", _ci(r["all_theta"], r["all_theta_lo"], r["all_theta_hi"]),
-        _ci(r["all_none"], r["all_none_lo"], r["all_none_hi"]),
-        _ci(r["wh_minus_ws"], r["wh_minus_ws_lo"], r["wh_minus_ws_hi"], 3),
-        paper or "—"]) + " |")
+    paper = [w for w, flag in (("ratio", r["paper_ratio"]), ("W-H>W-S", r["paper_wh_ws"]),
+                               ("order", r.get("paper_order", False))) if flag]
+    lines.append("| " + " | ".join(
+        [str(r["body_model"])] + [_AXIS_COLUMNS[k][1](r.get(k, nan)) for k in axes]
+        + [r["limiter"], str(r["n"]), f"{r['deviation_deg']:.2f}", f"{r['E_ALL']:.3f}",
+           f"{r['E_THETA']:.3f}", f"{r['E_NONE']:.3f}",
+           _ci(r["all_theta"], r["all_theta_lo"], r["all_theta_hi"]),
+           _ci(r["all_none"], r["all_none_lo"], r["all_none_hi"]),
+           _ci(r["wh_minus_ws"], r["wh_minus_ws_lo"], r["wh_minus_ws_hi"], 3)]
+        + [f"{r.get(k, nan):.3f}" for k in sources]
+        + [_ci(r.get(f"share_{t}", nan), r.get(f"share_{t}_lo", nan),
+               r.get(f"share_{t}_hi", nan), 3) for t in shares]
+        + [" + ".join(paper) or "—"]) + " |")
   return "\n".join(lines) + "\n"
 
 
@@ -155,26 +223,32 @@ def regime_figure(rows: Sequence[Mapping[str, Any]]) -> Figure:
   fig = Figure(figsize=(13, 7), layout="constrained")
   axes = fig.subplots(2, 3, sharex=True, squeeze=False)
   fig.suptitle("Regime study: the paper's ratios against the teaching magnitude D")
-  series = sorted({(r["body_model"], r.get("K_n_per_m", 0.0)) for r in rows},
-                  key=lambda s: (s[0], -s[1]))
+  # One line per body model × the axes other than the one that grows D along it (the
+  # force scale, or the tendon friction of the realism regime).
+  along = ("force_scale", "tendon_friction_n")
+  fixed = [k for k in _AXIS_COLUMNS if k not in along and any(k in r for r in rows)]
+  key_of = lambda r: (r["body_model"],) + tuple(r.get(k, 0.0) for k in fixed)  # noqa: E731
+  series = sorted({key_of(r) for r in rows}, key=lambda s: (s[0],) + tuple(-v for v in s[1:]))
   colors = [colormaps["tab10"](i % 10) for i in range(len(series))]
   quantities = [("all_theta", "E_ALL / E_THETA"), ("all_none", "E_ALL / E_NONE"),
                 ("wh_minus_ws", "E_W-H − E_W-S (°)")]
   for li, label in enumerate(("off", "on")):
     for qi, (key, title) in enumerate(quantities):
       ax = axes[li, qi]
-      for (bm, k), color in zip(series, colors):
-        pts = sorted((r for r in rows if r["limiter"] == label and r["body_model"] == bm
-                      and r.get("K_n_per_m", 0.0) == k), key=lambda r: r["deviation_deg"])
+      for ser, color in zip(series, colors):
+        pts = sorted((r for r in rows if r["limiter"] == label and key_of(r) == ser),
+                     key=lambda r: r["deviation_deg"])
         if not pts:
           continue
+        k = pts[0].get("K_n_per_m", 5e4)
+        name = ", ".join([str(ser[0])] + [f"{_AXIS_COLUMNS[f][0]} {_AXIS_COLUMNS[f][1](v)}"
+                                          for f, v in zip(fixed, ser[1:])])
         x = np.array([r["deviation_deg"] for r in pts])
         y = np.array([r[key] for r in pts])
         err = np.abs(np.array([[r[f"{key}_lo"] for r in pts], [r[f"{key}_hi"] for r in pts]])
                      - y)
         ax.errorbar(x, y, yerr=err, marker="o" if k >= 5e4 else "s", ms=4, capsize=2,
-                    color=color, ls="-" if k >= 5e4 else "--",
-                    label=f"{bm}, K = {k / 1e3:g} N/mm")
+                    color=color, ls="-" if k >= 5e4 else "--", label=name)
       ref = {"all_theta": PAPER_ALL_THETA[label], "all_none": None, "wh_minus_ws": 0.0}[key]
       if ref is not None:
         ax.axhline(ref, color="k", ls=":", lw=1,
@@ -192,7 +266,8 @@ def regime_figure(rows: Sequence[Mapping[str, Any]]) -> Figure:
 def main(argv: Sequence[str] | None = None) -> int:
   """``mjx-musc-regime SWEEP_DIR``: the regime table and figure of a regime multirun."""
   parser = argparse.ArgumentParser(prog="mjx-musc-regime", description=main.__doc__)
-  parser.add_argument("sweep_dir", help="hydra.sweep.dir of mjx-musc -m experiment=regime")
+  parser.add_argument("sweep_dir", help="hydra.sweep.dir of mjx-musc -m experiment=regime, "
+                      "a directory holding such multiruns, or one sweep run")
   parser.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples")
   parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
   args = parser.parse_args(argv)

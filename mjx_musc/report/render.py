@@ -49,12 +49,13 @@ class VideoSettings:
     methods: the reproductions rendered beside the original and the teaching.
     width: pixels per panel.
     height: pixels.
-    camera: a camera of the MJCF (``null``: a free camera looking at the point halfway
-      between the object, if any, and the model's centre, from
-      ``azimuth``/``elevation``/``distance``).
+    camera: a camera of the MJCF (``null``: a free camera from ``azimuth``/``elevation``
+      that frames the moving body and the object's centre, if any, over the whole video:
+      :func:`frame_camera`).
     azimuth: the free camera's azimuth, deg (90: looking along +y from the arm's side).
     elevation: deg (negative: from above).
-    distance: m.
+    distance: m; ``null``: the distance at which the body's bounding box over the video
+      fills :data:`FRAME_FILL` of the panel (any MJCF's size).
     fps: frames per second (frames between keyframes interpolated).
     png_frames: also write every frame as a PNG (always, where no MP4 writer exists).
   """
@@ -66,7 +67,7 @@ class VideoSettings:
   camera: str | None = None
   azimuth: float = 60.0
   elevation: float = -20.0
-  distance: float = 1.5
+  distance: float | None = None
   fps: int = 24
   png_frames: bool = False
 
@@ -101,7 +102,6 @@ class ComparisonVideoConfig(VideoSettings):
   height: int = 180
   azimuth: float = 120.0
   elevation: float = -15.0
-  distance: float = 1.2
   teaching: int | None = None
   limiter: bool | None = None
   force_scale_m_per_n: float = 0.01
@@ -113,6 +113,8 @@ def check_video(v: VideoSettings, where: str) -> None:
   check_positive(f"{where}.width", v.width)
   check_positive(f"{where}.height", v.height)
   check_positive(f"{where}.fps", v.fps)
+  if v.distance is not None:
+    check_positive(f"{where}.distance", v.distance)
   if v.methods is not None and not v.methods:
     raise ConfigError(f"{where}.methods: list at least one method (or null)")
 
@@ -375,6 +377,13 @@ def task_video(directory: pathlib.Path, vid: VideoConfig, setup: TaskSetup, var:
   mocap_pos, mocap_quat = mocap_poses(body)
   mocap_pos[setup.mocap] = var.object_pos[i]
   mocap_quat[setup.mocap] = yaw_quat(var.object_yaw[i])
+  qpos = {name: np.stack([np.asarray(full_qpos(body, th)) for th in resample(
+      res.theta[i, res.names.index(name)], setup.spec.keyframe_period, vid.fps)])
+      for name in panels}
+  lookat, distance = frame_camera(body, np.concatenate(list(qpos.values())), width=vid.width,
+                                  height=vid.height, azimuth=vid.azimuth,
+                                  elevation=vid.elevation, extra_points=var.object_pos[i])
+  distance = distance if vid.distance is None else vid.distance
   try:
     renderer = make_renderer(body, vid.width, vid.height)
   except RenderUnavailable as e:
@@ -382,13 +391,10 @@ def task_video(directory: pathlib.Path, vid: VideoConfig, setup: TaskSetup, var:
   try:
     strips = []
     for name in panels:
-      theta = resample(res.theta[i, res.names.index(name)], setup.spec.keyframe_period, vid.fps)
-      qpos = np.stack([np.asarray(full_qpos(body, th)) for th in theta])
-      strips.append(render_frames(body, qpos, mocap_pos=mocap_pos, mocap_quat=mocap_quat,
+      strips.append(render_frames(body, qpos[name], mocap_pos=mocap_pos, mocap_quat=mocap_quat,
                                   width=vid.width, height=vid.height, camera=vid.camera,
-                                  lookat=0.5 * (var.object_pos[i] + body.mj_model.stat.center),
-                                  azimuth=vid.azimuth, elevation=vid.elevation,
-                                  distance=vid.distance, renderer=renderer))
+                                  lookat=lookat, azimuth=vid.azimuth, elevation=vid.elevation,
+                                  distance=distance, renderer=renderer))
   finally:
     renderer.close()
   frames = np.concatenate(strips, axis=2)  # panels side by side
@@ -400,15 +406,73 @@ def task_video(directory: pathlib.Path, vid: VideoConfig, setup: TaskSetup, var:
                                        f" (PNG only: {out.get('mp4_skipped')})"), **out}
 
 
-def _arm_centre(body: Body, qpos: np.ndarray) -> np.ndarray:
-  """``(3,)`` the mean position of the moving bodies at ``qpos``: where the free camera
-  looks (the model's centre also counts the static stand)."""
+#: The share of the panel's limiting side that the framed bounding box spans.
+FRAME_FILL = 0.85
+
+
+def camera_axes(azimuth: float, elevation: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+  """``(forward, up, right)`` unit vectors of MuJoCo's free camera (``mjv_updateCamera``:
+  forward = (cos e cos a, cos e sin a, sin e), up = (−sin e cos a, −sin e sin a, cos e))."""
+  a, e = np.deg2rad(azimuth), np.deg2rad(elevation)
+  forward = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+  up = np.array([-np.sin(e) * np.cos(a), -np.sin(e) * np.sin(a), np.cos(e)])
+  return forward, up, np.cross(forward, up)
+
+
+def moving_points(body: Body, qpos: np.ndarray) -> np.ndarray:
+  """``(P, 3)`` world points that bound the moving part of the body over ``qpos``
+  ``(F, nq)``: each geom of a body with a joint (or below one), its centre ± its bounding
+  radius along the world axes, at every frame. The static stand is left out."""
   m = body.mj_model
   d = mujoco.MjData(m)
-  d.qpos[:] = qpos
-  mujoco.mj_forward(m, d)
-  moving = [b for b in range(1, m.nbody) if m.body_jntnum[b] > 0]
-  return d.xpos[moving].mean(axis=0) if moving else np.asarray(m.stat.center)
+  moves = np.zeros(m.nbody, bool)
+  for b in range(1, m.nbody):  # parents come before children in MuJoCo's body order
+    moves[b] = m.body_jntnum[b] > 0 or moves[m.body_parentid[b]]
+  geoms = [g for g in range(m.ngeom) if moves[m.geom_bodyid[g]]]
+  offsets = np.concatenate([np.zeros((1, 3)), np.eye(3), -np.eye(3)])  # centre and ±axes
+  pts = []
+  for q in np.atleast_2d(qpos):
+    d.qpos[:] = q
+    mujoco.mj_kinematics(m, d)
+    if geoms:
+      c = d.geom_xpos[geoms]  # (G, 3)
+      r = m.geom_rbound[geoms][:, None, None]  # (G, 1, 1)
+      pts.append((c[:, None, :] + r * offsets[None]).reshape(-1, 3))
+    else:  # no geoms on the moving bodies: their origins (all bodies where none moves)
+      pts.append(d.xpos[np.nonzero(moves)[0]] if moves.any() else d.xpos)
+  return np.concatenate(pts)
+
+
+def frame_camera(body: Body, qpos: np.ndarray, *, width: int, height: int, azimuth: float,
+                 elevation: float, extra_points: np.ndarray | None = None,
+                 fill: float = FRAME_FILL) -> tuple[np.ndarray, float]:
+  """``(lookat (3,), distance)`` of a free camera from ``azimuth``/``elevation`` whose
+  view holds the moving body over all frames ``qpos`` ``(F, nq)`` (and ``extra_points``
+  ``(P, 3)``, e.g. an object), the box of those points filling ``fill`` of the panel on
+  its limiting side.
+
+  The points' extents along the camera's right and up axes, ``w`` and ``h``, must fit
+  ``fill · 2 (D − δ) tan(φ/2)`` with the vertical field of view ``φ`` of the model
+  (``vis.global.fovy``), the horizontal one from the aspect ``width / height``, and the
+  box's half-depth ``δ`` toward the camera; ``D`` is the smallest distance that does.
+  """
+  qpos = np.atleast_2d(qpos)
+  finite = np.isfinite(qpos).all(axis=-1)  # a diverged reproduction must not move the view
+  pts = moving_points(body, qpos[finite] if finite.any() else body.mj_model.qpos0[None])
+  if extra_points is not None:
+    pts = np.concatenate([pts, np.asarray(extra_points, np.float64).reshape(-1, 3)])
+  pts = pts[np.isfinite(pts).all(axis=-1)]
+  forward, up, right = camera_axes(azimuth, elevation)
+  lo, hi = pts.min(axis=0), pts.max(axis=0)
+  lookat = 0.5 * (lo + hi)
+  rel = pts - lookat
+  half_w = float(np.abs(rel @ right).max())
+  half_h = float(np.abs(rel @ up).max())
+  depth = float(np.abs(rel @ forward).max())
+  tan_v = np.tan(np.deg2rad(body.mj_model.vis.global_.fovy) / 2)
+  tan_h = tan_v * width / height
+  distance = depth + max(half_w / tan_h, half_h / tan_v) / fill
+  return lookat, float(max(distance, 1e-3))
 
 
 def caption_strip(width: int, texts: Sequence[str], panel_width: int, height: int = 34
@@ -445,22 +509,27 @@ def teaching_video(directory: pathlib.Path, vid: ComparisonVideoConfig, body: Bo
   theta.update({m: result.theta_rep[li, k, list(names).index(m)]
                 for m in video_methods(vid, names)})
   panels = list(theta)
+  data = resample(theta["teaching"], keyframe_period, vid.fps)
+  force = resample(result.teaching["external_force"][li, k], keyframe_period, vid.fps)
+  qpos = {name: np.stack([np.asarray(full_qpos(body, t))
+                          for t in resample(theta[name], keyframe_period, vid.fps)])
+          for name in panels}
+  lookat, distance = frame_camera(body, np.concatenate(list(qpos.values())), width=vid.width,
+                                  height=vid.height, azimuth=vid.azimuth,
+                                  elevation=vid.elevation)
+  distance = distance if vid.distance is None else vid.distance
   try:
     renderer = make_renderer(body, vid.width, vid.height)
   except RenderUnavailable as e:
     return {"rendered": False, "message": f"video skipped: {e}"}
-  data = resample(theta["teaching"], keyframe_period, vid.fps)
-  lookat = _arm_centre(body, np.asarray(full_qpos(body, theta["original"][0])))
-  force = resample(result.teaching["external_force"][li, k], keyframe_period, vid.fps)
   strips, errors = [], []
   try:
     for name in panels:
       th = resample(theta[name], keyframe_period, vid.fps)
       errors.append(np.rad2deg(np.linalg.norm(data - th, axis=-1)))
-      qpos = np.stack([np.asarray(full_qpos(body, t)) for t in th])
       strips.append(render_frames(
-          body, qpos, width=vid.width, height=vid.height, camera=vid.camera, lookat=lookat,
-          azimuth=vid.azimuth, elevation=vid.elevation, distance=vid.distance,
+          body, qpos[name], width=vid.width, height=vid.height, camera=vid.camera,
+          lookat=lookat, azimuth=vid.azimuth, elevation=vid.elevation, distance=distance,
           renderer=renderer, force=force if name == "teaching" else None,
           force_site=body.spec.force_site_id, force_scale=vid.force_scale_m_per_n))
   finally:

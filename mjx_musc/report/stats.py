@@ -7,6 +7,7 @@ The lowest layer of the tables (NumPy and SciPy only): :mod:`mjx_musc.runners.co
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -39,6 +40,82 @@ def paired_ci_includes_zero(a: ArrayLike, b: ArrayLike, level: float = 0.95) -> 
   return bool(lo <= 0.0 <= hi)  # NaN compares False
 
 
+#: Resample rows per block of the bootstrap's count matrix (``rows × N`` float64 values):
+#: bounds its memory to ~32 MB whatever ``N`` (a sweep table can hold 65 536 teachings).
+BOOTSTRAP_BLOCK_VALUES = 2 ** 22
+
+
+def bootstrap_sums(cols: np.ndarray, *, n_resamples: int = 2000, seed: int = 0) -> np.ndarray:
+  """Sums of every column over the same bootstrap resamples of the rows.
+
+  Resample ``b`` draws ``N`` rows with replacement (the ``n_resamples × N`` index matrix
+  of ``numpy.random.default_rng(seed).integers(0, N, (n_resamples, N))``, the draws
+  :func:`paired_ratio_ci` has always used) and sums each column over the drawn rows. All
+  resamples and columns at once: the draws become a count matrix ``C`` (``C[b, i]`` = how
+  often resample ``b`` drew row ``i``; one ``bincount`` per block) and the sums are the
+  product ``C @ cols`` — one matrix product instead of a ``(B, N)`` gather and mean per
+  column. Bitwise-equal columns are summed once and shared, so they get bitwise-equal sums
+  whatever order the BLAS adds in (a method's ratio to itself stays exactly 1).
+
+  Args:
+    cols: ``(N, K)`` finite values.
+    n_resamples: ``B``.
+    seed: seed of the resampled indices.
+
+  Returns:
+    ``(B, K)`` float64 sums (divide by ``N`` for the resampled means).
+  """
+  cols = np.asarray(cols, np.float64)
+  n = cols.shape[0]
+  idx = np.random.default_rng(seed).integers(0, n, size=(n_resamples, n))  # (B, N)
+  uniq, inverse = np.unique(cols, axis=1, return_inverse=True)  # (N, U), (K,)
+  sums = np.empty((n_resamples, uniq.shape[1]))
+  step = max(1, BOOTSTRAP_BLOCK_VALUES // max(n, 1))
+  for a in range(0, n_resamples, step):
+    block = idx[a:a + step]  # (b, N)
+    flat = (block + n * np.arange(block.shape[0])[:, None]).ravel()
+    counts = np.bincount(flat, minlength=block.size).reshape(block.shape)  # (b, N)
+    sums[a:a + step] = counts.astype(np.float64) @ uniq
+  return sums[:, np.asarray(inverse).reshape(-1)]
+
+
+def paired_ratio_cis(E: ArrayLike, refs: Sequence[int], *, n_resamples: int = 2000,
+                     seed: int = 0, level: float = 0.95) -> dict[int, tuple[np.ndarray,
+                                                                            np.ndarray]]:
+  """:func:`paired_ratio_ci` of every column of ``E`` against each reference column, from
+  one set of resamples (:func:`bootstrap_sums`: the same drawn teachings for every method
+  and reference, as ``paired_ratio_ci`` draws them for a seed and ``N``).
+
+  Args:
+    E: ``(N, K)`` per-teaching values of ``K`` methods.
+    refs: indices of the reference columns.
+    n_resamples, seed, level: as :func:`paired_ratio_ci`.
+
+  Returns:
+    ``{ref: (lo (K,), hi (K,))}``; NaN where :func:`paired_ratio_ci` gives NaN (fewer than
+    two teachings, a non-finite value anywhere in ``E``, or a resample whose reference mean
+    is not positive).
+  """
+  X = np.asarray(E, np.float64)
+  if X.ndim != 2:
+    raise ValueError(f"paired_ratio_cis: E must be (N, K), got {X.shape}")
+  nan = lambda: (np.full(X.shape[1], np.nan), np.full(X.shape[1], np.nan))
+  if X.shape[0] < 2 or not np.isfinite(X).all():
+    return {r: nan() for r in refs}
+  sums = bootstrap_sums(X, n_resamples=n_resamples, seed=seed)  # (B, K)
+  q = [(1 - level) / 2, (1 + level) / 2]
+  out = {}
+  for r in refs:
+    den = sums[:, r]
+    if not (den > 0).all():
+      out[r] = nan()
+      continue
+    # The ratio of sums over the same N drawn teachings = the ratio of their means.
+    lo, hi = np.quantile(sums / den[:, None], q, axis=0)
+    out[r] = (lo, hi)
+  return out
+
+
 def paired_ratio_ci(E_m: ArrayLike, E_ref: ArrayLike, *, n_resamples: int = 2000,
                     seed: int = 0, level: float = 0.95) -> tuple[Any, Any]:
   """Paired bootstrap percentile interval of ``mean(E_m) / mean(E_ref)``.
@@ -48,7 +125,9 @@ def paired_ratio_ci(E_m: ArrayLike, E_ref: ArrayLike, *, n_resamples: int = 2000
   between teachings, shared by every method, cancels). The ``n_resamples × N`` index
   matrix comes from ``numpy.random.default_rng(seed)``, so a seed gives the same
   teachings for every method of a table with the same ``N``, and the same interval on
-  every run. A method against itself gives exactly ``[1, 1]``.
+  every run. A method against itself gives exactly ``[1, 1]``. Computed by
+  :func:`bootstrap_sums` (all resamples and columns in one matrix product); the ratios
+  equal a per-resample gather-and-mean's to ~1e-16 relative (another summation order).
 
   Args:
     E_m: ``(N,)`` or ``(N, K)`` per-teaching values of one method (or ``K`` methods).
@@ -68,20 +147,13 @@ def paired_ratio_ci(E_m: ArrayLike, E_ref: ArrayLike, *, n_resamples: int = 2000
     raise ValueError(f"paired_ratio_ci: E_m (N,) or (N, K) and E_ref (N,) on the same "
                      f"teachings, got {x.shape} and {y.shape}")
   cols = x.reshape(len(y), -1)  # (N, K)
-  n = len(y)
-  nan = np.full(cols.shape[1], np.nan)
-  out = lambda lo, hi: (float(lo[0]), float(hi[0])) if x.ndim == 1 else (lo, hi)
-  if n < 2 or not (np.isfinite(cols).all() and np.isfinite(y).all()):
-    return out(nan, nan.copy())
-  idx = np.random.default_rng(seed).integers(0, n, size=(n_resamples, n))  # (B, N)
-  den = y[idx].mean(1)  # (B,)
-  if not (den > 0).all():
-    return out(nan, nan.copy())
-  # Column by column: one (B, N) gather at a time, the same summation order as the
-  # denominator's (so E_m = E_ref gives exactly 1).
-  ratio = np.stack([c[idx].mean(1) for c in cols.T], -1) / den[:, None]  # (B, K)
-  lo, hi = np.quantile(ratio, [(1 - level) / 2, (1 + level) / 2], axis=0)
-  return out(lo, hi)
+  k = cols.shape[1]
+  # The reference as one more column: its sums come from the same product (and a column
+  # equal to it shares them, bitwise).
+  lo, hi = paired_ratio_cis(np.concatenate([cols, y[:, None]], 1), [k],
+                            n_resamples=n_resamples, seed=seed, level=level)[k]
+  lo, hi = lo[:k], hi[:k]
+  return (float(lo[0]), float(hi[0])) if x.ndim == 1 else (lo, hi)
 
 
 def linear_fit(x: ArrayLike, y: ArrayLike, *, level: float = 0.95) -> dict[str, Any]:

@@ -15,7 +15,7 @@ import numpy as np
 
 from mjx_musc.errors import ConfigError
 from mjx_musc.report.ranking import mean_order, tie_ranks
-from mjx_musc.report.stats import linear_fit, mean_ci, paired_ci_includes_zero, paired_ratio_ci
+from mjx_musc.report.stats import linear_fit, mean_ci, paired_ci_includes_zero, paired_ratio_cis
 
 
 LIMITER_LABELS = {False: "off", True: "on"}
@@ -36,8 +36,9 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
     identical: per limiter setting, pairs of methods with identical commands
       (:func:`identical_commands`): tied whatever their means.
     n_resamples, seed: of the paired bootstrap of the ratios
-      (:func:`mjx_musc.report.stats.paired_ratio_ci`; the same resampled teachings for every
-      method).
+      (:func:`mjx_musc.report.stats.paired_ratio_cis`, the intervals of
+      :func:`~mjx_musc.report.stats.paired_ratio_ci`; the same resampled teachings for
+      every method and reference).
 
   Returns:
     Rows with ``limiter, method, n, mean_deg, std_deg, ci95_low_deg, ci95_high_deg,
@@ -72,9 +73,12 @@ def e_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool], vali
                   if paired_ci_includes_zero(X[:, methods.index(a)], X[:, methods.index(b)])}
     ranks = tie_ranks(means, identical[li] if identical is not None else set(),
                       indistinct=indistinct)
-    cis = {ref: paired_ratio_ci(X, X[:, methods.index(ref)], n_resamples=n_resamples,
-                                seed=seed)
-           for ref in ("NONE", "THETA") if ref in means}
+    # Both references from one set of resampled sums (the same drawn teachings for every
+    # method and reference: the intervals paired_ratio_ci gives, without redrawing).
+    refs = [ref for ref in ("NONE", "THETA") if ref in means]
+    by_col = paired_ratio_cis(X, [methods.index(ref) for ref in refs],
+                              n_resamples=n_resamples, seed=seed)
+    cis = {ref: by_col[methods.index(ref)] for ref in refs}
     for mi, r in enumerate(block):
       r["rank"] = ranks[r["method"]]
       for ref, (lo, hi) in cis.items():
@@ -114,6 +118,42 @@ def paired_table(E: np.ndarray, methods: Sequence[str], limiter: Sequence[bool],
                    "ci95_low_deg": lo, "ci95_high_deg": hi,
                    "reference_better_fraction": float(np.mean(d > 0))})
   return rows
+
+
+def mean_posture_gap_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+  """``mean_t ‖a_t − b_t‖₂`` over the keyframe axis (``-2``), degrees — ``E``'s metric.
+
+  Args:
+    a, b: ``(..., T, n_joints)`` rad, broadcastable.
+  """
+  diff = np.asarray(a, np.float64) - np.asarray(b, np.float64)
+  return np.rad2deg(np.linalg.norm(diff, axis=-1)).mean(-1)
+
+
+def error_sources(theta_data: np.ndarray, theta_est: np.ndarray, original_theta: np.ndarray,
+                  theta_ref: np.ndarray, theta_rep_theta: np.ndarray | None = None
+                  ) -> dict[str, np.ndarray]:
+  """What a comparison's errors are made of, in ``E``'s metric (degrees):
+
+  * ``est_data_deg`` ``(..., L, N)``: EST on the teaching's own data,
+    ``mean_t ‖θ_est − θ_data‖`` (every keyframe of the teaching, pushed or not);
+  * ``ctrl_miss_deg`` ``(..., L)``: the original motion's CTRL miss,
+    ``mean_t ‖θ_orig − θ_ref‖``;
+  * ``theta_ctrl_deg`` ``(..., L, N)`` (with ``theta_rep_theta``): THETA's CTRL part,
+    ``mean_t ‖θ_rep,THETA − θ_est‖`` — how far THETA's reproduction lands from the posture
+    it was commanded to (its EST part is ``est_data_deg``; ``E_THETA`` is at most their
+    sum).
+
+  Args:
+    theta_data, theta_est: ``(..., L, N, T, n_joints)`` rad.
+    original_theta: ``(..., L, T, n_joints)`` rad; theta_ref: ``(T, n_joints)`` rad.
+    theta_rep_theta: ``(..., L, N, T, n_joints)`` THETA's reproductions, rad, or ``None``.
+  """
+  out = {"est_data_deg": mean_posture_gap_deg(theta_est, theta_data),
+         "ctrl_miss_deg": mean_posture_gap_deg(original_theta, theta_ref)}
+  if theta_rep_theta is not None:
+    out["theta_ctrl_deg"] = mean_posture_gap_deg(theta_rep_theta, theta_est)
+  return out
 
 
 def deviation_deg(theta_data: np.ndarray, original_theta: np.ndarray) -> np.ndarray:

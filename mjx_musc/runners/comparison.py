@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal
 
 import jax
@@ -49,7 +49,7 @@ import numpy as np
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
 from mjx_musc.model import mae, scenarios
 from mjx_musc.model.body_model import BodyModel, CtrlSolveConfig, check_ctrl_solve
-from mjx_musc.protocol import compensation, demonstrations, learned, oracle, teaching
+from mjx_musc.protocol import compensation, demonstrations, learned, limiter_check, oracle, teaching
 from mjx_musc.protocol.setup import load_checkpoint, muscle_mask
 from mjx_musc.report import plotting, sanity
 from mjx_musc.report.figures import (demonstrations_figure, deviation_figure, e_bars_figure,
@@ -188,6 +188,10 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
       learned.read_header(e.compensation.checkpoint)
     except ConfigError as err:
       raise ConfigError(f"experiment.compensation.checkpoint: {err}") from None
+    margin = e.compensation.fallback_margin
+    if margin is not None and not margin >= 0:
+      raise ConfigError(f"experiment.compensation.fallback_margin must be >= 0 (or null: "
+                        f"never fall back), got {margin}")
   check_demonstrations(e.demonstrations, "experiment.demonstrations", e.n_teachings)
   check_mae_source(e)
   v = e.video
@@ -294,6 +298,8 @@ def load_setup(cfg: ComparisonRunConfig) -> Setup:
                                  joint_names=body.spec.joint_names)
     except ConfigError as err:
       raise ConfigError(f"experiment.compensation.checkpoint: {err}") from None
+    net = net.replace(spec=dataclasses.replace(net.spec,
+                                               fallback_margin=source.fallback_margin))
   note = (f"{cfg.body.mjcf}: {body.n_muscles} muscles, {len(body.spec.joint_names)} "
           f"joints; {n_kf} keyframes, {spec.physics_steps} physics steps per rollout"
           + (f"; MAE from {exp.mae.checkpoint}" if loaded is not None else "")
@@ -331,6 +337,44 @@ def _banner(cfg: ComparisonRunConfig, where: str) -> str:
   return (f"mjx-musc {exp.name}: {exp.n_teachings} teachings × {len(exp.limiter)} limiter "
           f"setting(s) × {len(comparison_methods(exp))} methods, {exp.motion.duration:g} s motion, "
           f"body model {exp.body_model}, on {where}")
+
+
+class LimiterCheck:
+  """The limiter against the body (:func:`mjx_musc.protocol.limiter_check.limiter_engagement`):
+  with the limiter on, an original motion whose CTRL tensions exceed ``f_max`` (checked
+  before any rollout) or whose unpushed rollout builds up a limiter state (checked after)
+  stops the run with a :class:`ConfigError` naming ``controller.limiter.f_max`` and a value
+  that would not engage (``run.physics_check=fail``), or is warned about, recorded in
+  ``metrics.json`` (``limiter_check``) and marks every limiter-on row (``warn``)."""
+
+  def __init__(self, limiter: Sequence[bool], f_max: np.ndarray, muscle_names: Sequence[str],
+               *, fail: bool, say: Callable[[str], None], save: Callable[[], Any]) -> None:
+    self.on = [i for i, x in enumerate(limiter) if x]
+    self.f_max, self.names, self.fail, self.say, self.save = f_max, muscle_names, fail, say, save
+    self.report: dict[str, Any] = {}
+    self.engaged, self.message = False, ""
+
+  def _judge(self, report: dict[str, Any]) -> None:
+    self.report = report
+    if not report["engaged"] or self.engaged:
+      return
+    self.engaged = True
+    self.message = limiter_check.limiter_engagement_message(report, going_on=not self.fail)
+    if self.fail:
+      self.save()
+      raise ConfigError(self.message)
+    self.say(f"      WARNING: {self.message}")
+
+  def before_rollouts(self, original: teaching.Original) -> None:
+    if self.on:
+      self._judge(limiter_check.limiter_engagement(original.f_ref, self.f_max,
+                                              muscle_names=self.names))
+
+  def after_rollouts(self, result: teaching.TeachingResult) -> None:
+    if self.on:
+      dle = np.asarray(result.original_sensed["delta_l_e"])[self.on]
+      self._judge(limiter_check.limiter_engagement(result.original.f_ref, self.f_max, dle,
+                                              muscle_names=self.names))
 
 
 def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
@@ -380,11 +424,17 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
                         f"and their reproductions ({n_roll} rollouts of "
                         f"{exp.motion.duration:g} s)") as st:
       pushes, k_noise = teaching_pushes(exp)
+      check = LimiterCheck(limiter, np.asarray(params.limiter.f_max), body.spec.muscle_names,
+                           fail=cfg.run.physics_check == "fail", say=progress.say,
+                           save=lambda: run.write_json("metrics.json", metrics))
       result = teaching.teach_and_reproduce(
           body, params, nominal, model, setup.theta_ref, pushes, methods,
           limiter_enabled=limiter, key=k_noise, spec=spec, chunk=exp.batch_size,
           muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say,
-          backend=backend, learned=setup.learned)
+          backend=backend, learned=setup.learned, check_original=check.before_rollouts)
+      check.after_rollouts(result)
+      if check.report:
+        metrics["limiter_check"] = check.report
       steps = n_roll * spec.physics_steps
       run_s = result.seconds["teaching"] + result.seconds["reproduction"]
       metrics["teaching"] = {"seconds": result.seconds, "rollouts": n_roll,
@@ -394,7 +444,10 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
       sanity.record_sanity(physics_reports(
           body, original_tension=result.original_tension, original_theta=result.original_theta,
-          theta_ref=result.original.theta_ref, teaching_tension=result.teaching["tension"]),
+          theta_ref=result.original.theta_ref, teaching_tension=result.teaching["tension"],
+          original_path_length=result.original_path_length,
+          teaching_theta=result.teaching["theta"],
+          teaching_path_length=result.teaching["tendon_length"], f_ref=result.original.f_ref),
                            metrics=metrics, say=progress.say,
                            mjcf=cfg.body.mjcf, fail=cfg.run.physics_check == "fail",
                            save=lambda m: run.write_json("metrics.json", m))
@@ -402,6 +455,11 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
     with progress.stage("table", "E table, per-teaching E, arrays") as st:
       bad, excluded = nonfinite_teachings(result, names)
       valid = ~bad
+      if setup.learned is not None:  # over the teachings the table counts
+        metrics["compensation"]["fallback"] = fallback = learned.fallback_report(
+            setup.learned, result.learned_fallback, [LIMITER_LABELS[on] for on in limiter],
+            valid)
+        progress.say(f"      {fallback['message']}")
       for rec in excluded:
         rec["limiter"] = LIMITER_LABELS[limiter[rec.pop("limiter_index")]]
       if excluded:
@@ -414,8 +472,14 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
                                       f"{LIMITER_LABELS[limiter[li]]}")
       rows = e_table(result.error.E, names, limiter, valid,
                      identical=identical_commands(methods, result.terms, valid))
+      if check.engaged:  # run.physics_check=warn: every limiter-on row says so
+        for r in rows:
+          r["limiter_engaged_in_original"] = r["limiter"] == LIMITER_LABELS[True]
       run.write_csv("E_table.csv", rows)
-      run.write_text("E_table.md", format_table(rows, markdown=True))
+      run.write_text("E_table.md", format_table(rows, markdown=True) + (
+          f"\nLimiter-on rows: **{check.message}**\n" if check.engaged else "") + (
+          f"\n{metrics['compensation']['fallback']['message']}\n"
+          if setup.learned is not None else ""))
       paired = paired_table(result.error.E, names, limiter, valid)
       if paired:
         run.write_csv("E_paired.csv", paired)
@@ -481,6 +545,8 @@ def run_comparison(cfg: ComparisonRunConfig | Mapping[str, Any], *,
     for on in limiter:
       label = LIMITER_LABELS[on]
       print(f"limiter {label}: {metrics['ranking'][label]}")
+    if setup.learned is not None:
+      print(metrics["compensation"]["fallback"]["message"])
     print(f"done in {metrics['total_s']:.1f} s: {run.path}")
   return run.path
 

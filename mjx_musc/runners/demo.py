@@ -41,7 +41,7 @@ from mjx_musc.report import plotting, sanity
 from mjx_musc.runners.lifecycle import RunConfigBase, check_common, start_run
 from mjx_musc.runs import load_npz
 from mjx_musc.schema import check_nonneg, check_positive
-from mjx_musc.sim import rollouts, simulate
+from mjx_musc.sim import reference, rollouts, simulate
 from mjx_musc.sim.body import Body, load_body
 from mjx_musc.sim.params import SimParams, broadcast_params, sim_params
 from mjx_musc.sim.simulate import Recording, RolloutSpec, Scenario
@@ -339,7 +339,14 @@ def run_demo(cfg: DemoConfig | Mapping[str, Any], *, overrides: Sequence[str] | 
               theta=rec.theta, theta_target=theta_ref[:, None, :],
               # A push's deflection is what the demo shows, not a posture error.
               posture_samples=np.linalg.norm(np.asarray(rec.external_force), axis=-1) < 0.5,
-              muscle_names=body.spec.muscle_names)],
+              muscle_names=body.spec.muscle_names, joint_names=body.spec.joint_names,
+              path_length=rec.tendon_length,
+              path_length_c=reference.path_lengths(body, rec.theta),
+              # What the holding commands asked for (B, n): recomputed only if a motor-limit
+              # message needs it (build_scenarios keeps the commands alone).
+              needed_tension=lambda: np.asarray(scenarios.batch_posture_commands(
+                  body, params, theta_ref, exp.f_min, backend=backend)[2]),
+              keys=sanity.DEMO_KEYS)],
           metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
           save=lambda m: run.write_json("metrics.json", m),
           fail=cfg.run.physics_check == "fail")

@@ -208,11 +208,12 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
     with progress.stage("learn", f"{exp.training.epochs} epochs of "
                         f"{sets['train'].size // min(exp.training.batch_size, sets['train'].size)}"
                         " gradient steps through the reproduction") as st:
-      scale = learned.feature_spread(learned.features(sets["train"].terms,
-                                                      sets["train"].terms_orig,
-                                                      sets["train"].theta_ref))
+      x_train = learned.features(sets["train"].terms, sets["train"].terms_orig,
+                                 sets["train"].theta_ref)
       lc = learned.init_learned(exp.network, muscle_names=setup.body.spec.muscle_names,
-                                joint_names=setup.body.spec.joint_names, feature_scale=scale)
+                                joint_names=setup.body.spec.joint_names,
+                                feature_scale=learned.feature_spread(x_train),
+                                feature_range=learned.feature_range(x_train))
       res = learned_training.train_learned(
           setup.body, lc, sets["train"], sets.get("validation"), exp.training,
           spec=setup.spec, mask=setup.mask, chunk=exp.batch_size, time_chunk=exp.time_chunk,

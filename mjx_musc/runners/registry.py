@@ -40,6 +40,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from mjx_musc import runtime
 from mjx_musc.errors import ConfigError
 from mjx_musc.runners import comparison, demo, learn_compensation, mae, sweep, tasks
 from mjx_musc.runners.lifecycle import RunConfig
@@ -150,7 +151,10 @@ def run_experiment(cfg: Any, *, overrides: Sequence[str] | None = None,
   Returns:
     The run directory.
   """
-  return experiment(experiment_kind(cfg)).run(cfg, overrides=overrides, verbose=verbose)
+  try:
+    return experiment(experiment_kind(cfg)).run(cfg, overrides=overrides, verbose=verbose)
+  finally:
+    runtime.release_host_memory()  # runs one after another stay flat (its docstring)
 
 
 # ------------------------------------------------------------------ Hydra composition

@@ -50,13 +50,13 @@ from matplotlib.figure import Figure
 
 from mjx_musc import runs
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
-from mjx_musc.protocol import compensation, teaching
+from mjx_musc.protocol import compensation, learned, teaching
 from mjx_musc.report import plotting, sanity
 from mjx_musc.report.figures import (axis_slice, e_against_axis_figure, e_errorbar,
                                      finish_e_figure, label_panel)
 from mjx_musc.report.ranking import identical_commands
 from mjx_musc.report.sanity import physics_reports
-from mjx_musc.report.tables import LIMITER_LABELS, deviation_deg, sweep_table
+from mjx_musc.report.tables import LIMITER_LABELS, deviation_deg, error_sources, sweep_table
 from mjx_musc.runners.body_models import body_model_for, body_model_label, trains_mae
 from mjx_musc.runners.comparison import (ComparisonExperimentConfig, ComparisonRunConfig,
                                          comparison_methods,
@@ -125,18 +125,24 @@ class SweepRunConfig(ComparisonRunConfig):
   experiment: SweepExperimentConfig = dataclasses.field(default_factory=SweepExperimentConfig)
 
 
-def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes") -> dict[str, list[float]]:
+def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes", *,
+               distinct: bool = True) -> dict[str, list[float]]:
   """The sweep axes as ``{dotted key: values}`` from their nested mapping.
+
+  Args:
+    distinct: each axis's values must be distinct (a grid); zipped axes
+      (``grid=false``) may repeat a value, their points must differ
+      (:func:`validate_sweep`).
 
   Raises:
     ConfigError: naming an axis that is not a traced parameter (:data:`SWEEP_AXES`) or
-      whose values are not a non-empty list of distinct numbers.
+      whose values are not a non-empty list of (distinct) numbers.
   """
   flat: dict[str, list[float]] = {}
   for key, value in axes.items():
     where = f"{prefix}.{key}"
     if isinstance(value, Mapping):
-      flat.update(sweep_axes(value, where))
+      flat.update(sweep_axes(value, where, distinct=distinct))
       continue
     path = where.removeprefix("experiment.axes.")
     if path not in SWEEP_AXES:
@@ -148,7 +154,7 @@ def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes") -> dict
     if (not isinstance(value, (list, tuple)) or not value
         or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
       raise ConfigError(f"{where}: expected a non-empty list of numbers, got {value!r}")
-    if len(set(value)) != len(value):
+    if distinct and len(set(value)) != len(value):
       raise ConfigError(f"{where}: values must be distinct, got {list(value)}")
     flat[path] = [float(v) for v in value]
   return flat
@@ -162,12 +168,18 @@ def validate_sweep(cfg: SweepRunConfig) -> SweepRunConfig:
   """
   validate_comparison(cfg)
   e = cfg.experiment
-  axes = sweep_axes(e.axes)
+  axes = sweep_axes(e.axes, distinct=e.grid)
   if not axes:
     raise ConfigError("experiment.axes: list at least one parameter axis")
   if not e.grid and len({len(v) for v in axes.values()}) > 1:
     raise ConfigError(f"experiment.axes: with experiment.grid=false every axis needs the same "
                       f"number of values, got {({k: len(v) for k, v in axes.items()})}")
+  if not e.grid:
+    zipped = list(zip(*axes.values()))
+    twice = sorted({p for p in zipped if zipped.count(p) > 1})
+    if twice:
+      raise ConfigError(f"experiment.axes: zipped points must be distinct; "
+                        f"{dict(zip(axes, twice[0]))} is listed twice")
   for n in e.teachings:
     if int(n) != n or not 0 < n <= e.n_teachings:
       raise ConfigError(f"experiment.teachings: each must be in [1, n_teachings = "
@@ -184,7 +196,7 @@ def sweep_stages(cfg: SweepRunConfig) -> list[str]:
 
 def _banner(cfg: SweepRunConfig, where: str) -> str:
   exp = cfg.experiment
-  axes = sweep_axes(exp.axes)
+  axes = sweep_axes(exp.axes, distinct=exp.grid)
   n_points = len(sweep_points(axes, grid=exp.grid))
   shape = " × ".join(f"{k} [{len(v)}]" for k, v in axes.items())
   return (f"mjx-musc {exp.name}: {n_points} points ({shape}"
@@ -319,7 +331,7 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any], *,
   methods = compensation.get_methods(comparison_methods(exp))
   names = [m.name for m in methods]
   limiter = [bool(x) for x in exp.limiter]
-  axes = sweep_axes(exp.axes)
+  axes = sweep_axes(exp.axes, distinct=exp.grid)
   points = sweep_points(axes, grid=exp.grid)
   counts = teaching_counts(exp.n_teachings, exp.teachings)
   with progress.stage("load", "loading body, parameters, points and the motion") as st:
@@ -355,11 +367,22 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any], *,
                              "rollout_programs_compiled":
                                  simulate.rollout_programs_compiled() - compiled0}
       st.note = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
+      if setup.learned is not None:  # where LEARNED fell back to ALL-O, per point
+        labels = [LIMITER_LABELS[bool(on)] for on in limiter]
+        reports = [learned.fallback_report(setup.learned, result.learned_fallback[p], labels)
+                   for p in range(len(points))]
+        metrics["learned_fallback"] = reports
+        progress.say(f"      {reports[0]['message']} (point 0; every point: metrics.json "
+                     f"learned_fallback)" if len(points) > 1 else f"      {reports[0]['message']}")
       sanity.record_point_sanity(
           [physics_reports(setup.body, original_tension=result.original_tension[p],
                            original_theta=result.original_theta[p],
                            theta_ref=result.original.theta_ref,
-                           teaching_tension=result.teaching["tension"][p])
+                           teaching_tension=result.teaching["tension"][p],
+                           original_path_length=result.original_path_length[p],
+                           teaching_theta=result.teaching["theta"][p],
+                           teaching_path_length=result.teaching["tendon_length"][p],
+                           f_ref=result.original.f_ref)
            for p in range(len(points))],
           metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
           save=lambda m: run.write_json("metrics.json", m),
@@ -386,12 +409,17 @@ def run_sweep(cfg: SweepRunConfig | Mapping[str, Any], *,
           {"point": p, **pt, "valid_teachings": int(n_valid[p]),
            "excluded_teachings": int(valid[p].size - n_valid[p])}
           for p, pt in enumerate(points)])
+      # What the errors are made of (mjx-musc-regime's error-source columns).
+      sources = error_sources(
+          result.teaching["theta"], result.terms.theta_est, result.original_theta,
+          result.original.theta_ref,
+          result.theta_rep[:, :, :, names.index("THETA")] if "THETA" in names else None)
       run.save_npz("E.npz", {
           "E": result.error.E, "E_per_joint": result.error.per_joint, "valid": valid,
           "axis_names": np.asarray(list(axes)),
           "point_values": np.asarray([[pt[k] for k in axes] for pt in points]),
           "methods": np.asarray(names), "limiter": np.asarray(limiter),
-          "deviation_deg": deviation})
+          "deviation_deg": deviation, **sources})
       metrics["excluded"] = excluded
       st.note = "sweep.csv, sweep_points.csv, E.npz"
 

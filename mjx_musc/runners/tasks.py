@@ -137,7 +137,7 @@ def validate_task(cfg: TaskRunConfig) -> TaskRunConfig:
     except ConfigError as err:
       raise ConfigError(f"experiment.{key}: {err}") from None
     check_paper_references(getattr(e, key), f"experiment.{key}", "the task protocol",
-                           also=("taught",))
+                           also=("taught", "orig"))
   if e.masked_methods and not e.masked_muscles:
     raise ConfigError("experiment.masked_muscles: list the muscles the masked_methods leave "
                       "out (or empty masked_methods)")
@@ -242,7 +242,11 @@ def run_task(cfg: TaskRunConfig | Mapping[str, Any], *,
       sanity.record_sanity(
           physics_reports(setup.body, original_tension=res.tension[:, 0],
                           original_theta=res.theta[:, 0], theta_ref=res.original.theta_ref,
-                          teaching_tension=res.tension[:, 1]),
+                          teaching_tension=res.tension[:, 1],
+                          original_path_length=res.path_length[:, 0],
+                          teaching_theta=res.theta[:, 1],
+                          teaching_path_length=res.path_length[:, 1],
+                          f_ref=res.original.f_ref, keys=sanity.TASK_KEYS),
           metrics=metrics, say=progress.say, mjcf=cfg.body.mjcf,
           save=lambda m: run.write_json("metrics.json", m),
           fail=cfg.run.physics_check == "fail")

@@ -18,6 +18,7 @@ from flax import struct
 from mjx_musc.sim.body import Body
 from mjx_musc.sim.control import MM, LimiterParams, StiffnessControlParams
 from mjx_musc.errors import ConfigError
+from mjx_musc.schema import suggest
 from mjx_musc.sim.muscle import MuscleUnitParams
 from mjx_musc.sim.realism import RealismParams
 
@@ -73,9 +74,12 @@ class RealismConfig:
     tendon_friction: Coulomb force along every muscle path, N.
     tendon_friction_velocity: tanh smoothing velocity, m/s.
     sensor_noise_std: load-cell noise, N.
-    sensor_bias: load-cell offset, N.
+    sensor_bias: load-cell offset, N (≥ 0: the reading is ``f + bias``).
     elastic_degradation: fractional loss of elastic-element stiffness (0: the element
       the body model was trained on; set > 0 to test online adaptation).
+    tendon_friction_overrides: ``{muscle: N}`` path friction of the muscles named, in
+      place of ``tendon_friction`` (e.g. friction on the elbow muscles only, the paper's
+      explanation of the drawing failure, §IV-D).
   """
 
   enabled: bool = True
@@ -86,6 +90,7 @@ class RealismConfig:
   sensor_noise_std: float = 1.0
   sensor_bias: float = 0.0
   elastic_degradation: float = 0.0
+  tendon_friction_overrides: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 @struct.dataclass
@@ -143,7 +148,15 @@ def sim_params(
     _check(f"realism.{f}", getattr(r, f), nonneg=True)
   for f in ("joint_friction_velocity", "tendon_friction_velocity"):
     _check(f"realism.{f}", getattr(r, f), positive=True)
-  _check("realism.sensor_bias", r.sensor_bias)
+  _check("realism.sensor_bias", r.sensor_bias, nonneg=True)
+  names = list(body.spec.muscle_names)
+  tendon_friction = np.full(n, float(r.tendon_friction))
+  for muscle, mu in (r.tendon_friction_overrides or {}).items():
+    key = f"realism.tendon_friction_overrides.{muscle}"
+    if muscle not in names:
+      raise ConfigError(f"{key}: no muscle {muscle!r}{suggest(muscle, names)}; the body's "
+                        f"muscles are {names}")
+    tendon_friction[names.index(muscle)] = _check(key, mu, nonneg=True)
   deg = _check("realism.elastic_degradation", r.elastic_degradation, nonneg=True)
   if deg >= 1.0:
     raise ConfigError(f"realism.elastic_degradation must be < 1, got {deg}")
@@ -171,7 +184,7 @@ def sim_params(
       realism=RealismParams(
           joint_friction=f32(on * r.joint_friction, nv),
           joint_friction_velocity=f32(r.joint_friction_velocity, nv),
-          tendon_friction=f32(on * r.tendon_friction),
+          tendon_friction=jnp.asarray(on * tendon_friction, jnp.float32),
           tendon_friction_velocity=f32(r.tendon_friction_velocity),
           sensor_noise_std=f32(on * r.sensor_noise_std),
           sensor_bias=f32(on * r.sensor_bias)),

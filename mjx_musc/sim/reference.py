@@ -54,7 +54,7 @@ from mjx_musc.sim import compiled_law
 from mjx_musc.sim.body import Body, BodySpec, mocap_poses
 from mjx_musc.errors import ConfigError
 from mjx_musc.sim.params import SimParams
-from mjx_musc.sim.simulate import Recording, RolloutSpec, Scenario
+from mjx_musc.sim.simulate import Recording, RolloutSpec, Scenario, require_euler
 
 NOISE_MODES = ("jax", "numpy")
 LAW_MODES = ("auto", "compiled", "numpy")
@@ -423,12 +423,7 @@ def check_c_support(body: Body, spec: RolloutSpec) -> None:
   if abs(spec.dt - float(body.mj_model.opt.timestep)) > 1e-12:
     raise ConfigError(f"spec.dt ({spec.dt}) differs from the MJCF timestep "
                       f"({body.mj_model.opt.timestep})")
-  integrator = int(body.mj_model.opt.integrator)
-  if integrator != int(mujoco.mjtIntegrator.mjINT_EULER):
-    name = mujoco.mjtIntegrator(integrator).name.removeprefix("mjINT_")
-    raise ConfigError(f"backend=c: the MJCF {body.config.mjcf!r} uses the {name} integrator; "
-                      "the C rollouts step Euler only, as the MJX rollout does (set "
-                      '<option integrator="Euler"/> in the MJCF, or backend=mjx)')
+  require_euler(body, "backend=c: the MJCF")
 
 
 def c_model(body: Body) -> mujoco.MjModel:
@@ -590,6 +585,34 @@ def exact_posture_commands(body: Body, params: SimParams, thetas: np.ndarray,
   l0 = L - elongation_at_tension(f_ref, p.muscle)
   l_cmd = l0 - (f_ref - p.stiffness.f_bias) / p.stiffness.stiffness
   return l_cmd, l0, f_ref
+
+
+def path_lengths(body: Body, theta: np.ndarray) -> np.ndarray:
+  """C MuJoCo's muscle path lengths ``L(θ)`` at joint angles ``θ``, float64.
+
+  The oracle of the tendon-path check (:func:`mjx_musc.report.sanity.tendon_path_check`):
+  ``mj_kinematics`` and ``mj_tendon`` per posture, the body's other coordinates at
+  ``qpos0`` (as :func:`mjx_musc.model.scenarios.full_qpos`).
+
+  Args:
+    theta: ``(..., n_joints)`` rad; rows with a non-finite angle give NaN.
+
+  Returns:
+    ``(..., n)`` m, the muscles in ``body.spec.tendon_ids`` order.
+  """
+  m = body.mj_model
+  d = mujoco.MjData(m)
+  ids, qadr = np.asarray(body.spec.tendon_ids), np.asarray(body.spec.qpos_adr)
+  th = np.asarray(theta, np.float64)
+  flat = th.reshape(-1, th.shape[-1])
+  out = np.full((flat.shape[0], len(ids)), np.nan)
+  for i in np.nonzero(np.isfinite(flat).all(-1))[0]:
+    d.qpos[:] = m.qpos0
+    d.qpos[qadr] = flat[i]
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_tendon(m, d)
+    out[i] = d.ten_length[ids]
+  return out.reshape(th.shape[:-1] + (len(ids),))
 
 
 class BatchReference:

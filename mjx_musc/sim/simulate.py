@@ -20,6 +20,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
@@ -86,14 +87,30 @@ def _nearest_periods(period: float, base: float, divides: float | None = None) -
   return " or ".join(f"{j * base:.6g}" for j in found) if found else "none"
 
 
+def require_euler(body: Body, prefix: str) -> None:
+  """Raise :class:`ConfigError` (``<prefix> '<mjcf>' uses the <name> integrator; ...``) if
+  the MJCF asks for another integrator than explicit Euler, the only one both rollouts
+  step alike (:func:`physics_step` is Euler whatever the MJCF says)."""
+  integrator = int(body.mj_model.opt.integrator)
+  if integrator != int(mujoco.mjtIntegrator.mjINT_EULER):
+    name = mujoco.mjtIntegrator(integrator).name.removeprefix("mjINT_")
+    raise ConfigError(f"{prefix} {body.config.mjcf!r} uses the {name} integrator; the "
+                      "rollouts (backend=mjx and backend=c) step explicit Euler only — set "
+                      '<option integrator="Euler"/> in the MJCF')
+
+
 def rollout_spec(body: Body, n_keyframes: int, controller: ControllerConfig | None = None
                  ) -> RolloutSpec:
   """The :class:`RolloutSpec` for ``body`` with the controller's periods.
 
   Raises:
-    ConfigError: if the periods are not integer multiples of the physics step.
+    ConfigError: if the periods are not integer multiples of the physics step, or the
+      MJCF asks for an integrator other than Euler (:func:`physics_step` integrates with
+      explicit Euler whatever the MJCF says, and the C rollouts step the MJCF's own, so
+      both backends refuse rather than one silently giving another trajectory).
   """
   c = controller or ControllerConfig()
+  require_euler(body, "body.mjcf:")
   dt = float(body.mj_model.opt.timestep)
   if n_keyframes <= 0:
     raise ConfigError(f"n_keyframes must be > 0, got {n_keyframes}")

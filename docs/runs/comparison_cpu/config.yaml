@@ -38,8 +38,9 @@ realism:
   sensor_noise_std: 1.0
   sensor_bias: 0.0
   elastic_degradation: 0.0
+  tendon_friction_overrides: {}
 run:
-  dir: /tmp/cmp_new
+  dir: /tmp/runs/comparison_cpu_new
   root: runs
   jax_cache_dir: ~/.cache/mjx_musc/jax
   resume: false
@@ -202,3 +203,20 @@ experiment:
     force_jitter: 0.15
     direction_jitter_deg: 10.0
     timing_jitter: 0.1
+  compensation:
+    checkpoint: null
+    fallback_margin: 0.1
+  video:
+    enabled: true
+    methods: null
+    width: 240
+    height: 180
+    camera: null
+    azimuth: 120.0
+    elevation: -15.0
+    distance: null
+    fps: 24
+    png_frames: false
+    teaching: null
+    limiter: null
+    force_scale_m_per_n: 0.01

@@ -1,1 +1,1 @@
-- run.dir=/tmp/cmp_new
+- run.dir=/tmp/runs/comparison_cpu_new

@@ -1,0 +1,5 @@
+- experiment.n_teachings=4096
+- experiment.batch_size=16384
+- experiment.video.enabled=false
+- backend=mjx
+- run.dir=/tmp/w/main
