@@ -277,6 +277,42 @@ def test_learn_compensation_config_and_comparison_keys(tmp_path):
     load_config(["experiment=wiping", "experiment.methods=[ALL,LEARNED]"])
 
 
+def test_the_training_mixture_is_every_combination_of_its_conditions():
+  """Issue 34 item 1: the default training mixes force scale {0, 0.5, 1, 2} × K {50, 10}
+  N/mm × tendon friction {2, 20} N (limiter off and on), every condition with pushes of
+  its own; an axis that is not a traced parameter is named."""
+  e = load_config(["experiment=learn_compensation"]).experiment
+  points = learn_compensation.training_conditions(e)
+  assert len(points) == 16 and e.limiter == [False, True]
+  assert {p["experiment.teaching.force_scale"] for p in points} == {0.0, 0.5, 1.0, 2.0}
+  assert {p["controller.stiffness"] for p in points} == {5e4, 1e4}
+  assert {p["realism.tendon_friction"] for p in points} == {2.0, 20.0}
+  assert len({tuple(sorted(p.items())) for p in points}) == 16
+  own = load_config(["experiment=learn_compensation", "experiment.conditions=null"]).experiment
+  assert learn_compensation.training_conditions(own) == [{}]
+  with pytest.raises(ConfigError, match=r"experiment\.conditions\.controller\.stifness: not a "
+                     "sweepable parameter"):
+    load_config(["experiment=learn_compensation", "experiment.conditions=null",
+                 "+experiment.conditions={controller:{stifness:[1e4]}}"])
+
+
+def test_teaching_sets_of_conditions_concatenate_row_by_row():
+  def one(v, n):
+    return learned_training.TeachingSet(
+        params={"k": np.full((n,), v)}, scenarios={"c": np.full((n, 3, 2), v)},
+        theta_data=np.full((n, 3, 2), v), terms={"t": np.full((n, 3), v)},
+        terms_orig={"t": np.full((n, 3), -v)}, E_methods=np.full((n, 2), v),
+        theta_ref=np.zeros((3, 2)))
+  both = learned_training.concatenate([one(1.0, 2), one(2.0, 3)])
+  assert both.size == 5
+  np.testing.assert_array_equal(both.params["k"], [1, 1, 2, 2, 2])
+  np.testing.assert_array_equal(both.terms_orig["t"][:, 0], [-1, -1, -2, -2, -2])
+  np.testing.assert_array_equal(both.select(np.array([4])).E_methods, [[2, 2]])
+  other = one(3.0, 1).replace(theta_ref=np.ones((3, 2)))
+  with pytest.raises(ValueError, match="different original motions"):
+    learned_training.concatenate([one(1.0, 1), other])
+
+
 def test_learning_curve_figure_draws_every_epoch():
   history = [{"epoch": 0, "train_loss_deg": float("nan"), "val_E_deg": 1.0},
              {"epoch": 1, "train_loss_deg": 1.2, "val_E_deg": 0.9},
@@ -301,6 +337,7 @@ LEARN = (["experiment=learn_compensation"]
          + [a for a in SMALL if "n_teachings" not in a and "video" not in a]
          + ["experiment.body_model=exact", "experiment.n_teachings=2",
             "experiment.n_validation=1", "experiment.limiter=[false]",
+            "experiment.conditions=null",
             "experiment.training.epochs=6", "experiment.training.batch_size=2",
             "experiment.training.learning_rate=3e-3"])
 

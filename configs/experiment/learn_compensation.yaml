@@ -7,7 +7,8 @@
 #     experiment.compensation.checkpoint=<this run>/compensation   # LEARNED rows in a comparison
 # Cost: every gradient step is a forward and a backward reproduction of batch_size
 # teachings (≈ 1.7 s per teaching of the 14 s motion on a 2-core CPU, once compiled;
-# the reverse-mode program compiles for ≈ 3 min).
+# the reverse-mode program compiles for ≈ 3 min): 8 epochs of the 128-row mixture
+# ≈ 35 min there.
 defaults:
   - mae_training@mae: default
   - _self_
@@ -15,9 +16,21 @@ defaults:
 kind: learn_compensation
 name: learn_compensation
 seed: 1                # training teachings (and an MAE trained in the run)
-n_teachings: 16        # training teachings per limiter setting
+n_teachings: 4         # training teachings per limiter setting and condition
 validation_seed: 2
-n_validation: 4        # validation teachings per limiter setting (0: choose on training)
+n_validation: 1        # validation teachings per limiter setting and condition (0: choose on training)
+# The training mixture (issue 34): every combination is a condition with its own pushes
+# (seed + 1000·c), 4 × 2 × 2 = 16 conditions × 2 limiter settings × 4 teachings = 128
+# training rows. Held out on purpose (experiments/beyond.py): force × 3, K = 25 N/mm,
+# tendon friction 10 and 40 N. null: the run's own settings only.
+conditions:
+  experiment:
+    teaching:
+      force_scale: [0.0, 0.5, 1.0, 2.0]
+  controller:
+    stiffness: [5.0e4, 1.0e4]          # K = 50 and 10 N/mm
+  realism:
+    tendon_friction: [2.0, 20.0]       # N: the realism regime's default and its 20 N point
 limiter: [false, true]
 body_model: mae        # mae: trained or loaded (use the comparison runs' MAE); exact
 excluded_muscles: []
@@ -53,9 +66,9 @@ network:               # mjx_musc.protocol.learned.LearnedNetworkConfig
   bound_floor_mm: 2.0
   seed: 0
 training:              # mjx_musc.protocol.learned_training.LearnedTrainingConfig
-  epochs: 8
+  epochs: 6
   batch_size: 8        # teachings per gradient step
-  learning_rate: 1.0e-03
+  learning_rate: 3.0e-03
   final_learning_rate_fraction: 0.1
   weight_decay: 1.0e-04
   grad_clip: 1.0

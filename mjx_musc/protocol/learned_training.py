@@ -125,6 +125,24 @@ class TeachingSet:
                         E_methods=take(self.E_methods))
 
 
+def concatenate(sets: Sequence[TeachingSet]) -> TeachingSet:
+  """One set of every row of ``sets`` (a training mixture's conditions, in order); they
+  share the original motion's targets ``theta_ref``."""
+  if len(sets) == 1:
+    return sets[0]
+  for s in sets[1:]:
+    if not np.array_equal(s.theta_ref, sets[0].theta_ref):
+      raise ValueError("teaching sets of different original motions cannot be concatenated")
+  cat = lambda *xs: np.concatenate([np.asarray(x) for x in xs])
+  return sets[0].replace(
+      params=jax.tree.map(cat, *[s.params for s in sets]),
+      scenarios=jax.tree.map(cat, *[s.scenarios for s in sets]),
+      theta_data=cat(*[s.theta_data for s in sets]),
+      terms=jax.tree.map(cat, *[s.terms for s in sets]),
+      terms_orig=jax.tree.map(cat, *[s.terms_orig for s in sets]),
+      E_methods=cat(*[s.E_methods for s in sets]))
+
+
 def teaching_set(result: teaching.TeachingResult, params: SimParams, pushes: Any, key: Array,
                  *, model: BodyModel, nominal: SimParams) -> TeachingSet:
   """The :class:`TeachingSet` of every teaching of a :func:`~mjx_musc.protocol.teaching.teach_and_reproduce`

@@ -6,9 +6,13 @@ Stages, each printed with its wall time:
 2. the robot's body model (``experiment.mae``: trained in the run, or loaded — use the
    MAE of the comparison runs the network is for, ``experiment.mae.checkpoint``);
 3. teach: the training teachings (``experiment.seed``, ``n_teachings`` per limiter
-   setting) and the validation teachings (``validation_seed``, ``n_validation``), each with
-   its original and the base methods' reproductions (their ``E`` are the curves'
-   references);
+   setting and condition) and the validation teachings (``validation_seed``,
+   ``n_validation``), each with its original and the base methods' reproductions (their
+   ``E`` are the curves' references). ``experiment.conditions`` makes the training a
+   mixture: every combination of its values (the sweep's traced axes, e.g. force scale ×
+   K × tendon friction) is a condition with teachings of its own (push seed ``seed +``
+   :data:`CONDITION_SEED_STRIDE` ``· c`` for condition ``c``), all in one data set whose
+   feature statistics (``feature_scale``, ``feature_range``) are the mixture's;
 4. learn (:func:`mjx_musc.protocol.learned_training.train_learned`): end to end through the
    differentiable reproduction, one line per epoch;
 5. save: ``compensation/`` (orbax checkpoint: what ``experiment.compensation.checkpoint``
@@ -27,6 +31,7 @@ import pathlib
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal
 
+import jax
 import numpy as np
 
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
@@ -37,7 +42,7 @@ from mjx_musc.protocol.learned_training import LearnedTrainingConfig, check_trai
 from mjx_musc.protocol.teaching import MotionConfig, TeachingConfig, check_teaching
 from mjx_musc.report import plotting
 from mjx_musc.report.figures import learning_curve_figure
-from mjx_musc.runners import comparison
+from mjx_musc.runners import comparison, sweep
 from mjx_musc.runners.body_models import (ComparisonMAEConfig, body_model_for, body_model_label,
                                           check_mae_source, trains_mae)
 from mjx_musc.runners.lifecycle import RunConfigBase, check_common, start_run
@@ -46,6 +51,9 @@ from mjx_musc.schema import check_positive
 
 #: The methods reproduced beside the teachings: the curves' references (and the bases).
 REFERENCE_METHODS = ("ALL", "ALL-O", "NONE")
+#: Condition ``c`` of a training mixture draws its pushes from seed ``seed + c · stride``
+#: (condition 0 is the run's own seed; the comparison's seed 0 is never drawn).
+CONDITION_SEED_STRIDE = 1000
 
 
 @dataclasses.dataclass
@@ -56,10 +64,14 @@ class LearnCompensationExperimentConfig:
     kind: ``learn_compensation``.
     name: experiment name (run directories ``<run.root>/<name>/<timestamp>``).
     seed: PRNG seed of the training teachings (and of an MAE trained in the run).
-    n_teachings: training teachings per limiter setting.
+    n_teachings: training teachings per limiter setting and condition.
     validation_seed: PRNG seed of the validation teachings.
-    n_validation: validation teachings per limiter setting (0: the best epoch is chosen
-      on the training teachings, reproduced by the methods' program).
+    n_validation: validation teachings per limiter setting and condition (0: the best
+      epoch is chosen on the training teachings, reproduced by the methods' program).
+    conditions: the training mixture: a nested mapping of the sweep's traced axes
+      (:data:`mjx_musc.runners.sweep.SWEEP_AXES`) to values, every combination one
+      condition, e.g. ``{experiment: {teaching: {force_scale: [0, 1]}}, controller:
+      {stiffness: [5e4, 1e4]}}``; ``null`` (or empty): the run's own settings only.
     limiter: tension-limiter settings of the teachings.
     body_model: ``mae`` or ``exact``.
     excluded_muscles: muscles left out of the compensation.
@@ -79,6 +91,7 @@ class LearnCompensationExperimentConfig:
   n_teachings: int = 16
   validation_seed: int = 2
   n_validation: int = 4
+  conditions: dict[str, Any] | None = None
   limiter: list[bool] = dataclasses.field(default_factory=lambda: [False, True])
   body_model: str = "mae"
   excluded_muscles: list[str] = dataclasses.field(default_factory=list)
@@ -129,7 +142,14 @@ def validate_learn_compensation(cfg: LearnCompensationRunConfig) -> LearnCompens
   check_network(e.network, "experiment.network")
   check_training(e.training, "experiment.training")
   check_mae_source(e)
+  sweep.sweep_axes(e.conditions or {}, "experiment.conditions")
   return cfg
+
+
+def training_conditions(exp: LearnCompensationExperimentConfig) -> list[dict[str, float]]:
+  """The mixture's conditions ``{dotted key: value}`` (``[{}]``: the run's own)."""
+  axes = sweep.sweep_axes(exp.conditions or {}, "experiment.conditions")
+  return sweep.sweep_points(axes, grid=True) if axes else [{}]
 
 
 def learn_stages(cfg: LearnCompensationRunConfig) -> list[str]:
@@ -140,8 +160,10 @@ def learn_stages(cfg: LearnCompensationRunConfig) -> list[str]:
 
 def _banner(cfg: LearnCompensationRunConfig, where: str) -> str:
   e = cfg.experiment
-  return (f"mjx-musc {e.name}: LEARNED on {e.n_teachings} × {len(e.limiter)} training and "
-          f"{e.n_validation} × {len(e.limiter)} validation teachings, "
+  n_cond = len(training_conditions(e))
+  per = f" × {n_cond} conditions" if n_cond > 1 else ""
+  return (f"mjx-musc {e.name}: LEARNED on {e.n_teachings} × {len(e.limiter)}{per} training "
+          f"and {e.n_validation} × {len(e.limiter)}{per} validation teachings, "
           f"{e.motion.duration:g} s motion, {e.training.epochs} epochs, on {where}")
 
 
@@ -166,42 +188,43 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
   methods = compensation.get_methods(REFERENCE_METHODS)
   names = [m.name for m in methods]
   limiter = [bool(x) for x in exp.limiter]
+  conditions = training_conditions(exp)
   with progress.stage("load", "loading body, parameters and the original motion") as st:
     setup = comparison.load_setup(cfg)
-    st.note = setup.note
+    hw, nominal = sweep.point_params(setup.body, cfg, conditions)
+    st.note = setup.note + (f"; {len(conditions)} training conditions"
+                            if len(conditions) > 1 else "")
 
   metrics: dict[str, Any] = {"experiment": exp.name, "backend": started.platform,
                              "device": started.device, "rollout_backend": backend}
   with started.run_dir() as run:
     model = body_model_for(run, started, setup, metrics)
     sets: dict[str, learned_training.TeachingSet] = {}
+    per_condition: list[dict[str, Any]] = []
     with progress.stage("teach", f"{exp.n_teachings} training and {exp.n_validation} "
-                        f"validation teachings × {len(limiter)} limiter setting(s)") as st:
+                        f"validation teachings × {len(limiter)} limiter setting(s)"
+                        + (f" × {len(conditions)} conditions" if len(conditions) > 1 else "")
+                        ) as st:
       for which, seed, n in (("train", exp.seed, exp.n_teachings),
                              ("validation", exp.validation_seed, exp.n_validation)):
         if not n:
           continue
-        part = dataclasses.replace(exp, seed=seed, n_teachings=n)
-        pushes, key = comparison.teaching_pushes(part)
-        result = teaching.teach_and_reproduce(
-            setup.body, setup.params, setup.nominal, model, setup.theta_ref, pushes, methods,
-            limiter_enabled=limiter, key=key, spec=setup.spec, chunk=exp.batch_size,
-            muscle_mask=setup.mask, time_chunk=exp.time_chunk, say=progress.say,
-            backend=backend)
-        data = learned_training.teaching_set(result, setup.params, pushes, key,
-                                             model=model, nominal=setup.nominal)
-        bad, where = comparison.nonfinite_teachings(result, names)
-        if bad.all():
-          raise NonFiniteRolloutError(np.arange(bad.size), ["theta"],
-                                      f"every {which} teaching")
-        if bad.any():  # reported, and left out: never learnt from or averaged in
-          progress.say(f"      WARNING: {len(where)} {which} teaching(s) with NaN/inf left "
-                       f"out: {where[:10]}")
-          data = data.select(np.nonzero(~bad.ravel())[0])
-        metrics.setdefault("excluded_teachings", {})[which] = where
-        sets[which] = data
+        parts = []
+        for c, values in enumerate(conditions):
+          row = jax.tree.map(lambda x: x[c], (hw, nominal))
+          part = dataclasses.replace(exp, seed=seed + CONDITION_SEED_STRIDE * c, n_teachings=n)
+          data, where = _teachings(setup, model, row, part, methods, names, limiter,
+                                   backend, progress.say, f"{which} {values or ''}".strip())
+          metrics.setdefault("excluded_teachings", {}).setdefault(which, []).extend(
+              [{**w, "condition": c} for w in where])
+          per_condition.append({"set": which, "condition": c, **values, "seed": part.seed,
+                                "rows": data.size,
+                                **learned_training.method_columns(names, data)})
+          parts.append(data)
+        sets[which] = learned_training.concatenate(parts)
       refs = {w: learned_training.method_columns(names, s) for w, s in sets.items()}
       metrics["teachings"] = {w: {"rows": s.size, **refs[w]} for w, s in sets.items()}
+      metrics["conditions"] = per_condition
       st.note = "; ".join(f"{w}: " + ", ".join(f"{k[2:-4]} {v:.3f}" for k, v in r.items())
                           for w, r in refs.items())
 
@@ -226,12 +249,14 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
       val_refs = refs.get("validation", refs["train"])
       curve = [{**row, **{f"val_{k}": v for k, v in val_refs.items()}} for row in res.history]
       run.write_csv("training_curve.csv", curve)
+      run.write_csv("training_conditions.csv", per_condition)
       plotting.save_figure(learning_curve_figure(res.history, val_refs, res.best_epoch),
                            run.file("training_curve.png"))
       trained_on = {"body_model": body_model_label(exp), "mjcf": cfg.body.mjcf,
                     "mae_checkpoint": metrics.get("mae", {}).get("checkpoint"),
                     "body_model_fingerprint": learned.body_model_fingerprint(model),
                     "seed": exp.seed, "n_teachings": exp.n_teachings,
+                    "conditions": conditions,
                     "validation_seed": exp.validation_seed, "n_validation": exp.n_validation,
                     "limiter": limiter, "motion_duration": exp.motion.duration,
                     "best_epoch": res.best_epoch,
@@ -243,7 +268,7 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
           "seconds_per_step": res.seconds["steps"] / max(res.steps, 1),
           "teachings_per_step": min(exp.training.batch_size, sets["train"].size),
           "history": res.history, "trained_on": trained_on}
-      st.note = "compensation/, training_curve.csv, training_curve.png"
+      st.note = "compensation/, training_curve.csv, training_conditions.csv, training_curve.png"
     started.write_metrics(run, metrics)
 
   if verbose:
@@ -253,3 +278,28 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
           + f"; checkpoint {run.file('compensation')}")
     print(f"done in {metrics['total_s']:.1f} s: {run.path}")
   return run.path
+
+
+def _teachings(setup: comparison.Setup, model: Any, hw_nominal: tuple[Any, Any],
+               part: LearnCompensationExperimentConfig, methods: Sequence[Any],
+               names: Sequence[str], limiter: Sequence[bool], backend: str,
+               say: Any, label: str) -> tuple[learned_training.TeachingSet, list[dict]]:
+  """One condition's teachings (``part``'s seed and count, its simulated hardware and
+  nominal constants) as a :class:`~mjx_musc.protocol.learned_training.TeachingSet`, the
+  non-finite ones left out (returned, with where)."""
+  params, nominal = hw_nominal
+  pushes, key = comparison.teaching_pushes(part)
+  result = teaching.teach_and_reproduce(
+      setup.body, params, nominal, model, setup.theta_ref, pushes, methods,
+      limiter_enabled=list(limiter), key=key, spec=setup.spec, chunk=part.batch_size,
+      muscle_mask=setup.mask, time_chunk=part.time_chunk, say=say, backend=backend)
+  data = learned_training.teaching_set(result, params, pushes, key, model=model,
+                                       nominal=nominal)
+  bad, where = comparison.nonfinite_teachings(result, names)
+  if bad.all():
+    raise NonFiniteRolloutError(np.arange(bad.size), ["theta"], f"every {label} teaching")
+  if bad.any():  # reported, and left out: never learnt from or averaged in
+    say(f"      WARNING: {len(where)} {label} teaching(s) with NaN/inf left out: "
+        f"{where[:10]}")
+    data = data.select(np.nonzero(~bad.ravel())[0])
+  return data, where

@@ -126,10 +126,12 @@ class SweepRunConfig(ComparisonRunConfig):
 
 
 def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes", *,
-               distinct: bool = True) -> dict[str, list[float]]:
+               distinct: bool = True, _path: str = "") -> dict[str, list[float]]:
   """The sweep axes as ``{dotted key: values}`` from their nested mapping.
 
   Args:
+    prefix: where the mapping sits in the config (the errors name ``<prefix>.<key>``;
+      ``experiment.conditions`` of LEARNED's training mixture uses the same axes).
     distinct: each axis's values must be distinct (a grid); zipped axes
       (``grid=false``) may repeat a value, their points must differ
       (:func:`validate_sweep`).
@@ -140,11 +142,10 @@ def sweep_axes(axes: Mapping[str, Any], prefix: str = "experiment.axes", *,
   """
   flat: dict[str, list[float]] = {}
   for key, value in axes.items():
-    where = f"{prefix}.{key}"
+    where, path = f"{prefix}.{key}", f"{_path}{key}"
     if isinstance(value, Mapping):
-      flat.update(sweep_axes(value, where, distinct=distinct))
+      flat.update(sweep_axes(value, where, distinct=distinct, _path=f"{path}."))
       continue
-    path = where.removeprefix("experiment.axes.")
     if path not in SWEEP_AXES:
       raise ConfigError(f"{where}: not a sweepable parameter{suggest(path, SWEEP_AXES)}; "
                         f"axes vmapped in one program are {list(SWEEP_AXES)} (keys that "
