@@ -17,7 +17,18 @@ condition is kept, so an interrupted evaluation goes on where it stopped):
 * ``force_scale_2``: every push doubled (``experiment.teaching.force_scale=2``);
 * ``soft_k``: soft stiffness control (``controller.stiffness=1e4``, 10 N/mm);
 * ``short_pushes``: pushes of 0.5–1.5 s (``experiment.teaching.push_duration=[0.5,1.5]``);
-* ``other_motion``: another original motion (other waypoints, same duration).
+* ``other_motion``: another original motion (other waypoints, same duration);
+* ``force_scale_3``: every push tripled (never trained on: the mixture's largest is × 2);
+* ``k_25``: K = 25 N/mm (``controller.stiffness=2.5e4``; the mixture has 10 and 50);
+* ``friction_10``, ``friction_40``: tendon friction 10 and 40 N, the realism regime's
+  levels the mixture left out (it has 2 and 20).
+
+The goal of each condition and limiter setting (issue 34): LEARNED's mean ``E`` at most
+:data:`GOAL_RATIO` × min(E_ALL, E_NONE, E_ALL-O), or within :data:`GOAL_NEAR_ZERO_DEG`
+of it where that minimum is small (``goal`` in the summary); and on the ORACLE's teachings
+LEARNED closes at least :data:`GOAL_GAP_SHARE` of the ALL − ORACLE gap. The share of
+keyframes where LEARNED fell back to ALL-O (outside its training range) is each
+condition's ``fallback_share``.
 
 Then ``<out>/summary.json`` (per limiter setting ``off``/``on``: the means, and the paired
 differences with Student-t 95 % CIs over the same teachings: LEARNED, ALL-O, ALL-T against
@@ -51,8 +62,16 @@ CONDITIONS: dict[str, list[str]] = {
     "soft_k": ["controller.stiffness=1e4"],
     "short_pushes": ["experiment.teaching.push_duration=[0.5,1.5]"],
     "other_motion": OTHER_MOTION,
+    "force_scale_3": ["experiment.teaching.force_scale=3"],
+    "k_25": ["controller.stiffness=2.5e4"],
+    "friction_10": ["realism.tendon_friction=10"],
+    "friction_40": ["realism.tendon_friction=40"],
 }
 COMPARED = ("LEARNED", "ALL-O", "ALL-T")
+#: LEARNED's goal: E ≤ GOAL_RATIO × min(ALL, NONE, ALL-O), or within GOAL_NEAR_ZERO_DEG.
+GOAL_RATIO, GOAL_NEAR_ZERO_DEG = 1.05, 0.15
+#: On the ORACLE's teachings LEARNED closes at least this share of the ALL − ORACLE gap.
+GOAL_GAP_SHARE = 0.75
 
 
 def condition_overrides(name: str, args: argparse.Namespace, extra: Sequence[str]) -> list[str]:
@@ -62,7 +81,9 @@ def condition_overrides(name: str, args: argparse.Namespace, extra: Sequence[str
           f"experiment.mae.checkpoint={args.mae}",
           f"experiment.compensation.checkpoint={args.compensation}",
           f"experiment.n_teachings={args.n_teachings}", f"experiment.name=beyond_{name}",
-          f"run.dir={out}", "run.resume=true", *CONDITIONS[name]]
+          f"run.dir={out}", "run.resume=true",
+          "experiment.video.enabled=false",  # a video per condition is 40-50 s of nothing here
+          *CONDITIONS[name]]
   if name in args.oracle_conditions.split(",") and args.oracle_teachings:
     over += ["experiment.oracle.enabled=true",
              f"experiment.oracle.n_teachings={args.oracle_teachings}",
@@ -103,12 +124,30 @@ def paired(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
 
 
 def condition_summary(E: dict[str, np.ndarray]) -> dict[str, Any]:
-  """Means of every method and the paired differences of the new methods."""
+  """Means of every method, the paired differences of the new methods, and LEARNED's goal
+  (module docstring)."""
   out: dict[str, Any] = {f"E_{m.replace('-', '_')}": float(np.mean(v)) for m, v in E.items()}
   out["n_teachings"] = int(np.size(E["ALL"]))
   out["paired"] = {f"{m} - {ref}": paired(E[m], E[ref]) for m in COMPARED if m in E
-                   for ref in ("ALL", "NONE")}
+                   for ref in ("ALL", "NONE", "ALL-O") if ref != m}
+  if "LEARNED" in E:
+    refs = {m: float(np.mean(E[m])) for m in ("ALL", "NONE", "ALL-O")}
+    best = min(refs, key=refs.get)
+    bound = max(GOAL_RATIO * refs[best], refs[best] + GOAL_NEAR_ZERO_DEG)
+    out["goal"] = {"best_reference": best, "E_best_reference": refs[best], "E_bound": bound,
+                   "ratio_to_best": float(np.mean(E["LEARNED"])) / max(refs[best], 1e-12),
+                   "paired_vs_best": paired(E["LEARNED"], E[best]),
+                   "met": bool(np.mean(E["LEARNED"]) <= bound)}
   return out
+
+
+def fallback_share(run_dir: pathlib.Path, lim: str) -> float | None:
+  """The share of LEARNED's keyframes that fell back to ALL-O (``metrics.json``)."""
+  import json
+
+  m = json.loads((run_dir / "metrics.json").read_text())
+  share = m.get("compensation", {}).get("fallback", {}).get("share", {})
+  return share.get(lim)
 
 
 def summarize(out: pathlib.Path, names: Sequence[str]) -> dict[str, Any]:
@@ -119,6 +158,7 @@ def summarize(out: pathlib.Path, names: Sequence[str]) -> dict[str, Any]:
     block: dict[str, Any] = {}
     if "heldout" in data and lim in data["heldout"]:
       h = condition_summary(data["heldout"][lim])
+      h["fallback_share"] = fallback_share(out / "heldout", lim)
       block.update(n_heldout_teachings=h["n_teachings"], E_ALL=h["E_ALL"], E_ALL_O=h["E_ALL_O"],
                    E_ALL_T=h["E_ALL_T"], E_LEARNED=h.get("E_LEARNED"), E_NONE=h["E_NONE"],
                    heldout=h)
@@ -128,6 +168,7 @@ def summarize(out: pathlib.Path, names: Sequence[str]) -> dict[str, Any]:
     for name in names:
       if name != "heldout" and name in data and lim in data[name]:
         block[name] = condition_summary(data[name][lim])
+        block[name]["fallback_share"] = fallback_share(out / name, lim)
         if (out / name / "oracle.npz").is_file():
           block[name]["oracle"] = oracle_summary(out / name, lim)
     summary[lim] = block
@@ -137,7 +178,7 @@ def summarize(out: pathlib.Path, names: Sequence[str]) -> dict[str, Any]:
 def oracle_summary(run_dir: pathlib.Path, lim: str) -> dict[str, Any]:
   """The ORACLE's teachings of a condition: every method's mean and its paired difference
   to the ORACLE, the ORACLE's last-steps change, and the share of the ALL − ORACLE gap
-  LEARNED closes (the issue's goal: at least half)."""
+  LEARNED closes (the goal: at least GOAL_GAP_SHARE)."""
   o = oracle_per_teaching(run_dir)[lim]
   out: dict[str, Any] = {
       "n_teachings": int(np.size(o["ORACLE"])),
@@ -148,8 +189,8 @@ def oracle_summary(run_dir: pathlib.Path, lim: str) -> dict[str, Any]:
     gap = float(np.mean(o["ALL"] - o["ORACLE"]))
     out["LEARNED_share_of_ALL_ORACLE_gap_closed"] = float(
         np.mean(o["ALL"] - o["LEARNED"]) / max(gap, 1e-12))
-    out["goal_LEARNED_le_ORACLE_plus_half_gap"] = bool(
-        np.mean(o["LEARNED"]) <= np.mean(o["ORACLE"]) + 0.5 * gap)
+    out["goal_LEARNED_closes_share_of_gap"] = bool(
+        out["LEARNED_share_of_ALL_ORACLE_gap_closed"] >= GOAL_GAP_SHARE)
   return out
 
 
@@ -169,8 +210,9 @@ def markdown(summary: dict[str, Any]) -> str:
   lines = []
   for lim, block in summary.items():
     lines += [f"## limiter {lim}", "", "| condition | n | ALL | ALL-O | ALL-T | LEARNED | NONE "
-              "| LEARNED − ALL | LEARNED − NONE | ALL-O − NONE | ALL-T − NONE |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "| LEARNED − ALL | LEARNED − NONE | ALL-O − NONE | ALL-T − NONE "
+              f"| LEARNED ≤ {GOAL_RATIO:g} × best | fallback |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for name in CONDITIONS:
       c = block.get("heldout") if name == "heldout" else block.get(name)
       if not c:
@@ -181,7 +223,8 @@ def markdown(summary: dict[str, Any]) -> str:
       lines.append(f"| {name} | {c['n_teachings']} | {c['E_ALL']:.3f} | {c['E_ALL_O']:.3f} | "
                    f"{c['E_ALL_T']:.3f} | {c.get('E_LEARNED', float('nan')):.3f} | "
                    f"{c['E_NONE']:.3f} | {ci('LEARNED - ALL')} | {ci('LEARNED - NONE')} | "
-                   f"{ci('ALL-O - NONE')} | {ci('ALL-T - NONE')} |")
+                   f"{ci('ALL-O - NONE')} | {ci('ALL-T - NONE')} | {goal_cell(c)} | "
+                   f"{_share(c.get('fallback_share'))} |")
     for name in CONDITIONS:
       c = block if name == "heldout" else block.get(name, {})
       if "oracle" not in c:
@@ -198,6 +241,19 @@ def markdown(summary: dict[str, Any]) -> str:
                      f"{d['ci95_high_deg']:+.3f}] |")
     lines.append("")
   return "\n".join(lines)
+
+
+def goal_cell(c: dict[str, Any]) -> str:
+  """``yes``/``NO`` with the ratio to the best of ALL, NONE, ALL-O (``–`` without LEARNED)."""
+  g = c.get("goal")
+  if not g:
+    return "–"
+  return (f"{'yes' if g['met'] else '**NO**'} ({g['ratio_to_best']:.2f} × "
+          f"{g['best_reference']})")
+
+
+def _share(v: float | None) -> str:
+  return "–" if v is None else f"{100 * v:.1f} %"
 
 
 def main(argv: list[str]) -> None:
