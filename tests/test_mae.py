@@ -321,3 +321,79 @@ def test_elastic_model_round_trips_and_refuses_a_network_update(trained, static_
     mae_training.online_update(updated, static_data["d_train"], steps=1)
   with pytest.raises(mm.ConfigError, match="knot_spacing"):
     mae_training.fit_elastic_correction(model, static_data["d_train"], knot_spacing=0.0)
+
+
+# ------------------------------------------------- the history MAE (issue 34 item 4)
+
+
+def _sequences(n_scen: int = 6, T: int = 5, n: int = 3, seed: int = 0) -> datasets.Dataset:
+  """Rows ordered as datasets.collect writes them (scenario, then keyframe), with one
+  analytic-like row (keyframe 0, a scenario number that collides) at the end."""
+  rng = np.random.default_rng(seed)
+  f = rng.normal(size=(n_scen * T + 1, n)).astype(np.float32)
+  l = rng.normal(size=(n_scen * T + 1, n)).astype(np.float32)
+  scen = np.r_[np.repeat(np.arange(n_scen), T), 0].astype(np.int32)
+  key = np.r_[np.tile(np.arange(T), n_scen), 0].astype(np.int32)
+  return datasets.Dataset(theta=np.zeros((len(f), 2), np.float32), f=f, l=l, scenario=scen,
+                          keyframe=key, external_force=np.zeros((len(f), 3), np.float32))
+
+
+def test_history_rates_of_a_data_set_are_those_of_its_sequences():
+  """The rates a history MAE trains on (per sample, from the data set's order) are the
+  rates it reads at use (along a recorded sequence): c_t = [Δf_t, Δl_t, Δf_{t−1}, …]."""
+  ds, T, n, k = _sequences(), 5, 3, 2
+  c = mae.dataset_context(ds, k)
+  assert c.shape == (len(ds), 2 * n * k)
+  seq = mae.sequence_context(ds.f[:-1].reshape(6, T, n), ds.l[:-1].reshape(6, T, n), k)
+  np.testing.assert_allclose(np.asarray(seq).reshape(-1, 2 * n * k), c[:-1], rtol=0, atol=1e-6)
+  # Scenario 0, keyframe 3: lag 0 is x_3 − x_2, lag 1 is x_2 − x_1.
+  np.testing.assert_allclose(c[3, :n], ds.f[3] - ds.f[2], atol=1e-6)
+  np.testing.assert_allclose(c[3, 2 * n:3 * n], ds.f[2] - ds.f[1], atol=1e-6)
+  assert not c[0].any() and not c[T].any()  # a scenario's first keyframe: at rest
+  assert not c[T + 1, 2 * n:].any()  # keyframe 1 has no rate one keyframe back
+  assert not c[-1].any()  # the last row's predecessor is another scenario's keyframe 4
+
+
+def test_a_history_mae_reads_the_rates_and_round_trips(tmp_path, body):
+  ds = _sequences(n_scen=16, T=6, n=body.n_muscles, seed=1)
+  ds = dataclasses.replace(ds, theta=np.random.default_rng(2).normal(
+      size=(len(ds), len(body.spec.joint_names))).astype(np.float32),
+      metadata={"muscle_names": list(body.spec.muscle_names),
+                "joint_names": list(body.spec.joint_names)})
+  cfg = dataclasses.replace(SMALL_NET, hidden_sizes=(16,), epochs=2, batch_size=32, history=2)
+  model, hist = mae_training.train(ds, ds, cfg)
+  assert np.isfinite(hist[-1]["val_est_deg"])
+  assert model.normalizer.context_std.shape == (2 * body.n_muscles * 2,)
+  f, l = ds.f[:-1].reshape(16, 6, -1), ds.l[:-1].reshape(16, 6, -1)
+  bm = mae.mae_body_model(model, body, mm.sim_params(body))
+  seq = np.asarray(bm.est_sequence(jnp.asarray(f), jnp.asarray(l)))
+  # The sequence's EST is the network with each keyframe's rates; without them (at rest,
+  # h_θ) it differs wherever the muscles moved.
+  ctx = mae.sequence_context(f, l, 2)
+  z = jnp.zeros(f.shape[:-1] + (model.n_joints,))
+  np.testing.assert_allclose(
+      seq, mae.predict(model, z, f, l, mae.MASK_THETA_FROM_F_L, ctx)[0], atol=1e-6)
+  assert not np.allclose(seq[:, 1:], np.asarray(bm.h_theta(jnp.asarray(f), jnp.asarray(l)))[:, 1:])
+  np.testing.assert_allclose(seq[:, 0], np.asarray(bm.h_theta(jnp.asarray(f[:, 0]),
+                                                              jnp.asarray(l[:, 0]))), atol=1e-6)
+  loaded = mae.load_mae(mae.save_mae(tmp_path / "h", model), body=body)
+  assert loaded.config.history == 2
+  np.testing.assert_array_equal(np.asarray(loaded.normalizer.context_std),
+                                np.asarray(model.normalizer.context_std))
+  np.testing.assert_array_equal(
+      np.asarray(mae.mae_body_model(loaded, body, mm.sim_params(body)).est_sequence(
+          jnp.asarray(f), jnp.asarray(l))), seq)
+
+
+def test_the_static_mae_ignores_est_sequences_time_axis(trained, body, default_params,
+                                                        static_data):
+  """history 0 (the default, the paper's MAE): EST of a sequence is h_θ of each keyframe,
+  and its checkpoint has no context_std (older checkpoints load as before)."""
+  model, _ = trained
+  assert model.config.history == 0 and model.normalizer.context_std is None
+  te = static_data["test"]
+  f, l = jnp.asarray(te.f[:12]).reshape(3, 4, -1), jnp.asarray(te.l[:12]).reshape(3, 4, -1)
+  bm = mae.mae_body_model(model, body, default_params)
+  np.testing.assert_array_equal(np.asarray(bm.est_sequence(f, l)), np.asarray(bm.h_theta(f, l)))
+  with pytest.raises(mm.ConfigError, match=r"mae\.history must be an integer >= 0"):
+    mae.check_mae_config(dataclasses.replace(SMALL_NET, history=-1))

@@ -345,6 +345,13 @@ class BodyModel:
     """EST, ``h_θ(f, l) → θ`` (leading axes batched)."""
     raise NotImplementedError
 
+  def est_sequence(self, f: Array, l: Array) -> Array:
+    """EST of recorded sequences ``(..., T, n)`` → ``(..., T, n_joints)``: the
+    compensation terms' ``θ_est``. A body model that reads the recent motion (a history
+    MAE, :meth:`mjx_musc.model.mae.MAEBodyModel.est_sequence`) takes the keyframe axis
+    ``T`` as time; here :meth:`h_theta` of every keyframe."""
+    return self.h_theta(f, l)
+
   def ctrl_one(self, theta: Array) -> CtrlSolution:
     """CTRL of one target ``(n_joints,)``: :func:`ctrl_solution` through :meth:`h_l`."""
     s = self.settings

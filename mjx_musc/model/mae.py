@@ -15,6 +15,18 @@ the masked ones; ``MAEConfig.residual``). The derived functions of the paper are
     h_θ(f, l) = MAE(·, f, l; m = (0, 1, 1))_θ         (EST: θ_est = h_θ(f, l))
     h_f(θ, l) = MAE(θ, ·, l; m = (1, 0, 1))_f
 
+A **history MAE** (``MAEConfig.history = k > 0``, beyond the paper) also reads the
+recent motion of the muscle signals: the rates over the last ``k`` keyframes,
+
+    c_t = [Δf_t, Δl_t, Δf_{t−1}, Δl_{t−1}, …, Δf_{t−k+1}, Δl_{t−k+1}],  Δx_t = x_t − x_{t−1},
+
+normalised by their training spread (``Normalizer.context_std``, no mean: ``c = 0`` is a
+body at rest) and always given (what the robot measured), appended to ``x`` before ``m``.
+Friction and hysteresis make the static relation depend on where the muscles came from;
+the rates say so. EST over a recorded sequence (:meth:`MAEBodyModel.est_sequence`, the
+compensation terms' ``θ_est``) reads them; ``h_l``/``h_θ``/``h_f`` called without a
+context (CTRL, which plans a motion nobody has measured, and ``Δl_h``) see ``c = 0``.
+
 They are pure JAX functions (jit/vmap/grad), so ``G = ∂h_l/∂θ`` is
 ``body_model.muscle_jacobian(h_l(model), θ, f)``. A masked input is replaced by 0 with
 ``jnp.where`` before the network sees it: the prediction never reads it (not even a
@@ -99,6 +111,8 @@ class MAEConfig:
     given_weight: loss weight of outputs whose input was given (masked outputs: 1).
     online_learning_rate: constant learning rate of :func:`online_update`.
     seed: initialisation and shuffling seed.
+    history: ``k``, keyframes of muscle-signal rates the network also reads (module
+      docstring; 0: the paper's static MAE).
   """
 
   hidden_sizes: tuple[int, ...] = (256, 256, 256)
@@ -116,6 +130,7 @@ class MAEConfig:
   given_weight: float = 0.1
   online_learning_rate: float = 3e-4
   seed: int = 0
+  history: int = 0
 
   def __post_init__(self):
     # Normalises types only (lists from YAML/JSON → tuples, hashable for jit); the range
@@ -123,7 +138,7 @@ class MAEConfig:
     object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
     object.__setattr__(self, "masks", tuple(tuple(int(v) for v in m) for m in self.masks))
     object.__setattr__(self, "mask_probs", tuple(float(p) for p in self.mask_probs))
-    for name in ("batch_size", "epochs", "warmup_steps", "seed"):
+    for name in ("batch_size", "epochs", "warmup_steps", "seed", "history"):
       v = getattr(self, name)
       if isinstance(v, float) and v.is_integer():  # 256.0 from code: an int
         object.__setattr__(self, name, int(v))
@@ -193,6 +208,8 @@ def check_mae_config(cfg: MAEConfig, where: str = "mae") -> None:
   if any(p < 0 for p in cfg.mask_probs) or sum(cfg.mask_probs) <= 0:
     raise ConfigError(f"{where}.mask_probs must be >= 0 with a positive sum, got "
                       f"{cfg.mask_probs}")
+  if int(cfg.history) != cfg.history or cfg.history < 0:
+    raise ConfigError(f"{where}.history must be an integer >= 0, got {cfg.history}")
 
 
 # -------------------------------------------------------------------------- normaliser
@@ -200,7 +217,8 @@ def check_mae_config(cfg: MAEConfig, where: str = "mae") -> None:
 
 @struct.dataclass
 class Normalizer:
-  """Per-feature ``z = (x − μ)/σ`` of each modality (fitted on training data)."""
+  """Per-feature ``z = (x − μ)/σ`` of each modality (fitted on training data); a history
+  MAE's rates ``z_c = c/σ_c`` (``context_std``, ``(2·n·k,)``; ``None``: a static MAE)."""
 
   theta_mean: Array
   theta_std: Array
@@ -208,6 +226,7 @@ class Normalizer:
   f_std: Array
   l_mean: Array
   l_std: Array
+  context_std: Array | None = None
 
   def normalize(self, theta: Array, f: Array, l: Array) -> tuple[Array, Array, Array]:
     return ((theta - self.theta_mean) / self.theta_std, (f - self.f_mean) / self.f_std,
@@ -218,9 +237,10 @@ class Normalizer:
             zl * self.l_std + self.l_mean)
 
 
-def fit_normalizer(ds: Dataset) -> Normalizer:
+def fit_normalizer(ds: Dataset, history: int = 0) -> Normalizer:
   """Mean and standard deviation per feature; ``σ`` floored at 1e-3 of the modality's
-  mean ``σ`` (and 1e-9) so a constant feature cannot divide by zero."""
+  mean ``σ`` (and 1e-9) so a constant feature cannot divide by zero. With ``history``,
+  also the spread of the rates :func:`dataset_context` (about 0, no mean taken)."""
   if len(ds) == 0:
     raise ConfigError("fit_normalizer: empty data set")
 
@@ -231,7 +251,67 @@ def fit_normalizer(ds: Dataset) -> Normalizer:
     return jnp.asarray(mu, jnp.float32), jnp.asarray(sd, jnp.float32)
 
   (tm, ts), (fm, fs), (lm, ls) = stats(ds.theta), stats(ds.f), stats(ds.l)
-  return Normalizer(theta_mean=tm, theta_std=ts, f_mean=fm, f_std=fs, l_mean=lm, l_std=ls)
+  cs = None
+  if history:
+    c = dataset_context(ds, history).astype(np.float64)
+    rms = np.sqrt((c * c).mean(axis=0))
+    cs = jnp.asarray(np.maximum(rms, max(1e-3 * float(rms.mean()), 1e-9)), jnp.float32)
+  return Normalizer(theta_mean=tm, theta_std=ts, f_mean=fm, f_std=fs, l_mean=lm, l_std=ls,
+                    context_std=cs)
+
+
+# ---------------------------------------------------------------- history (rates)
+
+
+def context_size(cfg: MAEConfig, n_muscles: int) -> int:
+  """``2·n·k``: the rates a history MAE reads (0 for the static MAE)."""
+  return 2 * n_muscles * int(cfg.history)
+
+
+def sequence_context(f: Array, l: Array, history: int) -> Array:
+  """The rates ``c_t`` (module docstring) of recorded sequences.
+
+  Args:
+    f, l: ``(..., T, n)`` tensions (N) and lengths (m) at keyframe rate.
+    history: ``k``.
+
+  Returns:
+    ``(..., T, 2·n·k)``; rates before the first keyframe are 0 (at rest).
+  """
+  f, l = jnp.asarray(f, jnp.float32), jnp.asarray(l, jnp.float32)
+  pad = lambda x: jnp.concatenate([jnp.zeros_like(x[..., :1, :]), x[..., 1:, :] - x[..., :-1, :]],
+                                  axis=-2)
+  rate = jnp.concatenate([pad(f), pad(l)], axis=-1)  # (..., T, 2n)
+  lags = []
+  for j in range(int(history)):  # k is small and static
+    shifted = rate if j == 0 else jnp.concatenate(
+        [jnp.zeros_like(rate[..., :j, :]), rate[..., :-j, :]], axis=-2)
+    lags.append(shifted)
+  return jnp.concatenate(lags, axis=-1)
+
+
+def dataset_context(ds: Dataset, history: int) -> np.ndarray:
+  """The rates ``c`` of every sample of ``ds`` ``(N, 2·n·k)``: a sample's predecessor is
+  the row before it when that row is of the same scenario at the keyframe before (how
+  :func:`~mjx_musc.model.datasets.collect` orders them); a sample without one (a
+  scenario's first keyframe, an analytic sample) has rate 0 from there back."""
+  f, l = np.asarray(ds.f, np.float64), np.asarray(ds.l, np.float64)
+  n_rows = f.shape[0]
+  prev = np.full(n_rows, -1)
+  if n_rows > 1:
+    ok = ((ds.scenario[1:] == ds.scenario[:-1]) & (ds.keyframe[1:] == ds.keyframe[:-1] + 1))
+    prev[1:] = np.where(ok, np.arange(n_rows - 1), -1)
+  rate = np.zeros((n_rows, 2 * f.shape[1]))
+  has = prev >= 0
+  rate[has] = np.concatenate([f[has] - f[prev[has]], l[has] - l[prev[has]]], axis=-1)
+  out, at = [], np.arange(n_rows)
+  for _ in range(int(history)):
+    valid = at >= 0
+    lag = np.zeros_like(rate)
+    lag[valid] = rate[at[valid]]
+    out.append(lag)
+    at = np.where(valid, prev[np.maximum(at, 0)], -1)
+  return np.concatenate(out, axis=-1).astype(np.float32)
 
 
 # ------------------------------------------------------------------------------- model
@@ -290,7 +370,7 @@ def init_model(cfg: MAEConfig, normalizer: Normalizer, *, n_joints: int, n_muscl
                ) -> MAEModel:
   """A freshly initialised :class:`MAEModel` (``cfg.seed``); ``cfg`` is range-checked."""
   check_mae_config(cfg)
-  x = jnp.zeros((1, n_joints + 2 * n_muscles + 3), jnp.float32)
+  x = jnp.zeros((1, n_joints + 2 * n_muscles + context_size(cfg, n_muscles) + 3), jnp.float32)
   params = _net(cfg, n_joints, n_muscles).init(jax.random.PRNGKey(cfg.seed), x)["params"]
   return MAEModel(params=params, normalizer=normalizer, config=cfg, n_joints=n_joints,
                   n_muscles=n_muscles, joint_names=tuple(joint_names),
@@ -298,23 +378,30 @@ def init_model(cfg: MAEConfig, normalizer: Normalizer, *, n_joints: int, n_muscl
 
 
 def forward_z(params: Any, cfg: MAEConfig, n_joints: int, n_muscles: int, zt: Array,
-              zf: Array, zl: Array, mask: Array) -> tuple[Array, Array, Array]:
+              zf: Array, zl: Array, mask: Array, zc: Array | None = None
+              ) -> tuple[Array, Array, Array]:
   """Normalised forward pass ``(ẑ_θ, ẑ_f, ẑ_l)`` of ``(z_θ, z_f, z_l)``. ``mask`` broadcasts to ``(..., 3)``; masked inputs are
-  replaced by 0 (``jnp.where``: never read)."""
+  replaced by 0 (``jnp.where``: never read). ``zc``: a history MAE's normalised rates
+  ``(..., 2·n·k)`` (``None``: 0, at rest; ignored by a static MAE)."""
   batch = jnp.broadcast_shapes(zt.shape[:-1], zf.shape[:-1], zl.shape[:-1], mask.shape[:-1])
   mask = jnp.broadcast_to(mask.astype(jnp.float32), batch + (3,))
   given = mask > 0.5
   parts = [jnp.where(given[..., k:k + 1], jnp.broadcast_to(z, batch + z.shape[-1:]), 0.0)
            for k, z in enumerate((zt, zf, zl))]
-  x = jnp.concatenate(parts + [mask], axis=-1)
+  context = []
+  if cfg.history:
+    size = context_size(cfg, n_muscles)
+    context = [jnp.zeros(batch + (size,), jnp.float32) if zc is None
+               else jnp.broadcast_to(zc, batch + (size,))]
+  x = jnp.concatenate(parts + context + [mask], axis=-1)
   y = _net(cfg, n_joints, n_muscles).apply({"params": params}, x)
   if cfg.residual:
     y = y + jnp.concatenate(parts, axis=-1)
   return y[..., :n_joints], y[..., n_joints:n_joints + n_muscles], y[..., n_joints + n_muscles:]
 
 
-def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Sequence[int]
-            ) -> tuple[Array, Array, Array]:
+def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Sequence[int],
+            context: Array | None = None) -> tuple[Array, Array, Array]:
   """All three modalities from the given ones, in physical units.
 
   Args:
@@ -323,22 +410,29 @@ def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Seq
     f: ``(..., n)`` tensions, N (ignored where masked).
     l: ``(..., n)`` muscle lengths, m (ignored where masked).
     mask: ``(3,)`` or ``(..., 3)``, 1 = given, order ``(θ, f, l)``.
+    context: a history MAE's rates ``(..., 2·n·k)`` in physical units
+      (:func:`sequence_context`, :func:`dataset_context`; ``None``: at rest). A static
+      MAE ignores it.
 
   Returns:
     ``(θ̂, f̂, l̂)``.
   """
   if model.elastic is not None:
-    return _predict_elastic(model, theta, f, l, mask)
+    return _predict_elastic(model, theta, f, l, mask, context)
   nz = model.normalizer
   zt, zf, zl = nz.normalize(jnp.asarray(theta, jnp.float32), jnp.asarray(f, jnp.float32),
                             jnp.asarray(l, jnp.float32))
+  zc = None
+  if model.config.history and context is not None:
+    zc = jnp.asarray(context, jnp.float32) / nz.context_std
   y = forward_z(model.params, model.config, model.n_joints, model.n_muscles, zt, zf, zl,
-                 jnp.asarray(mask))
+                 jnp.asarray(mask), zc)
   return nz.denormalize(*y)
 
 
 def _predict_elastic(model: MAEModel, theta: Array, f: Array, l: Array,
-                     mask: Array | Sequence[int]) -> tuple[Array, Array, Array]:
+                     mask: Array | Sequence[int], context: Array | None = None
+                     ) -> tuple[Array, Array, Array]:
   """:func:`predict` of an MAE with an elastic correction ``a`` (:attr:`MAEModel.elastic`):
   the network sees ``l − a(f)`` and its ``l̂`` gets ``+ a(f)``. Where ``f`` is predicted
   (``h_f``) the network's own ``f̂₀`` of ``l`` stands in for ``f`` inside ``a`` (one pass:
@@ -349,9 +443,9 @@ def _predict_elastic(model: MAEModel, theta: Array, f: Array, l: Array,
   l = jnp.asarray(l, jnp.float32)
   mask = jnp.asarray(mask)
   f_given = mask[..., 1:2] > 0.5
-  _, f0, _ = predict(base, theta, f, l, mask)
+  _, f0, _ = predict(base, theta, f, l, mask, context)
   f_in = jnp.where(f_given, f, f0)
-  theta_hat, f_hat, l_hat = predict(base, theta, f, l - a(f_in), mask)
+  theta_hat, f_hat, l_hat = predict(base, theta, f, l - a(f_in), mask, context)
   return theta_hat, f_hat, l_hat + a(jnp.where(f_given, f, f_hat))
 
 
@@ -433,6 +527,16 @@ class MAEBodyModel(body_model.BodyModel):
   def h_theta(self, f: Array, l: Array) -> Array:
     return h_theta(self.mae)(f, l)
 
+  def est_sequence(self, f: Array, l: Array) -> Array:
+    """EST over recorded sequences ``(..., T, n)``: a history MAE reads each keyframe's
+    rates (:func:`sequence_context`), the static MAE is :meth:`h_theta`."""
+    m = self.mae
+    if not m.config.history:
+      return self.h_theta(f, l)
+    theta = jnp.zeros(jnp.shape(f)[:-1] + (m.n_joints,), jnp.float32)
+    return predict(m, theta, f, l, jnp.asarray(MASK_THETA_FROM_F_L),
+                   sequence_context(f, l, m.config.history))[0]
+
 
 def mae_body_model(model: MAEModel, body: Body, nominal: SimParams, *, f_min: float = 20.0,
                    reg: float = 1e-6, iterations: int = 400) -> MAEBodyModel:
@@ -454,16 +558,26 @@ def check_compatible(ds: Dataset, nj: int, n: int, what: str) -> None:
 
 
 @jax.jit
-def _predict_tasks(model: MAEModel, theta: Array, f: Array, l: Array):
-  return (h_theta(model)(f, l), h_l(model)(theta, f), h_f(model)(theta, l))
+def _predict_tasks(model: MAEModel, theta: Array, f: Array, l: Array, context: Array | None):
+  if context is None:
+    return (h_theta(model)(f, l), h_l(model)(theta, f), h_f(model)(theta, l))
+  z = lambda n: jnp.zeros(jnp.shape(f)[:-1] + (n,), jnp.float32)
+  return (predict(model, z(model.n_joints), f, l, jnp.asarray(MASK_THETA_FROM_F_L), context)[0],
+          predict(model, theta, f, z(model.n_muscles), jnp.asarray(MASK_L_FROM_THETA_F),
+                  context)[2],
+          predict(model, theta, z(model.n_muscles), l, jnp.asarray(MASK_F_FROM_L_THETA),
+                  context)[1])
 
 
 def abs_errors(model: MAEModel, ds: Dataset) -> dict[str, np.ndarray]:
   """``|h_θ(f, l) − θ|`` (rad), ``|h_l(θ, f) − l|`` (m) and ``|h_f(θ, l) − f|`` (N) per
-  sample and feature of ``ds``: ``{"theta": (N, n_joints), "l": (N, n), "f": (N, n)}``."""
+  sample and feature of ``ds``: ``{"theta": (N, n_joints), "l": (N, n), "f": (N, n)}``.
+  A history MAE reads each sample's measured rates (:func:`dataset_context`)."""
   check_compatible(ds, model.n_joints, model.n_muscles, "evaluate")
+  ctx = (jnp.asarray(dataset_context(ds, model.config.history)) if model.config.history
+         else None)
   th, ll, ff = jax.device_get(_predict_tasks(model, jnp.asarray(ds.theta), jnp.asarray(ds.f),
-                                             jnp.asarray(ds.l)))
+                                             jnp.asarray(ds.l), ctx))
   return {"theta": np.abs(th - ds.theta), "l": np.abs(ll - ds.l), "f": np.abs(ff - ds.f)}
 
 
@@ -509,8 +623,9 @@ def evaluate(model: MAEModel, test_ds: Dataset) -> dict[str, Any]:
 
 def _state_tree(model: MAEModel) -> dict[str, Any]:
   nz = model.normalizer
-  tree = {"params": model.params,
-          "normalizer": {f.name: getattr(nz, f.name) for f in dataclasses.fields(nz)}}
+  tree = {"params": model.params,  # a static MAE has no context_std (None): not saved
+          "normalizer": {f.name: getattr(nz, f.name) for f in dataclasses.fields(nz)
+                         if getattr(nz, f.name) is not None}}
   if model.elastic is not None:
     tree["elastic"] = {"knots": model.elastic.knots, "offsets": model.elastic.offsets}
   return tree
@@ -594,8 +709,10 @@ def load_mae(path: str | os.PathLike, *, n_joints: int | None = None,
     raise ConfigError(f"MAE checkpoint {path} is incompatible: " + "; ".join(problems))
 
   zeros = lambda k: jnp.zeros((k,), jnp.float32)
+  c = context_size(cfg, n)
   template = init_model(cfg, Normalizer(zeros(nj), zeros(nj), zeros(n), zeros(n), zeros(n),
-                                        zeros(n)), n_joints=nj, n_muscles=n,
+                                        zeros(n), zeros(c) if c else None),
+                        n_joints=nj, n_muscles=n,
                         joint_names=names_j, muscle_names=names_m)
   k = header.get("elastic_knots")
   if k is not None:  # an MAE updated online with an elastic correction

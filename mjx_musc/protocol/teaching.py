@@ -370,7 +370,7 @@ def reproduction_commands(methods: Sequence[compensation.Method], model: BodyMod
 
 @jax.jit
 def _terms_jit(model: BodyModel, stiffness, l_data, f_data, f_ref, delta_l_e):
-  return compensation.compensation_terms(model.h_l, model.h_theta, stiffness, l_data=l_data,
+  return compensation.compensation_terms(model.h_l, model.est_sequence, stiffness, l_data=l_data,
                                          f_data=f_data, f_ref=f_ref, delta_l_e=delta_l_e)
 
 
