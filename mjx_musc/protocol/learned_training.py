@@ -11,7 +11,8 @@ with ``x_b`` what the robot measured in teaching ``b`` (never ``θ_data``, which
 loss sees) and the same load-cell noise draws as the methods' reproductions. Minibatches
 of ``batch_size`` teachings, AdamW (``learning_rate`` cosine-decayed to
 ``final_learning_rate_fraction`` of it, ``weight_decay``), gradients clipped to
-``grad_clip`` (global norm).
+``grad_clip`` per teaching (each row's gradient on its own; rows whose gradient is
+non-finite or overflows are left out of their step, counted).
 
 Why end to end rather than regression on ORACLE ``Δl`` targets (docs/design.md §5): an
 ORACLE target costs its descent's steps (each a forward and backward reproduction) per
@@ -62,7 +63,7 @@ class LearnedTrainingConfig:
     learning_rate: AdamW's peak step size.
     final_learning_rate_fraction: the cosine decay's end, as a fraction of it.
     weight_decay: AdamW's decoupled weight decay.
-    grad_clip: global-norm clip of each gradient.
+    grad_clip: norm clip of each teaching's gradient (per row, before the mean).
     seed: the minibatches' order.
   """
 
@@ -188,27 +189,39 @@ def _train_step(lc: learned_lib.LearnedCompensation, opt_state: Any, model, data
                 terms: compensation.CompensationTerms,
                 terms_orig: compensation.CompensationTerms, theta_ref: Array, mask: Array,
                 spec: simulate.RolloutSpec, hyper: _Hyper):
-  def loss(p):
-    dl = learned_lib.delta_l(lc.replace(params=p), terms, terms_orig, theta_ref) * mask
+  """One step: every row's gradient on its own, clipped to ``grad_clip`` (per-row
+  clipping), the rows whose ``E`` or gradient is non-finite — or overflows float32, as a
+  reproduction through a stiff stretch of friction or the limiter's switch can — left out
+  (counted), the rest averaged. A global clip of the batch's mean let one such row turn
+  every step into a zero update (measured on the mixture of conditions, 2026-12-22)."""
+  def one(p, pp, sc, th, tm, to):
+    first = lambda t: jax.tree.map(lambda x: x[None], t)
+    dl = learned_lib.delta_l(lc.replace(params=p), first(tm), first(to), theta_ref)[0] * mask
     # MJX's backward pass gives a NaN cotangent at isolated steps (oracle module doc): zeroed
     # per (keyframe, muscle) of Δl here, or one bad entry would poison every weight.
     dl = oracle.finite_cotangent(dl)
+    rep = oracle.reproduction_theta(model, data0, pp, sc.replace(commands=sc.commands + dl),
+                                    spec)
+    return oracle.smooth_error(th, rep)
 
-    def one(pp, sc, th, d):
-      rep = oracle.reproduction_theta(model, data0, pp, sc.replace(commands=sc.commands + d),
-                                      spec)
-      return oracle.smooth_error(th, rep)
+  e, g = jax.vmap(jax.value_and_grad(one), in_axes=(None, 0, 0, 0, 0, 0))(
+      lc.params, params, scen, theta_data, terms, terms_orig)  # (b,), leaves (b, ...)
+  rows_sq = sum(jnp.sum(jnp.where(jnp.isfinite(x), x, jnp.inf).reshape(x.shape[0], -1) ** 2, 1)
+                for x in jax.tree.leaves(g))
+  norm = jnp.sqrt(rows_sq)  # (b,): inf where a row's gradient is non-finite or overflows
+  ok = jnp.isfinite(e) & jnp.isfinite(norm)
+  scale = jnp.where(ok, jnp.minimum(1.0, hyper.grad_clip / jnp.maximum(norm, 1e-30)), 0.0)
+  n_ok = jnp.maximum(jnp.sum(ok), 1)
 
-    e = jax.vmap(one)(params, scen, theta_data, dl)  # (b,) rad
-    ok = jnp.isfinite(e)
-    return jnp.sum(jnp.where(ok, e, 0.0)) / jnp.maximum(jnp.sum(ok), 1), e
+  def mean_rows(x):
+    keep = ok.reshape((-1,) + (1,) * (x.ndim - 1))
+    return jnp.sum(jnp.where(keep, x, 0.0) * scale.reshape(keep.shape), 0) / n_ok
 
-  (_, e), g = jax.value_and_grad(loss, has_aux=True)(lc.params)
-  finite = jnp.all(jnp.asarray([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(g)]))
-  g = jax.tree.map(lambda x: jnp.where(jnp.isfinite(x), x, 0.0), g)
+  g = jax.tree.map(mean_rows, g)
   updates, opt_state = _optimizer(hyper).update(g, opt_state, lc.params)
   new = lc.replace(params=optax.apply_updates(lc.params, updates))
-  return new, opt_state, jnp.rad2deg(e), jnp.sqrt(sum(jnp.sum(x * x) for x in jax.tree.leaves(g))), finite
+  median_norm = jnp.nanmedian(jnp.where(ok, norm, jnp.nan))
+  return new, opt_state, jnp.rad2deg(e), median_norm, jnp.sum(~ok)
 
 
 def reproduce(body: Body, lc: learned_lib.LearnedCompensation, data: TeachingSet, *,
@@ -233,8 +246,10 @@ class TrainingResult:
     learned: the network of the best epoch.
     history: one row per epoch (0: untrained): ``train_loss_deg`` (mean ``E`` of the
       epoch's minibatches before their updates, through the differentiated program),
-      ``val_E_deg`` (the methods' rollout program, after the epoch), ``grad_norm``,
-      ``nonfinite_gradients`` (steps whose gradient had a NaN/inf, zeroed),
+      ``val_E_deg`` (the methods' rollout program, after the epoch), ``grad_norm`` (the
+      epoch's mean of each step's median per-row gradient norm, before the per-row clip),
+      ``nonfinite_gradients`` (minibatch rows whose gradient was non-finite or overflowed
+      float32: left out of their step),
       ``nonfinite_training_rows`` (minibatch rows whose reproduction was non-finite: left
       out of the loss), ``nonfinite_validation_rows`` (left out of ``val_E_deg``, named),
       ``seconds``.
@@ -313,14 +328,14 @@ def train_learned(body: Body, lc: learned_lib.LearnedCompensation, train: Teachi
     losses, norms, bad = [], [], 0
     for b in range(per_epoch):
       idx = order[b * bs:(b + 1) * bs]
-      lc, opt_state, e, gnorm, finite = _train_step(
+      lc, opt_state, e, gnorm, dropped = _train_step(
           lc, opt_state, model, data0, rows(train.params, idx), rows(train.scenarios, idx),
           jnp.asarray(train.theta_data[idx]), rows(train.terms, idx),
           rows(train.terms_orig, idx), jnp.asarray(train.theta_ref, jnp.float32),
           jnp.asarray(mask), spec=spec, hyper=hyper)
       losses.append(np.asarray(e))
       norms.append(float(gnorm))
-      bad += int(not bool(finite))
+      bad += int(dropped)
       steps += 1
     t_step = time.perf_counter() - t0
     t_steps += t_step
@@ -338,7 +353,7 @@ def train_learned(body: Body, lc: learned_lib.LearnedCompensation, train: Teachi
       best, best_epoch, best_e = lc, epoch, e_val
     say(f"      epoch {epoch}/{config.epochs}: train E {loss:.3f} deg, validation E "
         f"{e_val:.3f} deg, |g| {np.mean(norms):.3g}, {t_step:.1f} s"
-        + (f", {bad} non-finite gradient(s) zeroed" if bad else ""))
+        + (f", {bad} row gradient(s) non-finite or overflowing, left out" if bad else ""))
   return TrainingResult(learned=best, history=history, best_epoch=best_epoch,
                         seconds={"steps": t_steps, "validation": t_val}, steps=steps)
 
