@@ -31,3 +31,4 @@ network:               # mjx_musc.model.mae.MAEConfig
   given_weight: 0.1
   online_learning_rate: 0.0003  # constant rate of the online update
   seed: 0
+  history: 0           # k: keyframes of muscle-signal rates the MAE also reads (0: the paper's static MAE)
