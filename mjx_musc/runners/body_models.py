@@ -84,15 +84,18 @@ def body_model_label(exp: BodyModelExperiment) -> str:
   """What the robot's body model is, for tables that put several side by side (the
   ``body_model`` column of a sweep): ``exact``, ``mae: checkpoint <path>`` or the MAE
   trained in the run with its training pushes, e.g. ``mae: pushes <= 160 N`` or
-  ``mae: no pushes`` (``experiment.mae.data.no_force_fraction = 1``)."""
+  ``mae: no pushes`` (``experiment.mae.data.no_force_fraction = 1``), with ``, history k``
+  for a history MAE."""
   if exp.body_model == "exact":
     return "exact"
   if exp.mae.checkpoint is not None:
     return f"mae: checkpoint {exp.mae.checkpoint}"
   d = exp.mae.data
+  k = exp.mae.network.history
+  history = f", history {k}" if k else ""  # a history MAE (mae.history) is another model
   if d.no_force_fraction >= 1 or d.max_force == 0:
-    return "mae: no pushes"
-  return f"mae: pushes <= {d.max_force:g} N"
+    return f"mae: no pushes{history}"
+  return f"mae: pushes <= {d.max_force:g} N{history}"
 
 
 def trains_mae(exp: BodyModelExperiment) -> bool:
