@@ -363,7 +363,7 @@ def test_a_history_mae_reads_the_rates_and_round_trips(tmp_path, body):
   cfg = dataclasses.replace(SMALL_NET, hidden_sizes=(16,), epochs=2, batch_size=32, history=2)
   model, hist = mae_training.train(ds, ds, cfg)
   assert np.isfinite(hist[-1]["val_est_deg"])
-  assert model.normalizer.context_std.shape == (2 * body.n_muscles * 2,)
+  assert model.normalizer.context_scale.shape == (2 * body.n_muscles * 2,)
   f, l = ds.f[:-1].reshape(16, 6, -1), ds.l[:-1].reshape(16, 6, -1)
   bm = mae.mae_body_model(model, body, mm.sim_params(body))
   seq = np.asarray(bm.est_sequence(jnp.asarray(f), jnp.asarray(l)))
@@ -378,8 +378,8 @@ def test_a_history_mae_reads_the_rates_and_round_trips(tmp_path, body):
                                                               jnp.asarray(l[:, 0]))), atol=1e-6)
   loaded = mae.load_mae(mae.save_mae(tmp_path / "h", model), body=body)
   assert loaded.config.history == 2
-  np.testing.assert_array_equal(np.asarray(loaded.normalizer.context_std),
-                                np.asarray(model.normalizer.context_std))
+  np.testing.assert_array_equal(np.asarray(loaded.normalizer.context_scale),
+                                np.asarray(model.normalizer.context_scale))
   np.testing.assert_array_equal(
       np.asarray(mae.mae_body_model(loaded, body, mm.sim_params(body)).est_sequence(
           jnp.asarray(f), jnp.asarray(l))), seq)
@@ -388,9 +388,9 @@ def test_a_history_mae_reads_the_rates_and_round_trips(tmp_path, body):
 def test_the_static_mae_ignores_est_sequences_time_axis(trained, body, default_params,
                                                         static_data):
   """history 0 (the default, the paper's MAE): EST of a sequence is h_θ of each keyframe,
-  and its checkpoint has no context_std (older checkpoints load as before)."""
+  and its checkpoint has no context_scale (older checkpoints load as before)."""
   model, _ = trained
-  assert model.config.history == 0 and model.normalizer.context_std is None
+  assert model.config.history == 0 and model.normalizer.context_scale is None
   te = static_data["test"]
   f, l = jnp.asarray(te.f[:12]).reshape(3, 4, -1), jnp.asarray(te.l[:12]).reshape(3, 4, -1)
   bm = mae.mae_body_model(model, body, default_params)

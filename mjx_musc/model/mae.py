@@ -20,8 +20,14 @@ recent motion of the muscle signals: the rates over the last ``k`` keyframes,
 
     c_t = [Δf_t, Δl_t, Δf_{t−1}, Δl_{t−1}, …, Δf_{t−k+1}, Δl_{t−k+1}],  Δx_t = x_t − x_{t−1},
 
-normalised by their training spread (``Normalizer.context_std``, no mean: ``c = 0`` is a
-body at rest) and always given (what the robot measured), appended to ``x`` before ``m``.
+squashed as ``z_c = tanh(c / s_c)`` with ``s_c`` each rate's median magnitude over the
+training rows that have one (``Normalizer.context_scale``; ``c = 0`` is a body at rest and
+stays 0) and always given (what the robot measured), appended to ``x`` before ``m``.
+Coulomb friction follows the *sign* of a muscle's velocity, and the data's rates are
+heavy-tailed (moves to new targets and pushes: RMS 51 N and 7 mm a keyframe at 60 N of
+friction); divided by their RMS instead (``c/σ``, tried first), the slow teaching motions'
+signs were near 0 and the MAE trained worse than the static one (EST 0.70° against 0.37° on
+its test samples, docs/mae.md).
 Friction and hysteresis make the static relation depend on where the muscles came from;
 the rates say so. EST over a recorded sequence (:meth:`MAEBodyModel.est_sequence`, the
 compensation terms' ``θ_est``) reads them; ``h_l``/``h_θ``/``h_f`` called without a
@@ -218,7 +224,8 @@ def check_mae_config(cfg: MAEConfig, where: str = "mae") -> None:
 @struct.dataclass
 class Normalizer:
   """Per-feature ``z = (x − μ)/σ`` of each modality (fitted on training data); a history
-  MAE's rates ``z_c = c/σ_c`` (``context_std``, ``(2·n·k,)``; ``None``: a static MAE)."""
+  MAE's rates ``z_c = tanh(c/s_c)`` (``context_scale``, ``(2·n·k,)``; ``None``: a static
+  MAE; :func:`context_z`)."""
 
   theta_mean: Array
   theta_std: Array
@@ -226,7 +233,7 @@ class Normalizer:
   f_std: Array
   l_mean: Array
   l_std: Array
-  context_std: Array | None = None
+  context_scale: Array | None = None
 
   def normalize(self, theta: Array, f: Array, l: Array) -> tuple[Array, Array, Array]:
     return ((theta - self.theta_mean) / self.theta_std, (f - self.f_mean) / self.f_std,
@@ -240,7 +247,8 @@ class Normalizer:
 def fit_normalizer(ds: Dataset, history: int = 0) -> Normalizer:
   """Mean and standard deviation per feature; ``σ`` floored at 1e-3 of the modality's
   mean ``σ`` (and 1e-9) so a constant feature cannot divide by zero. With ``history``,
-  also the spread of the rates :func:`dataset_context` (about 0, no mean taken)."""
+  also the scale of the rates :func:`dataset_context`: each one's median magnitude over
+  the rows where it is not 0 (floored likewise)."""
   if len(ds) == 0:
     raise ConfigError("fit_normalizer: empty data set")
 
@@ -253,11 +261,16 @@ def fit_normalizer(ds: Dataset, history: int = 0) -> Normalizer:
   (tm, ts), (fm, fs), (lm, ls) = stats(ds.theta), stats(ds.f), stats(ds.l)
   cs = None
   if history:
-    c = dataset_context(ds, history).astype(np.float64)
-    rms = np.sqrt((c * c).mean(axis=0))
-    cs = jnp.asarray(np.maximum(rms, max(1e-3 * float(rms.mean()), 1e-9)), jnp.float32)
+    c = np.abs(dataset_context(ds, history).astype(np.float64))
+    med = np.asarray([np.median(col[col > 0]) if (col > 0).any() else 0.0 for col in c.T])
+    cs = jnp.asarray(np.maximum(med, max(1e-3 * float(med.mean()), 1e-9)), jnp.float32)
   return Normalizer(theta_mean=tm, theta_std=ts, f_mean=fm, f_std=fs, l_mean=lm, l_std=ls,
-                    context_std=cs)
+                    context_scale=cs)
+
+
+def context_z(context: Array, scale: Array) -> Array:
+  """A history MAE's network input of the rates: ``tanh(c / s_c)`` (module docstring)."""
+  return jnp.tanh(jnp.asarray(context, jnp.float32) / scale)
 
 
 # ---------------------------------------------------------------- history (rates)
@@ -424,7 +437,7 @@ def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Seq
                             jnp.asarray(l, jnp.float32))
   zc = None
   if model.config.history and context is not None:
-    zc = jnp.asarray(context, jnp.float32) / nz.context_std
+    zc = context_z(context, nz.context_scale)
   y = forward_z(model.params, model.config, model.n_joints, model.n_muscles, zt, zf, zl,
                  jnp.asarray(mask), zc)
   return nz.denormalize(*y)
@@ -623,7 +636,7 @@ def evaluate(model: MAEModel, test_ds: Dataset) -> dict[str, Any]:
 
 def _state_tree(model: MAEModel) -> dict[str, Any]:
   nz = model.normalizer
-  tree = {"params": model.params,  # a static MAE has no context_std (None): not saved
+  tree = {"params": model.params,  # a static MAE has no context_scale (None): not saved
           "normalizer": {f.name: getattr(nz, f.name) for f in dataclasses.fields(nz)
                          if getattr(nz, f.name) is not None}}
   if model.elastic is not None:

@@ -121,13 +121,13 @@ Array = jax.Array
 
 def _normalized_arrays(model_or_nz: MAEModel | Normalizer, ds: Dataset) -> Array:
   """``(N, n_joints + 2n [+ 2nk])``: ``[z_θ, z_f, z_l]`` and a history MAE's rates ``z_c``
-  (the normaliser has ``context_std``)."""
+  (the normaliser has ``context_scale``)."""
   nz = model_or_nz.normalizer if isinstance(model_or_nz, MAEModel) else model_or_nz
   zt, zf, zl = nz.normalize(jnp.asarray(ds.theta), jnp.asarray(ds.f), jnp.asarray(ds.l))
   parts = [zt, zf, zl]
-  if nz.context_std is not None:
-    k = int(nz.context_std.shape[-1]) // (2 * ds.n_muscles)
-    parts.append(jnp.asarray(mae.dataset_context(ds, k)) / nz.context_std)
+  if nz.context_scale is not None:
+    k = int(nz.context_scale.shape[-1]) // (2 * ds.n_muscles)
+    parts.append(mae.context_z(mae.dataset_context(ds, k), nz.context_scale))
   return jnp.concatenate(parts, axis=-1).astype(jnp.float32)
 
 
