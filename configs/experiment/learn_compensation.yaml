@@ -71,5 +71,5 @@ training:              # mjx_musc.protocol.learned_training.LearnedTrainingConfi
   learning_rate: 3.0e-03
   final_learning_rate_fraction: 0.1
   weight_decay: 1.0e-04
-  grad_clip: 1.0
+  grad_clip: 0.1        # per teaching (each row's gradient norm; the informative ones are 0.02-0.07)
   seed: 0

@@ -72,7 +72,7 @@ class LearnedTrainingConfig:
   learning_rate: float = 1e-3
   final_learning_rate_fraction: float = 0.1
   weight_decay: float = 1e-4
-  grad_clip: float = 1.0
+  grad_clip: float = 0.1
   seed: int = 0
 
 

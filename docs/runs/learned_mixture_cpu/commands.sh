@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# The runs of docs/runs/learned_mixture_cpu (issue 34), in order, from the repository root
+# (2-core CPU, 2026-12-22; each command's log beside its run directory).
+set -euo pipefail
+PLANAR=(body.mjcf=tests/assets/planar_arm.xml body.force_site=fingertip 'body.record_sites=[wrist,fingertip]'
+        'experiment.motion.waypoints=[[0.3,0.15],[0.3,0.15],[0.6,0.35],[0.35,0.45],[0.7,0.1],[0.3,0.15],[0.3,0.15]]')
+# 1. LEARNED on the default mixture (16 conditions x limiter off/on), the default arm's MAE
+mjx-musc experiment=learn_compensation experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint \
+  run.dir=docs/runs/learned_mixture_cpu/learn_compensation
+# 2. the planar BYO arm: its own MAE (trained in the run) and its own LEARNED, the same command
+mjx-musc experiment=learn_compensation "${PLANAR[@]}" run.dir=docs/runs/learned_mixture_cpu/planar_learn_compensation
+# 3. held-out evaluation of the default arm's network (ORACLE on 12 teachings of seed 0)
+python experiments/beyond.py --mae docs/runs/beyond_cpu/mae_checkpoint \
+  --compensation docs/runs/learned_mixture_cpu/learn_compensation/compensation \
+  --out docs/runs/learned_mixture_cpu/heldout --n-teachings 32 --oracle-teachings 12 --oracle-steps 30
+# 4. the planar arm's network on its unseen teachings (seed 0)
+python experiments/beyond.py --mae docs/runs/learned_mixture_cpu/planar_learn_compensation/checkpoint \
+  --compensation docs/runs/learned_mixture_cpu/planar_learn_compensation/compensation \
+  --out docs/runs/learned_mixture_cpu/planar --only heldout --n-teachings 32 --oracle-teachings 0 \
+  "${PLANAR[@]}"
