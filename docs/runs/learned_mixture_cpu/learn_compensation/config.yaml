@@ -188,6 +188,7 @@ experiment:
       given_weight: 0.1
       online_learning_rate: 0.0003
       seed: 0
+      history: 0
   network:
     hidden_sizes:
     - 128
@@ -204,5 +205,5 @@ experiment:
     learning_rate: 0.003
     final_learning_rate_fraction: 0.1
     weight_decay: 0.0001
-    grad_clip: 1.0
+    grad_clip: 0.1
     seed: 0
