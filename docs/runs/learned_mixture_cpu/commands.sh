@@ -16,10 +16,16 @@ mjx-musc experiment=learn_compensation "${PLANAR[@]}" experiment.training.grad_c
 mjx-musc experiment=learn_compensation "${PLANAR[@]}" \
   experiment.mae.checkpoint=docs/runs/learned_mixture_cpu/planar_clip1/checkpoint \
   run.dir=docs/runs/learned_mixture_cpu/planar_learn_compensation
-# 3. held-out evaluation of the default arm's network (ORACLE on 12 teachings of seed 0)
-python experiments/beyond.py --mae docs/runs/beyond_cpu/mae_checkpoint \
-  --compensation docs/runs/learned_mixture_cpu/learn_compensation/compensation \
-  --out docs/runs/learned_mixture_cpu/heldout --n-teachings 32 --oracle-teachings 12 --oracle-steps 30
+# 3. held-out evaluation of the default arm's network (ORACLE on 12 teachings of seed 0), in
+#    two calls: at K = 10 N/mm the unpushed original engages the limiter (2.2 mm) and the
+#    limiter check stops the run (heldout_part1.log), so the rest runs with the limiter-on
+#    rows marked instead (run.physics_check=warn: no other condition fails the check)
+BEYOND=(--mae docs/runs/beyond_cpu/mae_checkpoint
+        --compensation docs/runs/learned_mixture_cpu/learn_compensation/compensation
+        --out docs/runs/learned_mixture_cpu/heldout --n-teachings 32 --oracle-teachings 12 --oracle-steps 30)
+python experiments/beyond.py "${BEYOND[@]}" --only zero_force,force_scale_2,force_scale_3
+python experiments/beyond.py "${BEYOND[@]}" \
+  --only soft_k,k_25,short_pushes,other_motion,friction_10,friction_40,heldout run.physics_check=warn
 # 4. the planar arm's network on its unseen teachings (seed 0)
 python experiments/beyond.py --mae docs/runs/learned_mixture_cpu/planar_clip1/checkpoint \
   --compensation docs/runs/learned_mixture_cpu/planar_learn_compensation/compensation \
