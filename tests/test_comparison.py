@@ -53,22 +53,32 @@ def exact_runs(tmp_path_factory):
   return [_run(root, f"run{i}", ["experiment.body_model=exact"]) for i in range(2)]
 
 
-def test_repeated_comparisons_keep_memory_flat(exact_runs, tmp_path):
+def test_repeated_comparisons_keep_memory_flat(exact_runs, tmp_path, monkeypatch):
   """Comparisons one after another in one process (as experiments/beyond.py runs them)
-  compile nothing after the first and keep the resident set flat (issue 35 item 4: a
-  process that grew with each run failed to fork a child with ENOMEM). Measured by the
-  benchmark's own function (benchmarks/repeated_runs.py; 5 full-shape runs there); the
-  exact body model on the tests' shapes, whose programs ``exact_runs`` compiled."""
+  compile nothing after the first, return the freed heap after every run and keep the
+  resident set flat (issue 35 item 4: a process that grew with each run failed to fork a
+  child with ENOMEM). Run by the benchmark's own function (benchmarks/repeated_runs.py,
+  which measures the growth: 5 runs there); the exact body model on the tests' shapes,
+  whose programs ``exact_runs`` compiled."""
   import importlib.util
+
+  from mjx_musc import runtime
   spec = importlib.util.spec_from_file_location(
       "repeated_runs", small_configs.ROOT / "benchmarks" / "repeated_runs.py")
   bench = importlib.util.module_from_spec(spec)
   spec.loader.exec_module(bench)
-  recs = bench.repeated_runs(3, SMALL + ["experiment.body_model=exact"], work_dir=tmp_path)
-  assert recs[2]["live_executables"] == recs[0]["live_executables"], recs
-  # Without runtime.release_host_memory after each run the C rollouts' freed heap stays
-  # with the process: +23 MiB over these two runs (2-core CPU, 2026-12-22); with it +1.5.
-  assert recs[2]["rss_mb"] - recs[0]["rss_mb"] <= 8.0, recs
+  real, calls = runtime.release_host_memory, []
+  monkeypatch.setattr(runtime, "release_host_memory",
+                      lambda: calls.append(1) or real())
+  recs = bench.repeated_runs(4, SMALL + ["experiment.body_model=exact"], work_dir=tmp_path)
+  assert recs[3]["live_executables"] == recs[0]["live_executables"], recs
+  assert len(calls) == 4  # once after every run: what removed the growth
+  # Without that call the C rollouts' freed heap stays with the process: +23 MiB over two
+  # runs (2-core CPU, 2026-12-22), with it +1.5 — but a single run's change scatters by
+  # ±12 MiB (+0.4 then +12.4 on a clean clone the same day, the peak flat), so this bound
+  # only catches gross growth; the benchmark measures the rest.
+  grown = recs[3]["rss_mb"] - recs[0]["rss_mb"]
+  assert grown <= 48.0, (grown, recs)
 
 
 def _table(path):
