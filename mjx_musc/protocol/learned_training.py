@@ -173,9 +173,10 @@ class _Hyper:
 
 
 def _optimizer(h: _Hyper) -> optax.GradientTransformation:
+  # No clip here: the step's gradient is a mean of rows each clipped to grad_clip
+  # (_train_step), so its norm never exceeds it.
   lr = optax.cosine_decay_schedule(h.learning_rate, max(h.total_steps, 1), alpha=h.final_fraction)
-  return optax.chain(optax.clip_by_global_norm(h.grad_clip),
-                     optax.adamw(lr, weight_decay=h.weight_decay))
+  return optax.adamw(lr, weight_decay=h.weight_decay)
 
 
 def rows(tree: Any, idx: np.ndarray) -> Any:
