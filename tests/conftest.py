@@ -13,7 +13,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 # MJX_MUSC_TEST_JAX_CACHE points it elsewhere (e.g. an empty directory, to time a cold CI run).
 JAX_CACHE = pathlib.Path(os.environ.get("MJX_MUSC_TEST_JAX_CACHE", ROOT / ".jax_cache"))
 jax.config.update("jax_compilation_cache_dir", str(JAX_CACHE))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+# Every program, the eager ops' small ones too: the per-file drop of executables below made
+# a cold run compile 4 636 programs under 0.5 s (179 s of the two workers' time, 2026-12-22),
+# 41 % of them again in a later file; from the persistent cache they load in milliseconds.
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import pytest  # noqa: E402
