@@ -443,19 +443,22 @@ def batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams, scenario
   """
   batch = validate_scenarios(scenarios, spec, int(data0.qpos.shape[0]))
   validate_params(params, spec.body.n_muscles, int(data0.qvel.shape[0]), batch)
-  # Leaves committed to the default device (outputs of programs with committed inputs, such
-  # as the scenario builders' qpos0) lower another module than the same values uncommitted;
-  # through the host they enter as batch_rollout_chunks' chunks do: one program for both.
-  place = lambda tree: _uncommit_default(canonical_floats(tree))
-  return batch_rollout_jit(model, data0, place(params), place(scenarios), spec)
+  return batch_rollout_jit(model, data0, _rollout_inputs(params), _rollout_inputs(scenarios),
+                           spec)
 
 
-def _uncommit_default(tree: Any) -> Any:
-  """``tree`` with leaves committed to the default device taken through the host (then
-  uncommitted, on that device); leaves committed elsewhere stay where they are."""
+def _rollout_inputs(tree: Any) -> Any:
+  """``tree`` as :func:`batch_rollout_jit` takes it: :func:`canonical_floats`, and leaves
+  committed to the default device taken through the host (then uncommitted there).
+
+  Such leaves (outputs of programs with committed inputs, e.g. the scenario builders'
+  ``qpos0``) lower another module than the same values uncommitted; through the host they
+  enter as :func:`batch_rollout_chunks`' chunks do: one program for both. Leaves committed
+  to other devices, or sharded over several, stay where they are.
+  """
   dev = _default_device()
   return jax.tree.map(lambda x: np.asarray(x) if getattr(x, "committed", False)
-                      and x.devices() == {dev} else x, tree)
+                      and x.devices() == {dev} else x, canonical_floats(tree))
 
 
 def compile_batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams,
@@ -467,11 +470,11 @@ def compile_batch_rollout(model: mjx.Model, data0: mjx.Data, params: SimParams,
   """
   batch = validate_scenarios(scenarios, spec, int(data0.qpos.shape[0]))
   validate_params(params, spec.body.n_muscles, int(data0.qvel.shape[0]), batch)
-  compiled = batch_rollout_jit.lower(model, data0, canonical_floats(params),
-                                     canonical_floats(scenarios), spec=spec).compile()
+  compiled = batch_rollout_jit.lower(model, data0, _rollout_inputs(params),
+                                     _rollout_inputs(scenarios), spec=spec).compile()
 
   def run(params: SimParams, scenarios: Scenario) -> Recording:
-    return compiled(model, data0, canonical_floats(params), canonical_floats(scenarios))
+    return compiled(model, data0, _rollout_inputs(params), _rollout_inputs(scenarios))
   return run
 
 
