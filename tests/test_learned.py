@@ -246,10 +246,42 @@ def test_a_checkpoint_from_before_the_bound_loads_or_is_refused(tmp_path):
     ("experiment.training.final_learning_rate_fraction=2", "experiment.training.final_learning_rate_fraction"),
     ("experiment.n_validation=-1", "experiment.n_validation"),
     ("experiment.validation_seed=1", "experiment.validation_seed"),
+    ("experiment.training.init_from=/nowhere/compensation", "experiment.training.init_from"),
 ])
 def test_bad_learn_compensation_keys_are_named(override, key):
   with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
     load_config(["experiment=learn_compensation", override])
+
+
+def test_training_goes_on_from_a_checkpoint_of_the_same_network(tmp_path):
+  """``experiment.training.init_from``: the saved weights and feature scale, the stored
+  training range widened to the new run's; another network config is refused by key."""
+  rng = np.random.default_rng(4)
+  f = _net().spec.n_features
+  lo, hi = rng.uniform(-2, -1, f), rng.uniform(1, 2, f)
+  saved = _perturbed(_net(), 5).replace(
+      feature_scale=jnp.asarray(rng.uniform(0.5, 2, f), jnp.float32),
+      feature_lo=jnp.asarray(lo, jnp.float32), feature_hi=jnp.asarray(hi, jnp.float32),
+      spec=dataclasses.replace(_net().spec, has_ranges=True))
+  path = learned.save_learned(tmp_path / "compensation", saved)
+  cfg = learned.LearnedNetworkConfig(hidden_sizes=[16, 8], window=1, base="ALL-O")
+  fresh = learned.init_learned(cfg, muscle_names=MUSCLES, joint_names=JOINTS,
+                               feature_scale=np.ones(f), feature_range=(lo + 0.5, hi + 0.5))
+  lc = learn_compensation._continued(str(path), fresh)
+  for a, b in zip(jax.tree.leaves((saved.params, saved.feature_scale)),
+                  jax.tree.leaves((lc.params, lc.feature_scale)), strict=True):
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+  np.testing.assert_allclose(lc.feature_lo, lo, rtol=1e-6)
+  np.testing.assert_allclose(lc.feature_hi, hi + 0.5, rtol=1e-6)
+  assert lc.spec == fresh.spec
+  other = learned.init_learned(dataclasses.replace(cfg, window=2), muscle_names=MUSCLES,
+                               joint_names=JOINTS)
+  with pytest.raises(ConfigError, match=r"experiment\.training\.init_from: .* window=1, "
+                     r"experiment\.network gives 2"):
+    learn_compensation._continued(str(path), other)
+  with pytest.raises(ConfigError, match=r"experiment\.training\.init_from: .*is for muscles"):
+    learn_compensation._continued(str(path), learned.init_learned(
+        cfg, muscle_names=MUSCLES[::-1], joint_names=JOINTS))
 
 
 def test_learn_compensation_config_and_comparison_keys(tmp_path):
@@ -398,6 +430,21 @@ def test_a_comparison_adds_learned_rows_from_the_checkpoint(learn_run, tmp_path)
   best = json.loads((learn_run / "metrics.json").read_text())["training"]
   np.testing.assert_allclose(per["LEARNED"],
                              best["history"][best["best_epoch"]]["val_E_deg"], atol=1e-3)
+
+
+@pytest.mark.slow  # needs the training run
+def test_training_goes_on_where_the_checkpoint_left_off(learn_run, tmp_path):
+  """A second run from the first's checkpoint: its epoch 0 is that network (the first
+  run's best validation E), and it records where it started."""
+  cfg = load_config(LEARN + ["experiment.training.epochs=1",
+                             f"experiment.training.init_from={learn_run / 'compensation'}",
+                             f"run.dir={tmp_path / 'again'}"])
+  path = learn_compensation.run_learn_compensation(cfg, verbose=False)
+  first = json.loads((learn_run / "metrics.json").read_text())["training"]
+  m = json.loads((path / "metrics.json").read_text())["training"]
+  np.testing.assert_allclose(m["history"][0]["val_E_deg"],
+                             first["history"][first["best_epoch"]]["val_E_deg"], atol=1e-3)
+  assert m["trained_on"]["init_from"] == str(learn_run / "compensation")
 
 
 def test_the_body_model_is_recognised_by_content():

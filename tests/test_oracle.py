@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import pathlib
 import re
 import types
 
@@ -105,18 +106,23 @@ def oracle_call(tmp_path_factory):
   """The run, and the arguments its ORACLE stage passed to ``oracle_reproduction``."""
   cfg = load_config(SMALL + ORACLE + [f"run.dir={tmp_path_factory.mktemp('oracle') / 'run'}"])
   assert isinstance(cfg, ComparisonRunConfig) and cfg.experiment.oracle.enabled
-  calls = []
-  real = oracle.oracle_reproduction
+  calls, fits = [], []
+  real, real_fit = oracle.oracle_reproduction, oracle.fit_delta_l
 
   def spy(*args, **kwargs):
     calls.append((args, kwargs))
     return real(*args, **kwargs)
 
+  def spy_fit(*args, **kwargs):
+    fits.append((args, kwargs, real_fit(*args, **kwargs)))
+    return fits[-1][2]
+
   with pytest.MonkeyPatch.context() as mp:
     mp.setattr(oracle, "oracle_reproduction", spy)
+    mp.setattr(oracle, "fit_delta_l", spy_fit)
     path = comparison.run_comparison(cfg, verbose=False)
-  assert len(calls) == 1
-  return path, calls[0]
+  assert len(calls) == 1 and len(fits) == 1
+  return path, calls[0], fits[0]
 
 
 @pytest.fixture(scope="module")
@@ -235,7 +241,7 @@ def test_oracle_is_never_worse_than_the_best_method_on_other_teachings(oracle_ca
   spoiled (its Δl moved 3 mm): there the ORACLE must fall back to the best method's own
   reproduction; on the first it keeps its descent only if the methods' program puts it
   below that method's E. Per teaching, the ORACLE's E is at most the best method's."""
-  _, (args, kwargs) = oracle_call
+  _, (args, kwargs), _ = oracle_call
   body, params, result, pushes, methods = args
   order = np.array([2, 3, 0, 1])
   sub = lambda tree: jax.tree.map(lambda x: np.asarray(x)[:, order], tree)
@@ -293,6 +299,80 @@ def test_metrics_summarise_the_oracle(oracle_run):
     assert s["oracle_mean_deg"] < s["best_method_mean_deg"]
   assert 0 < s["oracle_share_of_ALL"] <= 1
   assert "oracle" in m["stage_s"]
+
+
+@pytest.mark.slow  # the ORACLE run: its reverse-mode rollout program compiles for ~4 min on 2 cores
+def test_an_interrupted_descent_resumes_to_the_same_iterates(oracle_call, tmp_path,
+                                                             monkeypatch):
+  """The run's descent (4 steps, no state saved) again with a state file, stopped after
+  its second step as a killed process would be, then rerun: the rerun starts at step 3
+  and ends with the uninterrupted descent's iterates and losses (the same compiled step)."""
+  _, _, (args, kwargs, fit) = oracle_call
+  path = tmp_path / "state" / "descent.npz"
+  real_save, saves = oracle.runs.save_npz, []
+
+  def save_then_stop(p, arrays):
+    real_save(p, arrays)
+    saves.append(int(np.asarray(arrays["done"]).sum()))
+    if len(saves) == 2:
+      raise KeyboardInterrupt  # the process killed after step 2 was saved
+
+  with monkeypatch.context() as mp:
+    mp.setattr(oracle.runs, "save_npz", save_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+      oracle.fit_delta_l(*args, **{**kwargs, "state_path": path})
+  assert saves == [1, 2]
+  z = runs.load_npz(path)
+  assert int(z["done"].sum()) == 2 and np.isnan(z["loss"][:, 2:]).all()
+  lines = []
+  resumed = oracle.fit_delta_l(*args, **{**kwargs, "state_path": path, "say": lines.append})
+  assert "resumed" in lines[0] and "2 of 4" in lines[0]
+  assert [ln.split(":")[0].split()[-1] for ln in lines[1:]] == ["3/4", "4/4"]
+  np.testing.assert_allclose(resumed.loss, fit.loss, rtol=0, atol=1e-6)
+  np.testing.assert_allclose(resumed.delta_l, fit.delta_l, rtol=0, atol=1e-9)
+  np.testing.assert_allclose(resumed.best, fit.best, rtol=0, atol=1e-6)
+  assert int(runs.load_npz(path)["done"].sum()) == STEPS  # complete: a rerun recomputes nothing
+
+
+def _saved_state(path, theta, delta, steps=4, lr=0.05, chunk=2):
+  runs.save_npz(path, {"steps": steps, "learning_rate_mm": lr, "chunk": chunk,
+                       "theta_data": theta, "delta_init": delta,
+                       "loss": np.zeros((2, steps)), "done": np.zeros(1)})
+
+
+@pytest.mark.parametrize("change, what", [
+    ({"steps": 5}, "steps=5"), ({"chunk": 1}, "chunk=1"),
+    ({"theta": 0.01}, "theta_data: max |difference| 0.01"),
+    ({"delta": 1e-4}, "delta_init: max |difference| 0.0001"),
+])
+def test_a_saved_descent_of_another_problem_is_refused(tmp_path, change, what):
+  """Before any compute, naming the config key and what differs."""
+  theta, delta = np.zeros((2, 3, N_JOINTS), np.float32), np.zeros((2, 3, 4), np.float32)
+  path = tmp_path / "descent.npz"
+  _saved_state(path, theta, delta)
+  settings = oracle.OracleSettings(steps=change.get("steps", 4))
+  with pytest.raises(ConfigError, match=r"experiment\.oracle\.state_dir: .*" + re.escape(what)):
+    oracle.fit_delta_l(None, None, None, theta + change.get("theta", 0.0),
+                       delta + change.get("delta", 0.0), spec=None, settings=settings,
+                       chunk=change.get("chunk", 2), state_path=path)
+  with pytest.raises(ConfigError, match=r"experiment\.oracle\.state_dir: .*cannot be read"):
+    path.write_bytes(b"not an npz")
+    oracle.fit_delta_l(None, None, None, theta, delta, spec=None,
+                       settings=oracle.OracleSettings(steps=4), chunk=2, state_path=path)
+
+
+def test_state_path_is_per_run_config():
+  """The digest leaves out the run section and the state_dir: a rerun elsewhere finds its
+  state; another run (another seed) gets another file."""
+  base = SMALL + ORACLE + ["experiment.oracle.state_dir=/tmp/a"]
+  path = comparison.oracle_state_path(load_config(base))
+  assert path.parent == pathlib.Path("/tmp/a") and re.fullmatch(r"oracle_[0-9a-f]{16}\.npz",
+                                                                 path.name)
+  assert comparison.oracle_state_path(load_config(base + ["run.dir=/tmp/x"])) == path
+  assert comparison.oracle_state_path(load_config(
+      base + ["experiment.oracle.state_dir=/tmp/b"])) == pathlib.Path("/tmp/b") / path.name
+  assert comparison.oracle_state_path(load_config(base + ["experiment.seed=7"])).name != path.name
+  assert comparison.oracle_state_path(load_config(SMALL + ORACLE)) is None
 
 
 # ----------------------------------------------------------------------- bad configs

@@ -56,6 +56,7 @@ oracle:                # Δl by gradient descent through the MJX reproduction on
   steps: 30            # Adam steps
   learning_rate_mm: 0.05
   batch_size: 64       # reproductions per compiled descent call
+  state_dir: null      # a directory: the descent's state saved each step, resumed on a rerun
 demonstrations:        # multi-demonstration reproduction (mjx_musc.protocol.demonstrations)
   enabled: false
   n_corrections: 8     # the first of the run's pushes, each the intended correction

@@ -73,3 +73,4 @@ training:              # mjx_musc.protocol.learned_training.LearnedTrainingConfi
   weight_decay: 1.0e-04
   grad_clip: 0.1        # per teaching (each row's gradient norm; the informative ones are 0.02-0.07)
   seed: 0
+  init_from: null       # compensation/ of an earlier run: go on training it (null: a fresh network)

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import pathlib
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -65,6 +66,9 @@ class LearnedTrainingConfig:
     weight_decay: AdamW's decoupled weight decay.
     grad_clip: norm clip of each teaching's gradient (per row, before the mean).
     seed: the minibatches' order.
+    init_from: ``compensation/`` of an earlier run to go on training from (its weights
+      and feature scale; the network config must match it, and its features' training
+      range is widened to this run's); ``None``: a fresh network.
   """
 
   epochs: int = 8
@@ -74,6 +78,7 @@ class LearnedTrainingConfig:
   weight_decay: float = 1e-4
   grad_clip: float = 0.1
   seed: int = 0
+  init_from: str | None = None
 
 
 def check_training(t: LearnedTrainingConfig, where: str) -> None:
@@ -88,6 +93,9 @@ def check_training(t: LearnedTrainingConfig, where: str) -> None:
   if not 0 < t.final_learning_rate_fraction <= 1:
     raise ConfigError(f"{where}.final_learning_rate_fraction must be in (0, 1], got "
                       f"{t.final_learning_rate_fraction}")
+  if t.init_from is not None and not pathlib.Path(t.init_from).expanduser().is_dir():
+    raise ConfigError(f"{where}.init_from: {t.init_from} is not a directory (a "
+                      "compensation/ checkpoint of an experiment=learn_compensation run)")
 
 
 @struct.dataclass

@@ -35,8 +35,11 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
+import pathlib
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -44,7 +47,7 @@ import numpy as np
 import optax
 from flax import struct
 
-from mjx_musc import batching
+from mjx_musc import runs
 from mjx_musc.model.body_model import BodyModel
 from mjx_musc.protocol import compensation, learned as learned_lib, teaching
 from mjx_musc.sim import rollouts, simulate
@@ -66,6 +69,10 @@ class OracleConfig:
     steps: Adam steps per teaching.
     learning_rate_mm: Adam's step size on ``Δl``, mm (cosine-decayed).
     batch_size: reproductions per compiled call of the descent (memory).
+    state_dir: a directory where the descent saves its state after every Adam step
+      (``oracle_<config digest>.npz``) and resumes from when rerun with the same config:
+      e.g. a descent longer than one call to a GPU, rerun with ``run.resume=true``.
+      ``None``: not saved.
   """
 
   enabled: bool = False
@@ -73,6 +80,7 @@ class OracleConfig:
   steps: int = 30
   learning_rate_mm: float = 0.05
   batch_size: int = 64
+  state_dir: str | None = None
 
 
 def check_oracle(o: OracleConfig, where: str, n_teachings: int) -> None:
@@ -168,43 +176,108 @@ class OracleFit:
   best: Array
 
 
-@functools.partial(jax.jit, static_argnames=("spec", "settings"))
-def _fit_jit(model, data0, params: SimParams, scenarios: simulate.Scenario, theta_data: Array,
-             delta_init: Array, spec: simulate.RolloutSpec, settings: OracleSettings
-             ) -> OracleFit:
-  lr = settings.learning_rate_mm
-  opt = optax.adam(optax.cosine_decay_schedule(lr, settings.steps, alpha=0.1))
+@struct.dataclass
+class DescentState:
+  """The descent's carry per row ``B`` between two Adam steps (what a resumed descent reads).
 
-  def one(p, s, th, d0_mm):
+  Attributes:
+    d_mm: ``(B, T, n)`` the current iterate ``Δl``, mm.
+    opt_state: Adam's state (moments and step counts, leaves ``(B, ...)``).
+    best_mm: ``(B, T, n)`` the best iterate so far, mm.
+    best_rad: ``(B,)`` its ``E``, rad (``inf`` before the first step).
+  """
+
+  d_mm: Array
+  opt_state: Any
+  best_mm: Array
+  best_rad: Array
+
+
+def _adam(settings: OracleSettings) -> optax.GradientTransformation:
+  """Adam on ``Δl`` in mm, its step size cosine-decayed to 10 % over ``settings.steps``."""
+  lr = settings.learning_rate_mm
+  return optax.adam(optax.cosine_decay_schedule(lr, settings.steps, alpha=0.1))
+
+
+@functools.partial(jax.jit, static_argnames=("settings",))
+def _descent_start(delta_init_mm: Array, settings: OracleSettings) -> DescentState:
+  opt = _adam(settings)
+  return jax.vmap(lambda d0: DescentState(d_mm=d0, opt_state=opt.init(d0), best_mm=d0,
+                                          best_rad=jnp.asarray(jnp.inf, d0.dtype)))(
+      delta_init_mm)
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "settings"))
+def _descent_step(model, data0, params: SimParams, scenarios: simulate.Scenario,
+                  theta_data: Array, state: DescentState, spec: simulate.RolloutSpec,
+                  settings: OracleSettings) -> tuple[DescentState, Array]:
+  """One Adam step on every row: ``(state, E of the iterate before it (B,), rad)``."""
+  opt = _adam(settings)
+
+  def one(p, s, th, st: DescentState):
     def loss(d_mm):  # Δl in mm: Adam's step size then reads in mm
       s2 = s.replace(commands=s.commands + 1e-3 * d_mm)
       return smooth_error(th, reproduction_theta(model, data0, p, s2, spec))
 
-    value_grad = jax.value_and_grad(loss)
+    val, g = jax.value_and_grad(loss)(st.d_mm)
+    ok = jnp.isfinite(val)
+    better = ok & (val < st.best_rad)
+    best_mm = jnp.where(better, st.d_mm, st.best_mm)
+    best_rad = jnp.where(better, val, st.best_rad)
+    g = jnp.where(ok & jnp.isfinite(g), g, 0.0)
+    updates, opt_state = opt.update(g, st.opt_state)
+    d = jnp.where(ok, optax.apply_updates(st.d_mm, updates), best_mm)  # a NaN iterate: back off
+    return DescentState(d_mm=d, opt_state=opt_state, best_mm=best_mm, best_rad=best_rad), val
 
-    def step(carry, _):
-      d, opt_state, best_d, best_l = carry
-      val, g = value_grad(d)
-      ok = jnp.isfinite(val)
-      better = ok & (val < best_l)
-      best_d = jnp.where(better, d, best_d)
-      best_l = jnp.where(better, val, best_l)
-      g = jnp.where(ok & jnp.isfinite(g), g, 0.0)
-      updates, opt_state = opt.update(g, opt_state)
-      d = jnp.where(ok, optax.apply_updates(d, updates), best_d)  # a NaN iterate: back off
-      return (d, opt_state, best_d, best_l), val
+  return jax.vmap(one)(params, scenarios, theta_data, state)
 
-    init = (d0_mm, opt.init(d0_mm), d0_mm, jnp.asarray(jnp.inf, d0_mm.dtype))
-    (_, _, best_d, best_l), hist = jax.lax.scan(step, init, None, length=settings.steps)
-    return OracleFit(delta_l=1e-3 * best_d, loss=jnp.rad2deg(hist), best=jnp.rad2deg(best_l))
 
-  return jax.vmap(one)(params, scenarios, theta_data, 1e3 * delta_init)
+# A resumed descent's inputs may differ from the saved one's by float rounding (the same
+# run recomputed, e.g. on another call to a GPU); beyond this it is another problem.
+RESUME_ATOL_RAD = 1e-3
+RESUME_ATOL_M = 1e-6
+
+
+def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
+                   theta_data: np.ndarray, delta_init: np.ndarray) -> dict[str, np.ndarray]:
+  """The arrays of a saved descent at ``path``, checked to be this descent's."""
+  where = "experiment.oracle.state_dir"
+  try:
+    with np.load(path, allow_pickle=False) as z:
+      saved = {k: z[k] for k in z.files}
+  except (OSError, ValueError) as e:
+    raise ConfigError(f"{where}: {path} cannot be read as a saved ORACLE descent "
+                      f"({type(e).__name__}: {e}); remove it or choose another state_dir")
+  want = {"steps": settings.steps, "learning_rate_mm": settings.learning_rate_mm,
+          "chunk": chunk}
+  for name, value in want.items():
+    if name not in saved or not np.isclose(float(saved[name]), float(value)):
+      got = saved[name].item() if name in saved else "none"
+      raise ConfigError(f"{where}: {path} is a descent with {name}={got}, this one has "
+                        f"{name}={value}; choose another state_dir or remove the file")
+  for name, x, tol in (("theta_data", theta_data, RESUME_ATOL_RAD),
+                       ("delta_init", delta_init, RESUME_ATOL_M)):
+    y = saved.get(name)
+    if y is None or y.shape != x.shape or not np.allclose(y, x, rtol=0.0, atol=tol):
+      diff = ("shape " + str(None if y is None else y.shape) + f" against {x.shape}"
+              if y is None or y.shape != x.shape else
+              f"max |difference| {float(np.max(np.abs(y - x))):.3g} > {tol:g}")
+      raise ConfigError(f"{where}: {path} is the descent of other teachings ({name}: "
+                        f"{diff}); choose another state_dir or remove the file")
+  return saved
 
 
 def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, theta_data: Array,
                 delta_init: Array, *, spec: simulate.RolloutSpec, settings: OracleSettings,
-                chunk: int = 64) -> OracleFit:
+                chunk: int = 64, state_path: str | os.PathLike | None = None,
+                say: Callable[[str], None] | None = None) -> OracleFit:
   """Search ``Δl`` per reproduction row by gradient descent on its ``E``.
+
+  One compiled program makes one Adam step of ``chunk`` rows; the steps are a host loop,
+  so the descent can save its state after each step and a rerun resume from it
+  (``state_path``): a descent longer than one call to a machine (a GPU's 10 minutes at
+  512 rows) goes on where the last call stopped, and gives the same iterates as one
+  uninterrupted descent.
 
   Args:
     body: the simulated body.
@@ -217,20 +290,79 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
     spec: rollout settings.
     settings: the descent's settings.
     chunk: rows per compiled call (memory: ``chunk × T`` keyframe states are kept).
+    state_path: an NPZ the descent's state is saved to (atomically) after every step and
+      resumed from when it exists: iterates, Adam's state, best iterates and losses of
+      every row, and the steps done per chunk. It must be a descent with the same
+      ``settings``, ``chunk`` and inputs (``theta_data`` within :data:`RESUME_ATOL_RAD`,
+      ``delta_init`` within :data:`RESUME_ATOL_M`). ``None``: nothing saved.
+    say: progress printer (one line per step).
 
   Returns:
     The :class:`OracleFit` (host arrays).
 
   Raises:
-    ConfigError: bad ``settings`` (:func:`check_settings`).
+    ConfigError: bad ``settings`` (:func:`check_settings`); a ``state_path`` that holds
+      another descent, naming ``experiment.oracle.state_dir``.
   """
   check_settings(settings)
+  say = say or (lambda _: None)
+  theta_data = np.asarray(theta_data, np.float32)
+  delta_init = np.asarray(delta_init, np.float32)
+  b = int(theta_data.shape[0])
+  chunk = min(chunk, b)
+  n_pad = -(-b // chunk) * chunk  # the last chunk repeats its final row (valid input)
+  idx = np.minimum(np.arange(n_pad), b - 1)
+  n_chunks = n_pad // chunk
+  path = None if state_path is None else pathlib.Path(state_path)
+  saved = (_saved_descent(path, settings, chunk, theta_data, delta_init)
+           if path is not None and path.exists() else None)  # checked before any compute
+
   data0 = simulate.initial_data(body)
-  fn = lambda p, s, th, d: _fit_jit(body.mjx_model, data0, p, s, th, d, spec, settings)
-  b = int(np.shape(theta_data)[0])
-  return batching.map_chunks(fn, params, scenarios, jnp.asarray(theta_data, jnp.float32),
-                             jnp.asarray(delta_init, jnp.float32), chunk=min(chunk, b),
-                             host=True)
+  start = jax.device_get(_descent_start(jnp.asarray(1e3 * delta_init[idx]), settings))
+  leaves, treedef = jax.tree.flatten(start)
+  leaves = [np.asarray(x).copy() for x in leaves]
+  loss = np.full((n_pad, settings.steps), np.nan, np.float32)
+  done = np.zeros(n_chunks, np.int64)
+  if saved is not None:
+    for i, x in enumerate(leaves):
+      if saved.get(f"state_{i}", np.empty(0)).shape != x.shape:
+        raise ConfigError(f"experiment.oracle.state_dir: {path} lacks this descent's "
+                          f"state_{i} of shape {x.shape}; remove it or choose another "
+                          "state_dir")
+    leaves = [saved[f"state_{i}"] for i in range(len(leaves))]
+    loss, done = saved["loss"], saved["done"]
+    say(f"      ORACLE: resumed from {path} ({int(done.sum())} of "
+        f"{n_chunks * settings.steps} chunk-steps done)")
+
+  def save() -> None:
+    runs.save_npz(path, {"steps": settings.steps, "learning_rate_mm": settings.learning_rate_mm,
+                         "chunk": chunk, "theta_data": theta_data, "delta_init": delta_init,
+                         "loss": loss, "done": done,
+                         **{f"state_{i}": x for i, x in enumerate(leaves)}})
+
+  for c in range(n_chunks):
+    if done[c] >= settings.steps:
+      continue
+    rows = idx[c * chunk:(c + 1) * chunk]
+    sl = slice(c * chunk, (c + 1) * chunk)
+    p, s = jax.tree.map(lambda x: jnp.asarray(x)[rows], (params, scenarios))
+    th = jnp.asarray(theta_data[rows])
+    state = jax.tree.unflatten(treedef, [jnp.asarray(x[sl]) for x in leaves])
+    for i in range(int(done[c]), settings.steps):
+      t0 = time.perf_counter()
+      state, val = _descent_step(body.mjx_model, data0, p, s, th, state, spec, settings)
+      host = jax.device_get(state)
+      for x, y in zip(leaves, jax.tree.leaves(host)):
+        x[sl] = y
+      loss[sl, i] = np.rad2deg(np.asarray(val))
+      done[c] = i + 1
+      if path is not None:
+        save()
+      say(f"      ORACLE chunk {c + 1}/{n_chunks} step {i + 1}/{settings.steps}: mean E "
+          f"{float(np.nanmean(loss[sl, i])):.3f} deg ({time.perf_counter() - t0:.1f} s)")
+  final = jax.tree.unflatten(treedef, leaves)
+  return OracleFit(delta_l=1e-3 * np.asarray(final.best_mm)[:b], loss=loss[:b],
+                   best=np.rad2deg(np.asarray(final.best_rad))[:b])
 
 
 @struct.dataclass
@@ -270,8 +402,8 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
                         muscle_mask: Array | None = None,
                         say: Callable[[str], None] | None = None,
                         backend: str = "mjx",
-                        learned: learned_lib.LearnedCompensation | None = None
-                        ) -> OracleResult:
+                        learned: learned_lib.LearnedCompensation | None = None,
+                        state_path: str | os.PathLike | None = None) -> OracleResult:
   """The ORACLE on the first ``n_teachings`` teachings of a :func:`teach_and_reproduce` run.
 
   Args:
@@ -295,9 +427,12 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
     backend: the engine of the evaluation rollouts (the run's: ``"mjx"`` or ``"c"``); the
       descent is differentiated, so it always runs in MJX.
     learned: its compensation network, when ``methods`` has ``LEARNED``.
+    state_path: where the descent saves its state and resumes from
+      (:func:`fit_delta_l`); ``None``: not saved.
 
   Raises:
-    ConfigError: ``n_teachings`` outside ``[1, N]``; bad ``settings``.
+    ConfigError: ``n_teachings`` outside ``[1, N]``; bad ``settings``; a ``state_path``
+      holding another descent.
   """
   check_settings(settings)
   say = say or (lambda _: None)
@@ -332,7 +467,7 @@ def oracle_reproduction(body: Body, params: SimParams, result: teaching.Teaching
   t0 = time.perf_counter()
   say(f"      ORACLE: {rows} reproductions × {settings.steps} gradient steps")
   fit = fit_delta_l(body, row_params, row_scen, flat(theta_data), delta0, spec=spec,
-                    settings=settings, chunk=chunk)
+                    settings=settings, chunk=chunk, state_path=state_path, say=say)
   t_fit = time.perf_counter() - t0
 
   t0 = time.perf_counter()

@@ -39,6 +39,8 @@ in :mod:`mjx_musc.runners.body_models`.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import pathlib
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal
@@ -666,6 +668,21 @@ def _figures(run: RunDir, result: teaching.TeachingResult, body: Body, names: Se
       run.file("teaching_joint_angles.png"))
 
 
+def oracle_state_path(cfg: ComparisonRunConfig) -> pathlib.Path | None:
+  """Where this run's ORACLE descent saves its state (``experiment.oracle.state_dir``):
+  ``oracle_<digest>.npz``, the digest of the run's config without its ``run`` section and
+  the ``state_dir`` itself, so a rerun of the same run (``run.resume=true``, another
+  ``run.dir``) resumes it and another run's descent never is; ``None`` when unset."""
+  o = cfg.experiment.oracle
+  if o.state_dir is None:
+    return None
+  data = dataclasses.asdict(cfg)
+  data.pop("run", None)
+  data["experiment"]["oracle"].pop("state_dir")
+  digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+  return pathlib.Path(o.state_dir).expanduser() / f"oracle_{digest[:16]}.npz"
+
+
 def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
                   model: BodyModel, result: teaching.TeachingResult, pushes: Any,
                   methods: Sequence[compensation.Method], key: jax.Array, valid: np.ndarray,
@@ -681,7 +698,7 @@ def _oracle_stage(run: RunDir, cfg: ComparisonRunConfig, setup: Setup,
       settings=oracle.OracleSettings(steps=o.steps, learning_rate_mm=o.learning_rate_mm),
       chunk=o.batch_size, rollout_chunk=exp.batch_size, time_chunk=exp.time_chunk,
       muscle_mask=setup.mask, say=progress.say, backend=rollouts.resolve_backend(cfg.backend),
-      learned=setup.learned)
+      learned=setup.learned, state_path=oracle_state_path(cfg))
   k = o.n_teachings
   E = np.concatenate([result.error.E[:, :k], res.error.E[..., None]], axis=-1)  # (L, K, M+1)
   ok = valid[:, :k] & np.isfinite(res.error.E)

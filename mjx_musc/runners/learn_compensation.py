@@ -32,6 +32,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any, Literal
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from mjx_musc.errors import ConfigError, NonFiniteRolloutError
@@ -237,6 +238,8 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
                                 joint_names=setup.body.spec.joint_names,
                                 feature_scale=learned.feature_spread(x_train),
                                 feature_range=learned.feature_range(x_train))
+      if exp.training.init_from is not None:
+        lc = _continued(exp.training.init_from, lc)
       res = learned_training.train_learned(
           setup.body, lc, sets["train"], sets.get("validation"), exp.training,
           spec=setup.spec, mask=setup.mask, chunk=exp.batch_size, time_chunk=exp.time_chunk,
@@ -256,7 +259,7 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
                     "mae_checkpoint": metrics.get("mae", {}).get("checkpoint"),
                     "body_model_fingerprint": learned.body_model_fingerprint(model),
                     "seed": exp.seed, "n_teachings": exp.n_teachings,
-                    "conditions": conditions,
+                    "conditions": conditions, "init_from": exp.training.init_from,
                     "validation_seed": exp.validation_seed, "n_validation": exp.n_validation,
                     "limiter": limiter, "motion_duration": exp.motion.duration,
                     "best_epoch": res.best_epoch,
@@ -278,6 +281,26 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
           + f"; checkpoint {run.file('compensation')}")
     print(f"done in {metrics['total_s']:.1f} s: {run.path}")
   return run.path
+
+
+def _continued(path: str, fresh: learned.LearnedCompensation) -> learned.LearnedCompensation:
+  """The network of ``path`` (``experiment.training.init_from``) to go on training: its
+  weights and feature scale, its features' training range widened to ``fresh``'s (this
+  run's training teachings); its spec must be ``fresh``'s (``experiment.network``)."""
+  where = "experiment.training.init_from"
+  try:
+    lc = learned.load_learned(path, muscle_names=fresh.spec.muscle_names,
+                              joint_names=fresh.spec.joint_names)
+  except ConfigError as e:
+    raise ConfigError(f"{where}: {e}") from None
+  got, want = lc.spec.to_dict(), fresh.spec.to_dict()
+  for name in want:
+    if name != "has_ranges" and got[name] != want[name]:
+      raise ConfigError(f"{where}: {path} is a network with {name}={got[name]}, "
+                        f"experiment.network gives {want[name]}")
+  return lc.replace(feature_lo=jnp.minimum(lc.feature_lo, fresh.feature_lo),
+                    feature_hi=jnp.maximum(lc.feature_hi, fresh.feature_hi),
+                    spec=dataclasses.replace(lc.spec, has_ranges=True))
 
 
 def _teachings(setup: comparison.Setup, model: Any, hw_nominal: tuple[Any, Any],
