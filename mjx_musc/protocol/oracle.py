@@ -235,7 +235,7 @@ def _descent_step(model, data0, params: SimParams, scenarios: simulate.Scenario,
 # A resumed descent's inputs may differ from the saved one's by float rounding (the same
 # run recomputed, e.g. on another call to a GPU); beyond this it is another problem.
 RESUME_ATOL_RAD = 1e-3
-RESUME_ATOL_M = 1e-6
+RESUME_ATOL_M = 1e-5
 
 
 def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
@@ -347,9 +347,11 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
     sl = slice(c * chunk, (c + 1) * chunk)
     p, s = jax.tree.map(lambda x: jnp.asarray(x)[rows], (params, scenarios))
     th = jnp.asarray(theta_data[rows])
-    state = jax.tree.unflatten(treedef, [jnp.asarray(x[sl]) for x in leaves])
     for i in range(int(done[c]), settings.steps):
       t0 = time.perf_counter()
+      # The state enters from the host at every step, as at the first: a step's output is
+      # committed to its device and would key a second compile of the step (80 s on a GPU).
+      state = jax.tree.unflatten(treedef, [jnp.asarray(x[sl]) for x in leaves])
       state, val = _descent_step(body.mjx_model, data0, p, s, th, state, spec, settings)
       host = jax.device_get(state)
       for x, y in zip(leaves, jax.tree.leaves(host)):

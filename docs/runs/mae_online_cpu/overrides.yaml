@@ -1,2 +1,0 @@
-- experiment=mae
-- run.dir=/tmp/mae_s10

@@ -1,3 +1,0 @@
-- experiment=realism_regime
-- backend=c
-- run.dir=docs/runs/realism_regime_cpu/default_mae

@@ -1,5 +1,0 @@
-- experiment=realism_regime_own_mae
-- backend=c
-- realism.tendon_friction=2
-- realism.joint_friction=0.05
-- run.resume=True

@@ -1,4 +1,0 @@
-- experiment=realism_regime_own_mae
-- backend=c
-- realism.sensor_bias=2
-- run.resume=True

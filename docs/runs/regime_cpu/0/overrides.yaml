@@ -1,4 +1,0 @@
-- experiment=regime
-- body_model=mae_pushes
-- run.resume=True
-- run.physics_check=warn

@@ -1,2 +1,0 @@
-- experiment=wiping_miss
-- run.dir=docs/runs/wiping_cpu
