@@ -333,6 +333,24 @@ def test_an_interrupted_descent_resumes_to_the_same_iterates(oracle_call, tmp_pa
   np.testing.assert_allclose(resumed.best, fit.best, rtol=0, atol=1e-6)
   assert int(runs.load_npz(path)["done"].sum()) == STEPS  # complete: a rerun recomputes nothing
 
+  # A teaching that came out otherwise on the rerun (row 0 moved 0.01 rad, as a limiter-on
+  # teaching recomputed on another GPU model): that row goes on from its iterate with its
+  # best reset, the other row as before.
+  with monkeypatch.context() as mp:
+    mp.setattr(oracle.runs, "save_npz", save_then_stop)
+    saves.clear()
+    with pytest.raises(KeyboardInterrupt):
+      oracle.fit_delta_l(*args, **{**kwargs, "state_path": path.with_name("again.npz")})
+  theta = np.asarray(args[3]).copy()
+  theta[0] += 0.01
+  lines = []
+  moved = oracle.fit_delta_l(*args[:3], theta, *args[4:],
+                             **{**kwargs, "state_path": path.with_name("again.npz"),
+                                "say": lines.append})
+  assert "1 of 2 rows' teachings differ" in lines[1], lines
+  np.testing.assert_allclose(moved.loss[1], fit.loss[1], rtol=0, atol=1e-6)
+  assert moved.best[0] == pytest.approx(float(np.min(moved.loss[0, 2:])), abs=1e-6)
+
 
 def _saved_state(path, theta, delta, steps=4, lr=0.05, chunk=2):
   runs.save_npz(path, {"steps": steps, "learning_rate_mm": lr, "chunk": chunk,
@@ -342,8 +360,8 @@ def _saved_state(path, theta, delta, steps=4, lr=0.05, chunk=2):
 
 @pytest.mark.parametrize("change, what", [
     ({"steps": 5}, "steps=5"), ({"chunk": 1}, "chunk=1"),
-    ({"theta": 0.01}, "theta_data: max |difference| 0.01"),
-    ({"delta": 1e-4}, "delta_init: max |difference| 0.0001"),
+    ({"theta": 0.01}, "theta_data: 2 of 2 rows differ, max |difference| 0.01"),
+    ({"delta": 1e-4}, "delta_init: 2 of 2 rows differ, max |difference| 0.0001"),
 ])
 def test_a_saved_descent_of_another_problem_is_refused(tmp_path, change, what):
   """Before any compute, naming the config key and what differs."""

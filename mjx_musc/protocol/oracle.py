@@ -233,14 +233,20 @@ def _descent_step(model, data0, params: SimParams, scenarios: simulate.Scenario,
 
 
 # A resumed descent's inputs may differ from the saved one's by float rounding (the same
-# run recomputed, e.g. on another call to a GPU); beyond this it is another problem.
+# run recomputed); a row beyond these is a teaching that came out otherwise (a limiter-on
+# teaching recomputed on another GPU model: up to 1.2 rad apart, measured H200 against H100,
+# 2026-12-22). Such rows go on from their iterate as a warm start with their best reset;
+# more than half of them is another problem, refused.
 RESUME_ATOL_RAD = 1e-3
 RESUME_ATOL_M = 1e-5
 
 
 def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
-                   theta_data: np.ndarray, delta_init: np.ndarray) -> dict[str, np.ndarray]:
-  """The arrays of a saved descent at ``path``, checked to be this descent's."""
+                   theta_data: np.ndarray, delta_init: np.ndarray
+                   ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+  """The arrays of a saved descent at ``path``, checked to be this descent's, and which
+  rows ``(B,)`` bool have teachings beyond the tolerances (:data:`RESUME_ATOL_RAD`,
+  :data:`RESUME_ATOL_M`)."""
   where = "experiment.oracle.state_dir"
   try:
     with np.load(path, allow_pickle=False) as z:
@@ -255,16 +261,23 @@ def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
       got = saved[name].item() if name in saved else "none"
       raise ConfigError(f"{where}: {path} is a descent with {name}={got}, this one has "
                         f"{name}={value}; choose another state_dir or remove the file")
+  b = theta_data.shape[0]
+  far = np.zeros(b, bool)
   for name, x, tol in (("theta_data", theta_data, RESUME_ATOL_RAD),
                        ("delta_init", delta_init, RESUME_ATOL_M)):
     y = saved.get(name)
-    if y is None or y.shape != x.shape or not np.allclose(y, x, rtol=0.0, atol=tol):
-      diff = ("shape " + str(None if y is None else y.shape) + f" against {x.shape}"
-              if y is None or y.shape != x.shape else
-              f"max |difference| {float(np.max(np.abs(y - x))):.3g} > {tol:g}")
+    if y is None or y.shape != x.shape:
+      raise ConfigError(f"{where}: {path} is the descent of other teachings ({name}: shape "
+                        f"{None if y is None else y.shape} against {x.shape}); choose another "
+                        "state_dir or remove the file")
+    row_far = np.max(np.abs(y - x).reshape(b, -1), axis=1) > tol
+    if row_far.mean() > 0.5:
       raise ConfigError(f"{where}: {path} is the descent of other teachings ({name}: "
-                        f"{diff}); choose another state_dir or remove the file")
-  return saved
+                        f"{int(row_far.sum())} of {b} rows differ, max |difference| "
+                        f"{float(np.max(np.abs(y - x))):.3g} > {tol:g}); choose another "
+                        "state_dir or remove the file")
+    far |= row_far
+  return saved, far
 
 
 def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, theta_data: Array,
@@ -293,8 +306,11 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
     state_path: an NPZ the descent's state is saved to (atomically) after every step and
       resumed from when it exists: iterates, Adam's state, best iterates and losses of
       every row, and the steps done per chunk. It must be a descent with the same
-      ``settings``, ``chunk`` and inputs (``theta_data`` within :data:`RESUME_ATOL_RAD`,
-      ``delta_init`` within :data:`RESUME_ATOL_M`). ``None``: nothing saved.
+      ``settings`` and ``chunk`` and, on at least half of the rows, the same inputs
+      (``theta_data`` within :data:`RESUME_ATOL_RAD`, ``delta_init`` within
+      :data:`RESUME_ATOL_M`); the other rows go on from their saved iterate and Adam state
+      with their best reset (their ``loss`` before the resume is of their old inputs).
+      ``None``: nothing saved.
     say: progress printer (one line per step).
 
   Returns:
@@ -302,7 +318,8 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
 
   Raises:
     ConfigError: bad ``settings`` (:func:`check_settings`); a ``state_path`` that holds
-      another descent, naming ``experiment.oracle.state_dir``.
+      another descent (other settings, shapes, or more than half of the rows' inputs),
+      naming ``experiment.oracle.state_dir``.
   """
   check_settings(settings)
   say = say or (lambda _: None)
@@ -314,8 +331,8 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
   idx = np.minimum(np.arange(n_pad), b - 1)
   n_chunks = n_pad // chunk
   path = None if state_path is None else pathlib.Path(state_path)
-  saved = (_saved_descent(path, settings, chunk, theta_data, delta_init)
-           if path is not None and path.exists() else None)  # checked before any compute
+  saved, far = (_saved_descent(path, settings, chunk, theta_data, delta_init)
+                if path is not None and path.exists() else (None, None))  # before any compute
 
   data0 = simulate.initial_data(body)
   start = jax.device_get(_descent_start(jnp.asarray(1e3 * delta_init[idx]), settings))
@@ -333,6 +350,15 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
     loss, done = saved["loss"], saved["done"]
     say(f"      ORACLE: resumed from {path} ({int(done.sum())} of "
         f"{n_chunks * settings.steps} chunk-steps done)")
+    if far.any():  # teachings that came out otherwise: a warm start, their best reset
+      st = jax.tree.unflatten(treedef, leaves)
+      f_pad = far[idx]
+      st = st.replace(best_mm=np.where(f_pad[:, None, None], st.d_mm, st.best_mm),
+                      best_rad=np.where(f_pad, np.inf, st.best_rad).astype(st.best_rad.dtype))
+      leaves = [np.asarray(x) for x in jax.tree.leaves(st)]
+      say(f"      ORACLE: {int(far.sum())} of {b} rows' teachings differ from the saved "
+          f"descent's (beyond {RESUME_ATOL_RAD:g} rad or {RESUME_ATOL_M:g} m): they go on "
+          "from their iterate, their best reset")
 
   def save() -> None:
     runs.save_npz(path, {"steps": settings.steps, "learning_rate_mm": settings.learning_rate_mm,
