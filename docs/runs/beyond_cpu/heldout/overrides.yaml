@@ -1,0 +1,12 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=/tmp/mj_o/checkpoint
+- experiment.compensation.checkpoint=/tmp/beyond/learn/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_heldout
+- run.dir=/tmp/beyond/eval/heldout
+- run.resume=true
+- experiment.oracle.enabled=true
+- experiment.oracle.n_teachings=12
+- experiment.oracle.steps=40
+- hydra/job_logging=none
+- hydra/hydra_logging=none

@@ -1,0 +1,8 @@
+- experiment=learn_compensation
+- experiment.mae.checkpoint=/tmp/mj_o/checkpoint
+- experiment.n_teachings=24
+- experiment.n_validation=4
+- experiment.training.epochs=10
+- experiment.training.batch_size=8
+- experiment.training.learning_rate=3e-3
+- run.dir=/tmp/beyond/learn

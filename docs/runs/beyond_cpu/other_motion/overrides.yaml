@@ -1,0 +1,13 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=/tmp/mj_o/checkpoint
+- experiment.compensation.checkpoint=/tmp/beyond/learn/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_other_motion
+- run.dir=/tmp/beyond/eval/other_motion
+- run.resume=true
+- experiment.motion.waypoints=[[0.2,0.8,0.7,0.8,0.4],[0.2,0.8,0.7,0.8,0.4],[0.45,0.9,0.8,0.6,0.5],[0.6,0.8,0.9,0.4,0.2],[0.35,0.95,0.65,0.9,0.4],[0.2,0.8,0.7,0.8,0.4],[0.2,0.8,0.7,0.8,0.4]]
+- experiment.oracle.enabled=true
+- experiment.oracle.n_teachings=4
+- experiment.oracle.steps=40
+- hydra/job_logging=none
+- hydra/hydra_logging=none

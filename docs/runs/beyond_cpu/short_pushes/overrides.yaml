@@ -1,0 +1,13 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=/tmp/mj_o/checkpoint
+- experiment.compensation.checkpoint=/tmp/beyond/learn/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_short_pushes
+- run.dir=/tmp/beyond/eval/short_pushes
+- run.resume=true
+- experiment.teaching.push_duration=[0.5,1.5]
+- experiment.oracle.enabled=true
+- experiment.oracle.n_teachings=4
+- experiment.oracle.steps=40
+- hydra/job_logging=none
+- hydra/hydra_logging=none

@@ -1,0 +1,10 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=/tmp/mj_o/checkpoint
+- experiment.compensation.checkpoint=/tmp/beyond/learn/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_zero_force
+- run.dir=/tmp/beyond/eval/zero_force
+- run.resume=true
+- experiment.teaching.max_force=0
+- hydra/job_logging=none
+- hydra/hydra_logging=none

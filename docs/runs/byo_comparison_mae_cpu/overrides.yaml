@@ -1,0 +1,5 @@
+- body.mjcf=tests/assets/planar_arm.xml
+- body.force_site=fingertip
+- body.record_sites=[wrist,fingertip]
+- experiment.motion.waypoints=[[0.3,0.15],[0.3,0.15],[0.6,0.35],[0.35,0.45],[0.7,0.1],[0.3,0.15],[0.3,0.15]]
+- run.dir=/tmp/byo_comparison_mae

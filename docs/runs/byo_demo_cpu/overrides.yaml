@@ -1,0 +1,5 @@
+- experiment=demo
+- body.mjcf=tests/assets/planar_arm.xml
+- body.force_site=fingertip
+- body.record_sites=[wrist,fingertip]
+- run.dir=/tmp/byo_demo

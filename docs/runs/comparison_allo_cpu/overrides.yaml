@@ -1,0 +1,3 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,W-HS-O,W-H-O,W-S-O]
+- experiment.mae.checkpoint=/tmp/mj_o/checkpoint
+- run.dir=/tmp/comparison_allo

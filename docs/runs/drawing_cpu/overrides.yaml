@@ -1,0 +1,4 @@
+- experiment=drawing
+- experiment.n_variations=32
+- experiment.mae.checkpoint=/tmp/wcpu/checkpoint
+- run.dir=/tmp/d32

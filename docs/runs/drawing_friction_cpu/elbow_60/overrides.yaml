@@ -1,0 +1,10 @@
+- experiment=drawing
+- backend=c
+- experiment.n_variations=32
+- experiment.methods=[ALL,ALL-O,ALL-T,NONE,THETA]
+- experiment.video.enabled=false
+- experiment.mae.checkpoint=docs/runs/drawing_friction_cpu/no_friction/checkpoint
+- +realism.tendon_friction_overrides.brachialis=60
+- +realism.tendon_friction_overrides.triceps_lat=60
+- run.resume=true
+- run.dir=docs/runs/drawing_friction_cpu/elbow_60

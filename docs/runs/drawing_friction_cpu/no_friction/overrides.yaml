@@ -1,0 +1,7 @@
+- experiment=drawing
+- backend=c
+- experiment.n_variations=32
+- experiment.methods=[ALL,ALL-O,ALL-T,NONE,THETA]
+- experiment.video.enabled=false
+- run.resume=true
+- run.dir=docs/runs/drawing_friction_cpu/no_friction

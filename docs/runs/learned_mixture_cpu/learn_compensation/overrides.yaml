@@ -1,0 +1,3 @@
+- experiment=learn_compensation
+- experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint
+- run.dir=docs/runs/learned_mixture_cpu/learn_compensation

@@ -1,0 +1,12 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=docs/runs/learned_mixture_cpu/planar_clip1/checkpoint
+- experiment.compensation.checkpoint=docs/runs/learned_mixture_cpu/planar_learn_compensation/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_heldout
+- run.dir=/work/main/docs/runs/learned_mixture_cpu/planar/heldout
+- run.resume=true
+- experiment.video.enabled=false
+- body.mjcf=tests/assets/planar_arm.xml
+- body.force_site=fingertip
+- body.record_sites=[wrist,fingertip]
+- experiment.motion.waypoints=[[0.3,0.15],[0.3,0.15],[0.6,0.35],[0.35,0.45],[0.7,0.1],[0.3,0.15],[0.3,0.15]]

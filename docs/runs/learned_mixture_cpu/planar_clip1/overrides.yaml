@@ -1,0 +1,6 @@
+- experiment=learn_compensation
+- body.mjcf=tests/assets/planar_arm.xml
+- body.force_site=fingertip
+- body.record_sites=[wrist,fingertip]
+- experiment.motion.waypoints=[[0.3,0.15],[0.3,0.15],[0.6,0.35],[0.35,0.45],[0.7,0.1],[0.3,0.15],[0.3,0.15]]
+- run.dir=docs/runs/learned_mixture_cpu/planar_learn_compensation

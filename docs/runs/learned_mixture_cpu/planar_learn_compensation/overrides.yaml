@@ -1,0 +1,7 @@
+- experiment=learn_compensation
+- body.mjcf=tests/assets/planar_arm.xml
+- body.force_site=fingertip
+- body.record_sites=[wrist,fingertip]
+- experiment.motion.waypoints=[[0.3,0.15],[0.3,0.15],[0.6,0.35],[0.35,0.45],[0.7,0.1],[0.3,0.15],[0.3,0.15]]
+- experiment.mae.checkpoint=docs/runs/learned_mixture_cpu/planar_clip1/checkpoint
+- run.dir=docs/runs/learned_mixture_cpu/planar_learn_compensation

@@ -1,0 +1,2 @@
+- experiment=mae
+- run.dir=/tmp/mae_s10

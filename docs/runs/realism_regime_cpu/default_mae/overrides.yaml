@@ -1,0 +1,3 @@
+- experiment=realism_regime
+- backend=c
+- run.dir=docs/runs/realism_regime_cpu/default_mae

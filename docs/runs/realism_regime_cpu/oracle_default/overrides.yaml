@@ -1,0 +1,14 @@
+- backend=c
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,W-H-O,W-S-O,ALL-T]
+- experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint
+- experiment.compensation.checkpoint=docs/runs/beyond_cpu/learn_compensation/compensation
+- experiment.n_teachings=8
+- experiment.oracle.enabled=true
+- experiment.oracle.n_teachings=8
+- experiment.oracle.steps=10
+- experiment.limiter=[false]
+- experiment.video.enabled=false
+- realism.tendon_friction=2
+- realism.joint_friction=0.05
+- run.resume=true
+- run.dir=docs/runs/realism_regime_cpu/oracle_default

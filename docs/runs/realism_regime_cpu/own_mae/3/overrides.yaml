@@ -1,0 +1,5 @@
+- experiment=realism_regime_own_mae
+- backend=c
+- realism.tendon_friction=10
+- realism.joint_friction=0.5
+- run.resume=True

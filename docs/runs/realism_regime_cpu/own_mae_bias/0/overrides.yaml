@@ -1,0 +1,4 @@
+- experiment=realism_regime_own_mae
+- backend=c
+- realism.sensor_bias=2
+- run.resume=True

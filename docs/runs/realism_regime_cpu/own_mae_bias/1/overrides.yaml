@@ -1,0 +1,4 @@
+- experiment=realism_regime_own_mae
+- backend=c
+- realism.sensor_bias=5
+- run.dir=docs/runs/realism_regime_cpu/own_mae_bias/1

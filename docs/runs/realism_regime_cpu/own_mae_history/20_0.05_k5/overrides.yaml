@@ -1,0 +1,6 @@
+- experiment=realism_regime_own_mae
+- backend=c
+- realism.tendon_friction=20
+- realism.joint_friction=0.05
+- experiment.mae.network.history=5
+- run.dir=docs/runs/realism_regime_cpu/own_mae_history/20_0.05_k5

@@ -1,0 +1,9 @@
+- experiment=realism_regime
+- backend=mjx
+- experiment.n_teachings=1024
+- experiment.batch_size=16384
+- experiment.axes.realism.tendon_friction=[2,10,20,40,60,2,10,20,40,60]
+- experiment.axes.realism.joint_friction=[0.05,0.05,0.05,0.05,0.05,0.5,0.5,0.5,0.5,0.5]
+- experiment.axes.realism.sensor_bias=[0,0,0,0,0,0,0,0,0,0]
+- experiment.axes.realism.elastic_degradation=[0,0,0,0,0,0,0,0,0,0]
+- run.dir=/tmp/w/regime_gpu

@@ -1,0 +1,4 @@
+- experiment=regime
+- body_model=mae_no_pushes
+- run.resume=True
+- run.physics_check=warn

@@ -1,0 +1,4 @@
+- experiment=regime
+- body_model=exact
+- run.resume=True
+- run.physics_check=warn

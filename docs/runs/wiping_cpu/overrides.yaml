@@ -1,0 +1,2 @@
+- experiment=wiping_miss
+- run.dir=docs/runs/wiping_cpu
