@@ -334,7 +334,7 @@ def test_an_interrupted_descent_resumes_to_the_same_iterates(oracle_call, tmp_pa
   assert int(runs.load_npz(path)["done"].sum()) == STEPS  # complete: a rerun recomputes nothing
 
   # A teaching that came out otherwise on the rerun (row 0 moved 0.01 rad, as a limiter-on
-  # teaching recomputed on another GPU model): that row goes on from its iterate with its
+  # teaching recomputed in another GPU call can be): that row goes on from its iterate with its
   # best reset, the other row as before.
   with monkeypatch.context() as mp:
     mp.setattr(oracle.runs, "save_npz", save_then_stop)

@@ -329,7 +329,9 @@ def train_learned(body: Body, lc: learned_lib.LearnedCompensation, train: Teachi
               "grad_norm": float("nan"), "nonfinite_gradients": 0, "nonfinite_training_rows": 0,
               "nonfinite_validation_rows": bad0, "seconds": t_val}]
   best, best_epoch, best_e = lc, 0, e0
-  say(f"      epoch 0 (untrained, = {lc.spec.base}): validation E {e0:.3f} deg")
+  start = (f"untrained, = {lc.spec.base}" if config.init_from is None
+           else f"the network of {config.init_from}")
+  say(f"      epoch 0 ({start}): validation E {e0:.3f} deg")
   t_steps, steps = 0.0, 0
   for epoch in range(1, int(config.epochs) + 1):
     t0 = time.perf_counter()

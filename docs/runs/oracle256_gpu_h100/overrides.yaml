@@ -1,0 +1,12 @@
+- experiment.n_teachings=256
+- experiment.oracle.enabled=true
+- experiment.oracle.n_teachings=256
+- experiment.oracle.batch_size=512
+- experiment.oracle.steps=30
+- experiment.oracle.state_dir=/root/out/oracle
+- experiment.mae.checkpoint=docs/runs/comparison_gpu_h100/checkpoint
+- experiment.video.enabled=false
+- backend=mjx
+- run.dir=/tmp/w/oracle256
+- run.resume=true
+- run.jax_cache_dir=/work/main/.gpu_state/jax_cache
