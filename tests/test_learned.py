@@ -282,6 +282,15 @@ def test_training_goes_on_from_a_checkpoint_of_the_same_network(tmp_path):
   with pytest.raises(ConfigError, match=r"experiment\.training\.init_from: .*is for muscles"):
     learn_compensation._continued(str(path), learned.init_learned(
         cfg, muscle_names=MUSCLES[::-1], joint_names=JOINTS))
+  # Before any compute, from the checkpoint's header: the default network is 128 × 128.
+  with pytest.raises(ConfigError, match=r"experiment\.training\.init_from: .*hidden_sizes="
+                     r"\[16, 8\], experiment\.network gives \[128, 128\]"):
+    load_config(["experiment=learn_compensation", f"experiment.training.init_from={path}"])
+  # A checkpoint without ranges takes this run's (its ∓inf would switch the fallback off).
+  bare = learned.save_learned(tmp_path / "bare", _perturbed(_net(), 6))
+  lc = learn_compensation._continued(str(bare), fresh)
+  np.testing.assert_array_equal(lc.feature_lo, fresh.feature_lo)
+  assert lc.spec.has_ranges
 
 
 def test_learn_compensation_config_and_comparison_keys(tmp_path):

@@ -9,6 +9,7 @@ compiles once, in the module fixture.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import pathlib
 import re
@@ -17,6 +18,7 @@ import types
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 import pytest
 
 from mjx_musc import runs
@@ -328,9 +330,9 @@ def test_an_interrupted_descent_resumes_to_the_same_iterates(oracle_call, tmp_pa
   resumed = oracle.fit_delta_l(*args, **{**kwargs, "state_path": path, "say": lines.append})
   assert "resumed" in lines[0] and "2 of 4" in lines[0]
   assert [ln.split(":")[0].split()[-1] for ln in lines[1:]] == ["3/4", "4/4"]
-  np.testing.assert_allclose(resumed.loss, fit.loss, rtol=0, atol=1e-6)
-  np.testing.assert_allclose(resumed.delta_l, fit.delta_l, rtol=0, atol=1e-9)
-  np.testing.assert_allclose(resumed.best, fit.best, rtol=0, atol=1e-6)
+  np.testing.assert_array_equal(resumed.loss, fit.loss)  # the same program, bit for bit
+  np.testing.assert_array_equal(resumed.delta_l, fit.delta_l)
+  np.testing.assert_array_equal(resumed.best, fit.best)
   assert int(runs.load_npz(path)["done"].sum()) == STEPS  # complete: a rerun recomputes nothing
 
   # A teaching that came out otherwise on the rerun (row 0 moved 0.01 rad, as a limiter-on
@@ -347,15 +349,98 @@ def test_an_interrupted_descent_resumes_to_the_same_iterates(oracle_call, tmp_pa
   moved = oracle.fit_delta_l(*args[:3], theta, *args[4:],
                              **{**kwargs, "state_path": path.with_name("again.npz"),
                                 "say": lines.append})
-  assert "1 of 2 rows' teachings differ" in lines[1], lines
-  np.testing.assert_allclose(moved.loss[1], fit.loss[1], rtol=0, atol=1e-6)
+  assert "1 of 2 rows' teachings differ" in lines[1] and "1 go on" in lines[1], lines
+  np.testing.assert_array_equal(moved.loss[1], fit.loss[1])
+  np.testing.assert_array_equal(moved.loss[0, :2], fit.loss[0, :2])
+  assert (moved.loss[0, 2:] != fit.loss[0, 2:]).all()
   assert moved.best[0] == pytest.approx(float(np.min(moved.loss[0, 2:])), abs=1e-6)
 
 
 def _saved_state(path, theta, delta, steps=4, lr=0.05, chunk=2):
-  runs.save_npz(path, {"steps": steps, "learning_rate_mm": lr, "chunk": chunk,
-                       "theta_data": theta, "delta_init": delta,
+  runs.save_npz(path, {"format": oracle.STATE_FORMAT, "steps": steps, "learning_rate_mm": lr,
+                       "chunk": chunk, "theta_data": theta, "delta_init": delta,
                        "loss": np.zeros((2, steps)), "done": np.zeros(1)})
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "settings"))
+def _quadratic_step(model, data0, params, scenarios, theta_data, state, spec, settings):
+  """``_descent_step`` with ``E = mean(θ) + Σ (Δl − 1)²`` for the rollout: the same Adam
+  and best-iterate bookkeeping, milliseconds instead of a reverse-mode rollout."""
+  del model, data0, params, scenarios, spec
+  opt = oracle._adam(settings)
+
+  def one(th, st):
+    val, g = jax.value_and_grad(lambda d: jnp.mean(th) + jnp.sum((d - 1.0) ** 2))(st.d_mm)
+    better = val < st.best_rad
+    updates, opt_state = opt.update(g, st.opt_state)
+    return oracle.DescentState(
+        d_mm=optax.apply_updates(st.d_mm, updates), opt_state=opt_state,
+        best_mm=jnp.where(better, st.d_mm, st.best_mm),
+        best_rad=jnp.where(better, val, st.best_rad)), val
+
+  return jax.vmap(one)(theta_data, state)
+
+
+def test_the_host_loop_resumes_chunk_by_chunk(tmp_path, monkeypatch):
+  """7 rows in chunks of 2 (the last padded), 3 steps each, cut after chunk 2's first
+  step; rerun with row 0's teaching (finished chunk), row 2's (chunk under way) and row 6's
+  start (chunk not started) changed: the unchanged rows end exactly as in one uninterrupted
+  descent, row 0 keeps its best, row 2 goes on with its best reset, row 6 starts anew."""
+  monkeypatch.setattr(oracle, "_descent_step", _quadratic_step)
+  monkeypatch.setattr(oracle.simulate, "initial_data", lambda body: None)
+  rng = np.random.default_rng(0)
+  theta = rng.normal(size=(7, 3, 2)).astype(np.float32)
+  delta = rng.normal(0, 1e-3, (7, 3, 4)).astype(np.float32)
+  rows = {"x": np.arange(7.0)}
+  run = lambda th, d, **kw: oracle.fit_delta_l(types.SimpleNamespace(mjx_model=None), rows,
+                                               rows, th, d, spec=None, chunk=2,
+                                               settings=oracle.OracleSettings(steps=3), **kw)
+  whole = run(theta, delta)
+  assert np.isfinite(whole.loss).all() and whole.loss.shape == (7, 3)
+  path = tmp_path / "descent.npz"
+  real_save, saves = oracle.runs.save_npz, []
+
+  def save_then_stop(p, arrays):
+    real_save(p, arrays)
+    saves.append(1)
+    if len(saves) == 4:
+      raise KeyboardInterrupt
+
+  with monkeypatch.context() as mp:
+    mp.setattr(oracle.runs, "save_npz", save_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+      run(theta, delta, state_path=path)
+  np.testing.assert_array_equal(runs.load_npz(path)["done"], [3, 1, 0, 0])
+  same = run(theta, delta, state_path=path.with_name("copy.npz"))  # a fresh file: new
+  np.testing.assert_array_equal(same.loss, whole.loss)
+  theta2, delta2 = theta.copy(), delta.copy()
+  theta2[0] += 0.1
+  theta2[2] += 0.1
+  delta2[6] += 1e-3
+  lines = []
+  got = run(theta2, delta2, state_path=path, say=lines.append)
+  assert "3 of 7 rows' teachings differ" in lines[1] and "1 go on" in lines[1], lines
+  assert "1 finished keep" in lines[1] and "1 not started" in lines[1], lines
+  for r in (1, 3, 4, 5):
+    np.testing.assert_array_equal(got.loss[r], whole.loss[r])
+    np.testing.assert_array_equal(got.delta_l[r], whole.delta_l[r])
+  np.testing.assert_array_equal(got.loss[0], whole.loss[0])  # finished: kept
+  assert got.best[0] == whole.best[0]
+  assert got.loss[2, 0] == whole.loss[2, 0] and got.loss[2, 1] != whole.loss[2, 1]
+  assert got.best[2] == pytest.approx(float(got.loss[2, 1:].min()))  # reset at the resume
+  fresh6 = run(theta2[6:], delta2[6:])
+  np.testing.assert_allclose(got.loss[6], fresh6.loss[0], rtol=1e-6)
+  # The rerun saved its own inputs; against them 4 of 7 rows changed is another problem.
+  theta3 = theta2.copy()
+  theta3[[1, 3]] += 0.1
+  delta3 = delta2.copy()
+  delta3[[4, 5]] += 1e-3
+  with pytest.raises(ConfigError, match=r"theta_data: 2 of 7 rows differ.*delta_init: 2 of 7"):
+    run(theta3, delta3, state_path=path)
+  # A cut file (as a copy between machines can leave it): one line, not a traceback.
+  path.write_bytes(path.read_bytes()[:100])
+  with pytest.raises(ConfigError, match=r"state_dir: .* cannot be read"):
+    run(theta, delta, state_path=path)
 
 
 @pytest.mark.parametrize("change, what", [
@@ -373,10 +458,6 @@ def test_a_saved_descent_of_another_problem_is_refused(tmp_path, change, what):
     oracle.fit_delta_l(None, None, None, theta + change.get("theta", 0.0),
                        delta + change.get("delta", 0.0), spec=None, settings=settings,
                        chunk=change.get("chunk", 2), state_path=path)
-  with pytest.raises(ConfigError, match=r"experiment\.oracle\.state_dir: .*cannot be read"):
-    path.write_bytes(b"not an npz")
-    oracle.fit_delta_l(None, None, None, theta, delta, spec=None,
-                       settings=oracle.OracleSettings(steps=4), chunk=2, state_path=path)
 
 
 def test_state_path_is_per_run_config():
@@ -407,6 +488,16 @@ def test_state_path_is_per_run_config():
 def test_bad_oracle_config_names_the_field(override, field):
   with pytest.raises(ConfigError, match=re.escape(field)):
     load_config(SMALL + ["experiment.oracle.enabled=true", override])
+
+
+def test_a_state_dir_the_run_would_empty_or_a_file_is_refused(tmp_path):
+  base = SMALL + ["experiment.oracle.enabled=true", f"run.dir={tmp_path / 'run'}"]
+  with pytest.raises(ConfigError, match=r"experiment\.oracle\.state_dir: .* inside run\.dir"):
+    load_config(base + [f"experiment.oracle.state_dir={tmp_path / 'run' / 'state'}"])
+  (tmp_path / "file").write_text("")
+  with pytest.raises(ConfigError, match=r"experiment\.oracle\.state_dir: .* not a directory"):
+    load_config(base + [f"experiment.oracle.state_dir={tmp_path / 'file'}"])
+  assert load_config(base + [f"experiment.oracle.state_dir={tmp_path / 'state'}"])
 
 
 def test_disabled_oracle_is_not_checked():

@@ -38,6 +38,8 @@ import functools
 import os
 import pathlib
 import time
+import zipfile
+import zlib
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -91,6 +93,9 @@ def check_oracle(o: OracleConfig, where: str, n_teachings: int) -> None:
   check_positive(f"{where}.steps", o.steps)
   check_positive(f"{where}.learning_rate_mm", o.learning_rate_mm)
   check_positive(f"{where}.batch_size", o.batch_size)
+  if o.state_dir is not None and pathlib.Path(o.state_dir).expanduser().exists() and not (
+      pathlib.Path(o.state_dir).expanduser().is_dir()):
+    raise ConfigError(f"{where}.state_dir: {o.state_dir} exists and is not a directory")
 
 
 Array = jax.Array
@@ -201,6 +206,7 @@ def _adam(settings: OracleSettings) -> optax.GradientTransformation:
 
 @functools.partial(jax.jit, static_argnames=("settings",))
 def _descent_start(delta_init_mm: Array, settings: OracleSettings) -> DescentState:
+  """The descent's state before its first step, per row of ``delta_init_mm (B, T, n)``."""
   opt = _adam(settings)
   return jax.vmap(lambda d0: DescentState(d_mm=d0, opt_state=opt.init(d0), best_mm=d0,
                                           best_rad=jnp.asarray(jnp.inf, d0.dtype)))(
@@ -242,21 +248,30 @@ RESUME_ATOL_RAD = 1e-3
 RESUME_ATOL_M = 1e-5
 
 
+#: Version of the saved descent's layout (``fit_delta_l``'s ``state_path``).
+STATE_FORMAT = 1
+
+
 def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
                    theta_data: np.ndarray, delta_init: np.ndarray
                    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
   """The arrays of a saved descent at ``path``, checked to be this descent's, and which
-  rows ``(B,)`` bool have teachings beyond the tolerances (:data:`RESUME_ATOL_RAD`,
-  :data:`RESUME_ATOL_M`)."""
+  rows ``(B,)`` bool have inputs beyond the tolerances (:data:`RESUME_ATOL_RAD`,
+  :data:`RESUME_ATOL_M`; a value that became or stopped being NaN counts).
+
+  Raises:
+    ConfigError: naming ``experiment.oracle.state_dir``: an unreadable file, another
+      layout, other settings or shapes, or more than half of the rows beyond them.
+  """
   where = "experiment.oracle.state_dir"
   try:
     with np.load(path, allow_pickle=False) as z:
       saved = {k: z[k] for k in z.files}
-  except (OSError, ValueError) as e:
+  except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
     raise ConfigError(f"{where}: {path} cannot be read as a saved ORACLE descent "
                       f"({type(e).__name__}: {e}); remove it or choose another state_dir")
-  want = {"steps": settings.steps, "learning_rate_mm": settings.learning_rate_mm,
-          "chunk": chunk}
+  want = {"format": STATE_FORMAT, "steps": settings.steps,
+          "learning_rate_mm": settings.learning_rate_mm, "chunk": chunk}
   for name, value in want.items():
     if name not in saved or not np.isclose(float(saved[name]), float(value)):
       got = saved[name].item() if name in saved else "none"
@@ -264,6 +279,7 @@ def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
                         f"{name}={value}; choose another state_dir or remove the file")
   b = theta_data.shape[0]
   far = np.zeros(b, bool)
+  counts = []
   for name, x, tol in (("theta_data", theta_data, RESUME_ATOL_RAD),
                        ("delta_init", delta_init, RESUME_ATOL_M)):
     y = saved.get(name)
@@ -271,13 +287,15 @@ def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
       raise ConfigError(f"{where}: {path} is the descent of other teachings ({name}: shape "
                         f"{None if y is None else y.shape} against {x.shape}); choose another "
                         "state_dir or remove the file")
-    row_far = np.max(np.abs(y - x).reshape(b, -1), axis=1) > tol
-    if row_far.mean() > 0.5:
-      raise ConfigError(f"{where}: {path} is the descent of other teachings ({name}: "
-                        f"{int(row_far.sum())} of {b} rows differ, max |difference| "
-                        f"{float(np.max(np.abs(y - x))):.3g} > {tol:g}); choose another "
-                        "state_dir or remove the file")
-    far |= row_far
+    close = np.isclose(y, x, rtol=0.0, atol=tol, equal_nan=True).reshape(b, -1).all(axis=1)
+    diff = np.abs(y - x)
+    counts.append(f"{name}: {int((~close).sum())} of {b} rows differ, max |difference| "
+                  f"{float(np.nanmax(diff)) if np.isfinite(diff).any() else float('nan'):.3g}"
+                  f" > {tol:g}")
+    far |= ~close
+  if far.mean() > 0.5:
+    raise ConfigError(f"{where}: {path} is the descent of other teachings ("
+                      + "; ".join(counts) + "); choose another state_dir or remove the file")
   return saved, far
 
 
@@ -309,9 +327,12 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
       every row, and the steps done per chunk. It must be a descent with the same
       ``settings`` and ``chunk`` and, on at least half of the rows, the same inputs
       (``theta_data`` within :data:`RESUME_ATOL_RAD`, ``delta_init`` within
-      :data:`RESUME_ATOL_M`); the other rows go on from their saved iterate and Adam state
-      with their best reset (their ``loss`` before the resume is of their old inputs).
-      ``None``: nothing saved.
+      :data:`RESUME_ATOL_M`). The other rows: in a chunk under way they go on from their
+      saved iterate and Adam state with their best reset (their ``loss`` before the
+      resume is of their old inputs); in a finished chunk they keep the best found on
+      their old inputs (:func:`oracle_reproduction` measures it on the new ones and keeps
+      it only where it beats the start method); in a chunk not started they start from
+      this ``delta_init``. ``None``: nothing saved.
     say: progress printer (one line per step).
 
   Returns:
@@ -327,6 +348,8 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
   theta_data = np.asarray(theta_data, np.float32)
   delta_init = np.asarray(delta_init, np.float32)
   b = int(theta_data.shape[0])
+  if b == 0:
+    raise ValueError("fit_delta_l: no rows")
   chunk = min(chunk, b)
   n_pad = -(-b // chunk) * chunk  # the last chunk repeats its final row (valid input)
   idx = np.minimum(np.arange(n_pad), b - 1)
@@ -341,28 +364,42 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
   leaves = [np.asarray(x).copy() for x in leaves]
   loss = np.full((n_pad, settings.steps), np.nan, np.float32)
   done = np.zeros(n_chunks, np.int64)
-  if saved is not None:
-    for i, x in enumerate(leaves):
-      if saved.get(f"state_{i}", np.empty(0)).shape != x.shape:
-        raise ConfigError(f"experiment.oracle.state_dir: {path} lacks this descent's "
-                          f"state_{i} of shape {x.shape}; remove it or choose another "
-                          "state_dir")
-    leaves = [saved[f"state_{i}"] for i in range(len(leaves))]
-    loss, done = saved["loss"], saved["done"]
+  if saved is None:
+    if path is not None:
+      say(f"      ORACLE: state -> {path} (new)")
+  else:
+    where = "experiment.oracle.state_dir"
+    if str(saved.get("treedef", "")) != str(treedef) or any(
+        saved.get(f"state_{i}", np.empty(0)).shape != x.shape
+        or saved[f"state_{i}"].dtype != x.dtype for i, x in enumerate(leaves)):
+      raise ConfigError(f"{where}: {path} holds a descent state of another structure (an "
+                        "older optax or mjx_musc); remove it or choose another state_dir")
+    loss, done = saved["loss"].copy(), saved["done"].copy()
+    row_done = done[np.arange(n_pad) // chunk]  # (B_pad,) steps done by each row's chunk
+    unstarted = row_done == 0  # this run's start, not the saved inputs' one
+    leaves = [np.where(unstarted.reshape((-1,) + (1,) * (x.ndim - 1)), x,
+                       saved[f"state_{i}"]).astype(x.dtype) for i, x in enumerate(leaves)]
     say(f"      ORACLE: resumed from {path} ({int(done.sum())} of "
         f"{n_chunks * settings.steps} chunk-steps done)")
-    if far.any():  # teachings that came out otherwise: a warm start, their best reset
+    f_pad = far[idx]
+    going = f_pad & (row_done > 0) & (row_done < settings.steps)
+    if going.any():  # teachings that came out otherwise: a warm start, their best reset
       st = jax.tree.unflatten(treedef, leaves)
-      f_pad = far[idx]
-      st = st.replace(best_mm=np.where(f_pad[:, None, None], st.d_mm, st.best_mm),
-                      best_rad=np.where(f_pad, np.inf, st.best_rad).astype(st.best_rad.dtype))
+      st = st.replace(best_mm=np.where(going[:, None, None], st.d_mm, st.best_mm),
+                      best_rad=np.where(going, np.inf, st.best_rad).astype(st.best_rad.dtype))
       leaves = [np.asarray(x) for x in jax.tree.leaves(st)]
+    if far.any():
+      n_going, n_done = int(going[:b].sum()), int((far & (row_done[:b] >= settings.steps)).sum())
       say(f"      ORACLE: {int(far.sum())} of {b} rows' teachings differ from the saved "
-          f"descent's (beyond {RESUME_ATOL_RAD:g} rad or {RESUME_ATOL_M:g} m): they go on "
-          "from their iterate, their best reset")
+          f"descent's (beyond {RESUME_ATOL_RAD:g} rad or {RESUME_ATOL_M:g} m): {n_going} go "
+          f"on from their iterate with their best reset, {n_done} finished keep the best "
+          f"found on the old teaching, {int(far.sum()) - n_going - n_done} not started "
+          "start from this run's")
 
   def save() -> None:
-    runs.save_npz(path, {"steps": settings.steps, "learning_rate_mm": settings.learning_rate_mm,
+    """Every row's state, losses and steps done, atomically (a cut process leaves the last)."""
+    runs.save_npz(path, {"format": STATE_FORMAT, "treedef": str(treedef),
+                         "steps": settings.steps, "learning_rate_mm": settings.learning_rate_mm,
                          "chunk": chunk, "theta_data": theta_data, "delta_init": delta_init,
                          "loss": loss, "done": done,
                          **{f"state_{i}": x for i, x in enumerate(leaves)}})
@@ -387,8 +424,9 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
       done[c] = i + 1
       if path is not None:
         save()
+      real = slice(c * chunk, min((c + 1) * chunk, b))  # the padding left out
       say(f"      ORACLE chunk {c + 1}/{n_chunks} step {i + 1}/{settings.steps}: mean E "
-          f"{float(np.nanmean(loss[sl, i])):.3f} deg ({time.perf_counter() - t0:.1f} s)")
+          f"{float(np.nanmean(loss[real, i])):.3f} deg ({time.perf_counter() - t0:.1f} s)")
   final = jax.tree.unflatten(treedef, leaves)
   return OracleFit(delta_l=1e-3 * np.asarray(final.best_mm)[:b], loss=loss[:b],
                    best=np.rad2deg(np.asarray(final.best_rad))[:b])

@@ -182,6 +182,12 @@ def validate_comparison(cfg: ComparisonRunConfig) -> ComparisonRunConfig:
   check_teaching(e.teaching, "experiment.teaching")
   check_ctrl_solve(e.ctrl, "experiment.ctrl")
   check_oracle(e.oracle, "experiment.oracle", e.n_teachings)
+  if e.oracle.enabled and e.oracle.state_dir is not None and cfg.run.dir is not None:
+    state, run_dir = (pathlib.Path(x).expanduser().resolve()
+                      for x in (e.oracle.state_dir, cfg.run.dir))
+    if state == run_dir or run_dir in state.parents:  # a rerun empties its run directory
+      raise ConfigError(f"experiment.oracle.state_dir: {e.oracle.state_dir} is inside run.dir "
+                        f"({cfg.run.dir}), which a rerun empties; choose a directory outside it")
   if e.compensation.checkpoint is None and "LEARNED" in e.methods:
     raise ConfigError("experiment.methods: LEARNED needs experiment.compensation.checkpoint "
                       "(compensation/ of an experiment=learn_compensation run)")
@@ -679,7 +685,7 @@ def oracle_state_path(cfg: ComparisonRunConfig) -> pathlib.Path | None:
   data = dataclasses.asdict(cfg)
   data.pop("run", None)
   data["experiment"]["oracle"].pop("state_dir")
-  digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+  digest = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
   return pathlib.Path(o.state_dir).expanduser() / f"oracle_{digest[:16]}.npz"
 
 

@@ -142,6 +142,8 @@ def validate_learn_compensation(cfg: LearnCompensationRunConfig) -> LearnCompens
   check_ctrl_solve(e.ctrl, "experiment.ctrl")
   check_network(e.network, "experiment.network")
   check_training(e.training, "experiment.training")
+  if e.training.init_from is not None:
+    _check_init_from(e.training.init_from, e.network)
   check_mae_source(e)
   sweep.sweep_axes(e.conditions or {}, "experiment.conditions")
   return cfg
@@ -283,6 +285,22 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
   return run.path
 
 
+def _check_init_from(path: str, network: LearnedNetworkConfig) -> None:
+  """Before any compute: the checkpoint's network is ``experiment.network``'s (its header)."""
+  where = "experiment.training.init_from"
+  try:
+    spec = learned.read_header(path).get("spec", {})
+  except ConfigError as e:
+    raise ConfigError(f"{where}: {e}") from None
+  for name in ("hidden_sizes", "window", "base", "output_scale_mm", "bound_fraction",
+               "bound_floor_mm"):
+    want = getattr(network, name)
+    want = list(want) if isinstance(want, (list, tuple)) else want
+    if spec.get(name) != want:
+      raise ConfigError(f"{where}: {path} is a network with {name}={spec.get(name)}, "
+                        f"experiment.network gives {want}")
+
+
 def _continued(path: str, fresh: learned.LearnedCompensation) -> learned.LearnedCompensation:
   """The network of ``path`` (``experiment.training.init_from``) to go on training: its
   weights and feature scale, its features' training range widened to ``fresh``'s (this
@@ -298,9 +316,11 @@ def _continued(path: str, fresh: learned.LearnedCompensation) -> learned.Learned
     if name != "has_ranges" and got[name] != want[name]:
       raise ConfigError(f"{where}: {path} is a network with {name}={got[name]}, "
                         f"experiment.network gives {want[name]}")
+  if not lc.spec.has_ranges:  # a checkpoint without ranges (∓inf): this run's
+    return lc.replace(feature_lo=fresh.feature_lo, feature_hi=fresh.feature_hi,
+                      spec=dataclasses.replace(lc.spec, has_ranges=fresh.spec.has_ranges))
   return lc.replace(feature_lo=jnp.minimum(lc.feature_lo, fresh.feature_lo),
-                    feature_hi=jnp.maximum(lc.feature_hi, fresh.feature_hi),
-                    spec=dataclasses.replace(lc.spec, has_ranges=True))
+                    feature_hi=jnp.maximum(lc.feature_hi, fresh.feature_hi))
 
 
 def _teachings(setup: comparison.Setup, model: Any, hw_nominal: tuple[Any, Any],
