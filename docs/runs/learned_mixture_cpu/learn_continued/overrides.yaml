@@ -1,0 +1,5 @@
+- experiment=learn_compensation
+- experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint
+- experiment.training.init_from=docs/runs/learned_mixture_cpu/learn_compensation/compensation
+- experiment.training.epochs=8
+- run.dir=/work/runs/learn_continued
