@@ -31,3 +31,16 @@ python experiments/beyond.py --mae docs/runs/learned_mixture_cpu/planar_clip1/ch
   --compensation docs/runs/learned_mixture_cpu/planar_learn_compensation/compensation \
   --out docs/runs/learned_mixture_cpu/planar --only heldout --n-teachings 32 --oracle-teachings 0 \
   "${PLANAR[@]}"
+# 5. (2026-12-22, later) the same network trained 8 more epochs from its checkpoint (the first
+#    run's validation E was still falling at epoch 6), then the held-out evaluation again
+#    (run with the checkpoint at /work/runs/learn_continued/compensation, copied here after)
+mjx-musc experiment=learn_compensation experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint \
+  experiment.training.init_from=docs/runs/learned_mixture_cpu/learn_compensation/compensation \
+  experiment.training.epochs=8 run.dir=docs/runs/learned_mixture_cpu/learn_continued
+BEYOND2=(--mae docs/runs/beyond_cpu/mae_checkpoint
+         --compensation docs/runs/learned_mixture_cpu/learn_continued/compensation
+         --out docs/runs/learned_mixture_cpu/heldout_continued --n-teachings 32 --oracle-teachings 12 --oracle-steps 30)
+python experiments/beyond.py "${BEYOND2[@]}" --only heldout run.physics_check=warn
+python experiments/beyond.py "${BEYOND2[@]}" --only zero_force,force_scale_2,force_scale_3
+python experiments/beyond.py "${BEYOND2[@]}" \
+  --only soft_k,k_25,short_pushes,other_motion,friction_10,friction_40 run.physics_check=warn
