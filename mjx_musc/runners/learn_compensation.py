@@ -285,37 +285,41 @@ def run_learn_compensation(cfg: LearnCompensationRunConfig | Mapping[str, Any], 
   return run.path
 
 
+#: The network's saved spec fields that ``experiment.network`` sets (``init_from`` must match).
+_NETWORK_FIELDS = ("hidden_sizes", "window", "base", "output_scale_mm", "bound_fraction",
+                   "bound_floor_mm")
+
+
+def _check_same_network(path: str, saved: Mapping[str, Any], want: Mapping[str, Any]) -> None:
+  """``saved`` (a checkpoint's spec) against ``want`` on :data:`_NETWORK_FIELDS`, naming
+  ``experiment.training.init_from`` and the first field that differs."""
+  for name in _NETWORK_FIELDS:
+    if saved.get(name) != want[name]:
+      raise ConfigError(f"experiment.training.init_from: {path} is a network with "
+                        f"{name}={saved.get(name)}, experiment.network gives {want[name]}")
+
+
 def _check_init_from(path: str, network: LearnedNetworkConfig) -> None:
   """Before any compute: the checkpoint's network is ``experiment.network``'s (its header)."""
-  where = "experiment.training.init_from"
   try:
     spec = learned.read_header(path).get("spec", {})
   except ConfigError as e:
-    raise ConfigError(f"{where}: {e}") from None
-  for name in ("hidden_sizes", "window", "base", "output_scale_mm", "bound_fraction",
-               "bound_floor_mm"):
-    want = getattr(network, name)
-    want = list(want) if isinstance(want, (list, tuple)) else want
-    if spec.get(name) != want:
-      raise ConfigError(f"{where}: {path} is a network with {name}={spec.get(name)}, "
-                        f"experiment.network gives {want}")
+    raise ConfigError(f"experiment.training.init_from: {e}") from None
+  want = {n: list(v) if isinstance(v := getattr(network, n), (list, tuple)) else v
+          for n in _NETWORK_FIELDS}
+  _check_same_network(path, spec, want)
 
 
 def _continued(path: str, fresh: learned.LearnedCompensation) -> learned.LearnedCompensation:
   """The network of ``path`` (``experiment.training.init_from``) to go on training: its
   weights and feature scale, its features' training range widened to ``fresh``'s (this
   run's training teachings); its spec must be ``fresh``'s (``experiment.network``)."""
-  where = "experiment.training.init_from"
   try:
     lc = learned.load_learned(path, muscle_names=fresh.spec.muscle_names,
                               joint_names=fresh.spec.joint_names)
   except ConfigError as e:
-    raise ConfigError(f"{where}: {e}") from None
-  got, want = lc.spec.to_dict(), fresh.spec.to_dict()
-  for name in want:
-    if name != "has_ranges" and got[name] != want[name]:
-      raise ConfigError(f"{where}: {path} is a network with {name}={got[name]}, "
-                        f"experiment.network gives {want[name]}")
+    raise ConfigError(f"experiment.training.init_from: {e}") from None
+  _check_same_network(path, lc.spec.to_dict(), fresh.spec.to_dict())
   if not lc.spec.has_ranges:  # a checkpoint without ranges (∓inf): this run's
     return lc.replace(feature_lo=fresh.feature_lo, feature_hi=fresh.feature_hi,
                       spec=dataclasses.replace(lc.spec, has_ranges=fresh.spec.has_ranges))
