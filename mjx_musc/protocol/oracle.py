@@ -240,8 +240,8 @@ def _descent_step(model, data0, params: SimParams, scenarios: simulate.Scenario,
 
 # A resumed descent's inputs may differ from the saved one's by float rounding (the same
 # run recomputed); a row beyond these is a teaching that came out otherwise (one of four
-# GPU calls of the same run, 2026-12-22, computed the unpushed original 1e-5 otherwise and
-# its limiter-on teachings then differed by up to 1.2 rad; docs/results.md, ORACLE). Such
+# GPU calls of the same run, 2026-12-22, computed the unpushed original slightly otherwise
+# and its limiter-on teachings then differed by up to 1.2 rad; docs/results.md, ORACLE). Such
 # rows go on from their iterate as a warm start with their best reset; more than half of
 # them is another problem, refused.
 RESUME_ATOL_RAD = 1e-3
