@@ -385,6 +385,55 @@ def test_a_history_mae_reads_the_rates_and_round_trips(tmp_path, body):
           jnp.asarray(f), jnp.asarray(l))), seq)
 
 
+def test_direction_memory_keeps_the_sign_of_the_last_move():
+  """A direction memory (mae.direction_memory = ε) reads per muscle the sign of its last
+  keyframe length change larger than ε, kept while the muscle holds still, 0 before any
+  move; the data set's chains give the same as the recorded sequences."""
+  ds, T, n = _sequences(), 5, 3
+  eps = 0.5
+  l = np.zeros((6, T, n), np.float32)
+  l[0, :, 0] = [0.0, 1.0, 1.2, 1.2, 0.1]  # up (+1), small (kept), still (kept), down (−1)
+  l[1, :, 1] = [0.0, 0.0, -2.0, -2.3, -2.3]
+  ds = dataclasses.replace(ds, l=np.r_[l.reshape(-1, n), np.full((1, n), 9.0, np.float32)])
+  c = mae.dataset_context(ds, 0, eps)
+  assert c.shape == (len(ds), n)
+  np.testing.assert_array_equal(c[:T, 0], [0, 1, 1, 1, -1])
+  np.testing.assert_array_equal(c[T:2 * T, 1], [0, 0, -1, -1, -1])
+  assert not c[:T, 1:].any() and not c[-1].any()  # never moved; a chain's own first row
+  seq = mae.sequence_context(ds.f[:-1].reshape(6, T, n), l, 0, eps)
+  np.testing.assert_array_equal(np.asarray(seq).reshape(-1, n), c[:-1])
+  # With rates too: the directions come last, the rates as without them.
+  both = mae.dataset_context(ds, 2, eps)
+  np.testing.assert_array_equal(both[:, :4 * n], mae.dataset_context(ds, 2))
+  np.testing.assert_array_equal(both[:, 4 * n:], c)
+  cfg = dataclasses.replace(SMALL_NET, direction_memory=eps)
+  assert mae.context_size(cfg, n) == n and mae.reads_context(cfg)
+  nz = mae.fit_normalizer(ds, 0, eps)
+  np.testing.assert_array_equal(np.asarray(mae.context_z(c, nz.context_scale)), c)  # z_d = d
+  with pytest.raises(mm.ConfigError, match=r"mae\.direction_memory must be >= 0"):
+    mae.check_mae_config(dataclasses.replace(SMALL_NET, direction_memory=-1.0))
+
+
+def test_a_direction_memory_mae_trains_and_round_trips(tmp_path, body):
+  ds = _sequences(n_scen=16, T=6, n=body.n_muscles, seed=1)
+  ds = dataclasses.replace(ds, theta=np.random.default_rng(2).normal(
+      size=(len(ds), len(body.spec.joint_names))).astype(np.float32),
+      metadata={"muscle_names": list(body.spec.muscle_names),
+                "joint_names": list(body.spec.joint_names)})
+  cfg = dataclasses.replace(SMALL_NET, hidden_sizes=(16,), epochs=2, batch_size=32,
+                            direction_memory=0.5)
+  model, hist = mae_training.train(ds, ds, cfg)
+  assert np.isfinite(hist[-1]["val_est_deg"])
+  f, l = ds.f[:-1].reshape(16, 6, -1), ds.l[:-1].reshape(16, 6, -1)
+  seq = np.asarray(mae.mae_body_model(model, body, mm.sim_params(body)).est_sequence(
+      jnp.asarray(f), jnp.asarray(l)))
+  loaded = mae.load_mae(mae.save_mae(tmp_path / "d", model), body=body)
+  assert loaded.config.direction_memory == 0.5
+  np.testing.assert_array_equal(
+      np.asarray(mae.mae_body_model(loaded, body, mm.sim_params(body)).est_sequence(
+          jnp.asarray(f), jnp.asarray(l))), seq)
+
+
 def test_the_static_mae_ignores_est_sequences_time_axis(trained, body, default_params,
                                                         static_data):
   """history 0 (the default, the paper's MAE): EST of a sequence is h_θ of each keyframe,

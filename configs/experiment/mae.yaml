@@ -35,6 +35,7 @@ network:               # mjx_musc.model.mae.MAEConfig
   online_learning_rate: 0.0003  # constant rate of the online update
   seed: 0
   history: 0           # k: keyframes of muscle-signal rates the MAE also reads (0: the paper's static MAE)
+  direction_memory: 0.0  # ε (m): also read each muscle's direction of its last length change > ε (0: not)
 ctrl:
   n_postures: 100      # random reachable targets θ_ref
   f_min: 20.0          # N, lower bound of the tension solve

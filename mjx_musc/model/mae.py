@@ -29,7 +29,15 @@ friction); divided by their RMS instead (``c/σ``, tried first), the slow teachi
 signs were near 0 and the MAE trained worse than the static one (EST 0.70° against 0.37° on
 its test samples, docs/mae.md).
 Friction and hysteresis make the static relation depend on where the muscles came from;
-the rates say so. EST over a recorded sequence (:meth:`MAEBodyModel.est_sequence`, the
+the rates say so while the muscles move. A **direction memory** (``MAEConfig.direction_memory
+= ε > 0``, m) keeps it after they stop: per muscle the sign of its last keyframe length change
+larger than ``ε``,
+
+    d_t,i = sign(Δl_s,i),  s = the last keyframe ≤ t with |Δl_s,i| > ε   (0 before any),
+
+appended to the rates as given inputs (``z_d = d``). Coulomb friction holds a muscle on the
+side of its friction band it came from, which ``d`` names, for as long as the posture is
+held; the rates fall to 0 a keyframe after a move. EST over a recorded sequence (:meth:`MAEBodyModel.est_sequence`, the
 compensation terms' ``θ_est``) reads them; ``h_l``/``h_θ``/``h_f`` called without a
 context (CTRL, which plans a motion nobody has measured, and ``Δl_h``) see ``c = 0``.
 
@@ -119,6 +127,8 @@ class MAEConfig:
     seed: initialisation and shuffling seed.
     history: ``k``, keyframes of muscle-signal rates the network also reads (module
       docstring; 0: the paper's static MAE).
+    direction_memory: ``ε`` (m): the network also reads each muscle's direction of its last
+      length change larger than ``ε`` per keyframe (module docstring; 0: not).
   """
 
   hidden_sizes: tuple[int, ...] = (256, 256, 256)
@@ -137,6 +147,7 @@ class MAEConfig:
   online_learning_rate: float = 3e-4
   seed: int = 0
   history: int = 0
+  direction_memory: float = 0.0
 
   def __post_init__(self):
     # Normalises types only (lists from YAML/JSON → tuples, hashable for jit); the range
@@ -216,6 +227,8 @@ def check_mae_config(cfg: MAEConfig, where: str = "mae") -> None:
                       f"{cfg.mask_probs}")
   if int(cfg.history) != cfg.history or cfg.history < 0:
     raise ConfigError(f"{where}.history must be an integer >= 0, got {cfg.history}")
+  if not cfg.direction_memory >= 0:
+    raise ConfigError(f"{where}.direction_memory must be >= 0 (m), got {cfg.direction_memory}")
 
 
 # -------------------------------------------------------------------------- normaliser
@@ -244,11 +257,12 @@ class Normalizer:
             zl * self.l_std + self.l_mean)
 
 
-def fit_normalizer(ds: Dataset, history: int = 0) -> Normalizer:
+def fit_normalizer(ds: Dataset, history: int = 0, direction_memory: float = 0.0) -> Normalizer:
   """Mean and standard deviation per feature; ``σ`` floored at 1e-3 of the modality's
   mean ``σ`` (and 1e-9) so a constant feature cannot divide by zero. With ``history``,
   also the scale of the rates :func:`dataset_context`: each one's median magnitude over
-  the rows where it is not 0 (floored likewise)."""
+  the rows where it is not 0 (floored likewise); with ``direction_memory``, the directions'
+  scale ``DIRECTION_SCALE`` (``tanh(±1/s) = ±1`` in float32: ``z_d = d``)."""
   if len(ds) == 0:
     raise ConfigError("fit_normalizer: empty data set")
 
@@ -259,11 +273,15 @@ def fit_normalizer(ds: Dataset, history: int = 0) -> Normalizer:
     return jnp.asarray(mu, jnp.float32), jnp.asarray(sd, jnp.float32)
 
   (tm, ts), (fm, fs), (lm, ls) = stats(ds.theta), stats(ds.f), stats(ds.l)
-  cs = None
+  cs, scales = None, []
   if history:
     c = np.abs(dataset_context(ds, history).astype(np.float64))
     med = np.asarray([np.median(col[col > 0]) if (col > 0).any() else 0.0 for col in c.T])
-    cs = jnp.asarray(np.maximum(med, max(1e-3 * float(med.mean()), 1e-9)), jnp.float32)
+    scales.append(np.maximum(med, max(1e-3 * float(med.mean()), 1e-9)))
+  if direction_memory:
+    scales.append(np.full(ds.n_muscles, DIRECTION_SCALE))
+  if scales:
+    cs = jnp.asarray(np.concatenate(scales), jnp.float32)
   return Normalizer(theta_mean=tm, theta_std=ts, f_mean=fm, f_std=fs, l_mean=lm, l_std=ls,
                     context_scale=cs)
 
@@ -276,20 +294,40 @@ def context_z(context: Array, scale: Array) -> Array:
 # ---------------------------------------------------------------- history (rates)
 
 
+#: The directions' ``s_c``: ``tanh(d / s) = d`` exactly in float32 for ``d ∈ {−1, 0, 1}``.
+DIRECTION_SCALE = 1e-3
+
+
 def context_size(cfg: MAEConfig, n_muscles: int) -> int:
-  """``2·n·k``: the rates a history MAE reads (0 for the static MAE)."""
-  return 2 * n_muscles * int(cfg.history)
+  """``2·n·k [+ n]``: the rates and directions an MAE reads (0 for the static MAE)."""
+  return 2 * n_muscles * int(cfg.history) + (n_muscles if cfg.direction_memory else 0)
 
 
-def sequence_context(f: Array, l: Array, history: int) -> Array:
-  """The rates ``c_t`` (module docstring) of recorded sequences.
+def reads_context(cfg: MAEConfig) -> bool:
+  """Whether the network reads a context (rates or directions): not the paper's MAE."""
+  return bool(cfg.history) or bool(cfg.direction_memory)
+
+
+def _last_direction(dl: Array, eps: float) -> Array:
+  """``d_t`` of length changes ``dl`` ``(..., T, n)`` along axis −2 (module docstring)."""
+  T = dl.shape[-2]
+  last = jnp.where(jnp.abs(dl) > eps, jnp.arange(T)[:, None], -1)
+  last = jax.lax.cummax(jnp.broadcast_to(last, dl.shape), axis=dl.ndim - 2)
+  picked = jnp.take_along_axis(dl, jnp.maximum(last, 0), axis=-2)
+  return jnp.where(last >= 0, jnp.sign(picked), 0.0)
+
+
+def sequence_context(f: Array, l: Array, history: int, direction_memory: float = 0.0) -> Array:
+  """The rates ``c_t`` and directions ``d_t`` (module docstring) of recorded sequences.
 
   Args:
     f, l: ``(..., T, n)`` tensions (N) and lengths (m) at keyframe rate.
     history: ``k``.
+    direction_memory: ``ε`` (m; 0: no directions).
 
   Returns:
-    ``(..., T, 2·n·k)``; rates before the first keyframe are 0 (at rest).
+    ``(..., T, 2·n·k [+ n])``; rates before the first keyframe are 0 (at rest), directions
+    0 until a muscle first moved by more than ``ε``.
   """
   f, l = jnp.asarray(f, jnp.float32), jnp.asarray(l, jnp.float32)
   pad = lambda x: jnp.concatenate([jnp.zeros_like(x[..., :1, :]), x[..., 1:, :] - x[..., :-1, :]],
@@ -300,14 +338,17 @@ def sequence_context(f: Array, l: Array, history: int) -> Array:
     shifted = rate if j == 0 else jnp.concatenate(
         [jnp.zeros_like(rate[..., :j, :]), rate[..., :-j, :]], axis=-2)
     lags.append(shifted)
+  if direction_memory:
+    lags.append(_last_direction(rate[..., f.shape[-1]:], float(direction_memory)))
   return jnp.concatenate(lags, axis=-1)
 
 
-def dataset_context(ds: Dataset, history: int) -> np.ndarray:
-  """The rates ``c`` of every sample of ``ds`` ``(N, 2·n·k)``: a sample's predecessor is
-  the row before it when that row is of the same scenario at the keyframe before (how
-  :func:`~mjx_musc.model.datasets.collect` orders them); a sample without one (a
-  scenario's first keyframe, an analytic sample) has rate 0 from there back."""
+def dataset_context(ds: Dataset, history: int, direction_memory: float = 0.0) -> np.ndarray:
+  """The rates ``c`` and directions ``d`` of every sample of ``ds`` ``(N, 2·n·k [+ n])``: a
+  sample's predecessor is the row before it when that row is of the same scenario at the
+  keyframe before (how :func:`~mjx_musc.model.datasets.collect` orders them); a sample
+  without one (a scenario's first keyframe, an analytic sample) has rate 0 from there back,
+  and its direction comes from the chain of predecessors alone."""
   f, l = np.asarray(ds.f, np.float64), np.asarray(ds.l, np.float64)
   n_rows = f.shape[0]
   prev = np.full(n_rows, -1)
@@ -324,6 +365,17 @@ def dataset_context(ds: Dataset, history: int) -> np.ndarray:
     lag[valid] = rate[at[valid]]
     out.append(lag)
     at = np.where(valid, prev[np.maximum(at, 0)], -1)
+  if direction_memory:
+    # Chains of predecessors are runs of consecutive rows: the last move at or before a row,
+    # if it is at or after the row's chain start.
+    dl = rate[:, f.shape[1]:]
+    moved = np.abs(dl) > float(direction_memory)
+    last = np.maximum.accumulate(np.where(moved, np.arange(n_rows)[:, None], -1), axis=0)
+    start = np.maximum.accumulate(np.where(prev < 0, np.arange(n_rows), 0))[:, None]
+    picked = np.take_along_axis(dl, np.maximum(last, 0), axis=0)
+    out.append(np.where(last >= start, np.sign(picked), 0.0))
+  if not out:
+    return np.zeros((n_rows, 0), np.float32)
   return np.concatenate(out, axis=-1).astype(np.float32)
 
 
@@ -402,7 +454,7 @@ def forward_z(params: Any, cfg: MAEConfig, n_joints: int, n_muscles: int, zt: Ar
   parts = [jnp.where(given[..., k:k + 1], jnp.broadcast_to(z, batch + z.shape[-1:]), 0.0)
            for k, z in enumerate((zt, zf, zl))]
   context = []
-  if cfg.history:
+  if reads_context(cfg):
     size = context_size(cfg, n_muscles)
     context = [jnp.zeros(batch + (size,), jnp.float32) if zc is None
                else jnp.broadcast_to(zc, batch + (size,))]
@@ -436,7 +488,7 @@ def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Seq
   zt, zf, zl = nz.normalize(jnp.asarray(theta, jnp.float32), jnp.asarray(f, jnp.float32),
                             jnp.asarray(l, jnp.float32))
   zc = None
-  if model.config.history and context is not None:
+  if reads_context(model.config) and context is not None:
     zc = context_z(context, nz.context_scale)
   y = forward_z(model.params, model.config, model.n_joints, model.n_muscles, zt, zf, zl,
                  jnp.asarray(mask), zc)
@@ -544,11 +596,11 @@ class MAEBodyModel(body_model.BodyModel):
     """EST over recorded sequences ``(..., T, n)``: a history MAE reads each keyframe's
     rates (:func:`sequence_context`), the static MAE is :meth:`h_theta`."""
     m = self.mae
-    if not m.config.history:
+    if not reads_context(m.config):
       return self.h_theta(f, l)
     theta = jnp.zeros(jnp.shape(f)[:-1] + (m.n_joints,), jnp.float32)
     return predict(m, theta, f, l, jnp.asarray(MASK_THETA_FROM_F_L),
-                   sequence_context(f, l, m.config.history))[0]
+                   sequence_context(f, l, m.config.history, m.config.direction_memory))[0]
 
 
 def mae_body_model(model: MAEModel, body: Body, nominal: SimParams, *, f_min: float = 20.0,
@@ -587,8 +639,9 @@ def abs_errors(model: MAEModel, ds: Dataset) -> dict[str, np.ndarray]:
   sample and feature of ``ds``: ``{"theta": (N, n_joints), "l": (N, n), "f": (N, n)}``.
   A history MAE reads each sample's measured rates (:func:`dataset_context`)."""
   check_compatible(ds, model.n_joints, model.n_muscles, "evaluate")
-  ctx = (jnp.asarray(dataset_context(ds, model.config.history)) if model.config.history
-         else None)
+  cfg = model.config
+  ctx = (jnp.asarray(dataset_context(ds, cfg.history, cfg.direction_memory))
+         if reads_context(cfg) else None)
   th, ll, ff = jax.device_get(_predict_tasks(model, jnp.asarray(ds.theta), jnp.asarray(ds.f),
                                              jnp.asarray(ds.l), ctx))
   return {"theta": np.abs(th - ds.theta), "l": np.abs(ll - ds.l), "f": np.abs(ff - ds.f)}

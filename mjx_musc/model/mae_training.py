@@ -119,15 +119,15 @@ Array = jax.Array
 # ---------------------------------------------------------------------------- training
 
 
-def _normalized_arrays(model_or_nz: MAEModel | Normalizer, ds: Dataset) -> Array:
-  """``(N, n_joints + 2n [+ 2nk])``: ``[z_θ, z_f, z_l]`` and a history MAE's rates ``z_c``
-  (the normaliser has ``context_scale``)."""
-  nz = model_or_nz.normalizer if isinstance(model_or_nz, MAEModel) else model_or_nz
+def _normalized_arrays(model: MAEModel, ds: Dataset) -> Array:
+  """``(N, n_joints + 2n [+ 2nk + n])``: ``[z_θ, z_f, z_l]`` and the rates and directions
+  ``z_c`` of an MAE that reads them (:func:`~mjx_musc.model.mae.reads_context`)."""
+  nz, cfg = model.normalizer, model.config
   zt, zf, zl = nz.normalize(jnp.asarray(ds.theta), jnp.asarray(ds.f), jnp.asarray(ds.l))
   parts = [zt, zf, zl]
-  if nz.context_scale is not None:
-    k = int(nz.context_scale.shape[-1]) // (2 * ds.n_muscles)
-    parts.append(mae.context_z(mae.dataset_context(ds, k), nz.context_scale))
+  if mae.reads_context(cfg):
+    parts.append(mae.context_z(mae.dataset_context(ds, cfg.history, cfg.direction_memory),
+                               nz.context_scale))
   return jnp.concatenate(parts, axis=-1).astype(jnp.float32)
 
 
@@ -135,7 +135,7 @@ def _loss_terms(params: Any, cfg: MAEConfig, nj: int, n: int, z: Array, mask: Ar
                 ) -> Array:
   """Per-sample, per-modality mean squared errors ``(B, 3)`` in normalised units."""
   zt, zf, zl = z[:, :nj], z[:, nj:nj + n], z[:, nj + n:nj + 2 * n]
-  zc = z[:, nj + 2 * n:] if cfg.history else None  # the rates: given, never a target
+  zc = z[:, nj + 2 * n:] if mae.reads_context(cfg) else None  # given, never a target
   yt, yf, yl = mae.forward_z(params, cfg, nj, n, zt, zf, zl, mask, zc)
   return jnp.stack([jnp.mean((yt - zt) ** 2, -1), jnp.mean((yf - zf) ** 2, -1),
                     jnp.mean((yl - zl) ** 2, -1)], axis=-1)
@@ -250,7 +250,7 @@ def train(train_ds: Dataset, val_ds: Dataset | None, cfg: MAEConfig | None = Non
   if val_ds is not None:
     mae.check_compatible(val_ds, nj, n, "train: val_ds")
   meta = train_ds.metadata
-  model = init_model(cfg, fit_normalizer(train_ds, cfg.history), n_joints=nj, n_muscles=n,
+  model = init_model(cfg, fit_normalizer(train_ds, cfg.history, cfg.direction_memory), n_joints=nj, n_muscles=n,
                      joint_names=meta.get("joint_names", ()),
                      muscle_names=meta.get("muscle_names", ()))
   z = _normalized_arrays(model, train_ds)

@@ -85,14 +85,15 @@ def body_model_label(exp: BodyModelExperiment) -> str:
   ``body_model`` column of a sweep): ``exact``, ``mae: checkpoint <path>`` or the MAE
   trained in the run with its training pushes, e.g. ``mae: pushes <= 160 N`` or
   ``mae: no pushes`` (``experiment.mae.data.no_force_fraction = 1``), with ``, history k``
-  for a history MAE."""
+  for a history MAE and ``, directions > ε m`` for one with a direction memory."""
   if exp.body_model == "exact":
     return "exact"
   if exp.mae.checkpoint is not None:
     return f"mae: checkpoint {exp.mae.checkpoint}"
   d = exp.mae.data
-  k = exp.mae.network.history
-  history = f", history {k}" if k else ""  # a history MAE (mae.history) is another model
+  k, eps = exp.mae.network.history, exp.mae.network.direction_memory
+  # A history MAE (mae.history) or one with a direction memory is another model.
+  history = (f", history {k}" if k else "") + (f", directions > {eps:g} m" if eps else "")
   if d.no_force_fraction >= 1 or d.max_force == 0:
     return f"mae: no pushes{history}"
   return f"mae: pushes <= {d.max_force:g} N{history}"
