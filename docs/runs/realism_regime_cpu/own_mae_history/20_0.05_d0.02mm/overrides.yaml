@@ -1,0 +1,6 @@
+- experiment=realism_regime_own_mae
+- backend=c
+- realism.tendon_friction=20
+- realism.joint_friction=0.05
+- experiment.mae.network.direction_memory=0.00002
+- run.dir=/work/runs/own_mae_history/20_0.05_d0.02mm

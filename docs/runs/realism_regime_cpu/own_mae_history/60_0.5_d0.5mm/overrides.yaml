@@ -1,0 +1,6 @@
+- experiment=realism_regime_own_mae
+- backend=c
+- realism.tendon_friction=60
+- realism.joint_friction=0.5
+- experiment.mae.network.direction_memory=0.0005
+- run.dir=/work/runs/own_mae_history/60_0.5_d0.5mm
