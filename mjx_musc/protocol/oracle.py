@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import os
 import pathlib
 import time
@@ -251,6 +252,20 @@ RESUME_ATOL_M = 1e-5
 #: Version of the saved descent's layout (``fit_delta_l``'s ``state_path``).
 STATE_FORMAT = 1
 
+#: The code that makes the descent's iterates, relative to the package: the simulation and
+#: this module. A saved descent records their digest (:func:`code_digest`) and one made by
+#: other code is refused: its iterates went another way, and resuming would splice two.
+DESCENT_CODE = ("sim/*.py", "sim/*.c", "protocol/oracle.py")
+
+
+def code_digest() -> str:
+  """SHA-256 (16 hex digits) of the :data:`DESCENT_CODE` files' bytes, in path order."""
+  root = pathlib.Path(__file__).resolve().parents[1]
+  h = hashlib.sha256()
+  for path in sorted({p for pattern in DESCENT_CODE for p in root.glob(pattern)}):
+    h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+  return h.hexdigest()[:16]
+
 
 def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
                    theta_data: np.ndarray, delta_init: np.ndarray
@@ -277,6 +292,11 @@ def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
       got = saved[name].item() if name in saved else "none"
       raise ConfigError(f"{where}: {path} is a descent with {name}={got}, this one has "
                         f"{name}={value}; choose another state_dir or remove the file")
+  code = str(saved["code"]) if "code" in saved else "unrecorded"
+  if code != code_digest():
+    raise ConfigError(f"{where}: {path} was made by other code (digest {code}, this code "
+                      f"{code_digest()}: mjx_musc/{{{','.join(DESCENT_CODE)}}}); its iterates "
+                      "would not be this code's: remove the file to start again")
   b = theta_data.shape[0]
   far = np.zeros(b, bool)
   counts = []
@@ -400,7 +420,8 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
     """Every row's state, losses and steps done, atomically (a cut process leaves the last)."""
     runs.save_npz(path, {"format": STATE_FORMAT, "treedef": str(treedef),
                          "steps": settings.steps, "learning_rate_mm": settings.learning_rate_mm,
-                         "chunk": chunk, "theta_data": theta_data, "delta_init": delta_init,
+                         "chunk": chunk, "code": np.asarray(code_digest()),
+                         "theta_data": theta_data, "delta_init": delta_init,
                          "loss": loss, "done": done,
                          **{f"state_{i}": x for i, x in enumerate(leaves)}})
 
