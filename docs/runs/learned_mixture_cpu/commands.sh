@@ -44,3 +44,16 @@ python experiments/beyond.py "${BEYOND2[@]}" --only heldout run.physics_check=wa
 python experiments/beyond.py "${BEYOND2[@]}" --only zero_force,force_scale_2,force_scale_3
 python experiments/beyond.py "${BEYOND2[@]}" \
   --only soft_k,k_25,short_pushes,other_motion,friction_10,friction_40 run.physics_check=warn
+# 6. (2026-12-24) more training teachings per condition: the 14-epoch network trained 4 more
+#    epochs on 12 teachings per condition and limiter setting (384 rows, 3x), then the
+#    held-out evaluation again, the ORACLE rerun (it starts from the best method, LEARNED
+#    included); run with the checkpoint at /work/runs/learn_more/compensation, copied here after
+mjx-musc experiment=learn_compensation experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint \
+  experiment.training.init_from=docs/runs/learned_mixture_cpu/learn_continued/compensation \
+  experiment.training.epochs=4 experiment.n_teachings=12 run.dir=docs/runs/learned_mixture_cpu/learn_more
+BEYOND3=(--mae docs/runs/beyond_cpu/mae_checkpoint
+         --compensation docs/runs/learned_mixture_cpu/learn_more/compensation
+         --out docs/runs/learned_mixture_cpu/heldout_more --n-teachings 32 --oracle-teachings 12 --oracle-steps 30)
+python experiments/beyond.py "${BEYOND3[@]}" --only zero_force,force_scale_2,force_scale_3
+python experiments/beyond.py "${BEYOND3[@]}" \
+  --only heldout,soft_k,k_25,short_pushes,other_motion,friction_10,friction_40 run.physics_check=warn
