@@ -1,0 +1,6 @@
+- experiment=learn_compensation
+- experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint
+- experiment.training.init_from=docs/runs/learned_mixture_cpu/learn_continued/compensation
+- experiment.training.epochs=4
+- experiment.n_teachings=12
+- run.dir=/work/runs/learn_more
