@@ -1,0 +1,9 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint
+- experiment.compensation.checkpoint=docs/runs/learned_mixture_cpu/learn_more/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_force_scale_3
+- run.dir=/work/main/docs/runs/learned_mixture_cpu/heldout_more/force_scale_3
+- run.resume=true
+- experiment.video.enabled=false
+- experiment.teaching.force_scale=3

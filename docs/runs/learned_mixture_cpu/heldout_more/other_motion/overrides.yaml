@@ -1,0 +1,10 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint
+- experiment.compensation.checkpoint=docs/runs/learned_mixture_cpu/learn_more/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_other_motion
+- run.dir=/work/main/docs/runs/learned_mixture_cpu/heldout_more/other_motion
+- run.resume=true
+- experiment.video.enabled=false
+- experiment.motion.waypoints=[[0.2,0.8,0.7,0.8,0.4],[0.2,0.8,0.7,0.8,0.4],[0.45,0.9,0.8,0.6,0.5],[0.6,0.8,0.9,0.4,0.2],[0.35,0.95,0.65,0.9,0.4],[0.2,0.8,0.7,0.8,0.4],[0.2,0.8,0.7,0.8,0.4]]
+- run.physics_check=warn

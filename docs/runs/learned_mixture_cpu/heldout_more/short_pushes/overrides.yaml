@@ -1,0 +1,10 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint
+- experiment.compensation.checkpoint=docs/runs/learned_mixture_cpu/learn_more/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_short_pushes
+- run.dir=/work/main/docs/runs/learned_mixture_cpu/heldout_more/short_pushes
+- run.resume=true
+- experiment.video.enabled=false
+- experiment.teaching.push_duration=[0.5,1.5]
+- run.physics_check=warn

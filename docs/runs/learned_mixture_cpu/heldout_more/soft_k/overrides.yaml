@@ -1,0 +1,10 @@
+- experiment.methods=[ALL,W-HS,W-ES,W-HE,W-H,W-E,W-S,NONE,THETA,ALL-O,ALL-T]
+- experiment.mae.checkpoint=docs/runs/beyond_cpu/mae_checkpoint
+- experiment.compensation.checkpoint=docs/runs/learned_mixture_cpu/learn_more/compensation
+- experiment.n_teachings=32
+- experiment.name=beyond_soft_k
+- run.dir=/work/main/docs/runs/learned_mixture_cpu/heldout_more/soft_k
+- run.resume=true
+- experiment.video.enabled=false
+- controller.stiffness=1e4
+- run.physics_check=warn
