@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import pathlib
 
 import jax
 import jax.numpy as jnp
@@ -385,6 +386,15 @@ def test_a_history_mae_reads_the_rates_and_round_trips(tmp_path, body):
           jnp.asarray(f), jnp.asarray(l))), seq)
 
 
+def _drop_key(d, key):
+  """Remove ``key`` wherever it is in nested dicts; whether it was there."""
+  found = d.pop(key, None) is not None
+  for v in d.values():
+    if isinstance(v, dict):
+      found = _drop_key(v, key) or found
+  return found
+
+
 def test_direction_memory_keeps_the_sign_of_the_last_move():
   """A direction memory (mae.direction_memory = ε) reads per muscle the sign of its last
   keyframe length change larger than ε, kept while the muscle holds still, 0 before any
@@ -410,8 +420,9 @@ def test_direction_memory_keeps_the_sign_of_the_last_move():
   assert mae.context_size(cfg, n) == n and mae.reads_context(cfg)
   nz = mae.fit_normalizer(ds, 0, eps)
   np.testing.assert_array_equal(np.asarray(mae.context_z(c, nz.context_scale)), c)  # z_d = d
-  with pytest.raises(mm.ConfigError, match=r"mae\.direction_memory must be >= 0"):
-    mae.check_mae_config(dataclasses.replace(SMALL_NET, direction_memory=-1.0))
+  for bad in (-1.0, float("inf"), True):
+    with pytest.raises(mm.ConfigError, match=r"mae\.direction_memory must be a finite length"):
+      mae.check_mae_config(dataclasses.replace(SMALL_NET, direction_memory=bad))
 
 
 def test_a_direction_memory_mae_trains_and_round_trips(tmp_path, body):
@@ -429,6 +440,15 @@ def test_a_direction_memory_mae_trains_and_round_trips(tmp_path, body):
       jnp.asarray(f), jnp.asarray(l)))
   loaded = mae.load_mae(mae.save_mae(tmp_path / "d", model), body=body)
   assert loaded.config.direction_memory == 0.5
+  # A checkpoint from before the field (its mae.json without it) loads as the static MAE's.
+  static, _ = mae_training.train(ds, ds, dataclasses.replace(cfg, direction_memory=0.0))
+  path = mae.save_mae(tmp_path / "old", static)
+  meta_path = next(pathlib.Path(path).rglob("mae.json"))
+  meta = json.loads(meta_path.read_text())
+  assert _drop_key(meta, "direction_memory")
+  meta_path.write_text(json.dumps(meta))
+  old = mae.load_mae(path, body=body)
+  assert old.config.direction_memory == 0.0 and old.normalizer.context_scale is None
   np.testing.assert_array_equal(
       np.asarray(mae.mae_body_model(loaded, body, mm.sim_params(body)).est_sequence(
           jnp.asarray(f), jnp.asarray(l))), seq)

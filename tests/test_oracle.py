@@ -357,7 +357,7 @@ def test_an_interrupted_descent_resumes_to_the_same_iterates(oracle_call, tmp_pa
 
 
 def _saved_state(path, theta, delta, steps=4, lr=0.05, chunk=2, code=None):
-  code = oracle.code_digest() if code is None else code
+  code = oracle.CODE_DIGEST if code is None else code
   runs.save_npz(path, {"format": oracle.STATE_FORMAT, "steps": steps, "learning_rate_mm": lr,
                        "chunk": chunk, "code": np.asarray(code), "theta_data": theta,
                        "delta_init": delta,
@@ -448,6 +448,7 @@ def test_the_host_loop_resumes_chunk_by_chunk(tmp_path, monkeypatch):
 @pytest.mark.parametrize("change, what", [
     ({"steps": 5}, "steps=5"), ({"chunk": 1}, "chunk=1"),
     ({"code": "0123456789abcdef"}, "made by other code (digest 0123456789abcdef"),
+    ({"code": ""}, "made by other code (digest unrecorded"),
     ({"theta": 0.01}, "theta_data: 2 of 2 rows differ, max |difference| 0.01"),
     ({"delta": 1e-4}, "delta_init: 2 of 2 rows differ, max |difference| 0.0001"),
 ])
@@ -456,6 +457,8 @@ def test_a_saved_descent_of_another_problem_is_refused(tmp_path, change, what):
   theta, delta = np.zeros((2, 3, N_JOINTS), np.float32), np.zeros((2, 3, 4), np.float32)
   path = tmp_path / "descent.npz"
   _saved_state(path, theta, delta, code=change.get("code"))
+  if change.get("code") == "":  # a state from before the digest: no "code" entry
+    runs.save_npz(path, {k: v for k, v in runs.load_npz(path).items() if k != "code"})
   settings = oracle.OracleSettings(steps=change.get("steps", 4))
   with pytest.raises(ConfigError, match=r"experiment\.oracle\.state_dir: .*" + re.escape(what)):
     oracle.fit_delta_l(None, None, None, theta + change.get("theta", 0.0),

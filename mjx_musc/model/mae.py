@@ -37,8 +37,8 @@ larger than ``ε``,
 
 appended to the rates as given inputs (``z_d = d``). Coulomb friction holds a muscle on the
 side of its friction band it came from, which ``d`` names, for as long as the posture is
-held; the rates fall to 0 a keyframe after a move. EST over a recorded sequence (:meth:`MAEBodyModel.est_sequence`, the
-compensation terms' ``θ_est``) reads them; ``h_l``/``h_θ``/``h_f`` called without a
+held; the rates fall to 0 a keyframe after a move. EST over a recorded sequence
+(:meth:`MAEBodyModel.est_sequence`, the compensation terms' ``θ_est``) reads them; ``h_l``/``h_θ``/``h_f`` called without a
 context (CTRL, which plans a motion nobody has measured, and ``Δl_h``) see ``c = 0``.
 
 They are pure JAX functions (jit/vmap/grad), so ``G = ∂h_l/∂θ`` is
@@ -72,6 +72,9 @@ from mjx_musc.model import body_model
 from mjx_musc.model.elastic import ElasticCorrection
 from mjx_musc.sim.body import Body
 from mjx_musc.model.datasets import Dataset
+# The context a history MAE or a direction memory reads: its own module, re-exported here.
+from mjx_musc.model.mae_context import (DIRECTION_SCALE, context_z, dataset_context,  # noqa: F401
+                                        sequence_context)
 from mjx_musc.errors import ConfigError
 from mjx_musc.sim.params import SimParams
 
@@ -227,8 +230,9 @@ def check_mae_config(cfg: MAEConfig, where: str = "mae") -> None:
                       f"{cfg.mask_probs}")
   if int(cfg.history) != cfg.history or cfg.history < 0:
     raise ConfigError(f"{where}.history must be an integer >= 0, got {cfg.history}")
-  if not cfg.direction_memory >= 0:
-    raise ConfigError(f"{where}.direction_memory must be >= 0 (m), got {cfg.direction_memory}")
+  eps = cfg.direction_memory
+  if isinstance(eps, bool) or not (np.isfinite(eps) and eps >= 0):
+    raise ConfigError(f"{where}.direction_memory must be a finite length >= 0 (m), got {eps}")
 
 
 # -------------------------------------------------------------------------- normaliser
@@ -237,8 +241,8 @@ def check_mae_config(cfg: MAEConfig, where: str = "mae") -> None:
 @struct.dataclass
 class Normalizer:
   """Per-feature ``z = (x − μ)/σ`` of each modality (fitted on training data); a history
-  MAE's rates ``z_c = tanh(c/s_c)`` (``context_scale``, ``(2·n·k,)``; ``None``: a static
-  MAE; :func:`context_z`)."""
+  MAE's rates ``z_c = tanh(c/s_c)`` and a direction memory's ``z_d = d`` (``context_scale``,
+  ``(2·n·k [+ n],)``; ``None``: a static MAE; :func:`context_z`)."""
 
   theta_mean: Array
   theta_std: Array
@@ -286,16 +290,7 @@ def fit_normalizer(ds: Dataset, history: int = 0, direction_memory: float = 0.0)
                     context_scale=cs)
 
 
-def context_z(context: Array, scale: Array) -> Array:
-  """A history MAE's network input of the rates: ``tanh(c / s_c)`` (module docstring)."""
-  return jnp.tanh(jnp.asarray(context, jnp.float32) / scale)
-
-
-# ---------------------------------------------------------------- history (rates)
-
-
-#: The directions' ``s_c``: ``tanh(d / s) = d`` exactly in float32 for ``d ∈ {−1, 0, 1}``.
-DIRECTION_SCALE = 1e-3
+# ------------------------------------------------- context (rates and directions)
 
 
 def context_size(cfg: MAEConfig, n_muscles: int) -> int:
@@ -306,77 +301,6 @@ def context_size(cfg: MAEConfig, n_muscles: int) -> int:
 def reads_context(cfg: MAEConfig) -> bool:
   """Whether the network reads a context (rates or directions): not the paper's MAE."""
   return bool(cfg.history) or bool(cfg.direction_memory)
-
-
-def _last_direction(dl: Array, eps: float) -> Array:
-  """``d_t`` of length changes ``dl`` ``(..., T, n)`` along axis −2 (module docstring)."""
-  T = dl.shape[-2]
-  last = jnp.where(jnp.abs(dl) > eps, jnp.arange(T)[:, None], -1)
-  last = jax.lax.cummax(jnp.broadcast_to(last, dl.shape), axis=dl.ndim - 2)
-  picked = jnp.take_along_axis(dl, jnp.maximum(last, 0), axis=-2)
-  return jnp.where(last >= 0, jnp.sign(picked), 0.0)
-
-
-def sequence_context(f: Array, l: Array, history: int, direction_memory: float = 0.0) -> Array:
-  """The rates ``c_t`` and directions ``d_t`` (module docstring) of recorded sequences.
-
-  Args:
-    f, l: ``(..., T, n)`` tensions (N) and lengths (m) at keyframe rate.
-    history: ``k``.
-    direction_memory: ``ε`` (m; 0: no directions).
-
-  Returns:
-    ``(..., T, 2·n·k [+ n])``; rates before the first keyframe are 0 (at rest), directions
-    0 until a muscle first moved by more than ``ε``.
-  """
-  f, l = jnp.asarray(f, jnp.float32), jnp.asarray(l, jnp.float32)
-  pad = lambda x: jnp.concatenate([jnp.zeros_like(x[..., :1, :]), x[..., 1:, :] - x[..., :-1, :]],
-                                  axis=-2)
-  rate = jnp.concatenate([pad(f), pad(l)], axis=-1)  # (..., T, 2n)
-  lags = []
-  for j in range(int(history)):  # k is small and static
-    shifted = rate if j == 0 else jnp.concatenate(
-        [jnp.zeros_like(rate[..., :j, :]), rate[..., :-j, :]], axis=-2)
-    lags.append(shifted)
-  if direction_memory:
-    lags.append(_last_direction(rate[..., f.shape[-1]:], float(direction_memory)))
-  return jnp.concatenate(lags, axis=-1)
-
-
-def dataset_context(ds: Dataset, history: int, direction_memory: float = 0.0) -> np.ndarray:
-  """The rates ``c`` and directions ``d`` of every sample of ``ds`` ``(N, 2·n·k [+ n])``: a
-  sample's predecessor is the row before it when that row is of the same scenario at the
-  keyframe before (how :func:`~mjx_musc.model.datasets.collect` orders them); a sample
-  without one (a scenario's first keyframe, an analytic sample) has rate 0 from there back,
-  and its direction comes from the chain of predecessors alone."""
-  f, l = np.asarray(ds.f, np.float64), np.asarray(ds.l, np.float64)
-  n_rows = f.shape[0]
-  prev = np.full(n_rows, -1)
-  if n_rows > 1:
-    ok = ((ds.scenario[1:] == ds.scenario[:-1]) & (ds.keyframe[1:] == ds.keyframe[:-1] + 1))
-    prev[1:] = np.where(ok, np.arange(n_rows - 1), -1)
-  rate = np.zeros((n_rows, 2 * f.shape[1]))
-  has = prev >= 0
-  rate[has] = np.concatenate([f[has] - f[prev[has]], l[has] - l[prev[has]]], axis=-1)
-  out, at = [], np.arange(n_rows)
-  for _ in range(int(history)):
-    valid = at >= 0
-    lag = np.zeros_like(rate)
-    lag[valid] = rate[at[valid]]
-    out.append(lag)
-    at = np.where(valid, prev[np.maximum(at, 0)], -1)
-  if direction_memory:
-    # Chains of predecessors are runs of consecutive rows: the last move at or before a row,
-    # if it is at or after the row's chain start.
-    dl = rate[:, f.shape[1]:]
-    moved = np.abs(dl) > float(direction_memory)
-    last = np.maximum.accumulate(np.where(moved, np.arange(n_rows)[:, None], -1), axis=0)
-    start = np.maximum.accumulate(np.where(prev < 0, np.arange(n_rows), 0))[:, None]
-    picked = np.take_along_axis(dl, np.maximum(last, 0), axis=0)
-    out.append(np.where(last >= start, np.sign(picked), 0.0))
-  if not out:
-    return np.zeros((n_rows, 0), np.float32)
-  return np.concatenate(out, axis=-1).astype(np.float32)
 
 
 # ------------------------------------------------------------------------------- model
@@ -446,8 +370,9 @@ def forward_z(params: Any, cfg: MAEConfig, n_joints: int, n_muscles: int, zt: Ar
               zf: Array, zl: Array, mask: Array, zc: Array | None = None
               ) -> tuple[Array, Array, Array]:
   """Normalised forward pass ``(ẑ_θ, ẑ_f, ẑ_l)`` of ``(z_θ, z_f, z_l)``. ``mask`` broadcasts to ``(..., 3)``; masked inputs are
-  replaced by 0 (``jnp.where``: never read). ``zc``: a history MAE's normalised rates
-  ``(..., 2·n·k)`` (``None``: 0, at rest; ignored by a static MAE)."""
+  replaced by 0 (``jnp.where``: never read). ``zc``: the normalised rates and directions
+  ``(..., 2·n·k [+ n])`` of an MAE that reads them (``None``: 0, at rest; ignored by a static
+  MAE)."""
   batch = jnp.broadcast_shapes(zt.shape[:-1], zf.shape[:-1], zl.shape[:-1], mask.shape[:-1])
   mask = jnp.broadcast_to(mask.astype(jnp.float32), batch + (3,))
   given = mask > 0.5
@@ -475,9 +400,9 @@ def predict(model: MAEModel, theta: Array, f: Array, l: Array, mask: Array | Seq
     f: ``(..., n)`` tensions, N (ignored where masked).
     l: ``(..., n)`` muscle lengths, m (ignored where masked).
     mask: ``(3,)`` or ``(..., 3)``, 1 = given, order ``(θ, f, l)``.
-    context: a history MAE's rates ``(..., 2·n·k)`` in physical units
-      (:func:`sequence_context`, :func:`dataset_context`; ``None``: at rest). A static
-      MAE ignores it.
+    context: the rates and directions ``(..., 2·n·k [+ n])`` of an MAE that reads them, in
+      physical units (:func:`sequence_context`, :func:`dataset_context`; ``None``: at rest).
+      A static MAE ignores it.
 
   Returns:
     ``(θ̂, f̂, l̂)``.

@@ -34,7 +34,7 @@ from mjx_musc.schema import check_positive
 from mjx_musc.model import mae
 from mjx_musc.model.datasets import Dataset
 from mjx_musc.model.elastic import fit_elastic_correction as fit_elastic
-from mjx_musc.model.mae import (MAEConfig, MAEModel, Normalizer, fit_normalizer, init_model,
+from mjx_musc.model.mae import (MAEConfig, MAEModel, fit_normalizer, init_model,
                                 mask_name)
 
 
@@ -250,7 +250,8 @@ def train(train_ds: Dataset, val_ds: Dataset | None, cfg: MAEConfig | None = Non
   if val_ds is not None:
     mae.check_compatible(val_ds, nj, n, "train: val_ds")
   meta = train_ds.metadata
-  model = init_model(cfg, fit_normalizer(train_ds, cfg.history, cfg.direction_memory), n_joints=nj, n_muscles=n,
+  model = init_model(cfg, fit_normalizer(train_ds, cfg.history, cfg.direction_memory),
+                     n_joints=nj, n_muscles=n,
                      joint_names=meta.get("joint_names", ()),
                      muscle_names=meta.get("muscle_names", ()))
   z = _normalized_arrays(model, train_ds)

@@ -252,19 +252,28 @@ RESUME_ATOL_M = 1e-5
 #: Version of the saved descent's layout (``fit_delta_l``'s ``state_path``).
 STATE_FORMAT = 1
 
-#: The code that makes the descent's iterates, relative to the package: the simulation and
-#: this module. A saved descent records their digest (:func:`code_digest`) and one made by
-#: other code is refused: its iterates went another way, and resuming would splice two.
-DESCENT_CODE = ("sim/*.py", "sim/*.c", "protocol/oracle.py")
+#: The code that makes the descent's iterates, relative to the package: the simulation, the
+#: batching it imports and this module. A saved descent records their digest
+#: (:data:`CODE_DIGEST`) and one made by other code is refused: its iterates went another
+#: way, and resuming would splice two. Whole files: an edited comment refuses too.
+DESCENT_CODE = ("sim/*.py", "sim/*.c", "batching.py", "protocol/oracle.py")
 
 
 def code_digest() -> str:
-  """SHA-256 (16 hex digits) of the :data:`DESCENT_CODE` files' bytes, in path order."""
+  """SHA-256 (16 hex digits) of the :data:`DESCENT_CODE` files' bytes now, in path order
+  (plain files; not an editor's hidden ones)."""
   root = pathlib.Path(__file__).resolve().parents[1]
   h = hashlib.sha256()
-  for path in sorted({p for pattern in DESCENT_CODE for p in root.glob(pattern)}):
+  files = {p for pattern in DESCENT_CODE for p in root.glob(pattern)
+           if p.is_file() and not p.name.startswith(".")}
+  for path in sorted(files):
     h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
   return h.hexdigest()[:16]
+
+
+#: :func:`code_digest` of the code this process imported (an edit during a descent must not
+#: label the running code's iterates as the edited code's).
+CODE_DIGEST = code_digest()
 
 
 def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
@@ -276,7 +285,8 @@ def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
 
   Raises:
     ConfigError: naming ``experiment.oracle.state_dir``: an unreadable file, another
-      layout, other settings or shapes, or more than half of the rows beyond them.
+      layout, other settings, other code (:data:`CODE_DIGEST`) or shapes, or more than half
+      of the rows beyond them.
   """
   where = "experiment.oracle.state_dir"
   try:
@@ -284,7 +294,7 @@ def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
       saved = {k: z[k] for k in z.files}
   except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
     raise ConfigError(f"{where}: {path} cannot be read as a saved ORACLE descent "
-                      f"({type(e).__name__}: {e}); remove it or choose another state_dir")
+                      f"({type(e).__name__}: {e}); remove it or choose another state_dir") from None
   want = {"format": STATE_FORMAT, "steps": settings.steps,
           "learning_rate_mm": settings.learning_rate_mm, "chunk": chunk}
   for name, value in want.items():
@@ -293,9 +303,9 @@ def _saved_descent(path: pathlib.Path, settings: OracleSettings, chunk: int,
       raise ConfigError(f"{where}: {path} is a descent with {name}={got}, this one has "
                         f"{name}={value}; choose another state_dir or remove the file")
   code = str(saved["code"]) if "code" in saved else "unrecorded"
-  if code != code_digest():
+  if code != CODE_DIGEST:
     raise ConfigError(f"{where}: {path} was made by other code (digest {code}, this code "
-                      f"{code_digest()}: mjx_musc/{{{','.join(DESCENT_CODE)}}}); its iterates "
+                      f"{CODE_DIGEST}: mjx_musc/{{{','.join(DESCENT_CODE)}}}); its iterates "
                       "would not be this code's: remove the file to start again")
   b = theta_data.shape[0]
   far = np.zeros(b, bool)
@@ -360,7 +370,7 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
 
   Raises:
     ConfigError: bad ``settings`` (:func:`check_settings`); a ``state_path`` that holds
-      another descent (other settings, shapes, or more than half of the rows' inputs),
+      another descent (other settings, code, shapes, or more than half of the rows' inputs),
       naming ``experiment.oracle.state_dir``.
   """
   check_settings(settings)
@@ -420,7 +430,7 @@ def fit_delta_l(body: Body, params: SimParams, scenarios: simulate.Scenario, the
     """Every row's state, losses and steps done, atomically (a cut process leaves the last)."""
     runs.save_npz(path, {"format": STATE_FORMAT, "treedef": str(treedef),
                          "steps": settings.steps, "learning_rate_mm": settings.learning_rate_mm,
-                         "chunk": chunk, "code": np.asarray(code_digest()),
+                         "chunk": chunk, "code": np.asarray(CODE_DIGEST),
                          "theta_data": theta_data, "delta_init": delta_init,
                          "loss": loss, "done": done,
                          **{f"state_{i}": x for i, x in enumerate(leaves)}})
