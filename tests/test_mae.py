@@ -339,6 +339,15 @@ def _sequences(n_scen: int = 6, T: int = 5, n: int = 3, seed: int = 0) -> datase
                           keyframe=key, external_force=np.zeros((len(f), 3), np.float32))
 
 
+def _body_sequences(body) -> datasets.Dataset:
+  """:func:`_sequences` in the body's sizes (16 scenarios of 6 keyframes), random θ."""
+  ds = _sequences(n_scen=16, T=6, n=body.n_muscles, seed=1)
+  return dataclasses.replace(ds, theta=np.random.default_rng(2).normal(
+      size=(len(ds), len(body.spec.joint_names))).astype(np.float32),
+      metadata={"muscle_names": list(body.spec.muscle_names),
+                "joint_names": list(body.spec.joint_names)})
+
+
 def test_history_rates_of_a_data_set_are_those_of_its_sequences():
   """The rates a history MAE trains on (per sample, from the data set's order) are the
   rates it reads at use (along a recorded sequence): c_t = [Δf_t, Δl_t, Δf_{t−1}, …]."""
@@ -356,11 +365,7 @@ def test_history_rates_of_a_data_set_are_those_of_its_sequences():
 
 
 def test_a_history_mae_reads_the_rates_and_round_trips(tmp_path, body):
-  ds = _sequences(n_scen=16, T=6, n=body.n_muscles, seed=1)
-  ds = dataclasses.replace(ds, theta=np.random.default_rng(2).normal(
-      size=(len(ds), len(body.spec.joint_names))).astype(np.float32),
-      metadata={"muscle_names": list(body.spec.muscle_names),
-                "joint_names": list(body.spec.joint_names)})
+  ds = _body_sequences(body)
   cfg = dataclasses.replace(SMALL_NET, hidden_sizes=(16,), epochs=2, batch_size=32, history=2)
   model, hist = mae_training.train(ds, ds, cfg)
   assert np.isfinite(hist[-1]["val_est_deg"])
@@ -426,11 +431,7 @@ def test_direction_memory_keeps_the_sign_of_the_last_move():
 
 
 def test_a_direction_memory_mae_trains_and_round_trips(tmp_path, body):
-  ds = _sequences(n_scen=16, T=6, n=body.n_muscles, seed=1)
-  ds = dataclasses.replace(ds, theta=np.random.default_rng(2).normal(
-      size=(len(ds), len(body.spec.joint_names))).astype(np.float32),
-      metadata={"muscle_names": list(body.spec.muscle_names),
-                "joint_names": list(body.spec.joint_names)})
+  ds = _body_sequences(body)
   cfg = dataclasses.replace(SMALL_NET, hidden_sizes=(16,), epochs=2, batch_size=32,
                             direction_memory=0.5)
   model, hist = mae_training.train(ds, ds, cfg)
