@@ -39,7 +39,8 @@ appended to the rates as given inputs (``z_d = d``). Coulomb friction holds a mu
 side of its friction band it came from, which ``d`` names, for as long as the posture is
 held; the rates fall to 0 a keyframe after a move. EST over a recorded sequence
 (:meth:`MAEBodyModel.est_sequence`, the compensation terms' ``θ_est``) reads them;
-``h_l``/``h_θ``/``h_f`` called without a context (CTRL, which plans a motion nobody has measured, and ``Δl_h``) see ``c = 0``.
+``h_l``/``h_θ``/``h_f`` called without a context (CTRL, which plans a motion nobody has
+measured, and ``Δl_h``) see ``c = 0``.
 
 They are pure JAX functions (jit/vmap/grad), so ``G = ∂h_l/∂θ`` is
 ``body_model.muscle_jacobian(h_l(model), θ, f)``. A masked input is replaced by 0 with
