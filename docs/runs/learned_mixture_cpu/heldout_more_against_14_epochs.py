@@ -37,6 +37,16 @@ def _per_teaching(run: pathlib.Path, method: str) -> dict[tuple[str, int], float
             for r in csv.DictReader(f) if r["method"] == method}
 
 
+def _machine_shift(c: str, method: str, lim: str) -> str:
+  """How far ``method``'s E at condition ``c`` moved between the two machines' runs of the
+  same teachings: the largest per-teaching and the mean's change (deg)."""
+  here, there = _per_teaching(BEFORE / c, method), _per_teaching(OTHER_MACHINE / c, method)
+  ks = [k for k in here if k[0] == lim and k in there]
+  worst = max(abs(here[k] - there[k]) for k in ks)
+  mean = abs(np.mean([here[k] for k in ks]) - np.mean([there[k] for k in ks]))
+  return f"{method} {lim} max {worst:.3g}, mean {mean:.3g}"
+
+
 def main() -> None:
   before = json.loads((BEFORE / "summary.json").read_text())
   after = json.loads((AFTER / "summary.json").read_text())
@@ -51,16 +61,14 @@ def main() -> None:
       x, y = before[lim][c], after[lim][c]
       ks = sorted(k for k in e4 if k[0] == lim and k in e12)
       m, _, lo, hi = mean_ci(np.array([e12[k] - e4[k] for k in ks]))
-      ref = {"ALL": y["E_ALL"], "NONE": y["E_NONE"], "ALL-O": y["E_ALL_O"]}
-      name = min(ref, key=ref.get)
-      ok = y["E_LEARNED"] <= 1.05 * ref[name] or y["E_LEARNED"] - ref[name] <= 0.15
+      goal = y["goal"]  # experiments/beyond.py's verdict (its rule, not repeated here)
       print(f"| {c} | {lim} | {y['E_ALL']:.3f} | {y['E_ALL_O']:.3f} | {y['E_NONE']:.3f} | "
             f"{x['E_LEARNED']:.3f} | **{y['E_LEARNED']:.3f}** | {m:+.3f} [{lo:+.3f}, {hi:+.3f}] | "
-            f"{'yes' if ok else 'no'} ({y['E_LEARNED'] / ref[name]:.2f} × {name}) |")
-    other = _per_teaching(OTHER_MACHINE / c, "ALL")
-    moved = max(abs(other[k] - a12[k]) for k in other if k in a12)
+            f"{'yes' if goal['met'] else 'no'} ({goal['ratio_to_best']:.2f} × {goal['best_reference']}) |")
     print(f"<!-- {c}: ALL per teaching differs by at most {same:.2e} deg between the two runs "
-          f"paired here, {moved:.2e} deg from heldout_continued's (the other machine) -->")
+          f"paired here; from heldout_continued's (the other machine): "
+          + "; ".join(_machine_shift(c, m, lim) for m in ("ALL", "NONE") for lim in ("off", "on"))
+          + " -->")
   print("\n| limiter | training teachings per condition | ORACLE | ALL | LEARNED | LEARNED − "
         "ORACLE [95 % CI] | share of ALL − ORACLE closed |")
   print("|---|---|---|---|---|---|---|")

@@ -39,12 +39,10 @@ def main() -> None:
       x, y = before[lim][c], after[lim][c]
       ks = sorted(k for k in e6 if k[0] == lim and k in e14)
       m, _, lo, hi = mean_ci(np.array([e14[k] - e6[k] for k in ks]))
-      ref = {"ALL": y["E_ALL"], "NONE": y["E_NONE"], "ALL-O": y["E_ALL_O"]}
-      name = min(ref, key=ref.get)
-      ok = y["E_LEARNED"] <= 1.05 * ref[name] or y["E_LEARNED"] - ref[name] <= 0.15
+      goal = y["goal"]  # experiments/beyond.py's verdict (its rule, not repeated here)
       print(f"| {c} | {lim} | {y['E_ALL']:.3f} | {y['E_ALL_O']:.3f} | {y['E_NONE']:.3f} | "
             f"{x['E_LEARNED']:.3f} | **{y['E_LEARNED']:.3f}** | {m:+.3f} [{lo:+.3f}, {hi:+.3f}] | "
-            f"{'yes' if ok else 'no'} ({y['E_LEARNED'] / ref[name]:.2f} × {name}) |")
+            f"{'yes' if goal['met'] else 'no'} ({goal['ratio_to_best']:.2f} × {goal['best_reference']}) |")
 
 
 if __name__ == "__main__":
